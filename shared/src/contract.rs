@@ -1,0 +1,455 @@
+//! The contract between processes, ABI v1 (SPEC section 3, `docs/CONTRACT.md`).
+//!
+//! Every payload is `#[repr(C)]`, fixed-size, pointer-free and [`ZeroCopySend`], with the iceoryx2
+//! type name a C, C++ or Python bridge must declare. Field order is layout order. Units are SI
+//! (rad, rad/s, Nm, J, s); times are CLOCK_MONOTONIC nanoseconds. `n_joints` tells how many of the
+//! `MAX_JOINTS` entries are active; unused entries are 0.
+//!
+//! ```
+//! use frictiond_shared::contract::{SensorSample, ABI_VERSION};
+//! let mut s = SensorSample::zeroed();
+//! s.n_joints = 7;
+//! s.theta_m[0] = 0.1;
+//! assert_eq!(s.abi_version, ABI_VERSION);
+//! assert_eq!(core::mem::size_of::<SensorSample>(), 144);
+//! ```
+
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Contract version carried in every payload's `abi_version`.
+pub const ABI_VERSION: u32 = 1;
+/// Capacity of every per-joint array.
+pub const MAX_JOINTS: usize = 7;
+/// Number of reject reasons counted in [`LoopStats::rejected`] (room for future reasons).
+pub const REJECT_REASONS: usize = 8;
+/// Number of buckets of every [`Histogram`]; the edges are defined in [`crate::histogram`].
+pub const HIST_BUCKETS: usize = 336;
+
+/// `SensorSample::status` bit: brakes engaged.
+pub const STATUS_BRAKES: u32 = 1 << 0;
+/// `SensorSample::status` bit: e-stop pressed.
+pub const STATUS_ESTOP: u32 = 1 << 1;
+/// `SensorSample::status` bit: drive fault.
+pub const STATUS_DRIVE_FAULT: u32 = 1 << 2;
+
+/// `TorqueCommand::mode`: no torque authority, keep the brakes engaged.
+pub const MODE_HOLD: u32 = 0;
+/// `TorqueCommand::mode`: apply `u_m`.
+pub const MODE_ACTIVE: u32 = 1;
+/// `TorqueCommand::mode`: safe stop, brakes.
+pub const MODE_FAULT: u32 = 2;
+
+/// `TorqueCommand::fault` bit: no new sample for `safety.stale_cycles` cycles.
+pub const FAULT_STALE: u32 = 1 << 0;
+/// `TorqueCommand::fault` bit: `safety.reject_limit` rejected samples in a row.
+pub const FAULT_REJECT_LIMIT: u32 = 1 << 1;
+/// `TorqueCommand::fault` bit: non-finite internal state or output.
+pub const FAULT_NON_FINITE: u32 = 1 << 2;
+/// `TorqueCommand::fault` bit: the bridge reported e-stop pressed.
+pub const FAULT_ESTOP: u32 = 1 << 3;
+/// `TorqueCommand::fault` bit: the bridge reported a drive fault.
+pub const FAULT_DRIVE: u32 = 1 << 4;
+
+/// `Telemetry::state` / `LoopStats::state`: no valid sample yet, or recovering.
+pub const STATE_INIT: u32 = 0;
+/// Daemon state: controlling.
+pub const STATE_ACTIVE: u32 = 1;
+/// Daemon state: fault, zero torque.
+pub const STATE_FAULT: u32 = 2;
+
+/// Compensation mode code: no friction compensation.
+pub const COMPENSATION_NONE: u32 = 0;
+/// Compensation mode code: model-based f_c sgn(v) + f_v v with nominal Table I values.
+pub const COMPENSATION_MODEL: u32 = 1;
+/// Compensation mode code: friction observer, eqs. (5)-(8).
+pub const COMPENSATION_OBSERVER: u32 = 2;
+
+/// Timing mode code: fixed absolute-time grid, newest sample.
+pub const TIMING_PERIOD: u32 = 0;
+/// Timing mode code: wait on the sensor event with a 1.5-period deadline.
+pub const TIMING_SAMPLE: u32 = 1;
+/// Timing mode code: one command per sample, time from sample stamps (simulation).
+pub const TIMING_LOCKSTEP: u32 = 2;
+
+/// `LoopStats::rt_policy`: SCHED_OTHER (no real-time priority).
+pub const POLICY_OTHER: u32 = 0;
+/// `LoopStats::rt_policy`: SCHED_FIFO.
+pub const POLICY_FIFO: u32 = 1;
+
+/// `LoopStats::rt_degraded` bit: mlockall failed.
+pub const DEGRADED_NO_MLOCK: u32 = 1 << 0;
+/// `LoopStats::rt_degraded` bit: CPU pinning failed.
+pub const DEGRADED_NO_PIN: u32 = 1 << 1;
+/// `LoopStats::rt_degraded` bit: SCHED_FIFO could not be set.
+pub const DEGRADED_NO_FIFO: u32 = 1 << 2;
+
+/// `SimTruth::status` bit: the simulated brakes are engaged.
+pub const SIM_BRAKED: u32 = 1 << 0;
+/// `SimTruth::status` bit: the command watchdog has fired.
+pub const SIM_WATCHDOG: u32 = 1 << 1;
+/// `SimTruth::status` bit: a fault injection is active.
+pub const SIM_INJECTING: u32 = 1 << 2;
+
+/// One hardware cycle of measurements, written by the bridge (or hal-sim).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("frictiond::SensorSample")]
+#[repr(C)]
+pub struct SensorSample {
+    /// Contract version, [`ABI_VERSION`].
+    pub abi_version: u32,
+    /// Active joints.
+    pub n_joints: u32,
+    /// +1 per hardware cycle; a gap means lost samples.
+    pub seq: u64,
+    /// Acquisition time [ns, CLOCK_MONOTONIC] (simulated time in lockstep).
+    pub stamp_ns: u64,
+    /// Motor positions theta_m, motor coordinates (after the gear, before the coupling) [rad].
+    pub theta_m: [f64; MAX_JOINTS],
+    /// Elastic joint torques tau from the strain gauges, link coordinates [Nm], eq. (23).
+    pub tau: [f64; MAX_JOINTS],
+    /// `STATUS_*` bits.
+    pub status: u32,
+    /// Always 0.
+    pub reserved: u32,
+}
+
+/// Motor torques computed from one [`SensorSample`], written by frictiond.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("frictiond::TorqueCommand")]
+#[repr(C)]
+pub struct TorqueCommand {
+    /// Contract version, [`ABI_VERSION`].
+    pub abi_version: u32,
+    /// Active joints.
+    pub n_joints: u32,
+    /// `seq` of the sample this command was computed from.
+    pub seq: u64,
+    /// Publish time [ns].
+    pub stamp_ns: u64,
+    /// Motor torques u_m, motor coordinates [Nm], eq. (8).
+    pub u_m: [f64; MAX_JOINTS],
+    /// `MODE_*`.
+    pub mode: u32,
+    /// `FAULT_*` bits.
+    pub fault: u32,
+}
+
+/// Per-cycle telemetry, written by frictiond every cycle.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("frictiond::Telemetry")]
+#[repr(C)]
+pub struct Telemetry {
+    /// Contract version, [`ABI_VERSION`].
+    pub abi_version: u32,
+    /// Active joints.
+    pub n_joints: u32,
+    /// `seq` of the sample used this cycle.
+    pub seq: u64,
+    /// Publish time [ns].
+    pub stamp_ns: u64,
+    /// Cycle index since the loop started.
+    pub cycle: u64,
+    /// Actual minus scheduled wake time [ns].
+    pub wake_latency_ns: i64,
+    /// Time from wake to publish [ns].
+    pub compute_ns: i64,
+    /// Command publish time minus sample stamp [ns].
+    pub sample_age_ns: i64,
+    /// `STATE_*`.
+    pub state: u32,
+    /// `COMPENSATION_*`.
+    pub compensation: u32,
+    /// `FAULT_*` bits of the command.
+    pub fault: u32,
+    /// `MODE_*` of the command.
+    pub mode: u32,
+    /// Desired link position q_d, link coordinates [rad].
+    pub q_d: [f64; MAX_JOINTS],
+    /// Position error q_d - q, link coordinates [rad], q = theta - K^-1 tau.
+    pub q_err: [f64; MAX_JOINTS],
+    /// Observer estimate tau_f_hat, motor coordinates [Nm], eq. (6).
+    pub tau_f_hat: [f64; MAX_JOINTS],
+    /// Model friction f_c sgn(theta_m') + f_v theta_m', motor coordinates [Nm], eq. (4).
+    pub tau_f_model: [f64; MAX_JOINTS],
+    /// Friction energy over the monitor window, per motor [J], eq. (19).
+    pub e_fric: [f64; MAX_JOINTS],
+    /// Compensation scale rho in [0, 1], per motor.
+    pub rho: [f64; MAX_JOINTS],
+    /// Commanded motor torques u_m [Nm].
+    pub u_m: [f64; MAX_JOINTS],
+}
+
+/// A fixed-bucket histogram of nanosecond durations, cumulative since the loop started.
+///
+/// Bucket edges: [`crate::histogram::bucket_lower_ns`]. Negative values count in bucket 0.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("frictiond::Histogram")]
+#[repr(C)]
+pub struct Histogram {
+    /// Number of recorded values.
+    pub count: u64,
+    /// Smallest value [ns] (0 when empty).
+    pub min_ns: i64,
+    /// Largest value [ns] (0 when empty).
+    pub max_ns: i64,
+    /// Sum of all values [ns], for the mean.
+    pub sum_ns: i64,
+    /// Counts per bucket.
+    pub buckets: [u64; HIST_BUCKETS],
+}
+
+/// Loop statistics, written by frictiond at 10 Hz or more.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("frictiond::LoopStats")]
+#[repr(C)]
+pub struct LoopStats {
+    /// Contract version, [`ABI_VERSION`].
+    pub abi_version: u32,
+    /// Active joints.
+    pub n_joints: u32,
+    /// +1 per published LoopStats.
+    pub seq: u64,
+    /// Publish time [ns].
+    pub stamp_ns: u64,
+    /// Control period [ns].
+    pub period_ns: u64,
+    /// Time the loop started [ns].
+    pub start_ns: u64,
+    /// Cycles since the loop started.
+    pub cycles: u64,
+    /// Cycles that ended after the next deadline.
+    pub overruns: u64,
+    /// Samples lost, from gaps in `seq`.
+    pub missed_samples: u64,
+    /// Times the sample stream went stale (`safety.stale_cycles`).
+    pub stale_episodes: u64,
+    /// Entries into FAULT.
+    pub faults: u64,
+    /// Heap allocations since the loop started (0 is the design).
+    pub allocations: u64,
+    /// Rejected samples by reason, indexed by [`crate::validate::RejectReason::index`].
+    pub rejected: [u64; REJECT_REASONS],
+    /// CPU the loop is pinned to, -1 if not pinned.
+    pub rt_cpu: i32,
+    /// `POLICY_*` obtained.
+    pub rt_policy: u32,
+    /// Real-time priority obtained (0 for SCHED_OTHER).
+    pub rt_priority: i32,
+    /// 1 when mlockall succeeded.
+    pub rt_memory_locked: u32,
+    /// `DEGRADED_*` bits; 0 means fully real-time.
+    pub rt_degraded: u32,
+    /// `STATE_*` at publish time.
+    pub state: u32,
+    /// `COMPENSATION_*`.
+    pub compensation: u32,
+    /// `TIMING_*`.
+    pub timing: u32,
+    /// Energy monitor threshold per motor [J].
+    pub e_fric_threshold: [f64; MAX_JOINTS],
+    /// Wake latency: actual minus scheduled wake time.
+    pub wake_latency: Histogram,
+    /// Compute time: wake to publish.
+    pub compute: Histogram,
+    /// Sample age: command publish time minus sample stamp.
+    pub sample_age: Histogram,
+}
+
+/// An external reference, written by a planner (optional).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("frictiond::Setpoint")]
+#[repr(C)]
+pub struct Setpoint {
+    /// Contract version, [`ABI_VERSION`].
+    pub abi_version: u32,
+    /// Active joints.
+    pub n_joints: u32,
+    /// +1 per setpoint.
+    pub seq: u64,
+    /// Time the setpoint was written [ns].
+    pub stamp_ns: u64,
+    /// Desired link position q_d, link coordinates [rad].
+    pub q_d: [f64; MAX_JOINTS],
+    /// Desired link velocity, link coordinates [rad/s].
+    pub qd_dot: [f64; MAX_JOINTS],
+    /// The setpoint expires `valid_for_ns` after `stamp_ns`; frictiond then holds the last one.
+    pub valid_for_ns: u64,
+}
+
+/// Ground truth of the simulation, written by hal-sim only.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("frictiond::SimTruth")]
+#[repr(C)]
+pub struct SimTruth {
+    /// Contract version, [`ABI_VERSION`].
+    pub abi_version: u32,
+    /// Active joints.
+    pub n_joints: u32,
+    /// `seq` of the sensor sample taken at this state.
+    pub seq: u64,
+    /// Simulated time [ns].
+    pub stamp_ns: u64,
+    /// Link positions q [rad].
+    pub q: [f64; MAX_JOINTS],
+    /// Link velocities q' [rad/s].
+    pub q_dot: [f64; MAX_JOINTS],
+    /// True motor positions theta_m, motor coordinates [rad] (before quantisation).
+    pub theta_m: [f64; MAX_JOINTS],
+    /// True motor velocities theta_m', motor coordinates [rad/s].
+    pub theta_m_dot: [f64; MAX_JOINTS],
+    /// True elastic joint torque tau, link coordinates [Nm] (before sensor noise).
+    pub tau: [f64; MAX_JOINTS],
+    /// True motor friction tau_fm, motor coordinates [Nm].
+    pub tau_f: [f64; MAX_JOINTS],
+    /// Friction model state: LuGre bristle deflection z [rad], 0 for the static models.
+    pub friction_state: [f64; MAX_JOINTS],
+    /// Bit i set: motor i is sticking.
+    pub stuck: u32,
+    /// `SIM_*` bits.
+    pub status: u32,
+}
+
+macro_rules! zeroed_with_abi {
+    ($($t:ident),*) => {$(
+        impl $t {
+            /// All fields 0 except `abi_version` = [`ABI_VERSION`].
+            pub const fn zeroed() -> Self {
+                // SAFETY: every field is an integer, a float or an array or struct of them; the
+                // all-zero bit pattern is a valid value of each.
+                let mut v: Self = unsafe { core::mem::zeroed() };
+                v.abi_version = ABI_VERSION;
+                v
+            }
+        }
+        impl Default for $t {
+            fn default() -> Self {
+                Self::zeroed()
+            }
+        }
+    )*};
+}
+zeroed_with_abi!(
+    SensorSample,
+    TorqueCommand,
+    Telemetry,
+    LoopStats,
+    Setpoint,
+    SimTruth
+);
+
+impl Histogram {
+    /// An empty histogram.
+    pub const fn zeroed() -> Self {
+        Self {
+            count: 0,
+            min_ns: 0,
+            max_ns: 0,
+            sum_ns: 0,
+            buckets: [0; HIST_BUCKETS],
+        }
+    }
+}
+
+impl Default for Histogram {
+    fn default() -> Self {
+        Self::zeroed()
+    }
+}
+
+/// Size and alignment of every payload, fixed by ABI v1; also written into the C header.
+pub const LAYOUT: [(&str, usize, usize); 7] = [
+    ("SensorSample", 144, 8),
+    ("TorqueCommand", 88, 8),
+    ("Telemetry", 464, 8),
+    ("Histogram", 32 + 8 * HIST_BUCKETS, 8),
+    ("LoopStats", 240 + 3 * (32 + 8 * HIST_BUCKETS), 8),
+    ("Setpoint", 144, 8),
+    ("SimTruth", 424, 8),
+];
+
+const fn layout_of(name: &str) -> (usize, usize) {
+    let mut i = 0;
+    while i < LAYOUT.len() {
+        if const_str_eq(LAYOUT[i].0, name) {
+            return (LAYOUT[i].1, LAYOUT[i].2);
+        }
+        i += 1;
+    }
+    panic!("type missing from LAYOUT");
+}
+
+const fn const_str_eq(a: &str, b: &str) -> bool {
+    let (a, b) = (a.as_bytes(), b.as_bytes());
+    if a.len() != b.len() {
+        return false;
+    }
+    let mut i = 0;
+    while i < a.len() {
+        if a[i] != b[i] {
+            return false;
+        }
+        i += 1;
+    }
+    true
+}
+
+macro_rules! assert_layout {
+    ($($t:ident),*) => {$(
+        const _: () = {
+            let (size, align) = layout_of(stringify!($t));
+            assert!(core::mem::size_of::<$t>() == size, concat!("ABI v1 size of ", stringify!($t)));
+            assert!(core::mem::align_of::<$t>() == align, concat!("ABI v1 alignment of ", stringify!($t)));
+        };
+    )*};
+}
+assert_layout!(
+    SensorSample,
+    TorqueCommand,
+    Telemetry,
+    Histogram,
+    LoopStats,
+    Setpoint,
+    SimTruth
+);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use iceoryx2::prelude::ZeroCopySend;
+
+    #[test]
+    fn type_names_match_the_contract() {
+        // SAFETY: type_name only returns the literal given to the derive.
+        unsafe {
+            assert_eq!(SensorSample::type_name(), "frictiond::SensorSample");
+            assert_eq!(TorqueCommand::type_name(), "frictiond::TorqueCommand");
+            assert_eq!(Telemetry::type_name(), "frictiond::Telemetry");
+            assert_eq!(LoopStats::type_name(), "frictiond::LoopStats");
+            assert_eq!(Setpoint::type_name(), "frictiond::Setpoint");
+            assert_eq!(SimTruth::type_name(), "frictiond::SimTruth");
+        }
+    }
+
+    #[test]
+    fn sensor_sample_field_offsets_follow_the_spec_order() {
+        use core::mem::offset_of;
+        assert_eq!(offset_of!(SensorSample, abi_version), 0);
+        assert_eq!(offset_of!(SensorSample, n_joints), 4);
+        assert_eq!(offset_of!(SensorSample, seq), 8);
+        assert_eq!(offset_of!(SensorSample, stamp_ns), 16);
+        assert_eq!(offset_of!(SensorSample, theta_m), 24);
+        assert_eq!(offset_of!(SensorSample, tau), 80);
+        assert_eq!(offset_of!(SensorSample, status), 136);
+        assert_eq!(offset_of!(SensorSample, reserved), 140);
+        assert_eq!(offset_of!(TorqueCommand, u_m), 24);
+        assert_eq!(offset_of!(TorqueCommand, mode), 80);
+        assert_eq!(offset_of!(TorqueCommand, fault), 84);
+    }
+
+    #[test]
+    fn zeroed_payloads_carry_the_abi_version() {
+        assert_eq!(SensorSample::zeroed().abi_version, ABI_VERSION);
+        assert_eq!(LoopStats::default().abi_version, ABI_VERSION);
+        assert_eq!(SimTruth::zeroed().theta_m, [0.0; MAX_JOINTS]);
+    }
+}

@@ -1,0 +1,8 @@
+//! frictiond's shared crate: the contract every process exchanges (ABI v1), the service names
+//! and QoS, sample validation, the configuration and its validation, and the robot model
+//! (coupling transforms and rigid-body dynamics) that the controller and the simulator share.
+
+pub mod contract;
+pub mod histogram;
+pub mod services;
+pub mod validate;
