@@ -1,6 +1,6 @@
 //! The contract between processes, ABI v1 (SPEC section 3, `docs/CONTRACT.md`).
 //!
-//! Every payload is `#[repr(C)]`, fixed-size, pointer-free and [`ZeroCopySend`], with the iceoryx2
+//! Every payload is `#[repr(C)]`, fixed-size, pointer-free and `ZeroCopySend`, with the iceoryx2
 //! type name a C, C++ or Python bridge must declare. Field order is layout order. Units are SI
 //! (rad, rad/s, Nm, J, s); times are CLOCK_MONOTONIC nanoseconds. `n_joints` tells how many of the
 //! `MAX_JOINTS` entries are active; unused entries are 0.
@@ -20,9 +20,9 @@ use iceoryx2::prelude::ZeroCopySend;
 pub const ABI_VERSION: u32 = 1;
 /// Capacity of every per-joint array.
 pub const MAX_JOINTS: usize = 7;
-/// Number of reject reasons counted in [`LoopStats::rejected`] (room for future reasons).
+/// Number of reject reasons counted in `LoopStats::rejected` (room for future reasons).
 pub const REJECT_REASONS: usize = 8;
-/// Number of buckets of every [`Histogram`]; the edges are defined in [`crate::histogram`].
+/// Number of buckets of every `Histogram`; the edges are given in docs/CONTRACT.md.
 pub const HIST_BUCKETS: usize = 336;
 
 /// `SensorSample::status` bit: brakes engaged.
@@ -95,7 +95,7 @@ pub const SIM_INJECTING: u32 = 1 << 2;
 #[type_name("frictiond::SensorSample")]
 #[repr(C)]
 pub struct SensorSample {
-    /// Contract version, [`ABI_VERSION`].
+    /// Contract version, `ABI_VERSION`.
     pub abi_version: u32,
     /// Active joints.
     pub n_joints: u32,
@@ -113,12 +113,12 @@ pub struct SensorSample {
     pub reserved: u32,
 }
 
-/// Motor torques computed from one [`SensorSample`], written by frictiond.
+/// Motor torques computed from one `SensorSample`, written by frictiond.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("frictiond::TorqueCommand")]
 #[repr(C)]
 pub struct TorqueCommand {
-    /// Contract version, [`ABI_VERSION`].
+    /// Contract version, `ABI_VERSION`.
     pub abi_version: u32,
     /// Active joints.
     pub n_joints: u32,
@@ -139,7 +139,7 @@ pub struct TorqueCommand {
 #[type_name("frictiond::Telemetry")]
 #[repr(C)]
 pub struct Telemetry {
-    /// Contract version, [`ABI_VERSION`].
+    /// Contract version, `ABI_VERSION`.
     pub abi_version: u32,
     /// Active joints.
     pub n_joints: u32,
@@ -181,7 +181,7 @@ pub struct Telemetry {
 
 /// A fixed-bucket histogram of nanosecond durations, cumulative since the loop started.
 ///
-/// Bucket edges: [`crate::histogram::bucket_lower_ns`]. Negative values count in bucket 0.
+/// Bucket edges: `bucket_lower_ns` (shared/src/histogram.rs, docs/CONTRACT.md). Negative values count in bucket 0.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("frictiond::Histogram")]
 #[repr(C)]
@@ -203,7 +203,7 @@ pub struct Histogram {
 #[type_name("frictiond::LoopStats")]
 #[repr(C)]
 pub struct LoopStats {
-    /// Contract version, [`ABI_VERSION`].
+    /// Contract version, `ABI_VERSION`.
     pub abi_version: u32,
     /// Active joints.
     pub n_joints: u32,
@@ -227,7 +227,7 @@ pub struct LoopStats {
     pub faults: u64,
     /// Heap allocations since the loop started (0 is the design).
     pub allocations: u64,
-    /// Rejected samples by reason, indexed by [`crate::validate::RejectReason::index`].
+    /// Rejected samples by reason, indexed by reject reason (docs/CONTRACT.md).
     pub rejected: [u64; REJECT_REASONS],
     /// CPU the loop is pinned to, -1 if not pinned.
     pub rt_cpu: i32,
@@ -260,7 +260,7 @@ pub struct LoopStats {
 #[type_name("frictiond::Setpoint")]
 #[repr(C)]
 pub struct Setpoint {
-    /// Contract version, [`ABI_VERSION`].
+    /// Contract version, `ABI_VERSION`.
     pub abi_version: u32,
     /// Active joints.
     pub n_joints: u32,
@@ -281,7 +281,7 @@ pub struct Setpoint {
 #[type_name("frictiond::SimTruth")]
 #[repr(C)]
 pub struct SimTruth {
-    /// Contract version, [`ABI_VERSION`].
+    /// Contract version, `ABI_VERSION`.
     pub abi_version: u32,
     /// Active joints.
     pub n_joints: u32,
@@ -312,7 +312,7 @@ pub struct SimTruth {
 macro_rules! zeroed_with_abi {
     ($($t:ident),*) => {$(
         impl $t {
-            /// All fields 0 except `abi_version` = [`ABI_VERSION`].
+            /// All fields 0 except `abi_version` = `ABI_VERSION`.
             pub const fn zeroed() -> Self {
                 // SAFETY: every field is an integer, a float or an array or struct of them; the
                 // all-zero bit pattern is a valid value of each.

@@ -2,7 +2,12 @@
 //! and QoS, sample validation, the configuration and its validation, and the robot model
 //! (coupling transforms and rigid-body dynamics) that the controller and the simulator share.
 
+pub mod config;
+pub mod config_rules;
 pub mod contract;
+pub mod coupling;
+pub mod dynamics;
 pub mod histogram;
+pub mod robot;
 pub mod services;
 pub mod validate;

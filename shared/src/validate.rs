@@ -136,7 +136,8 @@ mod tests {
     fn each_reason_is_detected() {
         let l = limits();
         assert_eq!(validate_sample(&good(), &l, Some(9)), Ok(()));
-        let cases: [(fn(&mut SensorSample), RejectReason); 7] = [
+        type Mutation = fn(&mut SensorSample);
+        let cases: [(Mutation, RejectReason); 7] = [
             (|s| s.abi_version = 2, RejectReason::AbiVersion),
             (|s| s.n_joints = 6, RejectReason::JointCount),
             (|s| s.theta_m[6] = f64::INFINITY, RejectReason::NonFinite),

@@ -1,0 +1,747 @@
+//! The configuration schema (TOML, unknown keys rejected) and its loading.
+//!
+//! [`load`] parses and validates a file; every rule lives in [`crate::config_rules`]. A parse
+//! error names the key it happened at, a validation error names the key and the rule broken.
+//! Per-joint values are written as 7 numbers or as one number for all joints.
+//!
+//! ```
+//! use frictiond_shared::config::parse;
+//! let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../config/dlr-medical.toml")).unwrap();
+//! let valid = parse(&text).unwrap();
+//! assert_eq!(valid.config.robot.name, "sim");
+//! assert_eq!(valid.config.timing.rate_hz, 3000.0);
+//! ```
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::config_rules::{self, ConfigIssue};
+use crate::contract::MAX_JOINTS;
+use crate::dynamics::Link;
+use crate::robot::RobotModel;
+
+/// One value per joint (or motor), written as 7 numbers or as one number for all.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(transparent)]
+pub struct Joints(pub [f64; MAX_JOINTS]);
+
+impl Joints {
+    /// The same value for every joint.
+    pub const fn splat(v: f64) -> Self {
+        Self([v; MAX_JOINTS])
+    }
+}
+
+impl<'de> Deserialize<'de> for Joints {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = Joints;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                write!(f, "{MAX_JOINTS} numbers or one number")
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<Joints, E> {
+                Ok(Joints::splat(v))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Joints, E> {
+                Ok(Joints::splat(v as f64))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Joints, E> {
+                Ok(Joints::splat(v as f64))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> Result<Joints, A::Error> {
+                let mut out = [0.0; MAX_JOINTS];
+                let mut n = 0;
+                while let Some(v) = seq.next_element::<f64>()? {
+                    if n < MAX_JOINTS {
+                        out[n] = v;
+                    }
+                    n += 1;
+                }
+                if n != MAX_JOINTS {
+                    return Err(serde::de::Error::custom(format!(
+                        "expected {MAX_JOINTS} numbers (one per joint) or one number, got {n}"
+                    )));
+                }
+                Ok(Joints(out))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// A link-coordinate gain matrix: 7 diagonal values or a full 7x7 matrix (rows).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Gain {
+    /// Diagonal entries.
+    Diagonal(Joints),
+    /// Full matrix, row by row.
+    Full(Box<[[f64; MAX_JOINTS]; MAX_JOINTS]>),
+}
+
+/// The whole configuration file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// The robot: joints, coupling, motors, limits, rigid-body model.
+    pub robot: Robot,
+    /// Gains of the controller of eq. (35).
+    pub controller: Controller,
+    /// Friction observer, eqs. (5)-(7), and signal conditioning.
+    pub observer: Observer,
+    /// Friction energy monitor, eq. (19).
+    #[serde(default)]
+    pub energy: Energy,
+    /// Friction compensation mode.
+    #[serde(default)]
+    pub compensation: Compensation,
+    /// Built-in reference or external setpoint.
+    #[serde(default)]
+    pub trajectory: Trajectory,
+    /// Loop timing and real-time setup.
+    #[serde(default)]
+    pub timing: Timing,
+    /// Sample acceptance and fault handling.
+    #[serde(default)]
+    pub safety: Safety,
+    /// The simulated plant (hal-sim only).
+    #[serde(default)]
+    pub plant: Plant,
+}
+
+/// `[robot]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Robot {
+    /// Robot name; every service name is `frictiond/<name>/...`.
+    #[serde(default = "default_robot_name")]
+    pub name: String,
+    /// Number of joints (7 in ABI v1's model).
+    pub joints: u32,
+    /// Differentially coupled joint pairs, 1-based (eq. 26).
+    #[serde(default)]
+    pub coupled_pairs: Vec<[usize; 2]>,
+    /// Motor inertia J_m per motor, reflected through the gear [kg m^2] (Table I).
+    pub j_m: Joints,
+    /// Stiffness of each motor's elastic element, motor coordinates [Nm/rad]; K = T^-T K_m T^-1.
+    pub k_m: Joints,
+    /// Damping of each motor's elastic element, motor coordinates [Nm s/rad]; D = T^-T D_m T^-1.
+    pub d_m: Joints,
+    /// Nominal Coulomb friction f_c per motor [Nm] (Table I).
+    pub f_c: Joints,
+    /// Nominal viscous friction f_v per motor [Nm s/rad] (Table I).
+    pub f_v: Joints,
+    /// Motor torque limit per motor [Nm].
+    pub tau_max: Joints,
+    /// Motor speed limit per motor [rad/s].
+    pub speed_max: Joints,
+    /// Gravity in the base frame [m/s^2].
+    #[serde(default = "default_gravity")]
+    pub gravity: [f64; 3],
+    /// Rigid-body model, one entry per link; default: the LWR-class arm of `dynamics`.
+    #[serde(default = "default_links")]
+    pub links: Vec<Link>,
+}
+
+/// `[controller]`: gains of eq. (35), link coordinates.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Controller {
+    /// Position gain K_P, diagonal [Nm/rad].
+    pub k_p: Joints,
+    /// Velocity gain K_D, diagonal [Nm s/rad].
+    pub k_d: Joints,
+    /// Torque feedback K_T = beta K (eq. 45) [-]. Give this or `k_t`.
+    pub beta: Option<f64>,
+    /// Explicit torque feedback gain K_T; refused unless it equals beta K with beta > 0.
+    pub k_t: Option<Gain>,
+    /// Torque-derivative gain K_S, diagonal [Nm s/rad].
+    pub k_s: Joints,
+}
+
+/// `[observer]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Observer {
+    /// Observer gain L per motor [1/s] (Table I); bandwidth of eq. (7).
+    pub l: Joints,
+    /// Cutoff of the low-pass on the differentiated motor position [Hz].
+    pub velocity_cutoff_hz: f64,
+    /// Cutoff of the filtered derivative of the measured joint torque [Hz].
+    pub torque_derivative_cutoff_hz: f64,
+}
+
+/// Reaction of the energy monitor when E_fric exceeds its threshold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Reaction {
+    /// rho -> 0 for that motor.
+    SwitchOff,
+    /// rho reduced in proportion to the excess energy.
+    ScaleDown,
+}
+
+impl Reaction {
+    /// The spelling used in files.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::SwitchOff => "switch-off",
+            Self::ScaleDown => "scale-down",
+        }
+    }
+}
+
+/// `[energy]`: eq. (19) over a sliding window, per motor.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Energy {
+    /// Monitor on or off.
+    pub enabled: bool,
+    /// Length of the sliding window t - t0 [s].
+    pub window_s: f64,
+    /// Positive threshold of E_fric per motor [J].
+    pub threshold_j: Joints,
+    /// What to do above the threshold.
+    pub reaction: Reaction,
+    /// Recovery starts once E_fric falls below hysteresis * threshold [-], in (0, 1).
+    pub hysteresis: f64,
+    /// Rate at which rho recovers towards 1 [1/s].
+    pub recovery_rate: f64,
+}
+
+impl Default for Energy {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            window_s: 0.2,
+            threshold_j: Joints::splat(0.01),
+            reaction: Reaction::ScaleDown,
+            hysteresis: 0.5,
+            recovery_rate: 2.0,
+        }
+    }
+}
+
+/// Friction compensation mode (Sec. VI compares all three).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CompensationMode {
+    /// No compensation.
+    None,
+    /// f_c sgn(theta_m') + f_v theta_m' with the nominal values.
+    Model,
+    /// The friction observer, eq. (8).
+    Observer,
+}
+
+impl CompensationMode {
+    /// Parses the command-line spelling.
+    pub fn from_name(s: &str) -> Option<Self> {
+        match s {
+            "none" => Some(Self::None),
+            "model" => Some(Self::Model),
+            "observer" => Some(Self::Observer),
+            _ => None,
+        }
+    }
+
+    /// The contract code (`COMPENSATION_*`).
+    pub const fn code(self) -> u32 {
+        match self {
+            Self::None => crate::contract::COMPENSATION_NONE,
+            Self::Model => crate::contract::COMPENSATION_MODEL,
+            Self::Observer => crate::contract::COMPENSATION_OBSERVER,
+        }
+    }
+
+    /// The spelling used in files and on the command line.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::None => "none",
+            Self::Model => "model",
+            Self::Observer => "observer",
+        }
+    }
+}
+
+/// `[compensation]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Compensation {
+    /// The mode.
+    pub mode: CompensationMode,
+    /// Velocity below which the model's sgn(theta_m') is taken as 0 [rad/s].
+    pub model_deadband: f64,
+}
+
+impl Default for Compensation {
+    fn default() -> Self {
+        Self {
+            mode: CompensationMode::Observer,
+            model_deadband: 1e-3,
+        }
+    }
+}
+
+/// Which reference the controller follows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TrajectoryKind {
+    /// Hold the measured start pose.
+    Hold,
+    /// Sinusoid per joint about the start pose (Fig. 7).
+    Periodic,
+    /// Smooth moves between waypoints with dwell (Fig. 10).
+    PointToPoint,
+    /// The external setpoint service, holding the last one when it expires.
+    Setpoint,
+}
+
+impl TrajectoryKind {
+    /// The spelling used in files.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Hold => "hold",
+            Self::Periodic => "periodic",
+            Self::PointToPoint => "point-to-point",
+            Self::Setpoint => "setpoint",
+        }
+    }
+}
+
+/// `[trajectory]`; all built-in references are relative to the measured start pose.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Trajectory {
+    /// The reference.
+    pub kind: TrajectoryKind,
+    /// Parameters of `periodic`.
+    pub periodic: Periodic,
+    /// Parameters of `point-to-point`.
+    pub point_to_point: PointToPoint,
+}
+
+impl Default for Trajectory {
+    fn default() -> Self {
+        Self {
+            kind: TrajectoryKind::Hold,
+            periodic: Periodic::default(),
+            point_to_point: PointToPoint::default(),
+        }
+    }
+}
+
+/// `[trajectory.periodic]`: q_d = q_0 + a (sin(2 pi t / period + phase) - sin(phase)).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Periodic {
+    /// Amplitude per joint [rad].
+    pub amplitude: Joints,
+    /// Period per joint [s].
+    pub period_s: Joints,
+    /// Phase per joint [rad].
+    pub phase: Joints,
+}
+
+impl Default for Periodic {
+    fn default() -> Self {
+        Self {
+            amplitude: Joints::splat(0.2),
+            period_s: Joints::splat(4.0),
+            phase: Joints::splat(0.0),
+        }
+    }
+}
+
+/// `[trajectory.point_to_point]`: quintic moves through waypoints (offsets from the start pose).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PointToPoint {
+    /// Waypoints as offsets from the start pose [rad]; the cycle returns to the first.
+    pub waypoints: Vec<Joints>,
+    /// Duration of each move [s].
+    pub move_s: f64,
+    /// Rest at each waypoint [s].
+    pub dwell_s: f64,
+}
+
+impl Default for PointToPoint {
+    fn default() -> Self {
+        Self {
+            waypoints: vec![Joints::splat(0.0), Joints::splat(0.3)],
+            move_s: 2.0,
+            dwell_s: 2.0,
+        }
+    }
+}
+
+/// How the loop is clocked (SPEC section 6).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TimingMode {
+    /// Fixed absolute-time grid, newest sample.
+    Period,
+    /// Wait on the sensor event with a 1.5-period deadline.
+    Sample,
+    /// One command per sample, time from sample stamps (simulation).
+    Lockstep,
+}
+
+impl TimingMode {
+    /// Parses the command-line spelling.
+    pub fn from_name(s: &str) -> Option<Self> {
+        match s {
+            "period" => Some(Self::Period),
+            "sample" => Some(Self::Sample),
+            "lockstep" => Some(Self::Lockstep),
+            _ => None,
+        }
+    }
+
+    /// The spelling used in files and on the command line.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Period => "period",
+            Self::Sample => "sample",
+            Self::Lockstep => "lockstep",
+        }
+    }
+}
+
+/// `[timing]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Timing {
+    /// Control rate [Hz].
+    pub rate_hz: f64,
+    /// Clocking mode.
+    pub mode: TimingMode,
+    /// CPU to pin the loop to; none: do not pin.
+    pub cpu: Option<usize>,
+    /// SCHED_FIFO priority, 1..=99.
+    pub priority: u8,
+    /// Refuse to run without SCHED_FIFO, mlockall and pinning.
+    pub require_rt: bool,
+    /// `sample` mode: poll this long before the expected sample instead of waiting [us]; 0: off.
+    pub spin_us: u32,
+    /// `lockstep` mode: a bridge silent this long is dead [s].
+    pub lockstep_timeout_s: f64,
+    /// LoopStats publish rate [Hz], at least 10.
+    pub stats_hz: f64,
+}
+
+impl Default for Timing {
+    fn default() -> Self {
+        Self {
+            rate_hz: 3000.0,
+            mode: TimingMode::Period,
+            cpu: None,
+            priority: 80,
+            require_rt: false,
+            spin_us: 0,
+            lockstep_timeout_s: 1.0,
+            stats_hz: 20.0,
+        }
+    }
+}
+
+/// `[safety]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Safety {
+    /// FAULT after this many cycles without a new sample.
+    pub stale_cycles: u32,
+    /// FAULT after this many rejected samples in a row.
+    pub reject_limit: u32,
+    /// Leave FAULT for INIT by itself when valid samples return.
+    pub auto_recovery: bool,
+    /// Valid samples needed in INIT before ACTIVE.
+    pub init_cycles: u32,
+    /// Largest accepted |theta_m| per motor [rad].
+    pub max_abs_theta_m: Joints,
+    /// Largest accepted |tau| per joint, the sensor range [Nm].
+    pub max_abs_tau: Joints,
+    /// Time to ramp compensation out on SIGINT / SIGTERM [s].
+    pub shutdown_ramp_s: f64,
+}
+
+impl Default for Safety {
+    fn default() -> Self {
+        Self {
+            stale_cycles: 10,
+            reject_limit: 5,
+            auto_recovery: true,
+            init_cycles: 10,
+            max_abs_theta_m: Joints::splat(12.0),
+            max_abs_tau: Joints::splat(400.0),
+            shutdown_ramp_s: 0.05,
+        }
+    }
+}
+
+/// Friction model of the simulated motors.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FrictionModel {
+    /// f_c sgn(v) + f_v v with true sticking.
+    CoulombViscous,
+    /// Stribeck curve with stiction and true sticking.
+    Stribeck,
+    /// LuGre bristle model.
+    Lugre,
+}
+
+impl FrictionModel {
+    /// The spelling used in files.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::CoulombViscous => "coulomb-viscous",
+            Self::Stribeck => "stribeck",
+            Self::Lugre => "lugre",
+        }
+    }
+}
+
+/// `[plant]`: the simulated robot of hal-sim.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Plant {
+    /// Friction model.
+    pub friction: FrictionModel,
+    /// True friction = nominal Table I values times this (temperature drift) [-].
+    pub drift_factor: Joints,
+    /// Stribeck: static over Coulomb friction f_s / f_c [-].
+    pub stribeck_ratio: f64,
+    /// Stribeck velocity v_s, motor side [rad/s].
+    pub stribeck_velocity: f64,
+    /// LuGre bristle stiffness sigma0 per motor [Nm/rad].
+    pub lugre_sigma0: Joints,
+    /// LuGre bristle damping sigma1 per motor [Nm s/rad].
+    pub lugre_sigma1: Joints,
+    /// Coulomb friction grows by this fraction of |tau| per Nm of joint torque [1/Nm]; 0: off.
+    pub load_coefficient: f64,
+    /// Encoder quantum of theta_m [rad]; 0: ideal.
+    pub encoder_resolution: f64,
+    /// Torque sensor noise, standard deviation [Nm].
+    pub torque_noise: f64,
+    /// Torque sensor offset per joint [Nm].
+    pub torque_offset: Joints,
+    /// Transport delay of whole samples [samples].
+    pub delay_samples: u32,
+    /// Seed of the sensor noise.
+    pub seed: u64,
+    /// Integration substeps per control period; rate_hz * substeps >= 10 kHz.
+    pub substeps: u32,
+    /// Brake after this many periods without a valid command.
+    pub watchdog_periods: u32,
+    /// Initial link pose q [rad].
+    pub initial_q: Joints,
+}
+
+impl Default for Plant {
+    fn default() -> Self {
+        Self {
+            friction: FrictionModel::Stribeck,
+            drift_factor: Joints::splat(1.0),
+            stribeck_ratio: 1.5,
+            stribeck_velocity: 0.02,
+            lugre_sigma0: Joints::splat(1e4),
+            lugre_sigma1: Joints::splat(10.0),
+            load_coefficient: 0.0,
+            encoder_resolution: 2.0 * std::f64::consts::PI / (1u64 << 20) as f64 / 160.0,
+            torque_noise: 0.05,
+            torque_offset: Joints::splat(0.0),
+            delay_samples: 0,
+            seed: 1,
+            substeps: 4,
+            watchdog_periods: 20,
+            initial_q: Joints([0.0, 0.5, 0.0, -1.0, 0.0, 0.5, 0.0]),
+        }
+    }
+}
+
+fn default_robot_name() -> String {
+    "sim".into()
+}
+
+fn default_gravity() -> [f64; 3] {
+    [0.0, 0.0, -9.81]
+}
+
+fn default_links() -> Vec<Link> {
+    crate::dynamics::ArmModel::lwr_default_links().to_vec()
+}
+
+/// A configuration that passed every rule, with the robot model derived from it.
+#[derive(Debug, Clone)]
+pub struct ValidConfig {
+    /// The configuration as written (after command-line overrides).
+    pub config: Config,
+    /// The robot model derived from `config.robot`.
+    pub model: RobotModel,
+    /// beta of K_T = beta K (eq. 45), from `controller.beta` or `controller.k_t`.
+    pub beta: f64,
+    /// Accepted but questionable settings.
+    pub warnings: Vec<ConfigIssue>,
+}
+
+/// Why a configuration could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("cannot read {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The file is not valid TOML or does not fit the schema.
+    #[error("{key}: {message}{}", line.map(|l| format!(" (line {l})")).unwrap_or_default())]
+    Parse {
+        /// Dotted key the error was found at (`(file)` when unknown).
+        key: String,
+        /// Line of the error, 1-based.
+        line: Option<usize>,
+        /// What is wrong.
+        message: String,
+    },
+    /// One or more rules are broken.
+    #[error("{}", .0.iter().map(|i| i.to_string()).collect::<Vec<_>>().join("\n"))]
+    Invalid(Vec<ConfigIssue>),
+}
+
+impl ConfigError {
+    /// Every problem, one per line, each naming its key.
+    pub fn messages(&self) -> Vec<String> {
+        match self {
+            ConfigError::Invalid(issues) => issues.iter().map(|i| i.to_string()).collect(),
+            other => vec![other.to_string()],
+        }
+    }
+}
+
+/// Reads, parses and validates a configuration file.
+pub fn load(path: &Path) -> Result<ValidConfig, ConfigError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    parse(&text)
+}
+
+/// Parses and validates configuration text.
+pub fn parse(text: &str) -> Result<ValidConfig, ConfigError> {
+    let config: Config = toml::from_str(text).map_err(|e| parse_error(text, &e))?;
+    validate(config)
+}
+
+/// Validates a parsed configuration (also after command-line overrides).
+pub fn validate(config: Config) -> Result<ValidConfig, ConfigError> {
+    let (derived, issues, warnings) = config_rules::check(&config);
+    match derived {
+        Some((model, beta)) if issues.is_empty() => Ok(ValidConfig {
+            config,
+            model,
+            beta,
+            warnings,
+        }),
+        _ => Err(ConfigError::Invalid(issues)),
+    }
+}
+
+fn parse_error(text: &str, e: &toml::de::Error) -> ConfigError {
+    let message = e.message().trim().to_string();
+    let Some(span) = e.span() else {
+        return ConfigError::Parse {
+            key: "(file)".into(),
+            line: None,
+            message,
+        };
+    };
+    let mut start = span.start.min(text.len());
+    // An unclosed array is reported where the next key starts: blame the unclosed one.
+    let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
+    let line_starts: Vec<usize> = std::iter::once(0)
+        .chain(text.match_indices('\n').map(|(i, _)| i + 1))
+        .take_while(|&s| s < line_start)
+        .collect();
+    let prev = line_starts
+        .iter()
+        .rev()
+        .map(|&off| (off, text[off..].lines().next().unwrap_or("")))
+        .find(|(_, l)| !l.trim().is_empty() && !l.trim().starts_with('#'));
+    if let Some((off, prev)) = prev {
+        if prev.contains('=') && prev.matches('[').count() > prev.matches(']').count() {
+            start = off;
+        }
+    }
+    let line = text[..start].matches('\n').count() + 1;
+    ConfigError::Parse {
+        key: key_at(text, start).unwrap_or_else(|| "(file)".into()),
+        line: Some(line),
+        message,
+    }
+}
+
+/// The dotted key of the `key = value` line (or table header) containing byte `pos`.
+fn key_at(text: &str, pos: usize) -> Option<String> {
+    let line_start = text[..pos].rfind('\n').map_or(0, |i| i + 1);
+    let line = text[line_start..].lines().next().unwrap_or("");
+    let header = |l: &str| {
+        let l = l.trim();
+        l.starts_with('[').then(|| {
+            l.trim_start_matches('[')
+                .split(']')
+                .next()
+                .unwrap_or("")
+                .trim()
+                .to_string()
+        })
+    };
+    if let Some(h) = header(line) {
+        return Some(h);
+    }
+    let key = line.split('=').next()?.trim();
+    if key.is_empty() || key.starts_with('#') {
+        return None;
+    }
+    let table = text[..line_start].lines().rev().find_map(header);
+    Some(match table {
+        Some(t) if !t.is_empty() => format!("{t}.{key}"),
+        _ => key.to_string(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn key_at_finds_table_and_key() {
+        let text = "[robot]\nname = \"x\"\n\n[controller]\nk_p = [1, 2]\n";
+        let pos = text.find("[1, 2]").unwrap();
+        assert_eq!(key_at(text, pos).as_deref(), Some("controller.k_p"));
+        assert_eq!(key_at(text, 1).as_deref(), Some("robot"));
+    }
+
+    #[test]
+    fn joints_accept_a_scalar_or_seven_numbers() {
+        #[derive(Deserialize)]
+        struct T {
+            a: Joints,
+            b: Joints,
+        }
+        let t: T = toml::from_str("a = 2\nb = [1, 2, 3, 4, 5, 6, 7.5]").unwrap();
+        assert_eq!(t.a, Joints::splat(2.0));
+        assert_eq!(t.b.0[6], 7.5);
+        let e = toml::from_str::<T>("a = 2\nb = [1, 2]").err().unwrap();
+        assert!(e.message().contains("got 2"), "{e}");
+    }
+}
