@@ -839,3 +839,75 @@ fn cpp_header_is_valid_cpp() {
     }
     run("c++", &args, &dir.0, "unreachable");
 }
+
+/// docs/CONTRACT.md states every payload's size and every field's offset; they must match Rust.
+#[test]
+fn contract_md_matches_the_layout() {
+    let doc = std::fs::read_to_string(shared_dir().join("../docs/CONTRACT.md")).unwrap();
+    let structs = contract_structs();
+    let mut problems = Vec::new();
+    for s in &structs {
+        let heading = format!("### `{}` (", s.type_name);
+        let Some(start) = doc.find(&heading) else {
+            problems.push(format!("{}: no section {heading:?}", s.name));
+            continue;
+        };
+        let section = &doc[start..];
+        let end = section[4..].find("\n### ").map_or(section.len(), |e| e + 4);
+        let section = &section[..end];
+        let size: usize = section[heading.len()..]
+            .split_whitespace()
+            .next()
+            .and_then(|n| n.parse().ok())
+            .unwrap_or(0);
+        if size != s.size {
+            problems.push(format!("{}: documented size {size}, Rust {}", s.name, s.size));
+        }
+        // Rows: | offset | `field`[, `field`] | ...
+        let mut documented = Vec::new();
+        let mut in_layout_table = false;
+        for row in section.lines() {
+            in_layout_table = match row {
+                r if r.starts_with("| offset |") => true,
+                r if r.starts_with('|') => in_layout_table,
+                _ => false,
+            };
+            if !in_layout_table {
+                continue;
+            }
+            let cols: Vec<&str> = row.split('|').map(str::trim).collect();
+            let Ok(offset) = cols[1].parse::<usize>() else {
+                continue;
+            };
+            let names: Vec<&str> = cols[2]
+                .split(',')
+                .map(|n| n.trim().trim_matches('`'))
+                .collect();
+            let mut expected = offset;
+            for name in names {
+                match s.fields.iter().find(|f| f.name == name) {
+                    Some(f) if f.offset == expected => expected += f.size,
+                    Some(f) => problems.push(format!(
+                        "{}.{name}: documented offset {expected}, Rust {}",
+                        s.name, f.offset
+                    )),
+                    None => problems.push(format!("{}: documents unknown field {name}", s.name)),
+                }
+                documented.push(name.to_string());
+            }
+        }
+        // Histogram's fields are described in prose; every other payload has a full table.
+        if s.name != "Histogram" {
+            for f in &s.fields {
+                if !documented.iter().any(|d| d == f.name) {
+                    problems.push(format!("{}.{}: not documented", s.name, f.name));
+                }
+            }
+        }
+    }
+    assert!(
+        problems.is_empty(),
+        "docs/CONTRACT.md disagrees with shared/src/contract.rs:\n{}",
+        problems.join("\n")
+    );
+}
