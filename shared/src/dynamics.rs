@@ -38,7 +38,7 @@ use serde::{Deserialize, Serialize};
 
 /// Number of joints.
 pub const N: usize = 7;
-/// A joint-space vector (q [rad], q' [rad/s], q'' [rad/s^2], tau [Nm]).
+/// A joint-space vector (q \[rad\], q' [rad/s], q'' [rad/s^2], tau \[Nm\]).
 pub type V7 = SVector<f64, 7>;
 /// A joint-space matrix (M [kg m^2], C [kg m^2/s], ...).
 pub type M7 = SMatrix<f64, 7, 7>;
@@ -51,17 +51,17 @@ pub type M7 = SMatrix<f64, 7, 7>;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Link {
-    /// DH link length a, along x_i [m].
+    /// DH link length a, along x_i \[m\].
     pub a: f64,
-    /// DH link twist alpha, about x_i [rad].
+    /// DH link twist alpha, about x_i \[rad\].
     pub alpha: f64,
-    /// DH link offset d, along z_{i-1} [m].
+    /// DH link offset d, along z_{i-1} \[m\].
     pub d: f64,
-    /// Constant added to the joint angle: theta = q + theta_offset [rad].
+    /// Constant added to the joint angle: theta = q + theta_offset \[rad\].
     pub theta_offset: f64,
-    /// Link mass [kg].
+    /// Link mass \[kg\].
     pub mass: f64,
-    /// Centre of mass of the link in frame i [m].
+    /// Centre of mass of the link in frame i \[m\].
     pub com: [f64; 3],
     /// Inertia tensor about the centre of mass, frame i axes, as
     /// [Ixx, Iyy, Izz, Ixy, Ixz, Iyz] [kg m^2]. These are tensor elements (Ixy = -integral of x y dm),
@@ -97,8 +97,8 @@ impl Link {
     }
 }
 
-/// Inertia [Ixx, Iyy, Izz, 0, 0, 0] about the centre of a uniform solid cylinder of mass `m` [kg],
-/// radius `r` [m] and length `l` [m] whose axis is frame axis `axis` (0 = x, 1 = y, 2 = z).
+/// Inertia [Ixx, Iyy, Izz, 0, 0, 0] about the centre of a uniform solid cylinder of mass `m` \[kg\],
+/// radius `r` \[m\] and length `l` \[m\] whose axis is frame axis `axis` (0 = x, 1 = y, 2 = z).
 fn cylinder_inertia(m: f64, r: f64, l: f64, axis: usize) -> [f64; 6] {
     let along = 0.5 * m * r * r;
     let across = m * (3.0 * r * r + l * l) / 12.0;
@@ -223,9 +223,9 @@ impl ArmModel {
     ///
     /// Derived by us, not published values: the centres of mass and the inertias. The COMs are put
     /// on the link's own centre line, so with q = 0 (arm upright) every COM lies on the base z
-    /// axis: links 1 and 3 halfway down the 0.2 m lower and upper halves of the segments below the
-    /// shoulder and elbow, links 2 and 4 a quarter of the way up the upper arm (0.4 m) and forearm
-    /// (0.39 m), link 5 a quarter of the forearm below the wrist, link 6 at the wrist centre, link 7
+    /// axis: link 1 0.1 m below the shoulder; links 2 and 3 0.1 m above the shoulder and below the
+    /// elbow (the two halves of the 0.4 m upper arm); links 4 and 5 0.0975 m above the elbow and
+    /// below the wrist (the two halves of the 0.39 m forearm); link 6 at the wrist centre; link 7
     /// 0.02 m below the flange. Inertias are those of uniform solid cylinders of the link's mass
     /// along that centre line (radii 0.06, 0.06, 0.06, 0.055, 0.05, 0.05, 0.04 m; lengths 0.2, 0.2,
     /// 0.2, 0.195, 0.195, 0.1, 0.04 m). Replace them with identified values for a real robot.
@@ -277,14 +277,14 @@ impl ArmModel {
         self.gravity
     }
 
-    /// Inverse dynamics by the recursive Newton-Euler algorithm: the joint torques [Nm] that
+    /// Inverse dynamics by the recursive Newton-Euler algorithm: the joint torques \[Nm\] that
     /// produce accelerations `qdd` at `q`, `qd` with no external load,
     /// tau = M(q) q'' + C(q, q') q' + g(q) (eq. 21).
     pub fn rnea(&self, q: &V7, qd: &V7, qdd: &V7) -> V7 {
         self.rnea_with(q, qd, qdd, &-self.gravity)
     }
 
-    /// Gravity torques g(q) = dU/dq [Nm] (eq. 21), equal to `rnea(q, 0, 0)`. Computed from the
+    /// Gravity torques g(q) = dU/dq \[Nm\] (eq. 21), equal to `rnea(q, 0, 0)`. Computed from the
     /// first moments of the distal composite bodies: g_i = z_i . (g0 x (h_i - m_i o_i)), with
     /// m_i, h_i the mass and first moment of links i..7 and z_i, o_i the axis and origin of joint i.
     pub fn gravity(&self, q: &V7) -> V7 {
@@ -302,7 +302,7 @@ impl ArmModel {
         tau
     }
 
-    /// Coriolis and centrifugal torques C(q, q') q' [Nm] (eq. 21): RNEA with q'' = 0 and without
+    /// Coriolis and centrifugal torques C(q, q') q' \[Nm\] (eq. 21): RNEA with q'' = 0 and without
     /// gravity.
     pub fn coriolis(&self, q: &V7, qd: &V7) -> V7 {
         self.rnea_with(q, qd, &V7::zeros(), &Vector3::zeros())
@@ -346,7 +346,7 @@ impl ArmModel {
         c
     }
 
-    /// Kinetic energy 1/2 q'^T M(q) q' [J], summed link by link from the centre-of-mass velocity
+    /// Kinetic energy 1/2 q'^T M(q) q' \[J\], summed link by link from the centre-of-mass velocity
     /// and angular velocity (independent of the CRBA).
     pub fn kinetic_energy(&self, q: &V7, qd: &V7) -> f64 {
         let fr = self.forward(q);
@@ -369,7 +369,7 @@ impl ArmModel {
         ke
     }
 
-    /// Gravitational potential energy U_g(q) = -sum_k m_k g0 . c_k(q) [J], zero at the base origin;
+    /// Gravitational potential energy U_g(q) = -sum_k m_k g0 . c_k(q) \[J\], zero at the base origin;
     /// g(q) = dU_g/dq (eq. 21).
     pub fn potential_energy(&self, q: &V7) -> f64 {
         let fr = self.forward(q);
@@ -418,7 +418,7 @@ impl ArmModel {
             let mut reach = self.links[j].a.abs();
             for k in j + 1..N {
                 let lk = &self.links[k];
-                acc += lk.mass.abs() * (reach + lk.com_vec().norm());
+                acc += lk.mass.abs() * (reach + lk.origin_to_com_unrotated().norm());
                 reach += lk.a.hypot(lk.d);
             }
             s[j] = acc;
