@@ -104,6 +104,14 @@ mod tests {
     }
 
     #[test]
+    fn shipped_links_are_the_documented_lwr_model() {
+        assert_eq!(
+            shipped().arm.links(),
+            &crate::dynamics::ArmModel::lwr_default_links()
+        );
+    }
+
+    #[test]
     fn link_coordinate_matrices_are_spd_and_coupled_as_eq_24() {
         let m = shipped();
         for (name, mat) in [("J", &m.j), ("K", &m.k), ("D", &m.d)] {
