@@ -861,7 +861,10 @@ fn contract_md_matches_the_layout() {
             .and_then(|n| n.parse().ok())
             .unwrap_or(0);
         if size != s.size {
-            problems.push(format!("{}: documented size {size}, Rust {}", s.name, s.size));
+            problems.push(format!(
+                "{}: documented size {size}, Rust {}",
+                s.name, s.size
+            ));
         }
         // Rows: | offset | `field`[, `field`] | ...
         let mut documented = Vec::new();

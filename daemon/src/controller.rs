@@ -1,0 +1,343 @@
+//! One control cycle (SPEC section 5): the MIMO flexible-joint controller of eq. (35) in link
+//! coordinates with the friction observer (eqs. 5-8), the energy monitor (eq. 19) and the
+//! motor-coordinate transforms of eqs. (25), (29). Pure: no I/O, no clock, no allocation after
+//! [`Controller::new`]; the daemon, the tests and offline replay call the same [`Controller::step`].
+//!
+//! The law, with K_T = beta K (eq. 45), so K_T K^-1 = beta I and (K + K_T) K^-1 = (1 + beta) I:
+//!
+//! theta_d = q_d + K^-1 g(q_d)
+//! u_c  = K_P (theta_d - theta) + K_D (theta_d' - theta') - beta tau - K_S K^-1 tau'
+//!        + (1 + beta) g(q_d)                                             (eq. 35)
+//! u_cm = T^T u_c                                                         (eq. 25)
+//! u_m  = sat(u_cm + rho tau_f_hat)                                       (eq. 8)
+//!
+//! At the equilibrium of eqs. (48)-(49) (theta = theta_d, tau = g(q_d), zero rates) u_c = g(q_d):
+//! the motor torque exactly balances the spring.
+//!
+//! ```
+//! use frictiond::controller::{Controller, StepInput};
+//! use frictiond_shared::config::parse;
+//! use frictiond_shared::contract::{SensorSample, MODE_ACTIVE};
+//! let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../config/dlr-medical.toml")).unwrap();
+//! let valid = parse(&text).unwrap();
+//! let mut c = Controller::new(&valid);
+//! let mut s = SensorSample::zeroed();
+//! s.n_joints = 7;
+//! s.seq = 1;
+//! c.reset(&s, 0.0);
+//! s.seq = 2;
+//! let (cmd, tel) = c.step(&s, &StepInput::nominal(c.dt(), c.dt()));
+//! assert_eq!(cmd.mode, MODE_ACTIVE);
+//! assert_eq!(cmd.seq, 2);
+//! assert!(cmd.u_m.iter().all(|u| u.is_finite()));
+//! assert_eq!(tel.seq, 2);
+//! ```
+
+use frictiond_shared::config::{CompensationMode, ValidConfig};
+use frictiond_shared::contract::{
+    SensorSample, Setpoint, Telemetry, TorqueCommand, FAULT_NON_FINITE, MAX_JOINTS, MODE_ACTIVE,
+    MODE_FAULT, STATE_ACTIVE, STATE_FAULT,
+};
+use frictiond_shared::coupling::Coupling;
+use frictiond_shared::dynamics::{ArmModel, M7, V7};
+
+use crate::energy::{EnergyMonitor, EnergyParams};
+use crate::filters::FilteredDerivative;
+use crate::friction::model_friction;
+use crate::observer::FrictionObserver;
+use crate::reference::Reference;
+
+/// What a cycle needs besides the sample.
+#[derive(Debug, Clone, Copy)]
+pub struct StepInput<'a> {
+    /// Time since the previous sample [s] (a multiple of the period after lost samples).
+    pub dt: f64,
+    /// Time of this sample [s], on the clock `reset` was given.
+    pub t: f64,
+    /// CLOCK_MONOTONIC now [ns], for setpoint expiry.
+    pub now_ns: u64,
+    /// A new external setpoint, if one arrived.
+    pub setpoint: Option<&'a Setpoint>,
+    /// Overall compensation scale in [0, 1] (ramped to 0 on shutdown).
+    pub compensation_scale: f64,
+}
+
+impl StepInput<'_> {
+    /// A plain cycle: no setpoint, full compensation.
+    pub fn nominal(dt: f64, t: f64) -> Self {
+        Self {
+            dt,
+            t,
+            now_ns: 0,
+            setpoint: None,
+            compensation_scale: 1.0,
+        }
+    }
+}
+
+/// Controller gains and model, link coordinates unless noted.
+#[derive(Debug, Clone)]
+struct Law {
+    coupling: Coupling,
+    k_inv: M7,
+    /// D K^-1, for tau_a = tau + D K^-1 tau' (eq. 22).
+    d_k_inv: M7,
+    /// K_S K^-1.
+    k_s_k_inv: M7,
+    k_p: V7,
+    k_d: V7,
+    beta: f64,
+    arm: ArmModel,
+    f_c: V7,
+    f_v: V7,
+    tau_max: V7,
+    deadband: f64,
+}
+
+/// The control core: built once from a validated configuration.
+#[derive(Debug, Clone)]
+pub struct Controller {
+    law: Law,
+    mode: CompensationMode,
+    dt: f64,
+    velocity: FilteredDerivative,
+    torque_rate: FilteredDerivative,
+    observer: FrictionObserver,
+    energy: EnergyMonitor,
+    energy_enabled: bool,
+    reference: Reference,
+    /// Motor torque applied during the current cycle (after scaling and saturation) [Nm].
+    u_applied: V7,
+    /// Controller part of it, without compensation [Nm].
+    u_cm_applied: V7,
+    /// g(q_d) of the previous cycle, for theta_d' [Nm].
+    g_d_prev: Option<V7>,
+    /// Set when an internal value became non-finite: only `reset` clears it.
+    poisoned: bool,
+}
+
+fn v7(a: &[f64; MAX_JOINTS]) -> V7 {
+    V7::from_column_slice(a)
+}
+
+impl Controller {
+    /// Builds the core; allocates the energy window, nothing allocates afterwards.
+    pub fn new(valid: &ValidConfig) -> Self {
+        let c = &valid.config;
+        let m = &valid.model;
+        let dt = 1.0 / c.timing.rate_hz;
+        let l = v7(&c.observer.l.0);
+        let k_s = M7::from_diagonal(&v7(&c.controller.k_s.0));
+        let energy = EnergyParams {
+            j_m: m.j_m,
+            f_v: m.f_v,
+            l,
+            window: (c.energy.window_s / dt).round().max(1.0) as usize,
+            threshold: v7(&c.energy.threshold_j.0),
+            reaction: c.energy.reaction,
+            hysteresis: c.energy.hysteresis,
+            recovery_rate: c.energy.recovery_rate,
+        };
+        Self {
+            law: Law {
+                coupling: m.coupling,
+                k_inv: m.k_inv,
+                d_k_inv: m.d * m.k_inv,
+                k_s_k_inv: k_s * m.k_inv,
+                k_p: v7(&c.controller.k_p.0),
+                k_d: v7(&c.controller.k_d.0),
+                beta: valid.beta,
+                arm: m.arm,
+                f_c: m.f_c,
+                f_v: m.f_v,
+                tau_max: m.tau_max,
+                deadband: c.compensation.model_deadband,
+            },
+            mode: c.compensation.mode,
+            dt,
+            velocity: FilteredDerivative::new(c.observer.velocity_cutoff_hz, dt),
+            torque_rate: FilteredDerivative::new(c.observer.torque_derivative_cutoff_hz, dt),
+            observer: FrictionObserver::new(&l, &m.j_m, dt),
+            energy: EnergyMonitor::new(&energy, dt),
+            energy_enabled: c.energy.enabled,
+            reference: Reference::new(&c.trajectory),
+            u_applied: V7::zeros(),
+            u_cm_applied: V7::zeros(),
+            g_d_prev: None,
+            poisoned: false,
+        }
+    }
+
+    /// The nominal cycle time [s].
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// The compensation mode.
+    pub fn mode(&self) -> CompensationMode {
+        self.mode
+    }
+
+    /// (Re)starts bumplessly at the pose of `sample` at time `t` [s]: the reference starts at the
+    /// measured link position q = theta - K^-1 tau, filters start at rest, the observer at
+    /// tau_f_hat = 0 and the energy window empty. Returns false (and stays poisoned) when the
+    /// sample holds a non-finite value.
+    pub fn reset(&mut self, sample: &SensorSample, t: f64) -> bool {
+        let (theta_m, tau) = (v7(&sample.theta_m), v7(&sample.tau));
+        if !theta_m.iter().chain(tau.iter()).all(|v| v.is_finite()) {
+            self.poisoned = true;
+            return false;
+        }
+        let c = &self.law.coupling;
+        let q0 = c.theta_from_motor(&theta_m) - self.law.k_inv * tau;
+        let tau_am = c.torque_to_motor(&tau);
+        self.velocity.reset(&theta_m);
+        self.torque_rate.reset(&tau);
+        self.observer.reset(&V7::zeros(), &tau_am, &V7::zeros());
+        self.energy.reset(&theta_m, &V7::zeros(), &tau_am);
+        self.reference.start(&q0, t);
+        self.u_applied = V7::zeros();
+        self.u_cm_applied = V7::zeros();
+        self.g_d_prev = None;
+        self.poisoned = false;
+        true
+    }
+
+    /// Switches the compensation mode bumplessly: the observer keeps running in every mode, so
+    /// its estimate is current when it is switched in.
+    pub fn set_mode(&mut self, mode: CompensationMode) {
+        self.mode = mode;
+    }
+
+    /// One cycle on a sample (validated by the caller; this is still safe on any input): the
+    /// command to publish and the cycle's telemetry (timing fields left 0 for the caller).
+    pub fn step(&mut self, sample: &SensorSample, input: &StepInput) -> (TorqueCommand, Telemetry) {
+        let mut cmd = TorqueCommand::zeroed();
+        cmd.n_joints = MAX_JOINTS as u32;
+        cmd.seq = sample.seq;
+        let mut tel = Telemetry::zeroed();
+        tel.n_joints = MAX_JOINTS as u32;
+        tel.seq = sample.seq;
+        tel.compensation = self.mode.code();
+
+        let theta_m = v7(&sample.theta_m);
+        let tau = v7(&sample.tau);
+        let inputs_finite = theta_m.iter().chain(tau.iter()).all(|v| v.is_finite())
+            && input.dt.is_finite()
+            && input.dt > 0.0
+            && input.t.is_finite()
+            && input.compensation_scale.is_finite();
+        if self.poisoned || !inputs_finite {
+            return self.fault(cmd, tel);
+        }
+        if let Some(sp) = input.setpoint {
+            // A rejected setpoint leaves the previous one in force.
+            let _ = self.reference.offer_setpoint(sp);
+        }
+        let law = &self.law;
+        let c = &law.coupling;
+        let dt = input.dt;
+
+        // Signal conditioning (step 2): one velocity for observer and controller.
+        let v = self.velocity.update(&theta_m, dt);
+        let tau_dot = self.torque_rate.update(&tau, dt);
+        let theta = c.theta_from_motor(&theta_m);
+        let theta_dot = c.theta_from_motor(&v);
+
+        // tau_a = tau + D K^-1 tau' (eq. 22), in motor coordinates (eq. 25).
+        let tau_am = c.torque_to_motor(&(tau + law.d_k_inv * tau_dot));
+
+        // Reference (step 4): theta_d = q_d + K^-1 g(q_d).
+        let (q_d, qd_dot) = self.reference.at(input.t, input.now_ns);
+        let g_d = law.arm.gravity(&q_d);
+        let g_d_dot = self.g_d_prev.map_or(V7::zeros(), |prev| (g_d - prev) / dt);
+        let theta_d = q_d + law.k_inv * g_d;
+        let theta_d_dot = qd_dot + law.k_inv * g_d_dot;
+
+        // Eq. (35) with K_T K^-1 = beta I and (K + K_T) K^-1 = (1 + beta) I.
+        let u_c = law.k_p.component_mul(&(theta_d - theta))
+            + law.k_d.component_mul(&(theta_d_dot - theta_dot))
+            - tau * law.beta
+            - law.k_s_k_inv * tau_dot
+            + g_d * (1.0 + law.beta);
+        let u_cm = c.torque_to_motor(&u_c);
+
+        // Observer (step 7) and energy monitor (step 8) on the torques applied last cycle.
+        let tau_f_hat = self.observer.update(&self.u_applied, &tau_am, &v, dt);
+        if self.energy_enabled {
+            self.energy
+                .update(&theta_m, &v, &self.u_cm_applied, &tau_am, dt);
+        }
+        let rho = if self.energy_enabled {
+            *self.energy.rho()
+        } else {
+            V7::repeat(1.0)
+        };
+        let tau_f_model = model_friction(&law.f_c, &law.f_v, &v, law.deadband);
+
+        // Compensation (step 9), saturation and finite check (step 10).
+        let scale = input.compensation_scale.clamp(0.0, 1.0);
+        let compensation = match self.mode {
+            CompensationMode::None => V7::zeros(),
+            CompensationMode::Model => tau_f_model * scale,
+            CompensationMode::Observer => rho.component_mul(&tau_f_hat) * scale,
+        };
+        let u_m = (u_cm + compensation).zip_map(&law.tau_max, |u, max| u.clamp(-max, max));
+
+        let q = theta - law.k_inv * tau;
+        tel.q_d.copy_from_slice(q_d.as_slice());
+        tel.q_err.copy_from_slice((q_d - q).as_slice());
+        tel.tau_f_hat.copy_from_slice(tau_f_hat.as_slice());
+        tel.tau_f_model.copy_from_slice(tau_f_model.as_slice());
+        tel.e_fric.copy_from_slice(self.energy.e_fric().as_slice());
+        tel.rho.copy_from_slice(rho.as_slice());
+
+        let all_finite = u_m.iter().all(|x| x.is_finite())
+            && tel.q_err.iter().all(|x| x.is_finite())
+            && tau_f_hat.iter().all(|x| x.is_finite())
+            && self.energy.e_fric().iter().all(|x| x.is_finite());
+        if !all_finite {
+            self.poisoned = true;
+            return self.fault(cmd, tel);
+        }
+        self.u_applied = u_m;
+        self.u_cm_applied = u_cm;
+        self.g_d_prev = Some(g_d);
+        cmd.mode = MODE_ACTIVE;
+        cmd.u_m.copy_from_slice(u_m.as_slice());
+        tel.state = STATE_ACTIVE;
+        tel.mode = MODE_ACTIVE;
+        tel.u_m = cmd.u_m;
+        (cmd, tel)
+    }
+
+    /// Zero torque, FAULT, the non-finite bit; nothing non-finite leaves.
+    fn fault(&mut self, mut cmd: TorqueCommand, mut tel: Telemetry) -> (TorqueCommand, Telemetry) {
+        self.u_applied = V7::zeros();
+        self.u_cm_applied = V7::zeros();
+        cmd.mode = MODE_FAULT;
+        cmd.fault = FAULT_NON_FINITE;
+        cmd.u_m = [0.0; MAX_JOINTS];
+        for a in [
+            &mut tel.q_err,
+            &mut tel.tau_f_hat,
+            &mut tel.tau_f_model,
+            &mut tel.e_fric,
+            &mut tel.q_d,
+        ] {
+            a.iter_mut()
+                .for_each(|x| *x = if x.is_finite() { *x } else { 0.0 });
+        }
+        tel.rho = [0.0; MAX_JOINTS];
+        tel.u_m = [0.0; MAX_JOINTS];
+        tel.state = STATE_FAULT;
+        tel.mode = MODE_FAULT;
+        tel.fault = FAULT_NON_FINITE;
+        (cmd, tel)
+    }
+
+    /// Whether a non-finite value was seen since the last successful `reset`.
+    pub fn is_poisoned(&self) -> bool {
+        self.poisoned
+    }
+}

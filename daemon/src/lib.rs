@@ -1,0 +1,19 @@
+//! The control core of frictiond: the paper's equations as pure, allocation-free step functions
+//! on fixed-size nalgebra types. No I/O, no clocks, no threads: the daemon, the tests, the
+//! benchmarks and offline replay all call [`controller::Controller::step`].
+//!
+//! | module | what | paper |
+//! |---|---|---|
+//! | [`filters`] | motor velocity and torque derivative, filtered | Sec. V, DOMAIN |
+//! | [`observer`] | friction observer | eqs. (5)-(7) |
+//! | [`energy`] | friction energy monitor, switch-off / scale-down | eqs. (16), (19) |
+//! | [`friction`] | model-based compensation for comparison | eq. (4), Sec. VI |
+//! | [`reference`] | hold, periodic, point-to-point, setpoint | Figs. 7, 10 |
+//! | [`controller`] | MIMO flexible-joint controller and compensation | eqs. (8), (25), (35) |
+
+pub mod controller;
+pub mod energy;
+pub mod filters;
+pub mod friction;
+pub mod observer;
+pub mod reference;
