@@ -42,7 +42,7 @@ use frictiond_shared::coupling::Coupling;
 use frictiond_shared::dynamics::{ArmModel, M7, V7};
 
 use crate::energy::{EnergyMonitor, EnergyParams};
-use crate::filters::FilteredDerivative;
+use crate::filters::{FilteredDerivative, LowPass};
 use crate::friction::model_friction;
 use crate::observer::FrictionObserver;
 use crate::reference::Reference;
@@ -102,6 +102,8 @@ pub struct Controller {
     dt: f64,
     velocity: FilteredDerivative,
     torque_rate: FilteredDerivative,
+    /// The net motor torque u_m - tau_am through the velocity's filter, for the observer.
+    net_torque: LowPass,
     observer: FrictionObserver,
     energy: EnergyMonitor,
     energy_enabled: bool,
@@ -110,6 +112,8 @@ pub struct Controller {
     u_applied: V7,
     /// Controller part of it, without compensation [Nm].
     u_cm_applied: V7,
+    /// tau_am of the previous sample [Nm].
+    tau_am_prev: V7,
     /// g(q_d) of the previous cycle, for theta_d' [Nm].
     g_d_prev: Option<V7>,
     /// Set when an internal value became non-finite: only `reset` clears it.
@@ -156,6 +160,7 @@ impl Controller {
             mode: c.compensation.mode,
             dt,
             velocity: FilteredDerivative::new(c.observer.velocity_cutoff_hz, dt),
+            net_torque: LowPass::new(c.observer.velocity_cutoff_hz, dt),
             torque_rate: FilteredDerivative::new(c.observer.torque_derivative_cutoff_hz, dt),
             observer: FrictionObserver::new(&l, &m.j_m, dt),
             energy: EnergyMonitor::new(&energy, dt),
@@ -163,6 +168,7 @@ impl Controller {
             reference: Reference::new(&c.trajectory),
             u_applied: V7::zeros(),
             u_cm_applied: V7::zeros(),
+            tau_am_prev: V7::zeros(),
             g_d_prev: None,
             poisoned: false,
         }
@@ -192,12 +198,17 @@ impl Controller {
         let q0 = c.theta_from_motor(&theta_m) - self.law.k_inv * tau;
         let tau_am = c.torque_to_motor(&tau);
         self.velocity.reset(&theta_m);
+        self.net_torque.reset(&V7::zeros());
+        self.tau_am_prev = tau_am;
         self.torque_rate.reset(&tau);
-        self.observer.reset(&V7::zeros(), &tau_am, &V7::zeros());
+        self.observer
+            .reset(&V7::zeros(), &V7::zeros(), &V7::zeros());
         self.energy.reset(&theta_m, &V7::zeros(), &tau_am);
         self.reference.start(&q0, t);
-        self.u_applied = V7::zeros();
-        self.u_cm_applied = V7::zeros();
+        // Whatever held the motors before (brakes, another controller) is not friction: start as
+        // if the drive had balanced the measured joint torque.
+        self.u_applied = tau_am;
+        self.u_cm_applied = tau_am;
         self.g_d_prev = None;
         self.poisoned = false;
         true
@@ -262,8 +273,16 @@ impl Controller {
             + g_d * (1.0 + law.beta);
         let u_cm = c.torque_to_motor(&u_c);
 
-        // Observer (step 7) and energy monitor (step 8) on the torques applied last cycle.
-        let tau_f_hat = self.observer.update(&self.u_applied, &tau_am, &v, dt);
+        // Observer (step 7) on the torque applied last cycle, filtered like the velocity: the
+        // cycle-mean net torque and the encoder difference describe the same interval, and the
+        // same low-pass keeps them consistent, so acceleration is not mistaken for friction (the
+        // estimate is tau_fm / (s/L + 1) through the velocity filter).
+        let net = self
+            .net_torque
+            .update(&(self.u_applied - (self.tau_am_prev + tau_am) * 0.5), dt);
+        let tau_f_hat = self.observer.update(&V7::zeros(), &-net, &v, dt);
+        self.tau_am_prev = tau_am;
+        // Energy monitor (step 8) on the controller torque applied last cycle.
         if self.energy_enabled {
             self.energy
                 .update(&theta_m, &v, &self.u_cm_applied, &tau_am, dt);

@@ -1,7 +1,7 @@
 //! Signal conditioning (SPEC section 5 step 2): the motor velocity theta_m' from differentiated
 //! encoder positions and the joint-torque derivative tau' from differentiated torque
-//! measurements, each through a first-order low-pass. Both use [`FilteredDerivative`], so the
-//! velocity the observer sees is the velocity the controller sees.
+//! measurements, each through a first-order low-pass ([`FilteredDerivative`]). The velocity the
+//! observer sees is the velocity the controller sees.
 //!
 //! ```
 //! use frictiond::filters::FilteredDerivative;
@@ -20,20 +20,17 @@
 
 use frictiond_shared::dynamics::V7;
 
-/// Backward difference (x_k - x_{k-1}) / dt through a first-order low-pass with cutoff f_c,
-/// discretised exactly for a held input: y_k = y_{k-1} + (1 - e^{-2 pi f_c dt}) (d_k - y_{k-1}).
-///
-/// Group delay at low frequency: dt / 2 (the difference) + 1 / (2 pi f_c) (the low-pass).
+/// First-order low-pass with cutoff f_c, exact for an input held over the cycle:
+/// y_k = y_{k-1} + (1 - e^{-2 pi f_c dt}) (x_k - y_{k-1}).
 #[derive(Debug, Clone)]
-pub struct FilteredDerivative {
+pub struct LowPass {
     omega_c: f64,
     dt_nominal: f64,
     alpha_nominal: f64,
-    prev: V7,
     y: V7,
 }
 
-impl FilteredDerivative {
+impl LowPass {
     /// A filter with cutoff `cutoff_hz` [Hz] for the nominal sample time `dt` [s].
     pub fn new(cutoff_hz: f64, dt: f64) -> Self {
         let omega_c = 2.0 * core::f64::consts::PI * cutoff_hz;
@@ -41,18 +38,16 @@ impl FilteredDerivative {
             omega_c,
             dt_nominal: dt,
             alpha_nominal: 1.0 - (-omega_c * dt).exp(),
-            prev: V7::zeros(),
             y: V7::zeros(),
         }
     }
 
-    /// Starts from signal value `x` at rest (derivative 0).
-    pub fn reset(&mut self, x: &V7) {
-        self.prev = *x;
-        self.y = V7::zeros();
+    /// Sets the output to `y`.
+    pub fn reset(&mut self, y: &V7) {
+        self.y = *y;
     }
 
-    /// The filtered derivative after sample `x`, taken `dt` [s] after the previous one.
+    /// The output after input `x`, held for `dt` [s].
     pub fn update(&mut self, x: &V7, dt: f64) -> V7 {
         // A gap of several periods changes the coefficient; the common case reuses it.
         let alpha = if dt == self.dt_nominal {
@@ -60,15 +55,50 @@ impl FilteredDerivative {
         } else {
             1.0 - (-self.omega_c * dt).exp()
         };
-        let raw = (x - self.prev) / dt;
-        self.y += (raw - self.y) * alpha;
-        self.prev = *x;
+        self.y += (x - self.y) * alpha;
         self.y
     }
 
     /// The last output.
     pub fn value(&self) -> &V7 {
         &self.y
+    }
+}
+
+/// Backward difference (x_k - x_{k-1}) / dt through a [`LowPass`].
+///
+/// Group delay at low frequency: dt / 2 (the difference) + 1 / (2 pi f_c) (the low-pass).
+#[derive(Debug, Clone)]
+pub struct FilteredDerivative {
+    lp: LowPass,
+    prev: V7,
+}
+
+impl FilteredDerivative {
+    /// A filter with cutoff `cutoff_hz` [Hz] for the nominal sample time `dt` [s].
+    pub fn new(cutoff_hz: f64, dt: f64) -> Self {
+        Self {
+            lp: LowPass::new(cutoff_hz, dt),
+            prev: V7::zeros(),
+        }
+    }
+
+    /// Starts from signal value `x` at rest (derivative 0).
+    pub fn reset(&mut self, x: &V7) {
+        self.prev = *x;
+        self.lp.reset(&V7::zeros());
+    }
+
+    /// The filtered derivative after sample `x`, taken `dt` [s] after the previous one.
+    pub fn update(&mut self, x: &V7, dt: f64) -> V7 {
+        let raw = (x - self.prev) / dt;
+        self.prev = *x;
+        self.lp.update(&raw, dt)
+    }
+
+    /// The last output.
+    pub fn value(&self) -> &V7 {
+        self.lp.value()
     }
 }
 

@@ -119,3 +119,165 @@ impl FrictionObserver {
         &self.tau_f_hat
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    const J: f64 = 0.3;
+    const L: f64 = 700.0;
+
+    fn observer(lt: f64) -> (FrictionObserver, f64) {
+        let dt = lt / L;
+        (
+            FrictionObserver::new(&V7::repeat(L), &V7::repeat(J), dt),
+            dt,
+        )
+    }
+
+    /// A friction step F from t = 0 gives F (1 - e^{-L t}) within 1 % of F, both while the
+    /// motor is held at constant speed and while friction decelerates a free motor.
+    #[test]
+    fn friction_step_follows_one_minus_exp_minus_l_t() {
+        let f = 2.0;
+        for lt in [0.1, 0.23, 0.7] {
+            for free in [false, true] {
+                let (mut obs, dt) = observer(lt);
+                let v0 = 1.0;
+                obs.reset(&V7::repeat(v0), &V7::zeros(), &V7::zeros());
+                let mut worst = 0.0f64;
+                for k in 1..=(10.0 / lt) as usize {
+                    let t = k as f64 * dt;
+                    // Held: the drive supplies the friction torque, the speed stays. Free: no
+                    // torque, friction decelerates the motor (point samples of its velocity).
+                    let (u, v) = if free { (0.0, v0 - f / J * t) } else { (f, v0) };
+                    let est = obs.update(&V7::repeat(u), &V7::zeros(), &V7::repeat(v), dt)[0];
+                    worst = worst.max((est - f * (1.0 - (-L * t).exp())).abs());
+                }
+                assert!(
+                    worst <= 0.01 * f,
+                    "L*T = {lt}, free = {free}: error {worst}"
+                );
+            }
+        }
+    }
+
+    /// Forward Euler, z += dt ((u - tau_am)/J - L (z - v)), fails the same check at L T = 0.7:
+    /// the test can tell a wrong discretisation.
+    #[test]
+    fn forward_euler_would_fail_the_step_check() {
+        let (lt, f) = (0.7, 2.0);
+        let dt = lt / L;
+        let (mut z, v) = (1.0, 1.0);
+        let mut worst = 0.0f64;
+        for k in 1..20 {
+            let est = L * J * (z - v);
+            worst = worst.max((est - f * (1.0 - (-L * (k - 1) as f64 * dt).exp())).abs());
+            z += dt * (f / J - L * (z - v));
+        }
+        assert!(worst > 0.01 * f);
+    }
+
+    /// Friction A sin(L t) passes with the gain and phase of 1 / (s/L + 1) at omega = L:
+    /// -3 dB (1/sqrt 2) and -45 deg, within 2 %, for the L T of the shipped configurations
+    /// (0.13 - 0.35). At L T = 0.7 a period has only 9 samples and the linear interpolation of
+    /// the sampled torque costs 4 % of gain.
+    #[test]
+    fn sinusoidal_friction_at_omega_l_is_minus_3_db_and_minus_45_deg() {
+        for lt in [0.1, 0.23, 0.35] {
+            let (mut obs, dt) = observer(lt);
+            let a = 1.5;
+            let v = V7::repeat(0.3);
+            // Constant speed: the joint torque balances the friction, which the observer sees
+            // through tau_am (linear between samples, as it assumes).
+            obs.reset(&v, &V7::zeros(), &V7::zeros());
+            let period = 2.0 * core::f64::consts::PI / L;
+            let settle = (20.0 * period / dt) as usize;
+            let n = (40.0 * period / dt).round() as usize;
+            let (mut s, mut c, mut count) = (0.0, 0.0, 0);
+            for k in 1..=settle + n {
+                let t = k as f64 * dt;
+                let friction = a * (L * t).sin();
+                let est = obs.update(&V7::zeros(), &V7::repeat(-friction), &v, dt)[0];
+                if k > settle {
+                    s += est * (L * t).sin();
+                    c += est * (L * t).cos();
+                    count += 1;
+                }
+            }
+            let (s, c) = (2.0 * s / count as f64, 2.0 * c / count as f64);
+            let gain = (s * s + c * c).sqrt() / a;
+            let phase = c.atan2(s).to_degrees();
+            assert!(
+                (gain - 0.5f64.sqrt()).abs() <= 0.02 * 0.5f64.sqrt(),
+                "L*T = {lt}: gain {gain}"
+            );
+            assert!(
+                (phase + 45.0).abs() <= 0.02 * 45.0,
+                "L*T = {lt}: phase {phase}"
+            );
+        }
+    }
+
+    #[test]
+    fn warm_start_is_bumpless() {
+        let (mut obs, dt) = observer(0.23);
+        let v = V7::repeat(0.5);
+        let tau = V7::repeat(3.0);
+        obs.reset(&v, &V7::zeros(), &tau);
+        // The motor keeps its speed with 3 Nm applied: the estimate stays at 3 Nm from the start.
+        for _ in 0..10 {
+            let est = obs.update(&tau, &V7::zeros(), &v, dt);
+            assert!((est - tau).norm() < 1e-9);
+        }
+    }
+
+    fn sgn(x: f64) -> f64 {
+        if x > 0.0 {
+            1.0
+        } else if x < 0.0 {
+            -1.0
+        } else {
+            0.0
+        }
+    }
+
+    proptest! {
+        /// On random motions of a motor with Coulomb and viscous friction (a plant whose torque
+        /// and friction are held over each cycle, which the discretisation is exact for):
+        /// the Coulomb part of the estimate satisfies eq. (15), theta_m' (tau_f_hat,c - tau_f,c)
+        /// <= 0 with |tau_f_hat,c| <= f_c, and P_fric of eqs. (17)-(18) is <= 0.
+        #[test]
+        fn compensation_is_passive_for_coulomb_and_viscous_friction(
+            torques in prop::collection::vec(-20.0f64..20.0, 50..400),
+            f_c in 0.1f64..10.0, f_v in 0.0f64..30.0, lt in 0.05f64..1.0,
+        ) {
+            let (mut obs, dt) = observer(lt);
+            let phi = (-L * dt).exp();
+            let mut v = 0.0;
+            let mut nu = 0.0;
+            obs.reset(&V7::zeros(), &V7::zeros(), &V7::zeros());
+            let mut tau_c_hat_filter = 0.0;
+            for k in 0..torques.len() {
+                // Drive torque changes every 10 cycles: segments of motion and reversals.
+                let u = torques[k / 10 * 10];
+                let tau_c = f_c * sgn(v);
+                let tau_f = tau_c + f_v * v;
+                let v_next = v + dt * (u - tau_f) / J;
+                let est = obs.update(&V7::repeat(u), &V7::zeros(), &V7::repeat(v_next), dt)[0];
+                // The viscous part of the estimate is f_v nu (eqs. 12-14), nu the filtered speed.
+                nu = phi * nu + (1.0 - phi) * v;
+                tau_c_hat_filter = phi * tau_c_hat_filter + (1.0 - phi) * tau_c;
+                let tau_c_hat = est - f_v * nu;
+                prop_assert!((tau_c_hat - tau_c_hat_filter).abs() < 1e-6 * (1.0 + f_c), "linearity");
+                v = v_next;
+                let tau_c_now = f_c * sgn(v);
+                prop_assert!(tau_c_hat.abs() <= f_c * (1.0 + 1e-9) + 1e-9);
+                prop_assert!(v * (tau_c_hat - tau_c_now) <= 1e-9, "eq. 15: v {} est {}", v, tau_c_hat);
+                let p_fric = v * (est - (tau_c_now + f_v * v)) + f_v * nu * (v - nu);
+                prop_assert!(p_fric <= 1e-9, "eq. 18: P_fric {}", p_fric);
+            }
+        }
+    }
+}

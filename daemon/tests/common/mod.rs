@@ -1,0 +1,154 @@
+//! A small test plant: seven independent 1-DOF flexible joints (motor inertia J_m, spring K,
+//! damping D, link inertia M, motor friction with true sticking), integrated with fine substeps.
+//! With no coupling and no gravity the 7-DOF controller sees exactly this.
+
+#![allow(dead_code)]
+
+use frictiond::controller::{Controller, StepInput};
+use frictiond_shared::config::{Config, ValidConfig};
+use frictiond_shared::contract::{SensorSample, TorqueCommand};
+use frictiond_shared::dynamics::V7;
+
+/// The shipped configuration, decoupled and without gravity, after `edit`.
+pub fn decoupled_config(edit: impl FnOnce(&mut Config)) -> ValidConfig {
+    let text = include_str!("../../../config/dlr-medical.toml");
+    let mut c: Config = toml::from_str(text).unwrap();
+    c.robot.coupled_pairs.clear();
+    c.robot.gravity = [0.0; 3];
+    edit(&mut c);
+    frictiond_shared::config::validate(c).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Friction of one motor: Stribeck curve g(v) = f_c + (f_s - f_c) e^{-(v/v_s)^2} plus f_v v.
+#[derive(Clone, Copy)]
+pub struct Friction {
+    pub f_c: V7,
+    pub f_v: V7,
+    /// Static friction; `f_c` for plain Coulomb.
+    pub f_s: V7,
+    pub v_s: f64,
+}
+
+impl Friction {
+    pub fn none() -> Self {
+        Self {
+            f_c: V7::zeros(),
+            f_v: V7::zeros(),
+            f_s: V7::zeros(),
+            v_s: 0.01,
+        }
+    }
+
+    pub fn coulomb_viscous(valid: &ValidConfig) -> Self {
+        Self {
+            f_c: valid.model.f_c,
+            f_v: valid.model.f_v,
+            f_s: valid.model.f_c,
+            v_s: 0.01,
+        }
+    }
+
+    fn level(&self, i: usize, v: f64) -> f64 {
+        self.f_c[i] + (self.f_s[i] - self.f_c[i]) * (-(v / self.v_s).powi(2)).exp()
+    }
+}
+
+pub struct FlexPlant {
+    pub theta: V7,
+    pub theta_dot: V7,
+    pub q: V7,
+    pub q_dot: V7,
+    pub j_m: V7,
+    pub m_link: V7,
+    pub k: V7,
+    pub d: V7,
+    pub friction: Friction,
+    stuck: [bool; 7],
+    pub t: f64,
+    seq: u64,
+}
+
+impl FlexPlant {
+    pub fn new(valid: &ValidConfig, friction: Friction) -> Self {
+        let c = &valid.config.robot;
+        Self {
+            theta: V7::zeros(),
+            theta_dot: V7::zeros(),
+            q: V7::zeros(),
+            q_dot: V7::zeros(),
+            j_m: V7::from_column_slice(&c.j_m.0),
+            m_link: V7::from_column_slice(&[2.0, 1.5, 1.0, 0.5, 0.3, 0.1, 0.05]),
+            k: V7::from_column_slice(&c.k_m.0),
+            d: V7::from_column_slice(&c.d_m.0),
+            friction,
+            stuck: [true; 7],
+            t: 0.0,
+            seq: 0,
+        }
+    }
+
+    /// Applies `u` (held) for `dt` in `substeps` steps.
+    pub fn step(&mut self, u: &V7, dt: f64, substeps: usize) {
+        let h = dt / substeps as f64;
+        for _ in 0..substeps {
+            for i in 0..7 {
+                let tau_a = self.k[i] * (self.theta[i] - self.q[i])
+                    + self.d[i] * (self.theta_dot[i] - self.q_dot[i]);
+                let net = u[i] - tau_a;
+                let v = self.theta_dot[i];
+                if self.stuck[i] && net.abs() > self.friction.level(i, 0.0) {
+                    self.stuck[i] = false;
+                }
+                if !self.stuck[i] {
+                    let dir = if v != 0.0 { v.signum() } else { net.signum() };
+                    let tau_f = dir * self.friction.level(i, v) + self.friction.f_v[i] * v;
+                    let v_new = v + h * (net - tau_f) / self.j_m[i];
+                    if v != 0.0 && v_new.signum() != v.signum() && self.friction.f_s[i] > 0.0 {
+                        self.theta_dot[i] = 0.0;
+                        self.stuck[i] = true;
+                    } else {
+                        self.theta_dot[i] = v_new;
+                    }
+                }
+                self.theta[i] += h * self.theta_dot[i];
+                self.q_dot[i] += h * tau_a / self.m_link[i];
+                self.q[i] += h * self.q_dot[i];
+            }
+        }
+        self.t += dt;
+    }
+
+    /// The sensor sample of the current state (ideal sensors).
+    pub fn sample(&mut self) -> SensorSample {
+        self.seq += 1;
+        let mut s = SensorSample::zeroed();
+        s.n_joints = 7;
+        s.seq = self.seq;
+        s.stamp_ns = (self.t * 1e9) as u64;
+        let tau = self.k.component_mul(&(self.theta - self.q));
+        s.theta_m.copy_from_slice(self.theta.as_slice());
+        s.tau.copy_from_slice(tau.as_slice());
+        s
+    }
+}
+
+/// Runs the controller against the plant for `seconds`; calls `each` with every command.
+pub fn run_closed_loop(
+    ctl: &mut Controller,
+    plant: &mut FlexPlant,
+    seconds: f64,
+    mut each: impl FnMut(f64, &TorqueCommand, &frictiond_shared::contract::Telemetry),
+) {
+    let dt = ctl.dt();
+    let s = plant.sample();
+    ctl.reset(&s, 0.0);
+    let mut u = V7::zeros();
+    for k in 1..=(seconds / dt).round() as usize {
+        plant.step(&u, dt, 20);
+        let s = plant.sample();
+        let t = k as f64 * dt;
+        let (cmd, tel) = ctl.step(&s, &StepInput::nominal(dt, t));
+        u = V7::from_column_slice(&cmd.u_m);
+        each(t, &cmd, &tel);
+    }
+}

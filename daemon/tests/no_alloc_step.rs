@@ -1,0 +1,85 @@
+//! `Controller::step` performs no heap allocation: a counting global allocator around many
+//! cycles of closed-loop control, faults, setpoints and resets.
+
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use common::{decoupled_config, FlexPlant, Friction};
+use frictiond::controller::{Controller, StepInput};
+use frictiond_shared::config::TrajectoryKind;
+use frictiond_shared::contract::Setpoint;
+use frictiond_shared::dynamics::V7;
+
+struct Counting;
+
+static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+
+// SAFETY: forwards to the system allocator, only counting.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn step_does_not_allocate() {
+    for kind in [
+        TrajectoryKind::Periodic,
+        TrajectoryKind::PointToPoint,
+        TrajectoryKind::Setpoint,
+    ] {
+        let valid = decoupled_config(|c| c.trajectory.kind = kind);
+        let mut ctl = Controller::new(&valid);
+        let mut plant = FlexPlant::new(&valid, Friction::coulomb_viscous(&valid));
+        let dt = ctl.dt();
+        let mut sp = Setpoint::zeroed();
+        sp.n_joints = 7;
+        sp.valid_for_ns = u64::MAX / 2;
+        let first = plant.sample();
+
+        let before = ALLOCATIONS.load(Ordering::Relaxed);
+        ctl.reset(&first, 0.0);
+        let mut u = V7::zeros();
+        for k in 1..3000u64 {
+            plant.step(&u, dt, 5);
+            let mut s = plant.sample();
+            if k % 500 == 0 {
+                s.tau[3] = f64::NAN; // a fault, then a reset
+            }
+            sp.seq = k;
+            sp.q_d = [1e-4 * k as f64; 7];
+            let input = StepInput {
+                setpoint: Some(&sp),
+                now_ns: k,
+                ..StepInput::nominal(dt, k as f64 * dt)
+            };
+            let (cmd, _tel) = ctl.step(&s, &input);
+            if ctl.is_poisoned() {
+                ctl.reset(&plant.sample(), k as f64 * dt);
+            }
+            u = V7::from_column_slice(&cmd.u_m);
+        }
+        let allocations = ALLOCATIONS.load(Ordering::Relaxed) - before;
+        assert_eq!(
+            allocations, 0,
+            "{kind:?}: {allocations} allocations in the loop"
+        );
+    }
+    // The counter does count.
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    drop(std::hint::black_box(Vec::<u8>::with_capacity(16)));
+    assert!(ALLOCATIONS.load(Ordering::Relaxed) > before);
+}
