@@ -235,8 +235,12 @@ typedef struct frictiond_LoopStats {
   uint64_t stale_episodes;
   // Entries into FAULT.
   uint64_t faults;
-  // Heap allocations since the loop started (0 is the design).
+  // Heap allocations on the loop thread since the loop started, outside iceoryx2's connection
+  // updates (0 is the design).
   uint64_t allocations;
+  // Heap allocations iceoryx2 made on the loop thread to connect ports that appeared after
+  // the loop started (a monitor or a restarted bridge), counted apart.
+  uint64_t port_allocations;
   // Rejected samples by reason, indexed by reject reason (docs/CONTRACT.md).
   uint64_t rejected[FRICTIOND_REJECT_REASONS];
   // CPU the loop is pinned to, -1 if not pinned.
@@ -351,7 +355,7 @@ typedef struct frictiond_SimTruth {
 #define FRICTIOND_TELEMETRY_ALIGN 8
 #define FRICTIOND_HISTOGRAM_SIZE 2720
 #define FRICTIOND_HISTOGRAM_ALIGN 8
-#define FRICTIOND_LOOP_STATS_SIZE 8400
+#define FRICTIOND_LOOP_STATS_SIZE 8408
 #define FRICTIOND_LOOP_STATS_ALIGN 8
 #define FRICTIOND_SETPOINT_SIZE 144
 #define FRICTIOND_SETPOINT_ALIGN 8

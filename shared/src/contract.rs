@@ -225,8 +225,12 @@ pub struct LoopStats {
     pub stale_episodes: u64,
     /// Entries into FAULT.
     pub faults: u64,
-    /// Heap allocations since the loop started (0 is the design).
+    /// Heap allocations on the loop thread since the loop started, outside iceoryx2's connection
+    /// updates (0 is the design).
     pub allocations: u64,
+    /// Heap allocations iceoryx2 made on the loop thread to connect ports that appeared after
+    /// the loop started (a monitor or a restarted bridge), counted apart.
+    pub port_allocations: u64,
     /// Rejected samples by reason, indexed by reject reason (docs/CONTRACT.md).
     pub rejected: [u64; REJECT_REASONS],
     /// CPU the loop is pinned to, -1 if not pinned.
@@ -362,7 +366,7 @@ pub const LAYOUT: [(&str, usize, usize); 7] = [
     ("TorqueCommand", 88, 8),
     ("Telemetry", 464, 8),
     ("Histogram", 32 + 8 * HIST_BUCKETS, 8),
-    ("LoopStats", 240 + 3 * (32 + 8 * HIST_BUCKETS), 8),
+    ("LoopStats", 248 + 3 * (32 + 8 * HIST_BUCKETS), 8),
     ("Setpoint", 144, 8),
     ("SimTruth", 424, 8),
 ];

@@ -168,7 +168,7 @@ contract_structs! {
     }
     LoopStats {
         abi_version, n_joints, seq, stamp_ns, period_ns, start_ns, cycles, overruns,
-        missed_samples, stale_episodes, faults, allocations, rejected, rt_cpu, rt_policy,
+        missed_samples, stale_episodes, faults, allocations, port_allocations, rejected, rt_cpu, rt_policy,
         rt_priority, rt_memory_locked, rt_degraded, state, compensation, timing,
         e_fric_threshold, wake_latency, compute, sample_age,
     }
