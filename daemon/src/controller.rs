@@ -14,6 +14,11 @@
 //! At the equilibrium of eqs. (48)-(49) (theta = theta_d, tau = g(q_d), zero rates) u_c = g(q_d):
 //! the motor torque exactly balances the spring.
 //!
+//! `controller.feedforward = "dynamics"` extends g(q_d) to the whole link torque of the
+//! reference, tau_d = M(q_d) q_d'' + C(q_d, q_d') q_d' + g(q_d) (one RNEA), and adds the motor
+//! inertia J q_d''; for a resting reference both reduce exactly to eq. (35). It removes the
+//! tracking error the arm's own dynamics cause, leaving what friction causes.
+//!
 //! ```
 //! use frictiond::controller::{Controller, StepInput};
 //! use frictiond_shared::config::parse;
@@ -33,7 +38,7 @@
 //! assert_eq!(tel.seq, 2);
 //! ```
 
-use frictiond_shared::config::{CompensationMode, ValidConfig};
+use frictiond_shared::config::{CompensationMode, Feedforward, ValidConfig};
 use frictiond_shared::contract::{
     SensorSample, Setpoint, Telemetry, TorqueCommand, FAULT_NON_FINITE, MAX_JOINTS, MODE_ACTIVE,
     MODE_FAULT, STATE_ACTIVE, STATE_FAULT,
@@ -92,6 +97,9 @@ struct Law {
     f_v: V7,
     tau_max: V7,
     deadband: f64,
+    /// Motor inertia in link coordinates, for the `dynamics` feedforward [kg m^2].
+    j: M7,
+    feedforward: Feedforward,
 }
 
 /// The control core: built once from a validated configuration.
@@ -114,7 +122,7 @@ pub struct Controller {
     u_cm_applied: V7,
     /// tau_am of the previous sample [Nm].
     tau_am_prev: V7,
-    /// g(q_d) of the previous cycle, for theta_d' [Nm].
+    /// tau_d of the previous cycle, for theta_d' [Nm].
     g_d_prev: Option<V7>,
     /// Set when an internal value became non-finite: only `reset` clears it.
     poisoned: bool,
@@ -156,6 +164,8 @@ impl Controller {
                 f_v: m.f_v,
                 tau_max: m.tau_max,
                 deadband: c.compensation.model_deadband,
+                j: m.j,
+                feedforward: c.controller.feedforward,
             },
             mode: c.compensation.mode,
             dt,
@@ -258,19 +268,28 @@ impl Controller {
         // tau_a = tau + D K^-1 tau' (eq. 22), in motor coordinates (eq. 25).
         let tau_am = c.torque_to_motor(&(tau + law.d_k_inv * tau_dot));
 
-        // Reference (step 4): theta_d = q_d + K^-1 g(q_d).
-        let (q_d, qd_dot) = self.reference.at(input.t, input.now_ns);
-        let g_d = law.arm.gravity(&q_d);
-        let g_d_dot = self.g_d_prev.map_or(V7::zeros(), |prev| (g_d - prev) / dt);
-        let theta_d = q_d + law.k_inv * g_d;
-        let theta_d_dot = qd_dot + law.k_inv * g_d_dot;
+        // Reference (step 4): theta_d = q_d + K^-1 tau_d, with tau_d = g(q_d) (eq. 35), or with
+        // `dynamics` feedforward the whole link torque of the reference,
+        // tau_d = M(q_d) q_d'' + C(q_d, q_d') q_d' + g(q_d), plus the motor inertia J q_d''.
+        let d = self.reference.at(input.t, input.now_ns);
+        let (tau_d, motor_ff) = match law.feedforward {
+            Feedforward::Gravity => (law.arm.gravity(&d.q), V7::zeros()),
+            Feedforward::Dynamics => (law.arm.rnea(&d.q, &d.qd, &d.qdd), law.j * d.qdd),
+        };
+        let tau_d_dot = self
+            .g_d_prev
+            .map_or(V7::zeros(), |prev| (tau_d - prev) / dt);
+        let q_d = d.q;
+        let theta_d = q_d + law.k_inv * tau_d;
+        let theta_d_dot = d.qd + law.k_inv * tau_d_dot;
 
         // Eq. (35) with K_T K^-1 = beta I and (K + K_T) K^-1 = (1 + beta) I.
         let u_c = law.k_p.component_mul(&(theta_d - theta))
             + law.k_d.component_mul(&(theta_d_dot - theta_dot))
             - tau * law.beta
             - law.k_s_k_inv * tau_dot
-            + g_d * (1.0 + law.beta);
+            + tau_d * (1.0 + law.beta)
+            + motor_ff;
         let u_cm = c.torque_to_motor(&u_c);
 
         // Observer (step 7) on the torque applied last cycle, filtered like the velocity: the
@@ -321,7 +340,7 @@ impl Controller {
         }
         self.u_applied = u_m;
         self.u_cm_applied = u_cm;
-        self.g_d_prev = Some(g_d);
+        self.g_d_prev = Some(tau_d);
         cmd.mode = MODE_ACTIVE;
         cmd.u_m.copy_from_slice(u_m.as_slice());
         tel.state = STATE_ACTIVE;

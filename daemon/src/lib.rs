@@ -10,6 +10,7 @@
 //! | [`friction`] | model-based compensation for comparison | eq. (4), Sec. VI |
 //! | [`reference`] | hold, periodic, point-to-point, setpoint | Figs. 7, 10 |
 //! | [`controller`] | MIMO flexible-joint controller and compensation | eqs. (8), (25), (35) |
+//! | [`supervisor`] | INIT / ACTIVE / FAULT state machine | SPEC section 6 |
 
 pub mod controller;
 pub mod energy;
@@ -17,3 +18,4 @@ pub mod filters;
 pub mod friction;
 pub mod observer;
 pub mod reference;
+pub mod supervisor;

@@ -1,14 +1,28 @@
 //! `frictiond`: the real-time friction-observer control daemon (SPEC sections 5, 6 and 11).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 use clap::{Parser, Subcommand};
+use frictiond_shared::config::{self, CompensationMode, TimingMode};
 
+mod clock;
+mod instance;
+mod loop_alloc;
+mod rt;
+mod run;
+mod status;
 mod summary;
+
+#[global_allocator]
+static ALLOCATOR: loop_alloc::LoopAllocator = loop_alloc::LoopAllocator;
 
 /// Exit code for bad usage or configuration (SPEC section 11).
 const EXIT_CONFIG: u8 = 2;
+/// Exit code for every other failure.
+const EXIT_FAILURE: u8 = 1;
 
 #[derive(Parser)]
 #[command(
@@ -23,6 +37,24 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Run the control loop.
+    Run {
+        /// The TOML configuration file.
+        #[arg(long)]
+        config: PathBuf,
+        /// Robot name (overrides robot.name, and so every service name).
+        #[arg(long)]
+        robot: Option<String>,
+        /// Compensation mode (overrides compensation.mode).
+        #[arg(long, value_parser = ["none", "model", "observer"])]
+        compensation: Option<String>,
+        /// Timing mode (overrides timing.mode).
+        #[arg(long, value_parser = ["period", "sample", "lockstep"])]
+        timing: Option<String>,
+        /// Print a status line every second (from a thread of its own, not the loop).
+        #[arg(long)]
+        status: bool,
+    },
     /// Validate a configuration file and print its summary; creates nothing.
     CheckConfig {
         /// The TOML configuration file.
@@ -33,21 +65,91 @@ enum Command {
 fn main() -> ExitCode {
     match Cli::parse().command {
         Command::CheckConfig { file } => check_config(&file),
+        Command::Run {
+            config,
+            robot,
+            compensation,
+            timing,
+            status,
+        } => run(&config, robot, compensation, timing, status),
     }
 }
 
-fn check_config(file: &std::path::Path) -> ExitCode {
-    match frictiond_shared::config::load(file) {
+fn config_error(file: &Path, lines: &[String]) -> ExitCode {
+    eprintln!("frictiond: invalid configuration {}:", file.display());
+    for line in lines {
+        eprintln!("  {line}");
+    }
+    ExitCode::from(EXIT_CONFIG)
+}
+
+fn check_config(file: &Path) -> ExitCode {
+    match config::load(file) {
         Ok(valid) => {
             print!("{}", summary::summary(file, &valid));
             ExitCode::SUCCESS
         }
+        Err(e) => config_error(file, &e.messages()),
+    }
+}
+
+fn run(
+    file: &Path,
+    robot: Option<String>,
+    compensation: Option<String>,
+    timing: Option<String>,
+    status: bool,
+) -> ExitCode {
+    let mut c = match config::read(file) {
+        Ok(c) => c,
+        Err(e) => return config_error(file, &e.messages()),
+    };
+    if let Some(r) = robot {
+        c.robot.name = r;
+    }
+    if let Some(m) = compensation
+        .as_deref()
+        .and_then(CompensationMode::from_name)
+    {
+        c.compensation.mode = m;
+    }
+    if let Some(t) = timing.as_deref().and_then(TimingMode::from_name) {
+        c.timing.mode = t;
+    }
+    let valid = match config::validate(c) {
+        Ok(v) => v,
+        Err(e) => return config_error(file, &e.messages()),
+    };
+    for w in &valid.warnings {
+        eprintln!("frictiond: warning: {w}");
+    }
+    let _lock = match instance::acquire(&valid.config.robot.name) {
+        Ok(l) => l,
         Err(e) => {
-            eprintln!("frictiond: invalid configuration {}:", file.display());
-            for line in e.messages() {
-                eprintln!("  {line}");
+            eprintln!("frictiond: {e}");
+            return ExitCode::from(EXIT_FAILURE);
+        }
+    };
+    let shutdown = Arc::new(AtomicBool::new(false));
+    let flag = shutdown.clone();
+    if let Err(e) = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)) {
+        eprintln!("frictiond: cannot install the SIGINT/SIGTERM handler: {e}");
+        return ExitCode::from(EXIT_FAILURE);
+    }
+    let shared = Arc::new(run::Shared::default());
+    if status {
+        status::spawn(shared.clone(), shutdown.clone());
+    }
+    match run::run(&valid, &shutdown, shared) {
+        Ok(summary) => {
+            for line in summary {
+                eprintln!("frictiond: {line}");
             }
-            ExitCode::from(EXIT_CONFIG)
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("frictiond: {e}");
+            ExitCode::from(EXIT_FAILURE)
         }
     }
 }

@@ -11,8 +11,9 @@
 //! let mut r = Reference::new(&traj);
 //! let q0 = V7::repeat(0.3);
 //! r.start(&q0, 10.0);
-//! let (q_d, _) = r.at(10.0, 0);
-//! assert_eq!(q_d, q0); // bumpless
+//! let d = r.at(10.0, 0);
+//! assert_eq!(d.q, q0); // bumpless
+//! assert_eq!(d.qd, V7::zeros());
 //! ```
 
 use frictiond_shared::config::{Joints, Trajectory, TrajectoryKind};
@@ -37,6 +38,7 @@ pub struct Reference {
     amplitude: V7,
     omega: V7,
     phase: V7,
+    ramp_s: f64,
     p2p: PointToPoint,
     q0: V7,
     t0: f64,
@@ -70,14 +72,36 @@ fn v7(j: &Joints) -> V7 {
     V7::from_column_slice(&j.0)
 }
 
-/// Quintic 10 s^3 - 15 s^4 + 6 s^5 and its derivative: zero velocity and acceleration at both
-/// ends.
-fn quintic(s: f64) -> (f64, f64) {
+/// The reference at one instant, link coordinates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Desired {
+    /// q_d [rad].
+    pub q: V7,
+    /// q_d' [rad/s].
+    pub qd: V7,
+    /// q_d'' [rad/s^2].
+    pub qdd: V7,
+}
+
+impl Desired {
+    fn at_rest(q: V7) -> Self {
+        Self {
+            q,
+            qd: V7::zeros(),
+            qdd: V7::zeros(),
+        }
+    }
+}
+
+/// Quintic 10 s^3 - 15 s^4 + 6 s^5 and its first two derivatives: zero velocity and
+/// acceleration at both ends.
+fn quintic(s: f64) -> (f64, f64, f64) {
     let s = s.clamp(0.0, 1.0);
     let s3 = s * s * s;
     (
         s3 * (10.0 - 15.0 * s + 6.0 * s * s),
         30.0 * s * s * (1.0 - 2.0 * s + s * s),
+        60.0 * s * (1.0 - 3.0 * s + 2.0 * s * s),
     )
 }
 
@@ -95,6 +119,7 @@ impl Reference {
             amplitude: v7(&t.periodic.amplitude),
             omega: period.map(|p| 2.0 * core::f64::consts::PI / p),
             phase: v7(&t.periodic.phase),
+            ramp_s: t.periodic.ramp_s,
             p2p: PointToPoint {
                 waypoints,
                 n,
@@ -135,40 +160,57 @@ impl Reference {
         Ok(())
     }
 
-    /// q_d [rad] and qd_dot [rad/s] at time `t` [s]; `now_ns` is the clock setpoints are stamped
-    /// with.
-    pub fn at(&self, t: f64, now_ns: u64) -> (V7, V7) {
+    /// The reference at time `t` [s]; `now_ns` is the clock setpoints are stamped with.
+    pub fn at(&self, t: f64, now_ns: u64) -> Desired {
         let tau = (t - self.t0).max(0.0);
         match self.kind {
-            TrajectoryKind::Hold => (self.q0, V7::zeros()),
-            TrajectoryKind::Periodic => {
-                let arg = self.omega * tau + self.phase;
-                let q = self.q0
-                    + self
-                        .amplitude
-                        .component_mul(&(arg.map(f64::sin) - self.phase.map(f64::sin)));
-                let qd = self
-                    .amplitude
-                    .component_mul(&self.omega)
-                    .component_mul(&arg.map(f64::cos));
-                (q, qd)
-            }
+            TrajectoryKind::Hold => Desired::at_rest(self.q0),
+            TrajectoryKind::Periodic => self.periodic(tau),
             TrajectoryKind::PointToPoint => self.point_to_point(tau),
             TrajectoryKind::Setpoint => match self.setpoint {
+                Some(a) if now_ns <= a.expires_ns => Desired {
+                    q: a.q_d,
+                    qd: a.qd_dot,
+                    qdd: V7::zeros(),
+                },
                 // An expired setpoint is held still where it was.
-                Some(a) if now_ns <= a.expires_ns => (a.q_d, a.qd_dot),
-                Some(a) => (a.q_d, V7::zeros()),
-                None => (self.q0, V7::zeros()),
+                Some(a) => Desired::at_rest(a.q_d),
+                None => Desired::at_rest(self.q0),
             },
+        }
+    }
+
+    /// q0 + r(tau) a (sin(w tau + phase) - sin(phase)) with the fade-in r.
+    fn periodic(&self, tau: f64) -> Desired {
+        let (r, dr, ddr) = if self.ramp_s > 0.0 {
+            let (r, dr, ddr) = quintic(tau / self.ramp_s);
+            (r, dr / self.ramp_s, ddr / (self.ramp_s * self.ramp_s))
+        } else {
+            (1.0, 0.0, 0.0)
+        };
+        let arg = self.omega * tau + self.phase;
+        let a = &self.amplitude;
+        let wave = a.component_mul(&(arg.map(f64::sin) - self.phase.map(f64::sin)));
+        let wave_d = a.component_mul(&self.omega.component_mul(&arg.map(f64::cos)));
+        let wave_dd = -a.component_mul(
+            &self
+                .omega
+                .component_mul(&self.omega)
+                .component_mul(&arg.map(f64::sin)),
+        );
+        Desired {
+            q: self.q0 + wave * r,
+            qd: wave * dr + wave_d * r,
+            qdd: wave * ddr + wave_d * (2.0 * dr) + wave_dd * r,
         }
     }
 
     /// Segment j >= 1 moves from point j-1 to point j, then dwells; point 0 is the start pose and
     /// point j the waypoint (j - 1) mod n, so the cycle repeats through all waypoints.
-    fn point_to_point(&self, tau: f64) -> (V7, V7) {
+    fn point_to_point(&self, tau: f64) -> Desired {
         let p = &self.p2p;
         if p.n == 0 {
-            return (self.q0, V7::zeros());
+            return Desired::at_rest(self.q0);
         }
         let seg_len = p.move_s + p.dwell_s;
         let j = (tau / seg_len).floor() as usize + 1;
@@ -178,14 +220,23 @@ impl Reference {
             p.waypoints[(j - 2) % p.n]
         };
         let to = p.waypoints[(j - 1) % p.n];
-        let (s, ds) = quintic((tau - (j - 1) as f64 * seg_len) / p.move_s);
-        let inside = (tau - (j - 1) as f64 * seg_len) < p.move_s;
-        let qd = if inside {
-            (to - from) * (ds / p.move_s)
-        } else {
-            V7::zeros()
-        };
-        (self.q0 + from + (to - from) * s, qd)
+        let local = tau - (j - 1) as f64 * seg_len;
+        let (s, ds, dds) = quintic(local / p.move_s);
+        let moving = local < p.move_s;
+        let delta = to - from;
+        Desired {
+            q: self.q0 + from + delta * s,
+            qd: if moving {
+                delta * (ds / p.move_s)
+            } else {
+                V7::zeros()
+            },
+            qdd: if moving {
+                delta * (dds / (p.move_s * p.move_s))
+            } else {
+                V7::zeros()
+            },
+        }
     }
 }
 
@@ -198,6 +249,7 @@ mod tests {
         Trajectory {
             kind,
             periodic: Periodic {
+                ramp_s: 0.5,
                 amplitude: Joints::splat(0.2),
                 period_s: Joints::splat(2.0),
                 phase: Joints([0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0]),
@@ -210,14 +262,17 @@ mod tests {
         }
     }
 
-    /// q_d' matches the numeric derivative of q_d.
+    /// q_d' and q_d'' match the numeric derivatives of q_d and q_d'.
     fn check_velocity(r: &Reference, t0: f64, t1: f64) {
         let h = 1e-6;
         let mut t = t0;
         while t < t1 {
-            let (_, qd) = r.at(t, 0);
-            let num = (r.at(t + h, 0).0 - r.at(t - h, 0).0) / (2.0 * h);
-            assert!((qd - num).norm() < 1e-5, "t = {t}: {qd} vs {num}");
+            let d = r.at(t, 0);
+            let (after, before) = (r.at(t + h, 0), r.at(t - h, 0));
+            let num = (after.q - before.q) / (2.0 * h);
+            assert!((d.qd - num).norm() < 1e-5, "t = {t}: {} vs {num}", d.qd);
+            let num = (after.qd - before.qd) / (2.0 * h);
+            assert!((d.qdd - num).norm() < 1e-4, "t = {t}: {} vs {num}", d.qdd);
             t += 0.0137;
         }
     }
@@ -227,14 +282,15 @@ mod tests {
         let mut r = Reference::new(&traj(TrajectoryKind::Periodic));
         let q0 = V7::from_column_slice(&[0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7]);
         r.start(&q0, 5.0);
-        assert!((r.at(5.0, 0).0 - q0).norm() < 1e-15);
-        assert!((r.at(7.0, 0).0 - q0).norm() < 1e-12, "period 2 s");
-        let amp = (r.at(5.5, 0).0 - q0)[0];
+        assert!((r.at(5.0, 0).q - q0).norm() < 1e-15);
+        assert!(r.at(5.0, 0).qd.norm() < 1e-15, "starts at rest (fade-in)");
+        assert!((r.at(7.0, 0).q - q0).norm() < 1e-12, "period 2 s");
+        let amp = (r.at(7.5, 0).q - q0)[0];
         assert!(
             (amp - 0.2).abs() < 1e-12,
             "quarter period at phase 0 is the amplitude"
         );
-        check_velocity(&r, 5.001, 9.0);
+        check_velocity(&r, 5.0001, 9.0);
     }
 
     #[test]
@@ -242,13 +298,13 @@ mod tests {
         let mut r = Reference::new(&traj(TrajectoryKind::PointToPoint));
         let q0 = V7::repeat(1.0);
         r.start(&q0, 0.0);
-        assert_eq!(r.at(0.0, 0).0, q0);
+        assert_eq!(r.at(0.0, 0).q, q0);
         for (t, off) in [(1.0, 0.1), (1.4, 0.1), (2.5, -0.1), (2.9, -0.1), (4.0, 0.1)] {
-            let (q, qd) = r.at(t, 0);
-            assert!((q - q0 - V7::repeat(off)).norm() < 1e-12, "t = {t}");
-            assert!(qd.norm() < 1e-12, "at rest at t = {t}");
+            let d = r.at(t, 0);
+            assert!((d.q - q0 - V7::repeat(off)).norm() < 1e-12, "t = {t}");
+            assert!(d.qd.norm() < 1e-12, "at rest at t = {t}");
         }
-        let mid = r.at(0.5, 0).0 - q0;
+        let mid = r.at(0.5, 0).q - q0;
         assert!((mid[0] - 0.05).abs() < 1e-12, "quintic midpoint");
         check_velocity(&r, 0.001, 5.9);
     }
@@ -258,11 +314,7 @@ mod tests {
         let mut r = Reference::new(&traj(TrajectoryKind::Setpoint));
         let q0 = V7::repeat(0.5);
         r.start(&q0, 0.0);
-        assert_eq!(
-            r.at(1.0, 0),
-            (q0, V7::zeros()),
-            "hold until a setpoint arrives"
-        );
+        assert_eq!(r.at(1.0, 0), Desired::at_rest(q0), "hold until a setpoint");
         let mut sp = Setpoint::zeroed();
         sp.n_joints = 7;
         sp.seq = 3;
@@ -271,13 +323,9 @@ mod tests {
         sp.q_d = [0.7; 7];
         sp.qd_dot = [0.1; 7];
         r.offer_setpoint(&sp).unwrap();
-        assert_eq!(r.at(1.0, 1_200).1, V7::repeat(0.1));
-        let (q, qd) = r.at(1.0, 2_000);
-        assert_eq!(
-            (q, qd),
-            (V7::repeat(0.7), V7::zeros()),
-            "expired: hold still"
-        );
+        assert_eq!(r.at(1.0, 1_200).qd, V7::repeat(0.1));
+        let held = Desired::at_rest(V7::repeat(0.7));
+        assert_eq!(r.at(1.0, 2_000), held, "expired: hold still");
         assert_eq!(r.offer_setpoint(&sp), Err(SetpointError::Stale));
         sp.seq = 4;
         sp.q_d[2] = f64::NAN;

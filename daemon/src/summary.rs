@@ -57,8 +57,9 @@ pub fn summary(file: &Path, v: &ValidConfig) -> String {
     );
     let _ = writeln!(
         s,
-        "controller   K_T = beta K with beta = {}; condition (38): {:.1} > alpha = {:.1} Nm/rad (margin x{:.2})",
+        "controller   K_T = beta K with beta = {}, feedforward {}; condition (38): {:.1} > alpha = {:.1} Nm/rad (margin x{:.2})",
         v.beta,
+        c.controller.feedforward.name(),
         lambda,
         m.alpha,
         lambda / m.alpha

@@ -163,6 +163,30 @@ pub struct Controller {
     pub k_t: Option<Gain>,
     /// Torque-derivative gain K_S, diagonal [Nm s/rad].
     pub k_s: Joints,
+    /// Reference torque: g(q_d) as in eq. (35), or the full link dynamics of the reference.
+    #[serde(default)]
+    pub feedforward: Feedforward,
+}
+
+/// What the controller feeds forward for the reference.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Feedforward {
+    /// g(q_d), the paper's eq. (35).
+    #[default]
+    Gravity,
+    /// M(q_d) q_d'' + C(q_d, q_d') q_d' + g(q_d) and the motor inertia J q_d''.
+    Dynamics,
+}
+
+impl Feedforward {
+    /// The spelling used in files.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Gravity => "gravity",
+            Self::Dynamics => "dynamics",
+        }
+    }
 }
 
 /// `[observer]`.
@@ -337,10 +361,13 @@ impl Default for Trajectory {
     }
 }
 
-/// `[trajectory.periodic]`: q_d = q_0 + a (sin(2 pi t / period + phase) - sin(phase)).
+/// `[trajectory.periodic]`: q_d = q_0 + r(t) a (sin(2 pi t / period + phase) - sin(phase)),
+/// with r a quintic ramp from 0 to 1 over `ramp_s`, so q_d' starts at 0 (bumpless).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Periodic {
+    /// Fade-in time of the amplitude [s]; 0: none.
+    pub ramp_s: f64,
     /// Amplitude per joint [rad].
     pub amplitude: Joints,
     /// Period per joint [s].
@@ -352,6 +379,7 @@ pub struct Periodic {
 impl Default for Periodic {
     fn default() -> Self {
         Self {
+            ramp_s: 1.0,
             amplitude: Joints::splat(0.2),
             period_s: Joints::splat(4.0),
             phase: Joints::splat(0.0),
@@ -629,17 +657,27 @@ impl ConfigError {
 
 /// Reads, parses and validates a configuration file.
 pub fn load(path: &Path) -> Result<ValidConfig, ConfigError> {
+    validate(read(path)?)
+}
+
+/// Reads and parses a configuration file without validating it (to apply command-line
+/// overrides first).
+pub fn read(path: &Path) -> Result<Config, ConfigError> {
     let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
         path: path.to_path_buf(),
         source,
     })?;
-    parse(&text)
+    from_toml(&text)
+}
+
+/// Parses configuration text without validating it.
+pub fn from_toml(text: &str) -> Result<Config, ConfigError> {
+    toml::from_str(text).map_err(|e| parse_error(text, &e))
 }
 
 /// Parses and validates configuration text.
 pub fn parse(text: &str) -> Result<ValidConfig, ConfigError> {
-    let config: Config = toml::from_str(text).map_err(|e| parse_error(text, &e))?;
-    validate(config)
+    validate(from_toml(text)?)
 }
 
 /// Validates a parsed configuration (also after command-line overrides).

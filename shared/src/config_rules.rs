@@ -453,6 +453,7 @@ fn check_trajectory(r: &mut Rules, c: &Config) {
             let p = &t.periodic;
             r.each_finite("trajectory.periodic.amplitude", &p.amplitude);
             r.each_finite("trajectory.periodic.phase", &p.phase);
+            r.non_negative("trajectory.periodic.ramp_s", p.ramp_s, " [s]");
             if r.each_positive("trajectory.periodic.period_s", &p.period_s, " [s]") {
                 for i in 0..MAX_JOINTS {
                     let peak =

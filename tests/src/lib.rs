@@ -1,1 +1,216 @@
-//! Integration-test helpers shared by the tests in `tests/tests/`.
+//! Helpers for the integration tests in `tests/tests/`: the real binaries of the workspace,
+//! started as child processes that are always killed and reaped, under robot names unique to a
+//! test, so tests run in parallel and leave nothing behind.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::{Duration, Instant};
+
+use frictiond_shared::services::{open_publish_subscribe, Message};
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+
+/// A binary of the workspace (built by `cargo test --workspace`, next to the test's own deps).
+pub fn bin(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    let dir = exe
+        .parent()
+        .and_then(Path::parent)
+        .expect("target/<profile>");
+    let path = dir.join(name);
+    assert!(
+        path.exists(),
+        "{} is missing: run the tests with `cargo test --workspace` so the binaries are built",
+        path.display()
+    );
+    path
+}
+
+/// A shipped configuration file.
+pub fn config(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../config")
+        .join(name)
+}
+
+/// A robot name no other test (or earlier run) uses.
+pub fn unique_robot(tag: &str) -> String {
+    static N: AtomicU32 = AtomicU32::new(0);
+    format!(
+        "t{}-{}-{}",
+        std::process::id(),
+        tag,
+        N.fetch_add(1, Ordering::Relaxed)
+    )
+}
+
+/// A child process killed (SIGKILL) and reaped when dropped, unless it already ended.
+pub struct Proc {
+    child: Option<Child>,
+    name: String,
+    log: PathBuf,
+}
+
+impl Proc {
+    /// Starts `program args`, stdout and stderr to a log file read by [`Proc::log`].
+    pub fn spawn(program: &str, args: &[&str]) -> Proc {
+        let log = std::env::temp_dir().join(format!("{}-{}.log", program, unique_robot("log")));
+        let file = std::fs::File::create(&log).unwrap();
+        let child = Command::new(bin(program))
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(file.try_clone().unwrap())
+            .stderr(file)
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {program}: {e}"));
+        Proc {
+            child: Some(child),
+            name: program.into(),
+            log,
+        }
+    }
+
+    /// Process id.
+    pub fn pid(&self) -> u32 {
+        self.child.as_ref().map_or(0, Child::id)
+    }
+
+    /// Everything the process printed so far.
+    pub fn log(&self) -> String {
+        std::fs::read_to_string(&self.log).unwrap_or_default()
+    }
+
+    /// Sends a signal (e.g. "INT", "KILL").
+    pub fn signal(&self, sig: &str) {
+        let _ = Command::new("kill")
+            .args([&format!("-{sig}"), &self.pid().to_string()])
+            .status();
+    }
+
+    /// Waits up to `timeout` for the exit.
+    pub fn wait_timeout(&mut self, timeout: Duration) -> Option<ExitStatus> {
+        let start = Instant::now();
+        let child = self.child.as_mut()?;
+        loop {
+            if let Ok(Some(st)) = child.try_wait() {
+                return Some(st);
+            }
+            if start.elapsed() > timeout {
+                return None;
+            }
+            std::thread::sleep(timeout.min(Duration::from_millis(2)));
+        }
+    }
+
+    /// Waits for the exit (at most `timeout`), panicking with the log otherwise.
+    pub fn expect_exit(&mut self, timeout: Duration) -> ExitStatus {
+        match self.wait_timeout(timeout) {
+            Some(st) => st,
+            None => panic!(
+                "{} did not exit within {timeout:?}; log:\n{}",
+                self.name,
+                self.log()
+            ),
+        }
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        if let Some(mut c) = self.child.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+        let _ = std::fs::remove_file(&self.log);
+    }
+}
+
+/// A node for the test's own ports (no signal handling: the test harness owns signals).
+pub fn node() -> Node<ipc::Service> {
+    set_log_level_from_env_or(LogLevel::Error);
+    NodeBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .expect("iceoryx2 node")
+}
+
+/// A subscriber of `M` for robot `robot` with the largest buffer the contract allows.
+pub fn subscribe<M: Message>(
+    node: &Node<ipc::Service>,
+    robot: &str,
+) -> Subscriber<ipc::Service, M, ()> {
+    let f = open_publish_subscribe::<M>(node, robot).expect("service");
+    let buffer = f.static_config().subscriber_max_buffer_size();
+    f.subscriber_builder()
+        .buffer_size(buffer)
+        .create()
+        .expect("subscriber")
+}
+
+/// Every sample waiting in `sub`.
+pub fn drain<M: Message>(sub: &Subscriber<ipc::Service, M, ()>, out: &mut Vec<M>) {
+    while let Ok(Some(s)) = sub.receive() {
+        out.push(*s.payload());
+    }
+}
+
+/// Polls `f` every millisecond until it returns `Some` or `timeout` passes.
+pub fn poll_until<T>(timeout: Duration, mut f: impl FnMut() -> Option<T>) -> Option<T> {
+    let start = Instant::now();
+    loop {
+        if let Some(v) = f() {
+            return Some(v);
+        }
+        if start.elapsed() > timeout {
+            return None;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+}
+
+/// Records every sample of `M` of a robot from a thread of its own, so that a fast lockstep run
+/// never overflows the subscriber buffer while the test waits on processes.
+pub struct Recorder<M: Message + Send> {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    handle: Option<std::thread::JoinHandle<Vec<M>>>,
+}
+
+impl<M: Message + Send> Recorder<M> {
+    /// Subscribes (before returning) and starts draining.
+    pub fn start(robot: &str) -> Self {
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let (ready_tx, ready_rx) = std::sync::mpsc::channel();
+        let robot = robot.to_string();
+        let flag = stop.clone();
+        let handle = std::thread::spawn(move || {
+            let n = node();
+            let sub = subscribe::<M>(&n, &robot);
+            let _ = ready_tx.send(());
+            let mut out = Vec::new();
+            while !flag.load(Ordering::Relaxed) {
+                let before = out.len();
+                drain(&sub, &mut out);
+                if out.len() == before {
+                    std::thread::sleep(Duration::from_micros(100));
+                }
+            }
+            drain(&sub, &mut out);
+            out
+        });
+        ready_rx.recv().expect("recorder thread subscribed");
+        Self {
+            stop,
+            handle: Some(handle),
+        }
+    }
+
+    /// Stops and returns everything recorded.
+    pub fn finish(mut self) -> Vec<M> {
+        self.stop.store(true, Ordering::Relaxed);
+        self.handle
+            .take()
+            .and_then(|h| h.join().ok())
+            .unwrap_or_default()
+    }
+}

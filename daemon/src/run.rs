@@ -1,0 +1,598 @@
+//! `frictiond run`: ports, real-time setup, and the loop in its three timing modes (SPEC
+//! section 6). Everything is created before the loop starts; inside it nothing allocates, logs or
+//! locks, and the only blocking calls are the cycle's sleep or wait.
+
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+use frictiond::controller::{Controller, StepInput};
+use frictiond::supervisor::{DaemonState, Observation, Supervisor, SupervisorConfig, Transition};
+use frictiond_shared::config::{TimingMode, ValidConfig};
+use frictiond_shared::contract::{
+    LoopStats, SensorSample, Setpoint, Telemetry, TorqueCommand, MAX_JOINTS, MODE_ACTIVE,
+    MODE_HOLD, TIMING_LOCKSTEP, TIMING_PERIOD, TIMING_SAMPLE,
+};
+use frictiond_shared::histogram::record;
+use frictiond_shared::services::{
+    open_event, open_publish_subscribe, OpenServiceError, Topic, EVENT_NEW_SAMPLE,
+    REALTIME_SUBSCRIBER_BUFFER,
+};
+use frictiond_shared::validate::{validate_sample, SampleLimits};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::*;
+
+use crate::clock::{now_ns, sleep_until_ns};
+use crate::loop_alloc;
+use crate::rt::{self, RtStatus};
+
+/// Why the daemon could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// iceoryx2 node creation failed.
+    #[error("cannot create the iceoryx2 node: {0}")]
+    Node(String),
+    /// A service could not be opened.
+    #[error(transparent)]
+    Service(#[from] OpenServiceError),
+    /// A port could not be created.
+    #[error("cannot create the {port} port: {reason}")]
+    Port {
+        /// Which port.
+        port: &'static str,
+        /// What iceoryx2 said.
+        reason: String,
+    },
+    /// `timing.require_rt` is set and the real-time setup failed.
+    #[error("timing.require_rt is set but the real-time setup failed: {0}")]
+    RealTime(String),
+}
+
+/// Values the status thread reads (relaxed atomics: the loop only stores).
+#[derive(Default)]
+pub struct Shared {
+    /// `STATE_*`.
+    pub state: AtomicU64,
+    /// Cycles so far.
+    pub cycles: AtomicU64,
+    /// Overruns so far.
+    pub overruns: AtomicU64,
+    /// Rejected samples so far.
+    pub rejected: AtomicU64,
+    /// Entries into FAULT.
+    pub faults: AtomicU64,
+    /// Allocations on the loop thread.
+    pub allocations: AtomicU64,
+}
+
+type Sub<T> = Subscriber<ipc::Service, T, ()>;
+type Pub<T> = Publisher<ipc::Service, T, ()>;
+
+struct Ports {
+    sensor: Sub<SensorSample>,
+    sensor_event: Listener<ipc::Service>,
+    setpoint: Sub<Setpoint>,
+    command: Pub<TorqueCommand>,
+    command_event: Notifier<ipc::Service>,
+    telemetry: Pub<Telemetry>,
+    stats: Pub<LoopStats>,
+    // Last: ports must drop before their node.
+    _node: Node<ipc::Service>,
+}
+
+fn port<T, E: core::fmt::Debug>(name: &'static str, r: Result<T, E>) -> Result<T, RunError> {
+    r.map_err(|e| RunError::Port {
+        port: name,
+        reason: format!("{e:?}"),
+    })
+}
+
+fn open_ports(robot: &str) -> Result<(Ports, u64), RunError> {
+    // iceoryx2's own messages (IOX2_LOG_LEVEL overrides): errors only.
+    set_log_level_from_env_or(LogLevel::Error);
+    let node = NodeBuilder::new()
+        .name(
+            &"frictiond"
+                .try_into()
+                .map_err(|e| RunError::Node(format!("{e:?}")))?,
+        )
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| RunError::Node(format!("{e:?}")))?;
+    // Resources of dead processes (a killed daemon or bridge) are removed before use.
+    let cleaned = node.try_cleanup_dead_nodes().cleanups;
+    let sensor = open_publish_subscribe::<SensorSample>(&node, robot)?;
+    let setpoint = open_publish_subscribe::<Setpoint>(&node, robot)?;
+    let command = open_publish_subscribe::<TorqueCommand>(&node, robot)?;
+    let telemetry = open_publish_subscribe::<Telemetry>(&node, robot)?;
+    let stats = open_publish_subscribe::<LoopStats>(&node, robot)?;
+    let sensor_event = open_event(&node, robot, Topic::Sensor)?;
+    let command_event = open_event(&node, robot, Topic::Command)?;
+    let ports = Ports {
+        sensor: port(
+            "sensor subscriber",
+            sensor
+                .subscriber_builder()
+                .buffer_size(REALTIME_SUBSCRIBER_BUFFER)
+                .create(),
+        )?,
+        sensor_event: port("sensor listener", sensor_event.listener_builder().create())?,
+        setpoint: port(
+            "setpoint subscriber",
+            setpoint
+                .subscriber_builder()
+                .buffer_size(REALTIME_SUBSCRIBER_BUFFER)
+                .create(),
+        )?,
+        command: port("command publisher", command.publisher_builder().create())?,
+        command_event: port(
+            "command notifier",
+            command_event
+                .notifier_builder()
+                .default_event_id(EVENT_NEW_SAMPLE)
+                .create(),
+        )?,
+        telemetry: port(
+            "telemetry publisher",
+            telemetry.publisher_builder().create(),
+        )?,
+        stats: port("stats publisher", stats.publisher_builder().create())?,
+        _node: node,
+    };
+    Ok((ports, cleaned))
+}
+
+impl Ports {
+    /// Connects ports that appeared since the last cycle; iceoryx2 allocates doing so, which is
+    /// counted apart. Errors only mean a peer is gone: the next cycle retries.
+    fn update_connections(&self) {
+        loop_alloc::port_update(|| {
+            let _ = self.sensor.update_connections();
+            let _ = self.setpoint.update_connections();
+            let _ = self.command.update_connections();
+            let _ = self.command_event.update_connections();
+            let _ = self.telemetry.update_connections();
+            let _ = self.stats.update_connections();
+        });
+    }
+
+    /// The newest sensor sample, and how many were received.
+    fn newest_sample(&self) -> (Option<SensorSample>, u64) {
+        let mut newest = None;
+        let mut n = 0;
+        while let Ok(Some(s)) = self.sensor.receive() {
+            newest = Some(*s.payload());
+            n += 1;
+        }
+        (newest, n)
+    }
+
+    fn newest_setpoint(&self) -> Option<Setpoint> {
+        let mut newest = None;
+        while let Ok(Some(s)) = self.setpoint.receive() {
+            newest = Some(*s.payload());
+        }
+        newest
+    }
+
+    /// Publishes in place (loan, write, send); false if iceoryx2 refused.
+    fn publish<T: core::fmt::Debug + ZeroCopySend + Copy>(p: &Pub<T>, value: &T) -> bool {
+        match p.loan_uninit() {
+            Ok(s) => s.write_payload(*value).send().is_ok(),
+            Err(_) => false,
+        }
+    }
+
+    /// Waits up to `timeout` for the sensor event; true if one came.
+    fn wait_sensor_event(&self, timeout: Duration) -> bool {
+        let mut got = false;
+        let _ = self.sensor_event.timed_wait(|_| got = true, timeout);
+        got
+    }
+
+    /// Drops pending sensor events (after a sample was taken by polling).
+    fn clear_sensor_events(&self) {
+        let _ = self.sensor_event.try_wait(|_| {});
+    }
+}
+
+/// The loop's state: all of it allocated before the first cycle.
+struct Daemon {
+    ports: Ports,
+    controller: Controller,
+    supervisor: Supervisor,
+    limits: SampleLimits,
+    mode: TimingMode,
+    period_ns: u64,
+    stats_every: u64,
+    stats: LoopStats,
+    last_seq: Option<u64>,
+    last_published_seq: u64,
+    shared: Arc<Shared>,
+    publish_failures: u64,
+    alloc_base: (u64, u64),
+}
+
+/// Timing of one cycle as measured by the mode's clock.
+#[derive(Clone, Copy)]
+struct Wake {
+    /// Actual wake time [ns].
+    at_ns: u64,
+    /// Wake latency [ns].
+    latency_ns: i64,
+}
+
+impl Daemon {
+    fn new(valid: &ValidConfig, ports: Ports, rt: &RtStatus, shared: Arc<Shared>) -> Self {
+        let c = &valid.config;
+        let period_ns = (1e9 / c.timing.rate_hz).round() as u64;
+        let mut stats = LoopStats::zeroed();
+        stats.n_joints = MAX_JOINTS as u32;
+        stats.period_ns = period_ns;
+        stats.rt_cpu = rt.cpu.map_or(-1, |c| c as i32);
+        stats.rt_policy = rt.policy;
+        stats.rt_priority = rt.priority;
+        stats.rt_memory_locked = rt.memory_locked as u32;
+        stats.rt_degraded = rt.degraded;
+        stats.compensation = c.compensation.mode.code();
+        stats.timing = match c.timing.mode {
+            TimingMode::Period => TIMING_PERIOD,
+            TimingMode::Sample => TIMING_SAMPLE,
+            TimingMode::Lockstep => TIMING_LOCKSTEP,
+        };
+        stats.e_fric_threshold = c.energy.threshold_j.0;
+        Self {
+            ports,
+            controller: Controller::new(valid),
+            supervisor: Supervisor::new(SupervisorConfig {
+                stale_cycles: c.safety.stale_cycles,
+                reject_limit: c.safety.reject_limit,
+                init_cycles: c.safety.init_cycles,
+                auto_recovery: c.safety.auto_recovery,
+            }),
+            limits: SampleLimits {
+                n_joints: c.robot.joints,
+                max_abs_theta_m: c.safety.max_abs_theta_m.0,
+                max_abs_tau: c.safety.max_abs_tau.0,
+            },
+            mode: c.timing.mode,
+            period_ns,
+            stats_every: (c.timing.rate_hz / c.timing.stats_hz).floor().max(1.0) as u64,
+            stats,
+            last_seq: None,
+            last_published_seq: 0,
+            shared,
+            publish_failures: 0,
+            alloc_base: (0, 0),
+        }
+    }
+
+    fn count_transition(&mut self, t: Transition) {
+        if t.entered_fault {
+            self.stats.faults += 1;
+        }
+        if t.stale_episode {
+            self.stats.stale_episodes += 1;
+        }
+    }
+
+    /// One cycle on what arrived (`None`: nothing new).
+    fn cycle(&mut self, sample: Option<&SensorSample>, wake: Wake, compensation_scale: f64) {
+        let state_before = self.supervisor.state();
+        let mut cmd = TorqueCommand::zeroed();
+        cmd.n_joints = MAX_JOINTS as u32;
+        cmd.seq = self.last_published_seq;
+        let mut tel = Telemetry::zeroed();
+        let setpoint = self.ports.newest_setpoint();
+        let mut stepped = false;
+        if let Some(s) = sample {
+            cmd.seq = s.seq;
+            match validate_sample(s, &self.limits, self.last_seq) {
+                Ok(()) => {
+                    let steps = self.last_seq.map_or(1, |last| s.seq - last);
+                    self.stats.missed_samples += steps.saturating_sub(1);
+                    self.last_seq = Some(s.seq);
+                    let t = s.stamp_ns as f64 * 1e-9;
+                    let tr = self.supervisor.observe(Observation::Sample {
+                        valid: true,
+                        status: s.status,
+                    });
+                    self.count_transition(tr);
+                    if tr.entered_active {
+                        self.controller.reset(s, t);
+                    } else if self.supervisor.state() == DaemonState::Active {
+                        let input = StepInput {
+                            dt: steps as f64 * self.period_ns as f64 * 1e-9,
+                            t,
+                            now_ns: wake.at_ns,
+                            setpoint: setpoint.as_ref(),
+                            compensation_scale,
+                        };
+                        (cmd, tel) = self.controller.step(s, &input);
+                        stepped = cmd.mode == MODE_ACTIVE;
+                        if !stepped {
+                            let tr = self.supervisor.controller_fault();
+                            self.count_transition(tr);
+                        }
+                    }
+                }
+                Err(reason) => {
+                    self.stats.rejected[reason.index()] += 1;
+                    let tr = self.supervisor.observe(Observation::Sample {
+                        valid: false,
+                        status: s.status,
+                    });
+                    self.count_transition(tr);
+                }
+            }
+        } else {
+            let tr = if self.mode == TimingMode::Lockstep {
+                self.supervisor.stream_lost()
+            } else {
+                self.supervisor.observe(Observation::NoSample)
+            };
+            self.count_transition(tr);
+        }
+        let state = self.supervisor.state();
+        if !stepped {
+            cmd.mode = state.idle_mode();
+            cmd.fault = self.supervisor.fault_bits();
+            cmd.u_m = [0.0; MAX_JOINTS];
+            tel.n_joints = MAX_JOINTS as u32;
+            tel.seq = cmd.seq;
+            tel.compensation = self.controller.mode().code();
+            tel.mode = cmd.mode;
+            tel.fault = cmd.fault;
+        }
+        tel.state = state.code();
+
+        // Every sample is answered; without one, only a change of state is announced (not in
+        // lockstep, where the bridge expects exactly one command per sample).
+        let announce = state != state_before && self.mode != TimingMode::Lockstep;
+        if sample.is_some() || announce {
+            let publish_ns = now_ns();
+            cmd.stamp_ns = publish_ns;
+            if !Ports::publish(&self.ports.command, &cmd) {
+                self.publish_failures += 1;
+            }
+            let _ = self.ports.command_event.notify();
+            self.last_published_seq = cmd.seq;
+            let lockstep = self.mode == TimingMode::Lockstep;
+            let age = match sample {
+                Some(s) if !lockstep => publish_ns as i64 - s.stamp_ns as i64,
+                _ => 0,
+            };
+            let compute = publish_ns as i64 - wake.at_ns as i64;
+            record(&mut self.stats.wake_latency, wake.latency_ns);
+            record(&mut self.stats.compute, compute);
+            record(&mut self.stats.sample_age, age);
+            tel.stamp_ns = publish_ns;
+            tel.cycle = self.stats.cycles;
+            tel.wake_latency_ns = wake.latency_ns;
+            tel.compute_ns = compute;
+            tel.sample_age_ns = age;
+            if !Ports::publish(&self.ports.telemetry, &tel) {
+                self.publish_failures += 1;
+            }
+        }
+        self.stats.cycles += 1;
+        if self.stats.cycles.is_multiple_of(self.stats_every) {
+            self.publish_stats();
+        }
+    }
+
+    fn publish_stats(&mut self) {
+        let (a, p) = loop_alloc::counts();
+        self.stats.allocations = a - self.alloc_base.0;
+        self.stats.port_allocations = p - self.alloc_base.1;
+        self.stats.state = self.supervisor.state().code();
+        self.stats.stamp_ns = now_ns();
+        self.stats.seq += 1;
+        if !Ports::publish(&self.ports.stats, &self.stats) {
+            self.publish_failures += 1;
+        }
+        let sh = &self.shared;
+        sh.state.store(self.stats.state as u64, Ordering::Relaxed);
+        sh.cycles.store(self.stats.cycles, Ordering::Relaxed);
+        sh.overruns.store(self.stats.overruns, Ordering::Relaxed);
+        sh.rejected
+            .store(self.stats.rejected.iter().sum(), Ordering::Relaxed);
+        sh.faults.store(self.stats.faults, Ordering::Relaxed);
+        sh.allocations
+            .store(self.stats.allocations, Ordering::Relaxed);
+    }
+
+    /// The last word: HOLD, zero torque, then the final statistics.
+    fn publish_hold(&mut self) {
+        let mut cmd = TorqueCommand::zeroed();
+        cmd.n_joints = MAX_JOINTS as u32;
+        cmd.seq = self.last_published_seq;
+        cmd.mode = MODE_HOLD;
+        cmd.stamp_ns = now_ns();
+        if !Ports::publish(&self.ports.command, &cmd) {
+            self.publish_failures += 1;
+        }
+        let _ = self.ports.command_event.notify();
+        self.publish_stats();
+    }
+}
+
+/// Compensation scale during shutdown: 1 until asked, then a linear ramp to 0 over `ramp_ns`.
+struct Shutdown<'a> {
+    flag: &'a AtomicBool,
+    ramp_ns: u64,
+    since_ns: Option<u64>,
+}
+
+impl Shutdown<'_> {
+    /// (scale, done).
+    fn scale(&mut self, now: u64) -> (f64, bool) {
+        if !self.flag.load(Ordering::Relaxed) {
+            return (1.0, false);
+        }
+        let since = *self.since_ns.get_or_insert(now);
+        let elapsed = now.saturating_sub(since);
+        if self.ramp_ns == 0 || elapsed >= self.ramp_ns {
+            return (0.0, true);
+        }
+        (1.0 - elapsed as f64 / self.ramp_ns as f64, false)
+    }
+}
+
+/// Longest single blocking wait in lockstep, so a shutdown request is seen quickly.
+const LOCKSTEP_WAIT_SLICE: Duration = Duration::from_millis(10);
+
+/// Sets up and runs until `shutdown` is set; returns the exit summary lines.
+pub fn run(
+    valid: &ValidConfig,
+    shutdown: &AtomicBool,
+    shared: Arc<Shared>,
+) -> Result<Vec<String>, RunError> {
+    let c = &valid.config;
+    let (ports, cleaned) = open_ports(&c.robot.name)?;
+    eprintln!(
+        "frictiond: robot {} at {} Hz, timing {}, compensation {}; services frictiond/{}/*{}",
+        c.robot.name,
+        c.timing.rate_hz,
+        c.timing.mode.name(),
+        c.compensation.mode.name(),
+        c.robot.name,
+        if cleaned > 0 {
+            format!(" ({cleaned} dead node(s) cleaned up)")
+        } else {
+            String::new()
+        }
+    );
+    let rt = rt::setup(&c.timing);
+    for line in rt::report(&rt) {
+        eprintln!("frictiond: {line}");
+    }
+    if rt.degraded != 0 && c.timing.require_rt {
+        return Err(RunError::RealTime(rt.failure_summary()));
+    }
+    let mut d = Daemon::new(valid, ports, &rt, shared);
+    d.ports.update_connections();
+    let mut stop = Shutdown {
+        flag: shutdown,
+        ramp_ns: (c.safety.shutdown_ramp_s * 1e9) as u64,
+        since_ns: None,
+    };
+
+    loop_alloc::start_loop_thread();
+    d.alloc_base = loop_alloc::counts();
+    let start = now_ns();
+    d.stats.start_ns = start;
+    let period = d.period_ns;
+    let mut next = start + period;
+    let spin_ns = u64::from(c.timing.spin_us) * 1000;
+    let lockstep_timeout = Duration::from_secs_f64(c.timing.lockstep_timeout_s);
+    let mut expected: Option<u64> = None;
+    loop {
+        let (scale, done) = stop.scale(now_ns());
+        if done {
+            break;
+        }
+        d.ports.update_connections();
+        match d.mode {
+            TimingMode::Period => {
+                sleep_until_ns(next);
+                let at = now_ns();
+                let wake = Wake {
+                    at_ns: at,
+                    latency_ns: at as i64 - next as i64,
+                };
+                let (s, _) = d.ports.newest_sample();
+                d.cycle(s.as_ref(), wake, scale);
+                next += period;
+                let now = now_ns();
+                if now > next {
+                    d.stats.overruns += 1;
+                    next += (now - next).div_ceil(period) * period;
+                }
+            }
+            TimingMode::Sample => {
+                // With spin_us, sleep until just before the expected sample and poll; fall
+                // back to the event when nothing came in time or the stream is irregular.
+                let mut got = None;
+                if let (Some(exp), true) = (expected, spin_ns > 0) {
+                    sleep_until_ns(exp.saturating_sub(spin_ns));
+                    let deadline = exp + period / 2;
+                    while now_ns() < deadline {
+                        if let (Some(s), _) = d.ports.newest_sample() {
+                            got = Some(s);
+                            break;
+                        }
+                        core::hint::spin_loop();
+                    }
+                    d.ports.clear_sensor_events();
+                }
+                if got.is_none() {
+                    d.ports
+                        .wait_sensor_event(Duration::from_nanos(period * 3 / 2));
+                    got = d.ports.newest_sample().0;
+                }
+                let at = now_ns();
+                let latency = got.map_or(0, |s| at as i64 - s.stamp_ns as i64);
+                expected = got.map(|_| at + period);
+                d.cycle(
+                    got.as_ref(),
+                    Wake {
+                        at_ns: at,
+                        latency_ns: latency,
+                    },
+                    scale,
+                );
+                let now = now_ns();
+                if now > at + period {
+                    d.stats.overruns += 1;
+                }
+            }
+            TimingMode::Lockstep => {
+                // Time comes from the sample stamps; wall time only bounds the wait.
+                let started = now_ns();
+                let mut got = d.ports.newest_sample().0;
+                while got.is_none()
+                    && now_ns() - started < lockstep_timeout.as_nanos() as u64
+                    && !shutdown.load(Ordering::Relaxed)
+                {
+                    d.ports.wait_sensor_event(LOCKSTEP_WAIT_SLICE);
+                    d.ports.update_connections();
+                    got = d.ports.newest_sample().0;
+                }
+                if got.is_none() && shutdown.load(Ordering::Relaxed) {
+                    continue;
+                }
+                let at = now_ns();
+                d.cycle(
+                    got.as_ref(),
+                    Wake {
+                        at_ns: at,
+                        latency_ns: 0,
+                    },
+                    scale,
+                );
+            }
+        }
+    }
+    d.publish_hold();
+    let st = &d.stats;
+    let reasons: Vec<String> = frictiond_shared::validate::RejectReason::ALL
+        .iter()
+        .map(|r| format!("{} {}", r.name(), st.rejected[r.index()]))
+        .collect();
+    Ok(vec![
+        format!(
+            "cycles {}, overruns {}, missed samples {}, stale episodes {}, faults {}",
+            st.cycles, st.overruns, st.missed_samples, st.stale_episodes, st.faults
+        ),
+        format!("rejected: {}", reasons.join(", ")),
+        format!(
+            "allocations in the loop {}, by iceoryx2 port connections {}, publish failures {}",
+            st.allocations, st.port_allocations, d.publish_failures
+        ),
+    ])
+}
