@@ -277,6 +277,9 @@ impl Daemon {
         }
         if t.stale_episode {
             self.stats.stale_episodes += 1;
+            // After a silence the next sample starts a new stream (a restarted bridge counts
+            // from 1 again): seq is compared within a stream only.
+            self.last_seq = None;
         }
     }
 

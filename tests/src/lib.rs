@@ -214,3 +214,30 @@ impl<M: Message + Send> Recorder<M> {
             .unwrap_or_default()
     }
 }
+
+/// A configuration file made from a shipped one after `edit`, removed when dropped.
+pub struct TempConfig {
+    path: PathBuf,
+}
+
+impl TempConfig {
+    /// `base` (a shipped configuration's file name) with `edit` applied.
+    pub fn new(base: &str, edit: impl FnOnce(&mut frictiond_shared::config::Config)) -> Self {
+        let mut c = frictiond_shared::config::read(&config(base)).expect("shipped configuration");
+        edit(&mut c);
+        let path = std::env::temp_dir().join(format!("{}.toml", unique_robot("config")));
+        std::fs::write(&path, toml::to_string(&c).expect("serialisable")).unwrap();
+        Self { path }
+    }
+
+    /// The file, for `--config`.
+    pub fn path(&self) -> &str {
+        self.path.to_str().expect("utf-8 temp path")
+    }
+}
+
+impl Drop for TempConfig {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}

@@ -1,0 +1,371 @@
+//! The imperative shell: iceoryx2 ports and the two clocking modes around [`Simulator`].
+//!
+//! Ports (SPEC section 3, opened through `frictiond_shared::services` so the QoS is the
+//! contract's): publisher of `SensorSample` plus a notifier of `EVENT_NEW_SAMPLE` on the sensor
+//! event after each sample, publisher of `SimTruth` (every cycle), subscriber of `TorqueCommand`
+//! plus a listener on the command event.
+//!
+//! - Lockstep ([`run_lockstep`]): each cycle publishes its sample(s), then blocks on the command
+//!   event (no busy-wait) until the command whose seq is that of the newest published sample
+//!   arrives, then steps. Commands for other seqs are counted late and skipped. Simulated time
+//!   stamps the samples, so a run is deterministic and as fast as the controller. Until the first
+//!   command arrives hal-sim waits without limit (a controller may start later); after that a
+//!   command that does not arrive within `timing.lockstep_timeout_s` is counted missing and the
+//!   period runs without it (the watchdog decides), so a dead controller slows the simulation to
+//!   one period per timeout but never hangs it. While it waits, subscribers that join late get the
+//!   pending sample (history 1), and before the first command the sensor event is raised again
+//!   every 50 ms for a controller that missed it. A cycle that publishes nothing (delay line
+//!   filling, frozen or dropped samples) runs without waiting.
+//! - Real time ([`run_realtime`]): a fixed period on CLOCK_MONOTONIC with absolute-time sleeps.
+//!   Each tick takes the newest command (zero-order hold: it applies until a newer one comes),
+//!   counts it late if it belongs to an older sample than the last published one, or missing if
+//!   none came, publishes the sample of the current state stamped with CLOCK_MONOTONIC, and steps.
+//!   A tick that starts after its deadline is an overrun; the grid is kept (no ticks skipped).
+//!
+//! Both stop after `cycles` periods or when `stop` is set (Ctrl-C).
+//!
+//! ```no_run
+//! // What `hal-sim --config config/dlr-medical.toml --lockstep --duration 1` does.
+//! use clap::Parser;
+//! use std::sync::atomic::AtomicBool;
+//! let args = hal_sim::cli::Args::parse_from(["hal-sim", "--config", "config/dlr-medical.toml", "--lockstep", "--duration", "1"]);
+//! let setup = hal_sim::cli::setup(&args).unwrap();
+//! hal_sim::bridge::run(&setup, &AtomicBool::new(false)).unwrap();
+//! ```
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use frictiond_shared::contract::{SensorSample, SimTruth, TorqueCommand};
+use frictiond_shared::services::{
+    open_event, open_publish_subscribe, OpenServiceError, Topic, EVENT_NEW_SAMPLE,
+    REALTIME_SUBSCRIBER_BUFFER,
+};
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::*;
+use rustix::thread::{clock_nanosleep_absolute, sched_setaffinity, CpuSet};
+use rustix::time::{clock_gettime, ClockId, Timespec};
+
+use crate::cli::Setup;
+use crate::plant::PlantError;
+use crate::report;
+use crate::sim::{Simulator, Timeliness};
+
+/// Command buffer in lockstep: the controller answers every sample, so a short queue never
+/// overflows, and none is lost while hal-sim steps.
+const LOCKSTEP_COMMAND_BUFFER: usize = 16;
+/// Longest single wait, so that Ctrl-C is seen promptly.
+const WAIT_SLICE: Duration = Duration::from_millis(50);
+
+/// Why the bridge stopped with an error.
+#[derive(Debug, thiserror::Error)]
+pub enum BridgeError {
+    /// A service could not be opened.
+    #[error(transparent)]
+    Service(#[from] OpenServiceError),
+    /// A node or port could not be created, or a send or receive failed.
+    #[error("iceoryx2 {what}: {reason}")]
+    Port {
+        /// What failed.
+        what: &'static str,
+        /// What iceoryx2 reported.
+        reason: String,
+    },
+    /// The plant could not be stepped.
+    #[error(transparent)]
+    Plant(#[from] PlantError),
+    /// `--cpu` could not be applied.
+    #[error("cannot pin to CPU {cpu}: {reason}")]
+    Pin {
+        /// The CPU asked for.
+        cpu: usize,
+        /// What the OS reported.
+        reason: String,
+    },
+}
+
+/// Pins the calling thread to `cpu`.
+pub fn pin_to_cpu(cpu: usize) -> Result<(), BridgeError> {
+    let mut set = CpuSet::new();
+    if cpu >= CpuSet::MAX_CPU {
+        return Err(BridgeError::Pin {
+            cpu,
+            reason: format!("at most {} CPUs", CpuSet::MAX_CPU),
+        });
+    }
+    set.set(cpu);
+    sched_setaffinity(None, &set).map_err(|e| BridgeError::Pin {
+        cpu,
+        reason: e.to_string(),
+    })
+}
+
+fn port<T, E: core::fmt::Debug>(what: &'static str, r: Result<T, E>) -> Result<T, BridgeError> {
+    r.map_err(|e| BridgeError::Port {
+        what,
+        reason: format!("{e:?}"),
+    })
+}
+
+/// hal-sim's iceoryx2 node and ports.
+pub struct Ports {
+    _node: Node<ipc::Service>,
+    sensor: Publisher<ipc::Service, SensorSample, ()>,
+    sensor_event: Notifier<ipc::Service>,
+    truth: Publisher<ipc::Service, SimTruth, ()>,
+    command: Subscriber<ipc::Service, TorqueCommand, ()>,
+    command_event: Listener<ipc::Service>,
+}
+
+impl Ports {
+    /// Opens every port of robot `robot`; lockstep queues commands, real time keeps the newest.
+    pub fn open(robot: &str, lockstep: bool) -> Result<Self, BridgeError> {
+        // iceoryx2 warns on stdout that no config file exists; keep its errors (IOX2_LOG_LEVEL
+        // still overrides).
+        set_log_level_from_env_or(LogLevel::Error);
+        let node = port(
+            "node",
+            NodeBuilder::new()
+                .signal_handling_mode(SignalHandlingMode::Disabled)
+                .create::<ipc::Service>(),
+        )?;
+        let sensor = open_publish_subscribe::<SensorSample>(&node, robot)?;
+        let truth = open_publish_subscribe::<SimTruth>(&node, robot)?;
+        let command = open_publish_subscribe::<TorqueCommand>(&node, robot)?;
+        let sensor_event = open_event(&node, robot, Topic::Sensor)?;
+        let command_event = open_event(&node, robot, Topic::Command)?;
+        let buffer = if lockstep {
+            LOCKSTEP_COMMAND_BUFFER
+        } else {
+            REALTIME_SUBSCRIBER_BUFFER
+        };
+        Ok(Self {
+            sensor: port("sensor publisher", sensor.publisher_builder().create())?,
+            sensor_event: port(
+                "sensor notifier",
+                sensor_event
+                    .notifier_builder()
+                    .default_event_id(EVENT_NEW_SAMPLE)
+                    .create(),
+            )?,
+            truth: port("sim-truth publisher", truth.publisher_builder().create())?,
+            command: port(
+                "command subscriber",
+                command.subscriber_builder().buffer_size(buffer).create(),
+            )?,
+            command_event: port(
+                "command listener",
+                command_event.listener_builder().create(),
+            )?,
+            _node: node,
+        })
+    }
+
+    fn publish(&self, samples: &[SensorSample], truth: SimTruth) -> Result<(), BridgeError> {
+        for s in samples {
+            port("sensor send", self.sensor.send_copy(*s))?;
+            port(
+                "sensor notify",
+                self.sensor_event
+                    .notify_with_custom_event_id(EVENT_NEW_SAMPLE),
+            )?;
+        }
+        port("sim-truth send", self.truth.send_copy(truth))?;
+        Ok(())
+    }
+
+    /// The next queued command, copied out (every bit pattern is a valid `TorqueCommand`).
+    fn next_command(&self) -> Result<Option<TorqueCommand>, BridgeError> {
+        Ok(port("command receive", self.command.receive())?.map(|s| *s.payload()))
+    }
+
+    /// Delivers the history (the pending sample) to subscribers that joined while hal-sim waits,
+    /// and with `renotify` raises the sensor event again for a controller that missed it.
+    fn refresh(&self, renotify: bool) -> Result<(), BridgeError> {
+        port("sensor connections", self.sensor.update_connections())?;
+        port("sim-truth connections", self.truth.update_connections())?;
+        if renotify {
+            port(
+                "sensor notify",
+                self.sensor_event
+                    .notify_with_custom_event_id(EVENT_NEW_SAMPLE),
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Blocks on the command event for at most `timeout`; true when woken by an event.
+    fn wait_command(&self, timeout: Duration) -> Result<bool, BridgeError> {
+        match self.command_event.timed_wait(|_| {}, timeout) {
+            Ok(n) => Ok(n > 0),
+            Err(ListenerWaitError::InterruptSignal) => Ok(false),
+            Err(e) => port("command wait", Err(e)),
+        }
+    }
+}
+
+fn monotonic_ns() -> u64 {
+    let t = clock_gettime(ClockId::Monotonic);
+    t.tv_sec as u64 * 1_000_000_000 + t.tv_nsec as u64
+}
+
+fn timespec(ns: u64) -> Timespec {
+    Timespec {
+        tv_sec: (ns / 1_000_000_000) as i64,
+        tv_nsec: (ns % 1_000_000_000) as i64,
+    }
+}
+
+/// Sleeps on the absolute CLOCK_MONOTONIC time `ns`; a signal ends it early only with `stop` set.
+fn sleep_until(ns: u64, stop: &AtomicBool) {
+    while monotonic_ns() < ns && !stop.load(Ordering::Relaxed) {
+        // Err is EINTR: check the time and `stop` again.
+        let _ = clock_nanosleep_absolute(ClockId::Monotonic, &timespec(ns));
+    }
+}
+
+/// Lockstep: publish sample k, wait for command k (event-driven), step; see the module docs.
+pub fn run_lockstep(
+    sim: &mut Simulator,
+    ports: &Ports,
+    cycles: Option<u64>,
+    timeout: Duration,
+    stop: &AtomicBool,
+) -> Result<(), BridgeError> {
+    let mut controller_seen = false;
+    while !stop.load(Ordering::Relaxed) && cycles.is_none_or(|n| sim.cycle() < n) {
+        let (samples, truth) = sim.acquire(sim.sim_time_ns());
+        let published = !samples.is_empty();
+        ports.publish(samples, truth)?;
+        let cmd = match sim.newest_seq() {
+            Some(target) if published => {
+                let limit = controller_seen.then(|| Instant::now() + timeout);
+                let cmd = await_command(sim, ports, target, limit, stop)?;
+                if stop.load(Ordering::Relaxed) {
+                    break;
+                }
+                controller_seen |= cmd.is_some();
+                cmd
+            }
+            _ => None,
+        };
+        sim.advance(cmd.as_ref())?;
+    }
+    Ok(())
+}
+
+/// Waits for the command with seq `target` until `limit` (none: until `stop`).
+fn await_command(
+    sim: &mut Simulator,
+    ports: &Ports,
+    target: u64,
+    limit: Option<Instant>,
+    stop: &AtomicBool,
+) -> Result<Option<TorqueCommand>, BridgeError> {
+    let started = Instant::now();
+    let mut announced = false;
+    loop {
+        while let Some(c) = ports.next_command()? {
+            if c.seq == target {
+                return Ok(Some(c));
+            }
+            sim.count_late();
+        }
+        if stop.load(Ordering::Relaxed) {
+            return Ok(None);
+        }
+        let slice = match limit {
+            Some(l) => match l.checked_duration_since(Instant::now()) {
+                Some(left) if !left.is_zero() => left.min(WAIT_SLICE),
+                _ => {
+                    sim.count_missing();
+                    return Ok(None);
+                }
+            },
+            None => {
+                if !announced && started.elapsed() >= Duration::from_secs(1) {
+                    eprintln!("hal-sim: lockstep: waiting for the first command (seq {target})");
+                    announced = true;
+                }
+                WAIT_SLICE
+            }
+        };
+        if !ports.wait_command(slice)? {
+            ports.refresh(limit.is_none())?;
+        }
+    }
+}
+
+/// Real time: fixed period with absolute-time sleeps, newest command, zero-order hold.
+pub fn run_realtime(
+    sim: &mut Simulator,
+    ports: &Ports,
+    cycles: Option<u64>,
+    rate_hz: f64,
+    stop: &AtomicBool,
+) -> Result<(), BridgeError> {
+    let start = monotonic_ns();
+    let deadline = |k: u64| start + (k as f64 * 1e9 / rate_hz).round() as u64;
+    let mut published_last = false;
+    while !stop.load(Ordering::Relaxed) && cycles.is_none_or(|n| sim.cycle() < n) {
+        let mut newest = None;
+        while let Some(c) = ports.next_command()? {
+            newest = Some(c);
+        }
+        let cmd = match newest {
+            Some(c) => match sim.timeliness(c.seq) {
+                Timeliness::OnTime => Some(c),
+                Timeliness::Late => {
+                    sim.count_late();
+                    Some(c)
+                }
+                Timeliness::Unknown => {
+                    sim.count_late();
+                    None
+                }
+            },
+            None => {
+                if published_last {
+                    sim.count_missing();
+                }
+                None
+            }
+        };
+        if monotonic_ns() > deadline(sim.cycle() + 1) {
+            sim.count_overrun();
+        }
+        let (samples, truth) = sim.acquire(monotonic_ns());
+        published_last = !samples.is_empty();
+        ports.publish(samples, truth)?;
+        sim.advance(cmd.as_ref())?;
+        sleep_until(deadline(sim.cycle()), stop);
+    }
+    Ok(())
+}
+
+/// Runs hal-sim as set up: startup line, the chosen mode until done or `stop`, exit summary.
+pub fn run(setup: &Setup, stop: &AtomicBool) -> Result<(), BridgeError> {
+    eprintln!("hal-sim: {}", report::banner(setup));
+    for w in &setup.config.warnings {
+        eprintln!("hal-sim: warning: {w}");
+    }
+    if let Some(cpu) = setup.cpu {
+        pin_to_cpu(cpu)?;
+    }
+    let mut sim = Simulator::new(&setup.config, &setup.faults)?;
+    let ports = Ports::open(&setup.config.config.robot.name, setup.lockstep)?;
+    let rate = setup.config.config.timing.rate_hz;
+    let started = Instant::now();
+    let result = if setup.lockstep {
+        run_lockstep(&mut sim, &ports, setup.cycles, setup.lockstep_timeout, stop)
+    } else {
+        run_realtime(&mut sim, &ports, setup.cycles, rate, stop)
+    };
+    let wall = started.elapsed().as_secs_f64();
+    eprintln!("hal-sim: {}", report::summary(&sim.counters(), rate, wall));
+    result
+}

@@ -1,0 +1,169 @@
+//! frictiond in real time (period timing, the shipped 1 kHz configuration) against hal-sim in
+//! real time, over real shared memory: a clean 10 s run, the loss and return of the bridge, and
+//! the loss of the daemon. These tests measure timing, so they run one at a time.
+
+use std::sync::Mutex;
+use std::time::Duration;
+
+use frictiond_shared::contract::{
+    LoopStats, SensorSample, SimTruth, TorqueCommand, FAULT_STALE, MODE_ACTIVE, MODE_FAULT,
+    SIM_BRAKED, SIM_WATCHDOG, STATE_ACTIVE, STATE_FAULT,
+};
+use frictiond_tests::{config, unique_robot, Proc, Recorder};
+
+static SERIAL: Mutex<()> = Mutex::new(());
+
+const CONFIG: &str = "dlr-medical-1khz.toml";
+const PERIOD_NS: u64 = 1_000_000;
+
+fn daemon(robot: &str) -> Proc {
+    let cfg = config(CONFIG);
+    Proc::spawn(
+        "frictiond",
+        &["run", "--config", cfg.to_str().unwrap(), "--robot", robot],
+    )
+}
+
+fn sim(robot: &str) -> Proc {
+    let cfg = config(CONFIG);
+    // hal-sim on CPU 0; frictiond pins itself to the last CPU.
+    Proc::spawn(
+        "hal-sim",
+        &[
+            "--config",
+            cfg.to_str().unwrap(),
+            "--robot",
+            robot,
+            "--cpu",
+            "0",
+        ],
+    )
+}
+
+fn stop(p: &mut Proc) {
+    p.signal("INT");
+    let st = p.expect_exit(Duration::from_secs(5));
+    assert!(st.success(), "exit status {st}; log:\n{}", p.log());
+}
+
+#[test]
+fn ten_seconds_at_1_khz_without_fault_or_allocation() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let robot = unique_robot("rt10");
+    let stats = Recorder::<LoopStats>::start(&robot);
+    let commands = Recorder::<TorqueCommand>::start(&robot);
+    let mut sim = sim(&robot);
+    let mut d = daemon(&robot);
+    std::thread::sleep(Duration::from_secs(10));
+    stop(&mut d);
+    stop(&mut sim);
+    let (stats, commands) = (stats.finish(), commands.finish());
+    let last = stats.last().expect("LoopStats published");
+    println!(
+        "10 s at 1 kHz: {} LoopStats, cycles {}, overruns {}, missed {}, faults {}, allocations {} (+{} by port connections), rt_degraded {:#x}",
+        stats.len(), last.cycles, last.overruns, last.missed_samples, last.faults,
+        last.allocations, last.port_allocations, last.rt_degraded
+    );
+    assert!(
+        stats.len() >= 10 * 10,
+        "LoopStats at 10 Hz or more: {}",
+        stats.len()
+    );
+    assert!(last.cycles >= 9_000, "{} cycles", last.cycles);
+    assert_eq!(last.faults, 0, "no FAULT; daemon log:\n{}", d.log());
+    assert!(stats.iter().all(|s| s.state != STATE_FAULT));
+    assert_eq!(last.allocations, 0, "no allocation in the loop");
+    let active = commands.iter().filter(|c| c.mode == MODE_ACTIVE).count();
+    assert!(active >= 9_000, "{active} ACTIVE commands");
+    assert!(commands.iter().all(|c| c.u_m.iter().all(|u| u.is_finite())));
+}
+
+#[test]
+fn losing_and_regaining_the_bridge_and_the_daemon() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let robot = unique_robot("kill");
+    let sensor = Recorder::<SensorSample>::start(&robot);
+    let commands = Recorder::<TorqueCommand>::start(&robot);
+    let mut d = daemon(&robot);
+    let mut s1 = sim(&robot);
+    std::thread::sleep(Duration::from_secs(2));
+
+    // SIGKILL the bridge: the daemon reports FAULT within stale_cycles + 1 periods.
+    s1.signal("KILL");
+    s1.expect_exit(Duration::from_secs(2));
+    std::thread::sleep(Duration::from_millis(300));
+    let (samples, cmds) = (sensor.finish(), commands.finish());
+    let last_sample = samples.last().expect("samples before the kill");
+    let fault = cmds
+        .iter()
+        .find(|c| c.mode == MODE_FAULT && c.stamp_ns > last_sample.stamp_ns)
+        .unwrap_or_else(|| panic!("no FAULT command after the kill; log:\n{}", d.log()));
+    assert_ne!(fault.fault & FAULT_STALE, 0);
+    let detect_ns = fault.stamp_ns - last_sample.stamp_ns;
+    let stale_cycles = 10;
+    println!(
+        "bridge killed: FAULT {:.3} ms after the last sample ({} periods)",
+        detect_ns as f64 * 1e-6,
+        detect_ns as f64 / PERIOD_NS as f64
+    );
+    assert!(
+        detect_ns <= (stale_cycles + 1) * PERIOD_NS,
+        "FAULT after {detect_ns} ns"
+    );
+    assert!(cmds.iter().filter(|c| c.mode == MODE_ACTIVE).count() > 1000);
+
+    // A new bridge brings the same daemon back to ACTIVE.
+    let stats = Recorder::<LoopStats>::start(&robot);
+    let mut s2 = sim(&robot);
+    std::thread::sleep(Duration::from_secs(2));
+    let stats = stats.finish();
+    assert!(
+        stats.iter().any(|s| s.state == STATE_ACTIVE),
+        "ACTIVE again after the bridge returned; log:\n{}",
+        d.log()
+    );
+    assert!(
+        d.wait_timeout(Duration::ZERO).is_none(),
+        "daemon still running"
+    );
+
+    // SIGKILL the daemon: hal-sim brakes within its watchdog time.
+    let truth = Recorder::<SimTruth>::start(&robot);
+    let commands = Recorder::<TorqueCommand>::start(&robot);
+    std::thread::sleep(Duration::from_millis(200));
+    d.signal("KILL");
+    d.expect_exit(Duration::from_secs(2));
+    std::thread::sleep(Duration::from_millis(300));
+    let (truth, cmds) = (truth.finish(), commands.finish());
+    let last_cmd = cmds.last().expect("commands before the kill");
+    // Counted in hardware cycles: the first SimTruth with the watchdog's brake after the last
+    // command's sample.
+    let braked = truth
+        .iter()
+        .find(|t| {
+            t.seq > last_cmd.seq && t.status & SIM_BRAKED != 0 && t.status & SIM_WATCHDOG != 0
+        })
+        .unwrap_or_else(|| panic!("hal-sim did not brake; log:\n{}", s2.log()));
+    let periods = braked.seq - last_cmd.seq;
+    println!("daemon killed: hal-sim braked {periods} periods after the last command");
+    // The last command answers sample k and is applied from cycle k + 1; the watchdog counts
+    // its periods from there, and the brake shows in the sample after it fires.
+    let watchdog_periods = 20;
+    assert!(
+        periods <= watchdog_periods + 2,
+        "braked after {periods} periods"
+    );
+
+    // A new daemon starts cleanly on the leftover shared memory and controls again.
+    let stats = Recorder::<LoopStats>::start(&robot);
+    let mut d2 = daemon(&robot);
+    std::thread::sleep(Duration::from_secs(2));
+    stop(&mut d2);
+    stop(&mut s2);
+    let stats = stats.finish();
+    assert!(
+        stats.iter().any(|s| s.state == STATE_ACTIVE),
+        "the new daemon controls; log:\n{}",
+        d2.log()
+    );
+}
