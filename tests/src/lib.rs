@@ -57,11 +57,23 @@ impl Proc {
     pub fn spawn(program: &str, args: &[&str]) -> Proc {
         let log = std::env::temp_dir().join(format!("{}-{}.log", program, unique_robot("log")));
         let file = std::fs::File::create(&log).unwrap();
-        let child = Command::new(bin(program))
-            .args(args)
+        let mut cmd = Command::new(bin(program));
+        cmd.args(args)
             .stdin(Stdio::null())
             .stdout(file.try_clone().unwrap())
-            .stderr(file)
+            .stderr(file);
+        // Even if the test runner itself is killed, its children go with it.
+        // SAFETY: prctl is async-signal-safe; nothing else runs between fork and exec.
+        unsafe {
+            use std::os::unix::process::CommandExt;
+            cmd.pre_exec(|| {
+                rustix::process::set_parent_process_death_signal(Some(
+                    rustix::process::Signal::KILL,
+                ))
+                .map_err(std::io::Error::from)
+            });
+        }
+        let child = cmd
             .spawn()
             .unwrap_or_else(|e| panic!("cannot start {program}: {e}"));
         Proc {
