@@ -5,7 +5,7 @@
 set -euo pipefail
 cd "$(dirname "$0")"
 config=${1:-config/dlr-medical.toml}
-cargo build --release -p hal-sim -p frictiond -p frictionmon
+cargo build --release -p hal-sim -p frictiond
 bin=target/release
 robot="demo-$$"
 pids=()
