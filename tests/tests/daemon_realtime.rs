@@ -167,3 +167,45 @@ fn losing_and_regaining_the_bridge_and_the_daemon() {
         d2.log()
     );
 }
+
+/// `sample` timing follows the bridge's own clock through the sensor event, with and without the
+/// `spin_us` polling window; prints the sample-to-command turnaround.
+#[test]
+fn sample_timing_answers_the_bridge_with_and_without_spinning() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    for spin_us in [0u32, 200] {
+        let cfg = frictiond_tests::TempConfig::new(CONFIG, |c| {
+            c.timing.mode = frictiond_shared::config::TimingMode::Sample;
+            c.timing.spin_us = spin_us;
+        });
+        let robot = unique_robot("sample");
+        let stats = Recorder::<LoopStats>::start(&robot);
+        let mut sim = sim(&robot);
+        let mut d = Proc::spawn(
+            "frictiond",
+            &["run", "--config", cfg.path(), "--robot", &robot],
+        );
+        std::thread::sleep(Duration::from_secs(3));
+        stop(&mut d);
+        stop(&mut sim);
+        let stats = stats.finish();
+        let last = stats.last().expect("LoopStats");
+        let age = &last.sample_age;
+        let p = |q| frictiond_shared::histogram::percentile_ns(age, q).unwrap_or(0) as f64 * 1e-3;
+        println!(
+            "sample timing, spin_us {spin_us}: cycles {}, faults {}, turnaround p50 {:.1} us, p99 {:.1} us, max {:.1} us",
+            last.cycles, last.faults, p(0.5), p(0.99), age.max_ns as f64 * 1e-3
+        );
+        assert!(
+            stats.iter().any(|s| s.state == STATE_ACTIVE),
+            "ACTIVE; log:\n{}",
+            d.log()
+        );
+        assert!(
+            age.count > 2_000,
+            "{} samples answered in 3 s at 1 kHz",
+            age.count
+        );
+        assert_eq!(last.allocations, 0);
+    }
+}
