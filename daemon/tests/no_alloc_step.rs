@@ -3,36 +3,15 @@
 
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicU64, Ordering};
-
 use common::{decoupled_config, FlexPlant, Friction};
 use frictiond::controller::{Controller, StepInput};
+use frictiond_shared::alloc_counter::{thread_allocations, CountingAllocator};
 use frictiond_shared::config::TrajectoryKind;
 use frictiond_shared::contract::Setpoint;
 use frictiond_shared::dynamics::V7;
 
-struct Counting;
-
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
-// SAFETY: forwards to the system allocator, only counting.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn step_does_not_allocate() {
@@ -50,7 +29,7 @@ fn step_does_not_allocate() {
         sp.valid_for_ns = u64::MAX / 2;
         let first = plant.sample();
 
-        let before = ALLOCATIONS.load(Ordering::Relaxed);
+        let before = thread_allocations();
         ctl.reset(&first, 0.0);
         let mut u = V7::zeros();
         for k in 1..3000u64 {
@@ -72,14 +51,14 @@ fn step_does_not_allocate() {
             }
             u = V7::from_column_slice(&cmd.u_m);
         }
-        let allocations = ALLOCATIONS.load(Ordering::Relaxed) - before;
+        let allocations = thread_allocations() - before;
         assert_eq!(
             allocations, 0,
             "{kind:?}: {allocations} allocations in the loop"
         );
     }
     // The counter does count.
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = thread_allocations();
     drop(std::hint::black_box(Vec::<u8>::with_capacity(16)));
-    assert!(ALLOCATIONS.load(Ordering::Relaxed) > before);
+    assert!(thread_allocations() > before);
 }

@@ -1,31 +1,14 @@
 //! The simulated cycle does not allocate: plant, sensors, delay line, fault injection (with a
 //! delay spike holding and releasing samples) and the watchdog, after construction.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicU64, Ordering};
-
+use frictiond_shared::alloc_counter::{thread_allocations, CountingAllocator};
 use frictiond_shared::config;
 use frictiond_shared::contract::{TorqueCommand, MODE_ACTIVE};
 use hal_sim::faults::parse_inject;
 use hal_sim::sim::Simulator;
 
-struct Counting;
-
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
-// SAFETY: forwards to the system allocator; only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn a_simulated_cycle_allocates_nothing() {
@@ -46,7 +29,7 @@ fn a_simulated_cycle_allocates_nothing() {
         ..TorqueCommand::zeroed()
     };
     cmd.u_m[0] = 5.0;
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = thread_allocations();
     assert!(before > 0, "the counter sees the set-up allocations");
     let mut published = 0;
     for _ in 0..900 {
@@ -55,7 +38,7 @@ fn a_simulated_cycle_allocates_nothing() {
         cmd.seq = samples.last().map_or(cmd.seq, |s| s.seq);
         sim.advance(Some(&cmd)).unwrap();
     }
-    let after = ALLOCATIONS.load(Ordering::Relaxed);
+    let after = thread_allocations();
     assert!(published > 700, "{published}");
     assert_eq!(after - before, 0, "allocations in 900 cycles");
 }

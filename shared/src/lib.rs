@@ -2,6 +2,7 @@
 //! and QoS, sample validation, the configuration and its validation, and the robot model
 //! (coupling transforms and rigid-body dynamics) that the controller and the simulator share.
 
+pub mod alloc_counter;
 pub mod config;
 pub mod config_rules;
 pub mod contract;
