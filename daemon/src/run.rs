@@ -364,23 +364,24 @@ impl Daemon {
             }
             let _ = self.ports.command_event.notify();
             self.last_published_seq = cmd.seq;
-            let lockstep = self.mode == TimingMode::Lockstep;
             let age = match sample {
-                Some(s) if !lockstep => publish_ns as i64 - s.stamp_ns as i64,
+                Some(s) if self.mode != TimingMode::Lockstep => {
+                    publish_ns as i64 - s.stamp_ns as i64
+                }
                 _ => 0,
             };
-            let compute = publish_ns as i64 - wake.at_ns as i64;
-            record(&mut self.stats.wake_latency, wake.latency_ns);
-            record(&mut self.stats.compute, compute);
-            record(&mut self.stats.sample_age, age);
-            tel.stamp_ns = publish_ns;
-            tel.cycle = self.stats.cycles;
-            tel.wake_latency_ns = wake.latency_ns;
-            tel.compute_ns = compute;
+            tel.compute_ns = publish_ns as i64 - wake.at_ns as i64;
             tel.sample_age_ns = age;
-            if !Ports::publish(&self.ports.telemetry, &tel) {
-                self.publish_failures += 1;
-            }
+            record(&mut self.stats.compute, tel.compute_ns);
+            record(&mut self.stats.sample_age, age);
+        }
+        // Wake latency and telemetry every cycle, sample or not.
+        record(&mut self.stats.wake_latency, wake.latency_ns);
+        tel.stamp_ns = now_ns();
+        tel.cycle = self.stats.cycles;
+        tel.wake_latency_ns = wake.latency_ns;
+        if !Ports::publish(&self.ports.telemetry, &tel) {
+            self.publish_failures += 1;
         }
         self.stats.cycles += 1;
         if self.stats.cycles.is_multiple_of(self.stats_every) {
