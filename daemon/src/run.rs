@@ -306,8 +306,10 @@ impl Daemon {
                     });
                     self.count_transition(tr);
                     if tr.entered_active {
+                        // Bumpless: start at this sample, and answer it already (at rest).
                         self.controller.reset(s, t);
-                    } else if self.supervisor.state() == DaemonState::Active {
+                    }
+                    if self.supervisor.state() == DaemonState::Active {
                         let input = StepInput {
                             dt: steps as f64 * self.period_ns as f64 * 1e-9,
                             t,
