@@ -53,11 +53,24 @@ pub struct Proc {
 }
 
 impl Proc {
+    /// Starts `program args` under SCHED_FIFO `priority` (via chrt), as a real bridge would run,
+    /// so a loaded test machine does not starve it.
+    pub fn spawn_fifo(program: &str, priority: u8, args: &[&str]) -> Proc {
+        let path = bin(program);
+        let prio = priority.to_string();
+        let mut all = vec!["-f", prio.as_str(), path.to_str().expect("utf-8 path")];
+        all.extend_from_slice(args);
+        Self::start(program, Command::new("chrt"), &all)
+    }
+
     /// Starts `program args`, stdout and stderr to a log file read by [`Proc::log`].
     pub fn spawn(program: &str, args: &[&str]) -> Proc {
+        Self::start(program, Command::new(bin(program)), args)
+    }
+
+    fn start(program: &str, mut cmd: Command, args: &[&str]) -> Proc {
         let log = std::env::temp_dir().join(format!("{}-{}.log", program, unique_robot("log")));
         let file = std::fs::File::create(&log).unwrap();
-        let mut cmd = Command::new(bin(program));
         cmd.args(args)
             .stdin(Stdio::null())
             .stdout(file.try_clone().unwrap())

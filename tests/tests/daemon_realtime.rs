@@ -26,9 +26,11 @@ fn daemon(robot: &str) -> Proc {
 
 fn sim(robot: &str) -> Proc {
     let cfg = config(CONFIG);
-    // hal-sim on CPU 0; frictiond pins itself to the last CPU.
-    Proc::spawn(
+    // hal-sim on CPU 0 at a real-time priority below frictiond's; frictiond pins itself to the
+    // last CPU.
+    Proc::spawn_fifo(
         "hal-sim",
+        70,
         &[
             "--config",
             cfg.to_str().unwrap(),
