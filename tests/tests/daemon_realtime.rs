@@ -101,8 +101,7 @@ fn losing_and_regaining_the_bridge_and_the_daemon() {
     let last_sample = samples.last().expect("samples before the kill");
     let last_answer = cmds
         .iter()
-        .filter(|c| c.seq <= last_sample.seq && c.mode == MODE_ACTIVE)
-        .next_back()
+        .rfind(|c| c.seq <= last_sample.seq && c.mode == MODE_ACTIVE)
         .expect("an answer to the last sample");
     let fault = cmds
         .iter()
