@@ -1,0 +1,225 @@
+//! A vendor bridge in another language against the real frictiond: `examples/python/bridge.py`
+//! (iceoryx2's Python bindings, ctypes payloads) runs 3000 lockstep cycles. iceoryx2 connects
+//! ports only when payload type name, size and alignment agree, and frictiond rejects samples
+//! with a wrong layout, so this fails when the Python declarations drift from the contract.
+//!
+//! Needs `python3` with `pip install iceoryx2==0.10.0` (CI installs it); without it the test
+//! fails with that instruction instead of skipping.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use frictiond_shared::contract::{
+    LoopStats, SensorSample, ABI_VERSION, MAX_JOINTS, REJECT_REASONS, TIMING_LOCKSTEP,
+};
+use frictiond_shared::validate::RejectReason;
+use frictiond_tests::{config, unique_robot, Proc, Recorder};
+
+const CYCLES: u64 = 3000;
+const INSTALL: &str = "python3 -m pip install iceoryx2==0.10.0";
+
+/// Fails (not skips) when python3 or its iceoryx2 0.10 package is missing.
+fn require_python_iceoryx2() {
+    let check = "import importlib.metadata as m, iceoryx2; print(m.version('iceoryx2'))";
+    let out = Command::new("python3")
+        .args(["-c", check])
+        .output()
+        .unwrap_or_else(|e| {
+            panic!("cannot run python3 ({e}): install Python 3, then `{INSTALL}` (CI does)")
+        });
+    let version = String::from_utf8_lossy(&out.stdout).trim().to_string();
+    assert!(
+        out.status.success(),
+        "`import iceoryx2` fails in python3: run `{INSTALL}` (CI does)\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        version.starts_with("0.10."),
+        "python3 has iceoryx2 {version}, frictiond uses 0.10: run `{INSTALL}`"
+    );
+}
+
+/// The Python bridge, killed and reaped when dropped. (`Proc::spawn` starts workspace binaries
+/// only.)
+struct Bridge {
+    child: Child,
+    log: PathBuf,
+}
+
+impl Bridge {
+    fn spawn(args: &[&str]) -> Self {
+        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/python/bridge.py");
+        let log = std::env::temp_dir().join(format!("{}.log", unique_robot("py-bridge")));
+        let file = std::fs::File::create(&log).unwrap();
+        let mut cmd = Command::new("python3");
+        cmd.arg(&script)
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(file.try_clone().unwrap())
+            .stderr(file);
+        // SAFETY: prctl is async-signal-safe; nothing else runs between fork and exec.
+        unsafe {
+            use std::os::unix::process::CommandExt;
+            cmd.pre_exec(|| {
+                rustix::process::set_parent_process_death_signal(Some(
+                    rustix::process::Signal::KILL,
+                ))
+                .map_err(std::io::Error::from)
+            });
+        }
+        let child = cmd.spawn().expect("start python3 bridge.py");
+        Self { child, log }
+    }
+
+    fn log(&self) -> String {
+        std::fs::read_to_string(&self.log).unwrap_or_default()
+    }
+
+    fn expect_exit(&mut self, timeout: Duration) -> ExitStatus {
+        let start = Instant::now();
+        loop {
+            if let Some(st) = self.child.try_wait().expect("wait for the bridge") {
+                return st;
+            }
+            assert!(
+                start.elapsed() < timeout,
+                "bridge.py did not exit within {timeout:?}; log:\n{}",
+                self.log()
+            );
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+}
+
+impl Drop for Bridge {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+        let _ = std::fs::remove_file(&self.log);
+    }
+}
+
+/// The bridge's summary line as (key, value), e.g. ("answered", "3000") and ("last mode",
+/// "ACTIVE") from `bridge: samples 3000, commands 3000, answered 3000, ..., last mode ACTIVE`.
+fn summary(log: &str) -> HashMap<String, String> {
+    let line = log
+        .lines()
+        .find_map(|l| {
+            l.strip_prefix("bridge: ")
+                .filter(|r| r.starts_with("samples "))
+        })
+        .unwrap_or_else(|| panic!("no summary line in the bridge's output:\n{log}"));
+    line.split(", ")
+        .filter_map(|kv| kv.rsplit_once(' '))
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect()
+}
+
+#[test]
+fn python_bridge_in_lockstep_gets_every_sample_answered() {
+    require_python_iceoryx2();
+    let cfg_path = config("dlr-medical.toml");
+    let cfg = cfg_path.to_str().unwrap();
+    let shipped = frictiond_shared::config::read(&cfg_path).expect("shipped configuration");
+    // In lockstep frictiond integrates with its own period: the bridge runs at the same rate.
+    let rate = shipped.timing.rate_hz;
+    let period_ns = (1e9 / rate).round() as u64;
+    let robot = unique_robot("py");
+    let samples = Recorder::<SensorSample>::start(&robot);
+    let stats = Recorder::<LoopStats>::start(&robot);
+    let mut d = Proc::spawn(
+        "frictiond",
+        &[
+            "run", "--config", cfg, "--robot", &robot, "--timing", "lockstep",
+        ],
+    );
+    // No wait for frictiond: the contract QoS make any start order connect.
+    let (rate_arg, cycles_arg) = (rate.to_string(), CYCLES.to_string());
+    let mut bridge = Bridge::spawn(&[
+        "--robot",
+        &robot,
+        "--lockstep",
+        "--rate",
+        &rate_arg,
+        "--cycles",
+        &cycles_arg,
+    ]);
+    let st = bridge.expect_exit(Duration::from_secs(120));
+    let log = bridge.log();
+    assert_eq!(
+        st.code(),
+        Some(0),
+        "bridge exit; log:\n{log}\nfrictiond:\n{}",
+        d.log()
+    );
+    d.signal("INT");
+    assert!(
+        d.expect_exit(Duration::from_secs(5)).success(),
+        "{}",
+        d.log()
+    );
+    let (samples, stats) = (samples.finish(), stats.finish());
+
+    // The bridge's view: every sample answered by the command with its seq, control took over.
+    let fields = summary(&log);
+    let n = |key: &str| -> u64 {
+        fields
+            .get(key)
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("no number `{key}` in the summary: {log}"))
+    };
+    assert_eq!(n("samples"), CYCLES, "{log}");
+    assert_eq!(n("answered"), CYCLES, "every sample got its command: {log}");
+    assert_eq!(n("unanswered"), 0, "{log}");
+    // INIT answers the first init_cycles - 1 samples with HOLD, the rest are ACTIVE.
+    let init = u64::from(shipped.safety.init_cycles);
+    assert!(n("active") + init >= CYCLES, "ACTIVE after INIT: {log}");
+    assert_eq!(fields["last mode"], "ACTIVE", "{log}");
+
+    // Rust's view of the Python layout: every field where the contract puts it.
+    assert_eq!(samples.len() as u64, CYCLES, "every sample recorded");
+    for (i, s) in samples.iter().enumerate() {
+        let seq = i as u64 + 1;
+        assert_eq!(
+            (s.abi_version, s.n_joints, s.seq, s.reserved),
+            (ABI_VERSION, MAX_JOINTS as u32, seq, 0),
+            "{s:?}"
+        );
+        assert_eq!(s.stamp_ns, (seq - 1) * period_ns, "simulated time from 0");
+        assert!(s.tau.iter().all(|&t| t == 0.0) && s.theta_m.iter().all(|t| t.is_finite()));
+    }
+    let moved = samples
+        .iter()
+        .flat_map(|s| s.theta_m)
+        .fold(0.0_f64, |m, t| m.max(t.abs()));
+    assert!(
+        moved > 0.01,
+        "the motors followed frictiond's torques: {moved} rad"
+    );
+
+    // frictiond's view: nothing rejected, nothing lost, a cycle per sample.
+    let last = stats.last().expect("LoopStats");
+    let rejected: Vec<String> = RejectReason::ALL
+        .iter()
+        .map(|r| format!("{} {}", r.name(), last.rejected[r.index()]))
+        .collect();
+    assert_eq!(
+        last.rejected,
+        [0; REJECT_REASONS],
+        "rejected: {}",
+        rejected.join(", ")
+    );
+    assert!(last.cycles >= CYCLES, "cycles {}", last.cycles);
+    assert_eq!(last.missed_samples, 0);
+    assert_eq!(last.timing, TIMING_LOCKSTEP);
+    println!(
+        "python bridge: {} samples, {} answered, {} ACTIVE; frictiond: cycles {}, rejected 0, \
+         missed 0; max |theta_m| {moved:.3} rad",
+        n("samples"),
+        n("answered"),
+        n("active"),
+        last.cycles
+    );
+}
