@@ -1,4 +1,117 @@
-fn main() {
-    eprintln!("frictionmon: not implemented yet (issue 6)");
-    std::process::exit(1);
+//! `frictionmon`: live loop jitter, friction estimates and friction energy of frictiond;
+//! headless stats; MCAP recording (SPEC sections 8 and 11). Exit codes: 0 success, 2 bad usage,
+//! 1 other failures (such as no daemon running), each with one line on stderr.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+use clap::{Parser, Subcommand};
+use frictionmon::app;
+
+#[derive(Parser)]
+#[command(
+    name = "frictionmon",
+    version,
+    about = "Monitor of frictiond: live loop jitter and friction energy, headless stats, MCAP recording"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Terminal UI (q quit, p pause, j/k joint); one status line per second when stdout is not
+    /// a terminal. Waits for the daemon and reconnects when it restarts.
+    Live {
+        /// Robot name (service names frictiond/NAME/*).
+        #[arg(long, default_value = "sim", value_parser = parse_robot)]
+        robot: String,
+    },
+    /// One summary of the loop after SECONDS (text, or stable JSON with --json).
+    Stats {
+        /// Robot name (service names frictiond/NAME/*).
+        #[arg(long, default_value = "sim", value_parser = parse_robot)]
+        robot: String,
+        /// Length of the window [s].
+        #[arg(long, value_name = "SECONDS", default_value = "5", value_parser = parse_seconds)]
+        duration: Duration,
+        /// Print the JSON documented in monitor/README.md.
+        #[arg(long)]
+        json: bool,
+        /// How long to wait for a running daemon [s].
+        #[arg(long, value_name = "SECONDS", default_value = "2", value_parser = parse_seconds)]
+        wait: Duration,
+    },
+    /// Record sensor, command, telemetry, stats and sim-truth to an MCAP file (JSON messages
+    /// with JSON schemas, opens in Foxglove) until SECONDS or Ctrl-C.
+    Record {
+        /// Output file.
+        file: PathBuf,
+        /// Robot name (service names frictiond/NAME/*).
+        #[arg(long, default_value = "sim", value_parser = parse_robot)]
+        robot: String,
+        /// Stop after this long [s]; default: until Ctrl-C.
+        #[arg(long, value_name = "SECONDS", value_parser = parse_seconds)]
+        duration: Option<Duration>,
+        /// How long to wait for a running daemon before giving up [s].
+        #[arg(long, value_name = "SECONDS", default_value = "2", value_parser = parse_seconds)]
+        wait: Duration,
+    },
+}
+
+/// 1 to 64 characters of `A-Z a-z 0-9 - _` (docs/CONTRACT.md).
+fn parse_robot(s: &str) -> Result<String, String> {
+    let ok = (1..=64).contains(&s.len())
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+    if ok {
+        Ok(s.to_string())
+    } else {
+        Err(format!(
+            "{s:?} is not 1 to 64 characters of A-Z a-z 0-9 - _"
+        ))
+    }
+}
+
+fn parse_seconds(s: &str) -> Result<Duration, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 && v < 1e9 => Ok(Duration::from_secs_f64(v)),
+        _ => Err(format!("{s:?} is not a positive number of seconds")),
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    if let Err(e) = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)) {
+        eprintln!("frictionmon: cannot install the SIGINT/SIGTERM handler: {e}");
+        return ExitCode::from(1);
+    }
+    let result = match cli.command {
+        Command::Live { robot } => app::live(&robot, &stop),
+        Command::Stats {
+            robot,
+            duration,
+            json,
+            wait,
+        } => app::stats(&robot, duration, wait, json, &stop),
+        Command::Record {
+            file,
+            robot,
+            duration,
+            wait,
+        } => app::record(&file, &robot, duration, wait, &stop),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("frictionmon: {e}");
+            ExitCode::from(1)
+        }
+    }
 }

@@ -1,0 +1,31 @@
+//! frictionmon: the monitor of frictiond (SPEC section 8).
+//!
+//! Functional core, imperative shell:
+//!
+//! - [`model`]: pure fold of received `Telemetry` and `LoopStats` into the view model (windowed
+//!   percentiles from two cumulative snapshots, sparkline bins, per-joint values, liveness).
+//! - [`ui`]: pure rendering of the view model into a ratatui `Frame` (no clock, no I/O), and the
+//!   plain one-line status used when stdout is not a terminal.
+//! - [`stats`]: the headless summary and its stable JSON (schema in `monitor/README.md`).
+//! - [`record`]: JSON encoding of every payload, the JSON schemas, the MCAP writer.
+//! - [`names`]: contract codes to names, duration formatting.
+//! - [`source`] and [`app`]: the shell: iceoryx2 ports, terminal, signals, files.
+
+pub mod app;
+pub mod model;
+pub mod names;
+pub mod record;
+pub mod source;
+pub mod stats;
+pub mod ui;
+
+/// CLOCK_MONOTONIC now [ns], the clock of every stamp in the contract.
+pub fn now_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec; CLOCK_MONOTONIC always exists on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}

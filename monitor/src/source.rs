@@ -1,0 +1,106 @@
+//! The iceoryx2 side of the shell: a node without signal handling and one subscriber per
+//! wanted topic, each with the largest buffer its service allows (1024 for the streams, 64 for
+//! stats), so nothing is lost while the monitor polls at 100 Hz or more.
+//!
+//! Services are opened with `frictiond_shared::services::open_publish_subscribe`: an existing
+//! service is opened as it is, a missing one is created with the contract's QoS, so the monitor
+//! may start before or after the daemon and keeps its subscribers across daemon restarts.
+
+use frictiond_shared::contract::{LoopStats, SensorSample, SimTruth, Telemetry, TorqueCommand};
+use frictiond_shared::services::{open_publish_subscribe, Message, OpenServiceError, Topic};
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+
+/// A subscriber of payload `M`.
+pub type Sub<M> = Subscriber<ipc::Service, M, ()>;
+
+/// Why the ports could not be opened.
+#[derive(Debug, thiserror::Error)]
+pub enum SourceError {
+    /// The iceoryx2 node could not be created.
+    #[error("cannot create the iceoryx2 node: {0}")]
+    Node(String),
+    /// A service could not be opened.
+    #[error(transparent)]
+    Service(#[from] OpenServiceError),
+    /// A subscriber could not be created.
+    #[error("cannot subscribe to {topic}: {reason}")]
+    Port {
+        /// Topic suffix.
+        topic: &'static str,
+        /// What iceoryx2 said.
+        reason: String,
+    },
+}
+
+/// The monitor's ports for one robot. Fields drop in order: subscribers before the node.
+pub struct Source {
+    /// `LoopStats`, always.
+    pub stats: Sub<LoopStats>,
+    /// `Telemetry`, if asked for.
+    pub telemetry: Option<Sub<Telemetry>>,
+    /// `SensorSample`, if asked for.
+    pub sensor: Option<Sub<SensorSample>>,
+    /// `TorqueCommand`, if asked for.
+    pub command: Option<Sub<TorqueCommand>>,
+    /// `SimTruth`, if asked for.
+    pub truth: Option<Sub<SimTruth>>,
+    _node: Node<ipc::Service>,
+}
+
+fn subscribe<M: Message>(node: &Node<ipc::Service>, robot: &str) -> Result<Sub<M>, SourceError> {
+    let factory = open_publish_subscribe::<M>(node, robot)?;
+    let buffer = factory.static_config().subscriber_max_buffer_size();
+    factory
+        .subscriber_builder()
+        .buffer_size(buffer)
+        .create()
+        .map_err(|e| SourceError::Port {
+            topic: M::TOPIC.suffix(),
+            reason: format!("{e:?}"),
+        })
+}
+
+impl Source {
+    /// Opens the stats subscriber and those of `extra` (other topics than `Stats`).
+    pub fn open(robot: &str, extra: &[Topic]) -> Result<Self, SourceError> {
+        set_log_level_from_env_or(LogLevel::Error);
+        let node = NodeBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| SourceError::Node(format!("{e:?}")))?;
+        let want = |t: Topic| extra.contains(&t);
+        Ok(Self {
+            stats: subscribe(&node, robot)?,
+            telemetry: want(Topic::Telemetry)
+                .then(|| subscribe(&node, robot))
+                .transpose()?,
+            sensor: want(Topic::Sensor)
+                .then(|| subscribe(&node, robot))
+                .transpose()?,
+            command: want(Topic::Command)
+                .then(|| subscribe(&node, robot))
+                .transpose()?,
+            truth: want(Topic::SimTruth)
+                .then(|| subscribe(&node, robot))
+                .transpose()?,
+            _node: node,
+        })
+    }
+}
+
+/// Hands every pending sample of `sub` to `f` (a copy: every bit pattern of a contract payload
+/// is a valid value); returns how many. A receive error ends the drain (retried next poll).
+pub fn drain<M: Message>(sub: &Sub<M>, mut f: impl FnMut(&M)) -> usize {
+    let mut n = 0;
+    while let Ok(Some(s)) = sub.receive() {
+        f(s.payload());
+        n += 1;
+    }
+    n
+}
+
+/// As [`drain`] for an optional subscriber.
+pub fn drain_opt<M: Message>(sub: &Option<Sub<M>>, f: impl FnMut(&M)) -> usize {
+    sub.as_ref().map_or(0, |s| drain(s, f))
+}

@@ -1,0 +1,377 @@
+//! `frictionmon stats`: one summary of the daemon's loop over a window, from the first and the
+//! last `LoopStats` received (both cumulative, so the window is their difference), as text or
+//! as stable JSON.
+//!
+//! The JSON (schema `frictionmon.stats/1`) is documented field by field in `monitor/README.md`
+//! ("stats --json"); a test checks that every documented key is emitted and nothing else.
+//! Fields are only ever added under a new schema version; durations are integer nanoseconds
+//! (`_ns`), rates Hz, energies J; a value that cannot be computed (an empty window) is `null`.
+//!
+//! ```
+//! use frictiond_shared::contract::LoopStats;
+//! use frictionmon::stats::summarize;
+//! let mut a = LoopStats::zeroed();
+//! a.seq = 1; a.stamp_ns = 2_000_000_000; a.start_ns = 1_000_000_000; a.cycles = 3000;
+//! let mut b = a;
+//! b.seq = 101; b.stamp_ns = 7_000_000_000; b.cycles = 18_000; b.overruns = 2;
+//! let s = summarize("sim", &a, &b, 0, true);
+//! assert_eq!(s.window.duration_s, 5.0);
+//! assert_eq!(s.window_counts.cycles, 15_000);
+//! assert_eq!(s.totals.overruns, 2);
+//! assert!(frictionmon::stats::to_json(&s).contains("\"schema\": \"frictionmon.stats/1\""));
+//! ```
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+
+use frictiond_shared::contract::{Histogram, LoopStats, MAX_JOINTS};
+use frictiond_shared::histogram::mean_ns;
+use frictiond_shared::validate::RejectReason;
+use serde::Serialize;
+
+use crate::model::{window_between, Dist, Window};
+use crate::names::{
+    compensation_name, degraded_reasons, fmt_opt_ns, fmt_uptime, policy_name, state_name,
+    timing_name,
+};
+
+/// Schema identifier of the JSON output.
+pub const SCHEMA: &str = "frictionmon.stats/1";
+
+/// The whole summary; serialises to the documented JSON.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    /// Always [`SCHEMA`].
+    pub schema: &'static str,
+    /// Robot name.
+    pub robot: String,
+    /// False when the daemon stopped publishing (or the run was interrupted) before the end.
+    pub complete: bool,
+    /// The window.
+    pub window: WindowInfo,
+    /// The daemon, as of the last snapshot.
+    pub daemon: DaemonInfo,
+    /// Real-time status, as of the last snapshot.
+    pub rt: RtInfo,
+    /// Cumulative counters of the last snapshot (since the loop started).
+    pub totals: Counters,
+    /// Counters of the window (last minus first snapshot).
+    pub window_counts: Counters,
+    /// Wake latency over the window.
+    pub wake_latency: Metric,
+    /// Compute time over the window.
+    pub compute: Metric,
+    /// Sample age over the window.
+    pub sample_age: Metric,
+    /// Energy threshold per active motor [J].
+    pub e_fric_threshold_j: Vec<f64>,
+}
+
+/// What the window covers.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct WindowInfo {
+    /// Stamp of the first snapshot [ns, CLOCK_MONOTONIC].
+    pub start_ns: u64,
+    /// Stamp of the last snapshot [ns].
+    pub end_ns: u64,
+    /// `end_ns - start_ns` [s].
+    pub duration_s: f64,
+    /// `seq` of the first snapshot.
+    pub first_seq: u64,
+    /// `seq` of the last snapshot.
+    pub last_seq: u64,
+    /// Daemon restarts seen during the window (the window then starts at the restart).
+    pub restarts: u64,
+}
+
+/// The daemon.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DaemonInfo {
+    /// `INIT`, `ACTIVE`, `FAULT` (or `?N`).
+    pub state: String,
+    /// `none`, `model`, `observer`.
+    pub compensation: String,
+    /// `period`, `sample`, `lockstep`.
+    pub timing: String,
+    /// Control period [ns].
+    pub period_ns: u64,
+    /// `1e9 / period_ns` [Hz], null when the period is 0.
+    pub rate_hz_nominal: Option<f64>,
+    /// Cycles per second over the window [Hz], null for an empty window.
+    pub rate_hz_measured: Option<f64>,
+    /// Loop start [ns].
+    pub start_ns: u64,
+    /// Loop uptime at the last snapshot [s].
+    pub uptime_s: f64,
+    /// Active joints.
+    pub n_joints: u32,
+}
+
+/// Real-time status.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RtInfo {
+    /// Pinned CPU, null when not pinned.
+    pub cpu: Option<i32>,
+    /// `SCHED_FIFO` or `SCHED_OTHER`.
+    pub policy: String,
+    /// Priority obtained.
+    pub priority: i32,
+    /// mlockall succeeded.
+    pub memory_locked: bool,
+    /// True when any degraded bit is set.
+    pub degraded: bool,
+    /// The raw `rt_degraded` bits.
+    pub degraded_bits: u32,
+    /// `no_mlock`, `not_pinned`, `no_fifo` (`bitN` for unknown bits).
+    pub degraded_reasons: Vec<String>,
+}
+
+/// Loop counters.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Counters {
+    /// Cycles.
+    pub cycles: u64,
+    /// Overruns.
+    pub overruns: u64,
+    /// Missed samples (gaps in seq).
+    pub missed_samples: u64,
+    /// Stale episodes.
+    pub stale_episodes: u64,
+    /// Entries into FAULT.
+    pub faults: u64,
+    /// Heap allocations in the loop (0 by design).
+    pub allocations: u64,
+    /// Heap allocations by iceoryx2 port connections.
+    pub port_allocations: u64,
+    /// Rejected samples by reason name.
+    pub rejected: BTreeMap<&'static str, u64>,
+    /// Rejected samples of every reason (all 8 contract slots).
+    pub rejected_total: u64,
+}
+
+/// One measured duration over the window.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Metric {
+    /// Values in the window.
+    pub count: u64,
+    /// Mean [ns].
+    pub mean_ns: Option<f64>,
+    /// Median [ns], bucket midpoint (within 3.2 %).
+    pub p50_ns: Option<u64>,
+    /// 99th percentile [ns].
+    pub p99_ns: Option<u64>,
+    /// 99.9th percentile [ns].
+    pub p999_ns: Option<u64>,
+    /// Largest value in the window [ns], to bucket resolution.
+    pub max_ns: Option<u64>,
+    /// Since the loop started.
+    pub since_start: SinceStart,
+}
+
+/// Since-start extremes, exact.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SinceStart {
+    /// Values since start.
+    pub count: u64,
+    /// Smallest [ns], null when empty.
+    pub min_ns: Option<i64>,
+    /// Largest [ns], null when empty.
+    pub max_ns: Option<i64>,
+    /// Mean [ns], null when empty.
+    pub mean_ns: Option<f64>,
+}
+
+fn counters(w: &Window) -> Counters {
+    Counters {
+        cycles: w.cycles,
+        overruns: w.overruns,
+        missed_samples: w.missed_samples,
+        stale_episodes: w.stale_episodes,
+        faults: w.faults,
+        allocations: w.allocations,
+        port_allocations: w.port_allocations,
+        rejected: RejectReason::ALL
+            .iter()
+            .map(|r| (r.name(), w.rejected[r.index()]))
+            .collect(),
+        rejected_total: w.rejected_total(),
+    }
+}
+
+fn metric(d: &Dist, cumulative: &Histogram) -> Metric {
+    let nonempty = cumulative.count > 0;
+    Metric {
+        count: d.count,
+        mean_ns: d.mean_ns,
+        p50_ns: d.p50_ns,
+        p99_ns: d.p99_ns,
+        p999_ns: d.p999_ns,
+        max_ns: d.max_ns,
+        since_start: SinceStart {
+            count: cumulative.count,
+            min_ns: nonempty.then_some(cumulative.min_ns),
+            max_ns: nonempty.then_some(cumulative.max_ns),
+            mean_ns: mean_ns(cumulative),
+        },
+    }
+}
+
+/// The summary of the window from `first` to `last` (same daemon run), `restarts` seen on the
+/// way; `complete` false when the window ended early.
+pub fn summarize(
+    robot: &str,
+    first: &LoopStats,
+    last: &LoopStats,
+    restarts: u64,
+    complete: bool,
+) -> Summary {
+    let w = window_between(last, Some(first));
+    let n = (last.n_joints as usize).min(MAX_JOINTS);
+    Summary {
+        schema: SCHEMA,
+        robot: robot.to_string(),
+        complete,
+        window: WindowInfo {
+            start_ns: first.stamp_ns,
+            end_ns: last.stamp_ns,
+            duration_s: w.span_ns as f64 / 1e9,
+            first_seq: first.seq,
+            last_seq: last.seq,
+            restarts,
+        },
+        daemon: DaemonInfo {
+            state: state_name(last.state).into_owned(),
+            compensation: compensation_name(last.compensation).into_owned(),
+            timing: timing_name(last.timing).into_owned(),
+            period_ns: last.period_ns,
+            rate_hz_nominal: (last.period_ns > 0).then(|| 1e9 / last.period_ns as f64),
+            rate_hz_measured: w.rate_hz(),
+            start_ns: last.start_ns,
+            uptime_s: last.stamp_ns.saturating_sub(last.start_ns) as f64 / 1e9,
+            n_joints: last.n_joints,
+        },
+        rt: RtInfo {
+            cpu: (last.rt_cpu >= 0).then_some(last.rt_cpu),
+            policy: policy_name(last.rt_policy).into_owned(),
+            priority: last.rt_priority,
+            memory_locked: last.rt_memory_locked == 1,
+            degraded: last.rt_degraded != 0,
+            degraded_bits: last.rt_degraded,
+            degraded_reasons: degraded_reasons(last.rt_degraded)
+                .into_iter()
+                .map(|c| c.into_owned())
+                .collect(),
+        },
+        totals: counters(&window_between(last, None)),
+        window_counts: counters(&w),
+        wake_latency: metric(&w.wake, &last.wake_latency),
+        compute: metric(&w.compute, &last.compute),
+        sample_age: metric(&w.sample_age, &last.sample_age),
+        e_fric_threshold_j: last.e_fric_threshold[..n].to_vec(),
+    }
+}
+
+/// The stable JSON, pretty-printed, with a trailing newline.
+pub fn to_json(s: &Summary) -> String {
+    // Serialising plain structs, strings and finite-or-null numbers cannot fail.
+    let mut out =
+        serde_json::to_string_pretty(s).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"));
+    out.push('\n');
+    out
+}
+
+/// The human-readable summary.
+pub fn to_text(s: &Summary) -> String {
+    let mut o = String::new();
+    let d = &s.daemon;
+    let _ = writeln!(
+        o,
+        "frictiond {}: {} compensation {} timing {}, {} joints, up {}{}",
+        s.robot,
+        d.state,
+        d.compensation,
+        d.timing,
+        d.n_joints,
+        fmt_uptime((d.uptime_s * 1e9) as u64),
+        if s.complete {
+            ""
+        } else {
+            " (INCOMPLETE: the daemon stopped publishing)"
+        }
+    );
+    let _ = writeln!(
+        o,
+        "window {:.3} s (LoopStats seq {}..{}{}): {} cycles, {} Hz measured, {} Hz nominal",
+        s.window.duration_s,
+        s.window.first_seq,
+        s.window.last_seq,
+        if s.window.restarts > 0 {
+            format!(", {} restarts", s.window.restarts)
+        } else {
+            String::new()
+        },
+        s.window_counts.cycles,
+        d.rate_hz_measured.map_or("-".into(), |r| format!("{r:.1}")),
+        d.rate_hz_nominal.map_or("-".into(), |r| format!("{r:.1}")),
+    );
+    let rt = &s.rt;
+    let _ = writeln!(
+        o,
+        "rt: cpu {}, {} priority {}, memory {}{}",
+        rt.cpu.map_or("not pinned".into(), |c| c.to_string()),
+        rt.policy,
+        rt.priority,
+        if rt.memory_locked {
+            "locked"
+        } else {
+            "not locked"
+        },
+        if rt.degraded {
+            format!(" -- DEGRADED: {}", rt.degraded_reasons.join(", "))
+        } else {
+            String::new()
+        }
+    );
+    let _ = writeln!(
+        o,
+        "{:<13}{:>10}{:>10}{:>10}{:>10}{:>10}   (window; max to bucket resolution)",
+        "", "p50", "p99", "p99.9", "max", "mean"
+    );
+    for (name, m) in [
+        ("wake latency", &s.wake_latency),
+        ("compute", &s.compute),
+        ("sample age", &s.sample_age),
+    ] {
+        let _ = writeln!(
+            o,
+            "{name:<13}{:>10}{:>10}{:>10}{:>10}{:>10}",
+            fmt_opt_ns(m.p50_ns),
+            fmt_opt_ns(m.p99_ns),
+            fmt_opt_ns(m.p999_ns),
+            fmt_opt_ns(m.max_ns),
+            fmt_opt_ns(m.mean_ns.map(|v| v.max(0.0).round() as u64)),
+        );
+    }
+    let _ = writeln!(o, "{:<20}{:>12}{:>12}", "counter", "window", "total");
+    let (w, t) = (&s.window_counts, &s.totals);
+    for (name, a, b) in [
+        ("cycles", w.cycles, t.cycles),
+        ("overruns", w.overruns, t.overruns),
+        ("missed samples", w.missed_samples, t.missed_samples),
+        ("stale episodes", w.stale_episodes, t.stale_episodes),
+        ("faults", w.faults, t.faults),
+        ("allocations", w.allocations, t.allocations),
+        ("port allocations", w.port_allocations, t.port_allocations),
+        ("rejected", w.rejected_total, t.rejected_total),
+    ] {
+        let _ = writeln!(o, "{name:<20}{a:>12}{b:>12}");
+    }
+    for r in RejectReason::ALL {
+        let (a, b) = (
+            w.rejected.get(r.name()).copied().unwrap_or(0),
+            t.rejected.get(r.name()).copied().unwrap_or(0),
+        );
+        let _ = writeln!(o, "  {:<18}{a:>12}{b:>12}", r.name());
+    }
+    o
+}
