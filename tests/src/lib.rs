@@ -68,7 +68,8 @@ impl Proc {
         Self::start(program, Command::new(bin(program)), args)
     }
 
-    fn start(program: &str, mut cmd: Command, args: &[&str]) -> Proc {
+    /// Starts `cmd args` (any program, e.g. an interpreter), named `program` in messages.
+    pub fn start(program: &str, mut cmd: Command, args: &[&str]) -> Proc {
         let log = std::env::temp_dir().join(format!("{}-{}.log", program, unique_robot("log")));
         let file = std::fs::File::create(&log).unwrap();
         cmd.args(args)

@@ -7,9 +7,9 @@
 //! fails with that instruction instead of skipping.
 
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Stdio};
-use std::time::{Duration, Instant};
+use std::path::Path;
+use std::process::Command;
+use std::time::Duration;
 
 use frictiond_shared::contract::{
     LoopStats, SensorSample, ABI_VERSION, MAX_JOINTS, REJECT_REASONS, TIMING_LOCKSTEP,
@@ -41,64 +41,12 @@ fn require_python_iceoryx2() {
     );
 }
 
-/// The Python bridge, killed and reaped when dropped. (`Proc::spawn` starts workspace binaries
-/// only.)
-struct Bridge {
-    child: Child,
-    log: PathBuf,
-}
-
-impl Bridge {
-    fn spawn(args: &[&str]) -> Self {
-        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/python/bridge.py");
-        let log = std::env::temp_dir().join(format!("{}.log", unique_robot("py-bridge")));
-        let file = std::fs::File::create(&log).unwrap();
-        let mut cmd = Command::new("python3");
-        cmd.arg(&script)
-            .args(args)
-            .stdin(Stdio::null())
-            .stdout(file.try_clone().unwrap())
-            .stderr(file);
-        // SAFETY: prctl is async-signal-safe; nothing else runs between fork and exec.
-        unsafe {
-            use std::os::unix::process::CommandExt;
-            cmd.pre_exec(|| {
-                rustix::process::set_parent_process_death_signal(Some(
-                    rustix::process::Signal::KILL,
-                ))
-                .map_err(std::io::Error::from)
-            });
-        }
-        let child = cmd.spawn().expect("start python3 bridge.py");
-        Self { child, log }
-    }
-
-    fn log(&self) -> String {
-        std::fs::read_to_string(&self.log).unwrap_or_default()
-    }
-
-    fn expect_exit(&mut self, timeout: Duration) -> ExitStatus {
-        let start = Instant::now();
-        loop {
-            if let Some(st) = self.child.try_wait().expect("wait for the bridge") {
-                return st;
-            }
-            assert!(
-                start.elapsed() < timeout,
-                "bridge.py did not exit within {timeout:?}; log:\n{}",
-                self.log()
-            );
-            std::thread::sleep(Duration::from_millis(5));
-        }
-    }
-}
-
-impl Drop for Bridge {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-        let _ = std::fs::remove_file(&self.log);
-    }
+/// The Python bridge, killed and reaped when dropped.
+fn bridge(args: &[&str]) -> Proc {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/python/bridge.py");
+    let mut all = vec![script.to_str().expect("utf-8 path")];
+    all.extend_from_slice(args);
+    Proc::start("bridge.py", Command::new("python3"), &all)
 }
 
 /// The bridge's summary line as (key, value), e.g. ("answered", "3000") and ("last mode",
@@ -137,7 +85,7 @@ fn python_bridge_in_lockstep_gets_every_sample_answered() {
     );
     // No wait for frictiond: the contract QoS make any start order connect.
     let (rate_arg, cycles_arg) = (rate.to_string(), CYCLES.to_string());
-    let mut bridge = Bridge::spawn(&[
+    let mut bridge = bridge(&[
         "--robot",
         &robot,
         "--lockstep",
