@@ -10,7 +10,8 @@
 //! | [`friction`] | model-based compensation for comparison | eq. (4), Sec. VI |
 //! | [`reference`] | hold, periodic, point-to-point, setpoint | Figs. 7, 10 |
 //! | [`controller`] | MIMO flexible-joint controller and compensation | eqs. (8), (25), (35) |
-//! | [`supervisor`] | INIT / ACTIVE / FAULT state machine | SPEC section 6 |
+//! | [`supervisor`] | INIT / ACTIVE / FAULT state machine | |
+//! | [`stream`] | which sensor samples form one stream, validated within it | |
 
 pub mod controller;
 pub mod energy;
@@ -18,4 +19,5 @@ pub mod filters;
 pub mod friction;
 pub mod observer;
 pub mod reference;
+pub mod stream;
 pub mod supervisor;

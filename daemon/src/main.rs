@@ -1,4 +1,9 @@
-//! `frictiond`: the real-time friction-observer control daemon (SPEC sections 5, 6 and 11).
+//! `frictiond`: the real-time friction-observer control daemon.
+//!
+//! Exit codes: 0 stopped by SIGINT, SIGTERM, SIGHUP or SIGQUIT (after the shutdown ramp and a
+//! final HOLD); 1 runtime failure (iceoryx2 setup, another daemon for the robot, real-time setup
+//! with `timing.require_rt`); 2 bad usage or configuration; 3 the control loop panicked (HOLD was
+//! published first).
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -19,10 +24,12 @@ mod summary;
 #[global_allocator]
 static ALLOCATOR: loop_alloc::LoopAllocator = loop_alloc::LoopAllocator;
 
-/// Exit code for bad usage or configuration (SPEC section 11).
+/// Exit code for bad usage or configuration.
 const EXIT_CONFIG: u8 = 2;
 /// Exit code for every other failure.
 const EXIT_FAILURE: u8 = 1;
+/// Exit code after a panic of the control loop (HOLD was published).
+const EXIT_PANIC: u8 = 3;
 
 #[derive(Parser)]
 #[command(
@@ -54,6 +61,9 @@ enum Command {
         /// Print a status line every second (from a thread of its own, not the loop).
         #[arg(long)]
         status: bool,
+        /// Test-only fault hook: panic on the loop thread after N cycles.
+        #[arg(long, hide = true, value_name = "N")]
+        test_panic_after: Option<u64>,
     },
     /// Validate a configuration file and print its summary; creates nothing.
     CheckConfig {
@@ -71,7 +81,17 @@ fn main() -> ExitCode {
             compensation,
             timing,
             status,
-        } => run(&config, robot, compensation, timing, status),
+            test_panic_after,
+        } => run(
+            &config,
+            robot,
+            compensation,
+            timing,
+            status,
+            run::RunOptions {
+                panic_after_cycles: test_panic_after,
+            },
+        ),
     }
 }
 
@@ -99,6 +119,7 @@ fn run(
     compensation: Option<String>,
     timing: Option<String>,
     status: bool,
+    options: run::RunOptions,
 ) -> ExitCode {
     let mut c = match config::read(file) {
         Ok(c) => c,
@@ -132,20 +153,30 @@ fn run(
     };
     let shutdown = Arc::new(AtomicBool::new(false));
     let flag = shutdown.clone();
+    // SIGINT, SIGTERM and SIGHUP (ctrlc's "termination"), and SIGQUIT: each one stops the loop
+    // through the shutdown ramp and a final HOLD.
     if let Err(e) = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)) {
-        eprintln!("frictiond: cannot install the SIGINT/SIGTERM handler: {e}");
+        eprintln!("frictiond: cannot install the SIGINT/SIGTERM/SIGHUP handler: {e}");
+        return ExitCode::from(EXIT_FAILURE);
+    }
+    if let Err(e) = signal_hook::flag::register(signal_hook::consts::SIGQUIT, shutdown.clone()) {
+        eprintln!("frictiond: cannot install the SIGQUIT handler: {e}");
         return ExitCode::from(EXIT_FAILURE);
     }
     let shared = Arc::new(run::Shared::default());
     if status {
         status::spawn(shared.clone(), shutdown.clone());
     }
-    match run::run(&valid, &shutdown, shared) {
+    match run::run(&valid, &shutdown, shared, options) {
         Ok(summary) => {
             for line in summary {
                 eprintln!("frictiond: {line}");
             }
             ExitCode::SUCCESS
+        }
+        Err(e @ run::RunError::Panicked(_)) => {
+            eprintln!("frictiond: {e}");
+            ExitCode::from(EXIT_PANIC)
         }
         Err(e) => {
             eprintln!("frictiond: {e}");

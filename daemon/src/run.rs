@@ -1,12 +1,15 @@
-//! `frictiond run`: ports, real-time setup, and the loop in its three timing modes (SPEC
-//! section 6). Everything is created before the loop starts; inside it nothing allocates, logs or
-//! locks, and the only blocking calls are the cycle's sleep or wait.
+//! `frictiond run`: ports, real-time setup, and the loop in its three timing modes. Everything is
+//! created before the loop starts; inside it nothing allocates, logs or locks, and the only
+//! blocking calls are the cycle's sleep or wait. Startup is bounded
+//! ([`frictiond_shared::leftovers::StartupGuard`]); every way the loop ends (a stop request or a
+//! panic) publishes HOLD as the last command.
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
 use frictiond::controller::{Controller, StepInput};
+use frictiond::stream::Stream;
 use frictiond::supervisor::{DaemonState, Observation, Supervisor, SupervisorConfig, Transition};
 use frictiond_shared::config::{TimingMode, ValidConfig};
 use frictiond_shared::contract::{
@@ -14,11 +17,12 @@ use frictiond_shared::contract::{
     MODE_HOLD, TIMING_LOCKSTEP, TIMING_PERIOD, TIMING_SAMPLE,
 };
 use frictiond_shared::histogram::record;
+use frictiond_shared::leftovers::{StartupGuard, STARTUP_LIMIT};
 use frictiond_shared::services::{
-    open_event, open_publish_subscribe, OpenServiceError, Topic, EVENT_NEW_SAMPLE,
-    REALTIME_SUBSCRIBER_BUFFER,
+    create_node, create_writer, open_event, open_publish_subscribe, OpenServiceError, Topic,
+    EVENT_NEW_SAMPLE, REALTIME_SUBSCRIBER_BUFFER,
 };
-use frictiond_shared::validate::{validate_sample, SampleLimits};
+use frictiond_shared::validate::SampleLimits;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -33,10 +37,7 @@ use crate::rt::{self, RtStatus};
 /// Why the daemon could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
-    /// iceoryx2 node creation failed.
-    #[error("cannot create the iceoryx2 node: {0}")]
-    Node(String),
-    /// A service could not be opened.
+    /// A service, node or writer could not be set up.
     #[error(transparent)]
     Service(#[from] OpenServiceError),
     /// A port could not be created.
@@ -50,6 +51,9 @@ pub enum RunError {
     /// `timing.require_rt` is set and the real-time setup failed.
     #[error("timing.require_rt is set but the real-time setup failed: {0}")]
     RealTime(String),
+    /// The loop panicked; HOLD was published before returning.
+    #[error("the control loop panicked ({0}); HOLD was published")]
+    Panicked(String),
 }
 
 /// Values the status thread reads (relaxed atomics: the loop only stores).
@@ -72,6 +76,14 @@ pub struct Shared {
 type Sub<T> = Subscriber<ipc::Service, T, ()>;
 type Pub<T> = Publisher<ipc::Service, T, ()>;
 
+/// iceoryx2 failures on the loop, counted into `LoopStats` (never logged on the loop).
+#[derive(Debug, Default, Clone, Copy)]
+struct IpcErrors {
+    receive: u64,
+    send: u64,
+    connect: u64,
+}
+
 struct Ports {
     sensor: Sub<SensorSample>,
     sensor_event: Listener<ipc::Service>,
@@ -80,6 +92,7 @@ struct Ports {
     command_event: Notifier<ipc::Service>,
     telemetry: Pub<Telemetry>,
     stats: Pub<LoopStats>,
+    errors: core::cell::Cell<IpcErrors>,
     // Last: ports must drop before their node.
     _node: Node<ipc::Service>,
 }
@@ -94,15 +107,7 @@ fn port<T, E: core::fmt::Debug>(name: &'static str, r: Result<T, E>) -> Result<T
 fn open_ports(robot: &str) -> Result<(Ports, u64), RunError> {
     // iceoryx2's own messages (IOX2_LOG_LEVEL overrides): errors only.
     set_log_level_from_env_or(LogLevel::Error);
-    let node = NodeBuilder::new()
-        .name(
-            &"frictiond"
-                .try_into()
-                .map_err(|e| RunError::Node(format!("{e:?}")))?,
-        )
-        .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<ipc::Service>()
-        .map_err(|e| RunError::Node(format!("{e:?}")))?;
+    let node = create_node("frictiond")?;
     // Resources of dead processes (a killed daemon or bridge) are removed before use.
     let cleaned = node.try_cleanup_dead_nodes().cleanups;
     let sensor = open_publish_subscribe::<SensorSample>(&node, robot)?;
@@ -128,7 +133,7 @@ fn open_ports(robot: &str) -> Result<(Ports, u64), RunError> {
                 .buffer_size(REALTIME_SUBSCRIBER_BUFFER)
                 .create(),
         )?,
-        command: port("command publisher", command.publisher_builder().create())?,
+        command: create_writer(&node, &command)?,
         command_event: port(
             "command notifier",
             command_event
@@ -136,55 +141,89 @@ fn open_ports(robot: &str) -> Result<(Ports, u64), RunError> {
                 .default_event_id(EVENT_NEW_SAMPLE)
                 .create(),
         )?,
-        telemetry: port(
-            "telemetry publisher",
-            telemetry.publisher_builder().create(),
-        )?,
-        stats: port("stats publisher", stats.publisher_builder().create())?,
+        telemetry: create_writer(&node, &telemetry)?,
+        stats: create_writer(&node, &stats)?,
+        errors: Default::default(),
         _node: node,
     };
     Ok((ports, cleaned))
 }
 
 impl Ports {
-    /// Connects ports that appeared since the last cycle; iceoryx2 allocates doing so, which is
-    /// counted apart. Errors only mean a peer is gone: the next cycle retries.
-    fn update_connections(&self) {
-        loop_alloc::port_update(|| {
-            let _ = self.sensor.update_connections();
-            let _ = self.setpoint.update_connections();
-            let _ = self.command.update_connections();
-            let _ = self.command_event.update_connections();
-            let _ = self.telemetry.update_connections();
-            let _ = self.stats.update_connections();
-        });
+    fn count(&self, f: impl FnOnce(&mut IpcErrors)) {
+        let mut e = self.errors.get();
+        f(&mut e);
+        self.errors.set(e);
     }
 
-    /// The newest sensor sample, and how many were received.
-    fn newest_sample(&self) -> (Option<SensorSample>, u64) {
+    /// Connects ports that appeared since the last cycle; iceoryx2 allocates doing so, which is
+    /// counted apart. A failure (a peer that is gone or half-registered) is counted; the next
+    /// cycle retries.
+    fn update_connections(&self) {
+        let failed = loop_alloc::port_update(|| {
+            [
+                self.sensor.update_connections().is_err(),
+                self.setpoint.update_connections().is_err(),
+                self.command.update_connections().is_err(),
+                self.command_event.update_connections().is_err(),
+                self.telemetry.update_connections().is_err(),
+                self.stats.update_connections().is_err(),
+            ]
+            .iter()
+            .filter(|f| **f)
+            .count() as u64
+        });
+        self.count(|e| e.connect += failed);
+    }
+
+    /// The newest sensor sample with the id of the publisher that sent it.
+    fn newest_sample(&self) -> Option<(SensorSample, u128)> {
         let mut newest = None;
-        let mut n = 0;
-        while let Ok(Some(s)) = self.sensor.receive() {
-            newest = Some(*s.payload());
-            n += 1;
+        loop {
+            match self.sensor.receive() {
+                Ok(Some(s)) => newest = Some((*s.payload(), s.header().publisher_id().value())),
+                Ok(None) => return newest,
+                Err(_) => {
+                    self.count(|e| e.receive += 1);
+                    return newest;
+                }
+            }
         }
-        (newest, n)
     }
 
     fn newest_setpoint(&self) -> Option<Setpoint> {
         let mut newest = None;
-        while let Ok(Some(s)) = self.setpoint.receive() {
-            newest = Some(*s.payload());
+        loop {
+            match self.setpoint.receive() {
+                Ok(Some(s)) => newest = Some(*s.payload()),
+                Ok(None) => return newest,
+                Err(_) => {
+                    self.count(|e| e.receive += 1);
+                    return newest;
+                }
+            }
         }
-        newest
     }
 
-    /// Publishes in place (loan, write, send); false if iceoryx2 refused.
-    fn publish<T: core::fmt::Debug + ZeroCopySend + Copy>(p: &Pub<T>, value: &T) -> bool {
-        match p.loan_uninit() {
+    /// Publishes in place (loan, write, send); a refusal is counted and returns false.
+    fn publish<T: core::fmt::Debug + ZeroCopySend + Copy>(&self, p: &Pub<T>, value: &T) -> bool {
+        let ok = match p.loan_uninit() {
             Ok(s) => s.write_payload(*value).send().is_ok(),
             Err(_) => false,
+        };
+        if !ok {
+            self.count(|e| e.send += 1);
         }
+        ok
+    }
+
+    /// Publishes a command and raises its event; false if the command did not go out.
+    fn publish_command(&self, cmd: &TorqueCommand) -> bool {
+        let ok = self.publish(&self.command, cmd);
+        if self.command_event.notify().is_err() {
+            self.count(|e| e.send += 1);
+        }
+        ok
     }
 
     /// Waits up to `timeout` for the sensor event; true if one came.
@@ -210,10 +249,11 @@ struct Daemon {
     period_ns: u64,
     stats_every: u64,
     stats: LoopStats,
-    last_seq: Option<u64>,
+    stream: Stream,
     last_published_seq: u64,
     shared: Arc<Shared>,
-    publish_failures: u64,
+    publish_fail_limit: u32,
+    publish_fail_run: u32,
     alloc_base: (u64, u64),
 }
 
@@ -258,15 +298,19 @@ impl Daemon {
                 n_joints: c.robot.joints,
                 max_abs_theta_m: c.safety.max_abs_theta_m.0,
                 max_abs_tau: c.safety.max_abs_tau.0,
+                speed_max: c.robot.speed_max.0,
+                period_ns,
+                stamp_tolerance_ns: (c.safety.stamp_tolerance_s * 1e9) as u64,
             },
             mode: c.timing.mode,
             period_ns,
             stats_every: (c.timing.rate_hz / c.timing.stats_hz).floor().max(1.0) as u64,
             stats,
-            last_seq: None,
+            stream: Stream::default(),
             last_published_seq: 0,
             shared,
-            publish_failures: 0,
+            publish_fail_limit: c.safety.publish_fail_limit,
+            publish_fail_run: 0,
             alloc_base: (0, 0),
         }
     }
@@ -277,14 +321,20 @@ impl Daemon {
         }
         if t.stale_episode {
             self.stats.stale_episodes += 1;
-            // After a silence the next sample starts a new stream (a restarted bridge counts
-            // from 1 again): seq is compared within a stream only.
-            self.last_seq = None;
+            // After a silence the next sample starts a new stream.
+            self.stream.end();
         }
     }
 
-    /// One cycle on what arrived (`None`: nothing new).
-    fn cycle(&mut self, sample: Option<&SensorSample>, wake: Wake, compensation_scale: f64) {
+    /// One cycle on what arrived (`None`: nothing new), with the id of the sample's publisher.
+    fn cycle(
+        &mut self,
+        sample: Option<&(SensorSample, u128)>,
+        wake: Wake,
+        compensation_scale: f64,
+    ) {
+        let publisher = sample.map(|(_, p)| *p);
+        let sample = sample.map(|(s, _)| s);
         let state_before = self.supervisor.state();
         let mut cmd = TorqueCommand::zeroed();
         cmd.n_joints = MAX_JOINTS as u32;
@@ -292,13 +342,16 @@ impl Daemon {
         let mut tel = Telemetry::zeroed();
         let setpoint = self.ports.newest_setpoint();
         let mut stepped = false;
-        if let Some(s) = sample {
+        if let (Some(s), Some(publisher)) = (sample, publisher) {
             cmd.seq = s.seq;
-            match validate_sample(s, &self.limits, self.last_seq) {
-                Ok(()) => {
-                    let steps = self.last_seq.map_or(1, |last| s.seq - last);
-                    self.stats.missed_samples += steps.saturating_sub(1);
-                    self.last_seq = Some(s.seq);
+            if self.stream.is_new(publisher) {
+                self.stats.streams += 1;
+                self.supervisor.new_stream();
+            }
+            match self.stream.admit(publisher, s, &self.limits) {
+                Ok(accepted) => {
+                    let steps = accepted.steps;
+                    self.stats.missed_samples += steps - 1;
                     let t = s.stamp_ns as f64 * 1e-9;
                     let tr = self.supervisor.observe(Observation::Sample {
                         valid: true,
@@ -361,18 +414,21 @@ impl Daemon {
         if sample.is_some() || announce {
             let publish_ns = now_ns();
             cmd.stamp_ns = publish_ns;
-            if !Ports::publish(&self.ports.command, &cmd) {
-                self.publish_failures += 1;
+            if self.ports.publish_command(&cmd) {
+                self.publish_fail_run = 0;
+            } else {
+                self.publish_fail_run = self.publish_fail_run.saturating_add(1);
+                if self.publish_fail_run == self.publish_fail_limit {
+                    let tr = self.supervisor.publish_fault();
+                    self.count_transition(tr);
+                }
             }
-            let _ = self.ports.command_event.notify();
             self.last_published_seq = cmd.seq;
             let age = match sample {
-                Some(s) if self.mode != TimingMode::Lockstep => {
-                    publish_ns as i64 - s.stamp_ns as i64
-                }
+                Some(s) if self.mode != TimingMode::Lockstep => signed_gap(publish_ns, s.stamp_ns),
                 _ => 0,
             };
-            tel.compute_ns = publish_ns as i64 - wake.at_ns as i64;
+            tel.compute_ns = signed_gap(publish_ns, wake.at_ns);
             tel.sample_age_ns = age;
             record(&mut self.stats.compute, tel.compute_ns);
             record(&mut self.stats.sample_age, age);
@@ -382,9 +438,7 @@ impl Daemon {
         tel.stamp_ns = now_ns();
         tel.cycle = self.stats.cycles;
         tel.wake_latency_ns = wake.latency_ns;
-        if !Ports::publish(&self.ports.telemetry, &tel) {
-            self.publish_failures += 1;
-        }
+        self.ports.publish(&self.ports.telemetry, &tel);
         self.stats.cycles += 1;
         if self.stats.cycles.is_multiple_of(self.stats_every) {
             self.publish_stats();
@@ -396,11 +450,13 @@ impl Daemon {
         self.stats.allocations = a - self.alloc_base.0;
         self.stats.port_allocations = p - self.alloc_base.1;
         self.stats.state = self.supervisor.state().code();
+        let errors = self.ports.errors.get();
+        self.stats.receive_errors = errors.receive;
+        self.stats.send_errors = errors.send;
+        self.stats.connect_errors = errors.connect;
         self.stats.stamp_ns = now_ns();
         self.stats.seq += 1;
-        if !Ports::publish(&self.ports.stats, &self.stats) {
-            self.publish_failures += 1;
-        }
+        self.ports.publish(&self.ports.stats, &self.stats);
         let sh = &self.shared;
         sh.state.store(self.stats.state as u64, Ordering::Relaxed);
         sh.cycles.store(self.stats.cycles, Ordering::Relaxed);
@@ -412,19 +468,23 @@ impl Daemon {
             .store(self.stats.allocations, Ordering::Relaxed);
     }
 
-    /// The last word: HOLD, zero torque, then the final statistics.
+    /// The last word: HOLD, zero torque (seq of the last answered sample; a bridge applies HOLD
+    /// whatever its seq), then the final statistics. Allocation-free, so it also serves after
+    /// a panic.
     fn publish_hold(&mut self) {
         let mut cmd = TorqueCommand::zeroed();
         cmd.n_joints = MAX_JOINTS as u32;
         cmd.seq = self.last_published_seq;
         cmd.mode = MODE_HOLD;
         cmd.stamp_ns = now_ns();
-        if !Ports::publish(&self.ports.command, &cmd) {
-            self.publish_failures += 1;
-        }
-        let _ = self.ports.command_event.notify();
+        self.ports.publish_command(&cmd);
         self.publish_stats();
     }
+}
+
+/// `a - b` [ns] as i64, saturating instead of overflowing on any stamps.
+fn signed_gap(a: u64, b: u64) -> i64 {
+    (i128::from(a) - i128::from(b)).clamp(i128::from(i64::MIN), i128::from(i64::MAX)) as i64
 }
 
 /// Compensation scale during shutdown: 1 until asked, then a linear ramp to 0 over `ramp_ns`.
@@ -452,14 +512,24 @@ impl Shutdown<'_> {
 /// Longest single blocking wait in lockstep, so a shutdown request is seen quickly.
 const LOCKSTEP_WAIT_SLICE: Duration = Duration::from_millis(10);
 
+/// Options of a run that are not configuration.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RunOptions {
+    /// Test-only fault hook: panic on the loop thread after this many cycles.
+    pub panic_after_cycles: Option<u64>,
+}
+
 /// Sets up and runs until `shutdown` is set; returns the exit summary lines.
 pub fn run(
     valid: &ValidConfig,
     shutdown: &AtomicBool,
     shared: Arc<Shared>,
+    options: RunOptions,
 ) -> Result<Vec<String>, RunError> {
     let c = &valid.config;
+    let guard = StartupGuard::arm("frictiond", STARTUP_LIMIT);
     let (ports, cleaned) = open_ports(&c.robot.name)?;
+    drop(guard);
     eprintln!(
         "frictiond: robot {} at {} Hz, timing {}, compensation {}; services frictiond/{}/*{}",
         c.robot.name,
@@ -482,12 +552,46 @@ pub fn run(
     }
     let mut d = Daemon::new(valid, ports, &rt, shared);
     d.ports.update_connections();
+    let looped = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        run_loop(&mut d, valid, shutdown, options)
+    }));
+    // Whatever ended the loop, the bridge's last message is HOLD.
+    d.publish_hold();
+    if let Err(panic) = looped {
+        let what = panic
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| panic.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown payload".into());
+        return Err(RunError::Panicked(what));
+    }
+    let st = &d.stats;
+    let reasons: Vec<String> = frictiond_shared::validate::RejectReason::ALL
+        .iter()
+        .map(|r| format!("{} {}", r.name(), st.rejected[r.index()]))
+        .collect();
+    Ok(vec![
+        format!(
+            "cycles {}, overruns {}, missed samples {}, stale episodes {}, streams {}, faults {}",
+            st.cycles, st.overruns, st.missed_samples, st.stale_episodes, st.streams, st.faults
+        ),
+        format!("rejected: {}", reasons.join(", ")),
+        format!(
+            "allocations in the loop {}, by iceoryx2 port connections {}; iceoryx2 errors: \
+             receive {}, send {}, connect {}",
+            st.allocations, st.port_allocations, st.receive_errors, st.send_errors, st.connect_errors
+        ),
+    ])
+}
+
+/// The loop, until the shutdown ramp is done.
+fn run_loop(d: &mut Daemon, valid: &ValidConfig, shutdown: &AtomicBool, options: RunOptions) {
+    let c = &valid.config;
     let mut stop = Shutdown {
         flag: shutdown,
         ramp_ns: (c.safety.shutdown_ramp_s * 1e9) as u64,
         since_ns: None,
     };
-
     loop_alloc::start_loop_thread();
     d.alloc_base = loop_alloc::counts();
     let start = now_ns();
@@ -498,6 +602,9 @@ pub fn run(
     let lockstep_timeout = Duration::from_secs_f64(c.timing.lockstep_timeout_s);
     let mut expected: Option<u64> = None;
     loop {
+        if options.panic_after_cycles == Some(d.stats.cycles) {
+            panic!("test fault hook: panic after {} cycles", d.stats.cycles);
+        }
         let (scale, done) = stop.scale(now_ns());
         if done {
             break;
@@ -509,9 +616,9 @@ pub fn run(
                 let at = now_ns();
                 let wake = Wake {
                     at_ns: at,
-                    latency_ns: at as i64 - next as i64,
+                    latency_ns: signed_gap(at, next),
                 };
-                let (s, _) = d.ports.newest_sample();
+                let s = d.ports.newest_sample();
                 d.cycle(s.as_ref(), wake, scale);
                 next += period;
                 let now = now_ns();
@@ -528,7 +635,7 @@ pub fn run(
                     sleep_until_ns(exp.saturating_sub(spin_ns));
                     let deadline = exp + period / 2;
                     while now_ns() < deadline {
-                        if let (Some(s), _) = d.ports.newest_sample() {
+                        if let Some(s) = d.ports.newest_sample() {
                             got = Some(s);
                             break;
                         }
@@ -539,10 +646,10 @@ pub fn run(
                 if got.is_none() {
                     d.ports
                         .wait_sensor_event(Duration::from_nanos(period * 3 / 2));
-                    got = d.ports.newest_sample().0;
+                    got = d.ports.newest_sample();
                 }
                 let at = now_ns();
-                let latency = got.map_or(0, |s| at as i64 - s.stamp_ns as i64);
+                let latency = got.map_or(0, |(s, _)| signed_gap(at, s.stamp_ns));
                 expected = got.map(|_| at + period);
                 d.cycle(
                     got.as_ref(),
@@ -560,14 +667,14 @@ pub fn run(
             TimingMode::Lockstep => {
                 // Time comes from the sample stamps; wall time only bounds the wait.
                 let started = now_ns();
-                let mut got = d.ports.newest_sample().0;
+                let mut got = d.ports.newest_sample();
                 while got.is_none()
                     && now_ns() - started < lockstep_timeout.as_nanos() as u64
                     && !shutdown.load(Ordering::Relaxed)
                 {
                     d.ports.wait_sensor_event(LOCKSTEP_WAIT_SLICE);
                     d.ports.update_connections();
-                    got = d.ports.newest_sample().0;
+                    got = d.ports.newest_sample();
                 }
                 if got.is_none() && shutdown.load(Ordering::Relaxed) {
                     continue;
@@ -584,21 +691,4 @@ pub fn run(
             }
         }
     }
-    d.publish_hold();
-    let st = &d.stats;
-    let reasons: Vec<String> = frictiond_shared::validate::RejectReason::ALL
-        .iter()
-        .map(|r| format!("{} {}", r.name(), st.rejected[r.index()]))
-        .collect();
-    Ok(vec![
-        format!(
-            "cycles {}, overruns {}, missed samples {}, stale episodes {}, faults {}",
-            st.cycles, st.overruns, st.missed_samples, st.stale_episodes, st.faults
-        ),
-        format!("rejected: {}", reasons.join(", ")),
-        format!(
-            "allocations in the loop {}, by iceoryx2 port connections {}, publish failures {}",
-            st.allocations, st.port_allocations, d.publish_failures
-        ),
-    ])
 }

@@ -3,7 +3,10 @@
 //! - INIT: no valid sample yet, or recovering; `init_cycles` valid samples in a row -> ACTIVE
 //!   (the shell then resets the controller at that sample: bumpless).
 //! - ACTIVE -> FAULT: no new sample for `stale_cycles` cycles; `reject_limit` rejected samples in
-//!   a row; a non-finite internal value; the e-stop or drive-fault bit.
+//!   a row; a non-finite internal value; the e-stop or drive-fault bit; `publish_fail_limit`
+//!   command publishes in a row failed.
+//! - ACTIVE -> INIT: a new sensor stream (a restarted bridge): the controller starts again at the
+//!   new stream's samples.
 //! - FAULT -> INIT: a valid sample without e-stop or drive fault, when `auto_recovery` is on.
 //!
 //! In INIT the command is HOLD, in FAULT it is FAULT, both with zero torque. Pure: the shell
@@ -21,7 +24,8 @@
 //! ```
 
 use frictiond_shared::contract::{
-    FAULT_DRIVE, FAULT_ESTOP, FAULT_NON_FINITE, FAULT_REJECT_LIMIT, FAULT_STALE, MODE_FAULT,
+    FAULT_DRIVE, FAULT_ESTOP, FAULT_NON_FINITE, FAULT_PUBLISH, FAULT_REJECT_LIMIT, FAULT_STALE,
+    MODE_FAULT,
     MODE_HOLD, STATE_ACTIVE, STATE_FAULT, STATE_INIT, STATUS_DRIVE_FAULT, STATUS_ESTOP,
 };
 
@@ -227,6 +231,25 @@ impl Supervisor {
         self.enter_fault(FAULT_NON_FINITE, &mut t);
         t
     }
+
+    /// `publish_fail_limit` command publishes in a row failed: the bridge gets nothing.
+    pub fn publish_fault(&mut self) -> Transition {
+        let mut t = Transition::default();
+        self.enter_fault(FAULT_PUBLISH, &mut t);
+        t
+    }
+
+    /// A new sensor stream begins (before its first sample is observed): what was counted of the
+    /// old one no longer holds, and ACTIVE returns to INIT so the controller restarts bumplessly
+    /// on the new stream. FAULT stays (recovery needs its valid samples, as always).
+    pub fn new_stream(&mut self) {
+        self.valid_run = 0;
+        self.reject_run = 0;
+        self.stale_run = 0;
+        if self.state == DaemonState::Active {
+            self.state = DaemonState::Init;
+        }
+    }
 }
 
 #[cfg(test)]
@@ -352,6 +375,22 @@ mod tests {
         assert!(!s.stream_lost().stale_episode);
         assert!(!s.observe(Observation::NoSample).stale_episode);
         assert_eq!(s.fault_bits(), FAULT_STALE);
+    }
+
+    #[test]
+    fn a_new_stream_restarts_init_and_a_publish_fault_is_a_fault() {
+        let mut s = active(true);
+        s.new_stream();
+        assert_eq!(s.state(), DaemonState::Init);
+        for i in 0..5 {
+            assert_eq!(s.observe(OK).entered_active, i == 4, "sample {i}");
+        }
+        assert!(s.publish_fault().entered_fault);
+        assert_eq!(s.fault_bits(), FAULT_PUBLISH);
+        s.new_stream();
+        assert_eq!(s.state(), DaemonState::Fault, "a new stream does not clear a fault");
+        s.observe(OK);
+        assert_eq!(s.state(), DaemonState::Init);
     }
 
     #[test]

@@ -19,6 +19,11 @@ Timing:
   default     real time: a fixed period on CLOCK_MONOTONIC; each cycle publishes a sample stamped
               with time.monotonic_ns() (frictiond's clock) and applies the newest command.
 
+Commands are applied only when fresh (CONTRACT.md, "Fresh commands"): an ACTIVE command must
+answer the newest sample (lockstep) or the newest or the one before (real time); HOLD and FAULT
+act at once whatever their seq. Before creating its node it removes the leftovers of killed
+iceoryx2 processes that would hang iceoryx2's cleanup (CONTRACT.md, "Leftovers").
+
 At the end (after --cycles, or Ctrl-C) it prints one line:
   bridge: samples N, commands N, answered N, unanswered N, active N, last mode ACTIVE
 where `answered` counts samples that got a command carrying their seq, `active` the ACTIVE
@@ -27,6 +32,7 @@ commands received.
 
 import argparse
 import math
+import os
 import re
 import signal
 import sys
@@ -150,6 +156,32 @@ def usable(cmd):
             and cmd.n_joints == MAX_JOINTS and all(math.isfinite(u) for u in cmd.u_m))
 
 
+def fresh(cmd, newest_seq, real_time):
+    """Whether `cmd` may act: HOLD and FAULT always; ACTIVE only answering the newest sample,
+    or in real time the one before it."""
+    if cmd.mode != MODE_ACTIVE:
+        return True
+    return cmd.seq == newest_seq or (real_time and cmd.seq == newest_seq - 1)
+
+
+def remove_leftovers(min_age_s=1.0, shm_dir="/dev/shm", prefix="iox2_"):
+    """Removes zero-size, unreadable iceoryx2 files older than `min_age_s`: a SIGKILL can leave
+    them, and iceoryx2 0.10.0's cleanup waits on them forever (shared/src/leftovers.rs)."""
+    now = time.time()
+    for name in os.listdir(shm_dir) if os.path.isdir(shm_dir) else []:
+        path = os.path.join(shm_dir, name)
+        try:
+            st = os.lstat(path)
+        except OSError:
+            continue
+        if (name.startswith(prefix) and st.st_size == 0 and st.st_mode & 0o444 == 0
+                and st.st_uid == os.geteuid() and now - st.st_mtime >= min_age_s):
+            try:
+                os.unlink(path)
+            except OSError:
+                pass
+
+
 class Robot:
     """Simulated stand-in: J theta_m'' = u_m - f_v theta_m' per motor, brakes when no command."""
 
@@ -204,8 +236,8 @@ def await_command(ports, tally, seq, timeout_s, stop):
     announced = False
     while not stop.is_set():
         cmd = ports.newest_command(tally)
-        if cmd is not None and cmd.seq == seq:
-            tally.answered += 1
+        if cmd is not None and fresh(cmd, seq, real_time=False):
+            tally.answered += cmd.seq == seq
             return cmd
         waited = time.monotonic() - start
         slice_s = WAIT_SLICE_S
@@ -254,9 +286,11 @@ def run_realtime(ports, robot, cycles, tally, stop):
         else:
             next_ns -= delay  # late: restart the grid now
         cmd = ports.newest_command(tally)
-        if cmd is not None and cmd.seq > last_seq:
-            tally.answered += 1  # the newest answer; older ones were overwritten (buffer 1)
-            applied, age, last_seq = (cmd if usable(cmd) else None), 0, cmd.seq
+        if cmd is not None and fresh(cmd, seq, real_time=True):
+            if cmd.seq > last_seq:
+                tally.answered += 1  # the newest answer; older ones were overwritten (buffer 1)
+                last_seq = cmd.seq
+            applied, age = (cmd if usable(cmd) else None), 0
         age += 1
         if age > WATCHDOG_PERIODS:
             applied = None
@@ -285,6 +319,7 @@ def main(argv=None):
         signal.signal(sig, lambda *_: stop.set())
 
     iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
+    remove_leftovers()
     node = (iox2.NodeBuilder.new()
             .name(iox2.NodeName.new("frictiond-python-bridge"))
             .signal_handling_mode(iox2.SignalHandlingMode.Disabled)  # Python handles signals

@@ -1,4 +1,4 @@
-"""The frictiond contract, ABI v1, for Python bridges: payloads, codes, service names, QoS.
+"""The frictiond contract, ABI v2, for Python bridges: payloads, codes, service names, QoS.
 
 Mirrors docs/CONTRACT.md and shared/include/frictiond.h (generated from shared/src/contract.rs
 and shared/src/services.rs, the source of truth). Only ctypes, no iceoryx2: importing this
@@ -11,7 +11,7 @@ alignment are identical; the type name is what `type_name()` returns.
 import ctypes
 
 # Codes (frictiond.h: FRICTIOND_<NAME>).
-ABI_VERSION = 1
+ABI_VERSION = 2
 MAX_JOINTS = 7
 
 STATUS_BRAKES = 1 << 0  # SensorSample.status: brakes engaged
@@ -28,6 +28,7 @@ FAULT_REJECT_LIMIT = 1 << 1
 FAULT_NON_FINITE = 1 << 2
 FAULT_ESTOP = 1 << 3
 FAULT_DRIVE = 1 << 4
+FAULT_PUBLISH = 1 << 5
 
 Joints = ctypes.c_double * MAX_JOINTS
 
@@ -90,12 +91,13 @@ assert SensorSample.theta_m.offset == 24 and TorqueCommand.u_m.offset == 24
 EVENT_NEW_SAMPLE = 1  # event id notified after each sample and after each command
 REALTIME_SUBSCRIBER_BUFFER = 1  # a bridge wants only the newest command
 
-# QoS applied when a service is created (an existing one is opened without requirements).
+# QoS applied when a service is created; frictiond refuses an existing sensor or command
+# service without safe overflow or with more than one publisher (one writer per stream).
 STREAM_QOS = dict(
     history_size=1,
     subscriber_max_buffer_size=1024,
     subscriber_max_borrowed_samples=2,
-    max_publishers=2,
+    max_publishers=1,
     max_subscribers=8,
     max_nodes=20,
     enable_safe_overflow=True,

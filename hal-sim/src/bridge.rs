@@ -7,7 +7,8 @@
 //!
 //! - Lockstep ([`run_lockstep`]): each cycle publishes its sample(s), then blocks on the command
 //!   event (no busy-wait) until the command whose seq is that of the newest published sample
-//!   arrives, then steps. Commands for other seqs are counted late and skipped. Simulated time
+//!   arrives, or a HOLD or FAULT of any seq (they only take torque away: a daemon's last HOLD),
+//!   then steps. ACTIVE commands for other seqs are counted late and skipped. Simulated time
 //!   stamps the samples, so a run is deterministic and as fast as the controller. Until the first
 //!   command arrives hal-sim waits without limit (a controller may start later); after that a
 //!   command that does not arrive within `timing.lockstep_timeout_s` is counted missing and the
@@ -17,12 +18,15 @@
 //!   every 50 ms for a controller that missed it. A cycle that publishes nothing (delay line
 //!   filling, frozen or dropped samples) runs without waiting.
 //! - Real time ([`run_realtime`]): a fixed period on CLOCK_MONOTONIC with absolute-time sleeps.
-//!   Each tick takes the newest command (zero-order hold: it applies until a newer one comes),
-//!   counts it late if it belongs to an older sample than the last published one, or missing if
-//!   none came, publishes the sample of the current state stamped with CLOCK_MONOTONIC, and steps.
+//!   Each tick takes the newest command that came since the last tick and applies it if it is
+//!   fresh ([`Simulator::is_fresh`]: an ACTIVE command answers the newest or the previous
+//!   sample); a stale one is counted late and ignored, and feeds no watchdog. Without a fresh
+//!   command the watchdog holds the last torque for its periods, then brakes. Each tick then
+//!   publishes the sample of the current state stamped with CLOCK_MONOTONIC, and steps.
 //!   A tick that starts after its deadline is an overrun; the grid is kept (no ticks skipped).
 //!
-//! Both stop after `cycles` periods or when `stop` is set (Ctrl-C).
+//! Both stop after `cycles` periods or when `stop` is set (Ctrl-C). hal-sim is the one writer of
+//! the robot's sensor stream: a second hal-sim (or bridge) for the same robot is refused at start.
 //!
 //! ```no_run
 //! // What `hal-sim --config config/dlr-medical.toml --lockstep --duration 1` does.
@@ -37,9 +41,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use frictiond_shared::contract::{SensorSample, SimTruth, TorqueCommand};
+use frictiond_shared::leftovers::{StartupGuard, STARTUP_LIMIT};
 use frictiond_shared::services::{
-    open_event, open_publish_subscribe, OpenServiceError, Topic, EVENT_NEW_SAMPLE,
-    REALTIME_SUBSCRIBER_BUFFER,
+    create_node, create_writer, open_event, open_publish_subscribe, OpenServiceError, Topic,
+    EVENT_NEW_SAMPLE, REALTIME_SUBSCRIBER_BUFFER,
 };
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
@@ -53,7 +58,7 @@ use rustix::time::{clock_gettime, ClockId, Timespec};
 use crate::cli::Setup;
 use crate::plant::PlantError;
 use crate::report;
-use crate::sim::{Simulator, Timeliness};
+use crate::sim::Simulator;
 
 /// Command buffer in lockstep: the controller answers every sample, so a short queue never
 /// overflows, and none is lost while hal-sim steps.
@@ -127,12 +132,8 @@ impl Ports {
         // iceoryx2 warns on stdout that no config file exists; keep its errors (IOX2_LOG_LEVEL
         // still overrides).
         set_log_level_from_env_or(LogLevel::Error);
-        let node = port(
-            "node",
-            NodeBuilder::new()
-                .signal_handling_mode(SignalHandlingMode::Disabled)
-                .create::<ipc::Service>(),
-        )?;
+        let _guard = StartupGuard::arm("hal-sim", STARTUP_LIMIT);
+        let node = create_node("hal-sim")?;
         let sensor = open_publish_subscribe::<SensorSample>(&node, robot)?;
         let truth = open_publish_subscribe::<SimTruth>(&node, robot)?;
         let command = open_publish_subscribe::<TorqueCommand>(&node, robot)?;
@@ -144,7 +145,7 @@ impl Ports {
             REALTIME_SUBSCRIBER_BUFFER
         };
         Ok(Self {
-            sensor: port("sensor publisher", sensor.publisher_builder().create())?,
+            sensor: create_writer(&node, &sensor)?,
             sensor_event: port(
                 "sensor notifier",
                 sensor_event
@@ -152,7 +153,7 @@ impl Ports {
                     .default_event_id(EVENT_NEW_SAMPLE)
                     .create(),
             )?,
-            truth: port("sim-truth publisher", truth.publisher_builder().create())?,
+            truth: create_writer(&node, &truth)?,
             command: port(
                 "command subscriber",
                 command.subscriber_builder().buffer_size(buffer).create(),
@@ -270,7 +271,7 @@ fn await_command(
     let mut announced = false;
     loop {
         while let Some(c) = ports.next_command()? {
-            if c.seq == target {
+            if sim.is_fresh(&c, false) {
                 return Ok(Some(c));
             }
             sim.count_late();
@@ -317,17 +318,11 @@ pub fn run_realtime(
             newest = Some(c);
         }
         let cmd = match newest {
-            Some(c) => match sim.timeliness(c.seq) {
-                Timeliness::OnTime => Some(c),
-                Timeliness::Late => {
-                    sim.count_late();
-                    Some(c)
-                }
-                Timeliness::Unknown => {
-                    sim.count_late();
-                    None
-                }
-            },
+            Some(c) if sim.is_fresh(&c, true) => Some(c),
+            Some(_) => {
+                sim.count_late();
+                None
+            }
             None => {
                 if published_last {
                     sim.count_missing();

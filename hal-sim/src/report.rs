@@ -72,12 +72,13 @@ pub fn summary(c: &Counters, rate_hz: f64, wall_s: f64) -> String {
     let sim_s = c.cycles as f64 / rate_hz;
     format!(
         "summary: cycles {}, simulated {sim_s:.3} s in {wall_s:.3} s ({:.1}x real time), samples \
-         published {}, commands applied {}, late {}, missing {}, malformed {}, watchdog trips {}, \
-         overruns {}, fault events {}, samples injected {}",
+         published {}, commands applied {}, holds {}, late {}, missing {}, malformed {}, \
+         watchdog trips {}, overruns {}, fault events {}, samples injected {}",
         c.cycles,
         sim_s / wall_s.max(1e-9),
         c.samples_published,
         c.commands_applied,
+        c.holds,
         c.late,
         c.missing,
         c.malformed,

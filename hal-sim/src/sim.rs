@@ -25,7 +25,8 @@
 
 use frictiond_shared::config::ValidConfig;
 use frictiond_shared::contract::{
-    SensorSample, SimTruth, TorqueCommand, MAX_JOINTS, SIM_BRAKED, SIM_INJECTING, STATUS_BRAKES,
+    SensorSample, SimTruth, TorqueCommand, MAX_JOINTS, MODE_ACTIVE, MODE_HOLD, SIM_BRAKED,
+    SIM_INJECTING, STATUS_BRAKES,
 };
 use frictiond_shared::dynamics::V7;
 
@@ -44,8 +45,11 @@ pub struct Counters {
     pub samples_published: u64,
     /// Valid ACTIVE commands applied.
     pub commands_applied: u64,
-    /// Commands for an older (or an unknown) sample.
+    /// ACTIVE commands not applied: computed from an older sample than allowed, or for a seq
+    /// never published (see [`Simulator::is_fresh`]).
     pub late: u64,
+    /// HOLD commands applied.
+    pub holds: u64,
     /// Periods in which the command for the last published sample did not arrive.
     pub missing: u64,
     /// Malformed commands (wrong abi_version or n_joints, unknown mode, non-finite u_m).
@@ -60,16 +64,6 @@ pub struct Counters {
     pub overruns: u64,
 }
 
-/// Whether a command belongs to the newest published sample.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Timeliness {
-    /// Its seq is that of the newest published sample.
-    OnTime,
-    /// It was computed from an older sample.
-    Late,
-    /// Its seq was never published (or nothing was published yet).
-    Unknown,
-}
 
 /// The simulated robot behind the bridge.
 #[derive(Debug, Clone)]
@@ -180,12 +174,17 @@ impl Simulator {
         self.counters.overruns += 1;
     }
 
-    /// How a command's seq relates to the newest published sample.
-    pub fn timeliness(&self, seq: u64) -> Timeliness {
+    /// Whether `cmd` may act now (docs/CONTRACT.md, "Fresh commands"). A command that is not
+    /// ACTIVE always may: HOLD and FAULT only take torque away, and the watchdog brakes on a
+    /// malformed mode. An ACTIVE command must answer the newest published sample, or in real
+    /// time the one before it (a command arrives during the period after its sample).
+    pub fn is_fresh(&self, cmd: &TorqueCommand, real_time: bool) -> bool {
+        if cmd.mode != MODE_ACTIVE {
+            return true;
+        }
         match self.newest_seq {
-            Some(n) if seq == n => Timeliness::OnTime,
-            Some(n) if seq < n => Timeliness::Late,
-            _ => Timeliness::Unknown,
+            Some(n) => cmd.seq == n || (real_time && n.checked_sub(1) == Some(cmd.seq)),
+            None => false,
         }
     }
 
@@ -242,6 +241,7 @@ impl Simulator {
     /// Steps the plant over one period with the command meant for it (none: it did not arrive).
     pub fn advance(&mut self, cmd: Option<&TorqueCommand>) -> Result<(), PlantError> {
         let out = self.watchdog.period(cmd);
+        self.counters.holds += u64::from(cmd.is_some_and(|c| c.mode == MODE_HOLD));
         self.counters.malformed += u64::from(out.malformed.is_some());
         self.counters.commands_applied += u64::from(out.applied);
         self.brake_status = out.status;
@@ -297,18 +297,27 @@ mod tests {
     }
 
     #[test]
-    fn commands_are_classified_against_the_newest_published_sample() {
+    fn only_commands_answering_the_newest_sample_are_fresh_but_hold_always_is() {
         let mut sim = Simulator::new(&config(|_| {}), &[]).unwrap();
-        assert_eq!(sim.timeliness(1), Timeliness::Unknown);
+        assert!(!sim.is_fresh(&command(1), true), "nothing published yet");
         for seq in 1..=3 {
             sim.acquire(0);
             sim.advance(Some(&command(seq))).unwrap();
         }
         assert_eq!(sim.newest_seq(), Some(3));
-        assert_eq!(sim.timeliness(3), Timeliness::OnTime);
-        assert_eq!(sim.timeliness(2), Timeliness::Late);
-        assert_eq!(sim.timeliness(9), Timeliness::Unknown);
+        assert!(sim.is_fresh(&command(3), false));
+        assert!(!sim.is_fresh(&command(2), false), "lockstep: the newest only");
+        assert!(sim.is_fresh(&command(2), true), "real time: or the one before");
+        assert!(!sim.is_fresh(&command(1), true));
+        assert!(!sim.is_fresh(&command(9), true), "never published");
+        let hold = TorqueCommand {
+            mode: MODE_HOLD,
+            ..command(1)
+        };
+        assert!(sim.is_fresh(&hold, false));
+        sim.advance(Some(&hold)).unwrap();
         assert_eq!(sim.counters().commands_applied, 3);
+        assert_eq!(sim.counters().holds, 1);
     }
 
     #[test]

@@ -148,6 +148,14 @@ pub struct Window {
     pub allocations: u64,
     /// Allocations by iceoryx2 port connections in the window.
     pub port_allocations: u64,
+    /// Sensor streams started in the window (a restarted or another bridge).
+    pub streams: u64,
+    /// iceoryx2 receive failures in the window.
+    pub receive_errors: u64,
+    /// iceoryx2 send failures in the window.
+    pub send_errors: u64,
+    /// iceoryx2 connection failures in the window.
+    pub connect_errors: u64,
     /// Rejected samples by reason index in the window.
     pub rejected: [u64; REJECT_REASONS],
     /// Wake latency.
@@ -201,6 +209,10 @@ pub fn window_between(newer: &LoopStats, older: Option<&LoopStats>) -> Window {
         faults: newer.faults.saturating_sub(o.faults),
         allocations: newer.allocations.saturating_sub(o.allocations),
         port_allocations: newer.port_allocations.saturating_sub(o.port_allocations),
+        streams: newer.streams.saturating_sub(o.streams),
+        receive_errors: newer.receive_errors.saturating_sub(o.receive_errors),
+        send_errors: newer.send_errors.saturating_sub(o.send_errors),
+        connect_errors: newer.connect_errors.saturating_sub(o.connect_errors),
         rejected,
         wake: d(&newer.wake_latency, &o.wake_latency),
         compute: d(&newer.compute, &o.compute),

@@ -450,7 +450,11 @@ const STATS_FIELDS: &[Field] = &[
     f("faults", Kind::U64, "Entries into FAULT."),
     f("allocations", Kind::U64, "Heap allocations on the loop thread outside iceoryx2's connection updates (0 by design)."),
     f("port_allocations", Kind::U64, "Heap allocations iceoryx2 made on the loop thread to connect ports that appeared after the start."),
-    f("rejected", Kind::U64s(REJECT_REASONS), "Rejected samples by reason index (0 abi_version, 1 joint_count, 2 non_finite, 3 out_of_range, 4 seq_not_increasing)."),
+    f("streams", Kind::U64, "Sensor streams started: the first, each new publisher, each after a stale episode."),
+    f("receive_errors", Kind::U64, "iceoryx2 receive failures (sensor, setpoint)."),
+    f("send_errors", Kind::U64, "iceoryx2 loan, send or notify failures (command, telemetry, stats)."),
+    f("connect_errors", Kind::U64, "iceoryx2 failures to connect a port that appeared."),
+    f("rejected", Kind::U64s(REJECT_REASONS), "Rejected samples by reason index (0 abi_version, 1 joint_count, 2 non_finite, 3 out_of_range, 4 seq_not_increasing, 5 stamp_inconsistent, 6 theta_jump, 7 unknown_status)."),
     f("rejected_by_reason", Kind::Obj(REJECTED_FIELDS), "Derived: rejected samples by reason name."),
     f("rt_cpu", Kind::I32, "Pinned CPU, -1 if not pinned."),
     f("rt_policy", Kind::U32, "0 SCHED_OTHER, 1 SCHED_FIFO."),
@@ -779,6 +783,10 @@ pub fn encode_stats(out: &mut String, s: &LoopStats, prev: Option<&LoopStats>) {
     o.u64("faults", s.faults);
     o.u64("allocations", s.allocations);
     o.u64("port_allocations", s.port_allocations);
+    o.u64("streams", s.streams);
+    o.u64("receive_errors", s.receive_errors);
+    o.u64("send_errors", s.send_errors);
+    o.u64("connect_errors", s.connect_errors);
     o.u64s("rejected", &s.rejected);
     o.obj("rejected_by_reason", |o| {
         for r in RejectReason::ALL {

@@ -7,7 +7,10 @@
 //! may start before or after the daemon and keeps its subscribers across daemon restarts.
 
 use frictiond_shared::contract::{LoopStats, SensorSample, SimTruth, Telemetry, TorqueCommand};
-use frictiond_shared::services::{open_publish_subscribe, Message, OpenServiceError, Topic};
+use frictiond_shared::leftovers::{StartupGuard, STARTUP_LIMIT};
+use frictiond_shared::services::{
+    create_node, open_publish_subscribe, Message, OpenServiceError, Topic,
+};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 
@@ -65,10 +68,8 @@ impl Source {
     /// Opens the stats subscriber and those of `extra` (other topics than `Stats`).
     pub fn open(robot: &str, extra: &[Topic]) -> Result<Self, SourceError> {
         set_log_level_from_env_or(LogLevel::Error);
-        let node = NodeBuilder::new()
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<ipc::Service>()
-            .map_err(|e| SourceError::Node(format!("{e:?}")))?;
+        let _guard = StartupGuard::arm("frictionmon", STARTUP_LIMIT);
+        let node = create_node("frictionmon").map_err(|e| SourceError::Node(e.to_string()))?;
         let want = |t: Topic| extra.contains(&t);
         Ok(Self {
             stats: subscribe(&node, robot)?,

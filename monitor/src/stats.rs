@@ -143,6 +143,14 @@ pub struct Counters {
     pub allocations: u64,
     /// Heap allocations by iceoryx2 port connections.
     pub port_allocations: u64,
+    /// Sensor streams started (the first, a restarted or another bridge, after a stale episode).
+    pub streams: u64,
+    /// iceoryx2 receive failures.
+    pub receive_errors: u64,
+    /// iceoryx2 loan, send or notify failures.
+    pub send_errors: u64,
+    /// iceoryx2 failures to connect a port that appeared.
+    pub connect_errors: u64,
     /// Rejected samples by reason name.
     pub rejected: BTreeMap<&'static str, u64>,
     /// Rejected samples of every reason (all 8 contract slots).
@@ -190,6 +198,10 @@ fn counters(w: &Window) -> Counters {
         faults: w.faults,
         allocations: w.allocations,
         port_allocations: w.port_allocations,
+        streams: w.streams,
+        receive_errors: w.receive_errors,
+        send_errors: w.send_errors,
+        connect_errors: w.connect_errors,
         rejected: RejectReason::ALL
             .iter()
             .map(|r| (r.name(), w.rejected[r.index()]))
@@ -362,6 +374,10 @@ pub fn to_text(s: &Summary) -> String {
         ("faults", w.faults, t.faults),
         ("allocations", w.allocations, t.allocations),
         ("port allocations", w.port_allocations, t.port_allocations),
+        ("streams", w.streams, t.streams),
+        ("receive errors", w.receive_errors, t.receive_errors),
+        ("send errors", w.send_errors, t.send_errors),
+        ("connect errors", w.connect_errors, t.connect_errors),
         ("rejected", w.rejected_total, t.rejected_total),
     ] {
         let _ = writeln!(o, "{name:<20}{a:>12}{b:>12}");

@@ -390,6 +390,18 @@ fn draw_timing(frame: &mut Frame, area: Rect, m: &Model, w: Option<&Window>, roo
         win(|w| w.port_allocations),
         false,
     ));
+    l3.extend(count_span(
+        "streams",
+        total(|s| s.streams),
+        win(|w| w.streams),
+        false,
+    ));
+    l3.extend(count_span(
+        "ipc errors",
+        total(|s| s.receive_errors + s.send_errors + s.connect_errors),
+        win(|w| w.receive_errors + w.send_errors + w.connect_errors),
+        true,
+    ));
     let mut lines = vec![Line::from(l1), Line::from(l2), Line::from(l3)];
     if roomy {
         lines.push(Line::from(vec![

@@ -1,5 +1,5 @@
 /*
- * frictiond contract, ABI v1: payloads, constants, iceoryx2 type names, service names
+ * frictiond contract, ABI v2: payloads, constants, iceoryx2 type names, service names
  * and QoS, for bridges written in C or C++ (the static assertions need C11 or C++11).
  *
  * GENERATED FILE, DO NOT EDIT. cbindgen generates the structs and constants from
@@ -20,7 +20,7 @@
 #include <stdint.h>
 
 // Contract version carried in every payload's `abi_version`.
-#define FRICTIOND_ABI_VERSION 1
+#define FRICTIOND_ABI_VERSION 2
 
 // Capacity of every per-joint array.
 #define FRICTIOND_MAX_JOINTS 7
@@ -63,6 +63,9 @@
 
 // `TorqueCommand::fault` bit: the bridge reported a drive fault.
 #define FRICTIOND_FAULT_DRIVE (1 << 4)
+
+// `TorqueCommand::fault` bit: `safety.publish_fail_limit` command publishes in a row failed.
+#define FRICTIOND_FAULT_PUBLISH (1 << 5)
 
 // `Telemetry::state` / `LoopStats::state`: no valid sample yet, or recovering.
 #define FRICTIOND_STATE_INIT 0
@@ -241,6 +244,15 @@ typedef struct frictiond_LoopStats {
   // Heap allocations iceoryx2 made on the loop thread to connect ports that appeared after
   // the loop started (a monitor or a restarted bridge), counted apart.
   uint64_t port_allocations;
+  // Sensor streams started: the first sample, a new publisher (a restarted or another
+  // bridge), or a sample after a stale episode.
+  uint64_t streams;
+  // iceoryx2 receive failures (sensor, setpoint).
+  uint64_t receive_errors;
+  // iceoryx2 loan, send or notify failures (command, telemetry, stats).
+  uint64_t send_errors;
+  // iceoryx2 failures to connect a port that appeared (`update_connections`).
+  uint64_t connect_errors;
   // Rejected samples by reason, indexed by reject reason (docs/CONTRACT.md).
   uint64_t rejected[FRICTIOND_REJECT_REASONS];
   // CPU the loop is pinned to, -1 if not pinned.
@@ -346,7 +358,7 @@ typedef struct frictiond_SimTruth {
 #define FRICTIOND_SETPOINT_TYPE_NAME "frictiond::Setpoint"
 #define FRICTIOND_SIM_TRUTH_TYPE_NAME "frictiond::SimTruth"
 
-/* Size and alignment of each struct [bytes], ABI v1. */
+/* Size and alignment of each struct [bytes], ABI v2. */
 #define FRICTIOND_SENSOR_SAMPLE_SIZE 144
 #define FRICTIOND_SENSOR_SAMPLE_ALIGN 8
 #define FRICTIOND_TORQUE_COMMAND_SIZE 88
@@ -355,27 +367,27 @@ typedef struct frictiond_SimTruth {
 #define FRICTIOND_TELEMETRY_ALIGN 8
 #define FRICTIOND_HISTOGRAM_SIZE 2720
 #define FRICTIOND_HISTOGRAM_ALIGN 8
-#define FRICTIOND_LOOP_STATS_SIZE 8408
+#define FRICTIOND_LOOP_STATS_SIZE 8440
 #define FRICTIOND_LOOP_STATS_ALIGN 8
 #define FRICTIOND_SETPOINT_SIZE 144
 #define FRICTIOND_SETPOINT_ALIGN 8
 #define FRICTIOND_SIM_TRUTH_SIZE 424
 #define FRICTIOND_SIM_TRUTH_ALIGN 8
 
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_SensorSample) == FRICTIOND_SENSOR_SAMPLE_SIZE, "size of frictiond_SensorSample differs from ABI v1");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SensorSample) == FRICTIOND_SENSOR_SAMPLE_ALIGN, "alignment of frictiond_SensorSample differs from ABI v1");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_TorqueCommand) == FRICTIOND_TORQUE_COMMAND_SIZE, "size of frictiond_TorqueCommand differs from ABI v1");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_TorqueCommand) == FRICTIOND_TORQUE_COMMAND_ALIGN, "alignment of frictiond_TorqueCommand differs from ABI v1");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Telemetry) == FRICTIOND_TELEMETRY_SIZE, "size of frictiond_Telemetry differs from ABI v1");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Telemetry) == FRICTIOND_TELEMETRY_ALIGN, "alignment of frictiond_Telemetry differs from ABI v1");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Histogram) == FRICTIOND_HISTOGRAM_SIZE, "size of frictiond_Histogram differs from ABI v1");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Histogram) == FRICTIOND_HISTOGRAM_ALIGN, "alignment of frictiond_Histogram differs from ABI v1");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_LoopStats) == FRICTIOND_LOOP_STATS_SIZE, "size of frictiond_LoopStats differs from ABI v1");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_LoopStats) == FRICTIOND_LOOP_STATS_ALIGN, "alignment of frictiond_LoopStats differs from ABI v1");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Setpoint) == FRICTIOND_SETPOINT_SIZE, "size of frictiond_Setpoint differs from ABI v1");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Setpoint) == FRICTIOND_SETPOINT_ALIGN, "alignment of frictiond_Setpoint differs from ABI v1");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_SimTruth) == FRICTIOND_SIM_TRUTH_SIZE, "size of frictiond_SimTruth differs from ABI v1");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SimTruth) == FRICTIOND_SIM_TRUTH_ALIGN, "alignment of frictiond_SimTruth differs from ABI v1");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_SensorSample) == FRICTIOND_SENSOR_SAMPLE_SIZE, "size of frictiond_SensorSample differs from ABI v2");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SensorSample) == FRICTIOND_SENSOR_SAMPLE_ALIGN, "alignment of frictiond_SensorSample differs from ABI v2");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_TorqueCommand) == FRICTIOND_TORQUE_COMMAND_SIZE, "size of frictiond_TorqueCommand differs from ABI v2");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_TorqueCommand) == FRICTIOND_TORQUE_COMMAND_ALIGN, "alignment of frictiond_TorqueCommand differs from ABI v2");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Telemetry) == FRICTIOND_TELEMETRY_SIZE, "size of frictiond_Telemetry differs from ABI v2");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Telemetry) == FRICTIOND_TELEMETRY_ALIGN, "alignment of frictiond_Telemetry differs from ABI v2");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Histogram) == FRICTIOND_HISTOGRAM_SIZE, "size of frictiond_Histogram differs from ABI v2");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Histogram) == FRICTIOND_HISTOGRAM_ALIGN, "alignment of frictiond_Histogram differs from ABI v2");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_LoopStats) == FRICTIOND_LOOP_STATS_SIZE, "size of frictiond_LoopStats differs from ABI v2");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_LoopStats) == FRICTIOND_LOOP_STATS_ALIGN, "alignment of frictiond_LoopStats differs from ABI v2");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Setpoint) == FRICTIOND_SETPOINT_SIZE, "size of frictiond_Setpoint differs from ABI v2");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Setpoint) == FRICTIOND_SETPOINT_ALIGN, "alignment of frictiond_Setpoint differs from ABI v2");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_SimTruth) == FRICTIOND_SIM_TRUTH_SIZE, "size of frictiond_SimTruth differs from ABI v2");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SimTruth) == FRICTIOND_SIM_TRUTH_ALIGN, "alignment of frictiond_SimTruth differs from ABI v2");
 
 /* Service names: "frictiond/<robot>/<suffix>", e.g. "frictiond/sim/sensor".
  * FRICTIOND_SERVICE_NAME("sim", FRICTIOND_SENSOR_SERVICE_SUFFIX) builds one from string literals. */
@@ -396,7 +408,7 @@ FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SimTruth) == FRICTIOND_SIM_T
 #define FRICTIOND_SENSOR_HISTORY_SIZE 1
 #define FRICTIOND_SENSOR_SUBSCRIBER_MAX_BUFFER_SIZE 1024
 #define FRICTIOND_SENSOR_SUBSCRIBER_MAX_BORROWED_SAMPLES 2
-#define FRICTIOND_SENSOR_MAX_PUBLISHERS 2
+#define FRICTIOND_SENSOR_MAX_PUBLISHERS 1
 #define FRICTIOND_SENSOR_MAX_SUBSCRIBERS 8
 #define FRICTIOND_SENSOR_MAX_NODES 20
 #define FRICTIOND_SENSOR_ENABLE_SAFE_OVERFLOW 1
@@ -407,7 +419,7 @@ FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SimTruth) == FRICTIOND_SIM_T
 #define FRICTIOND_COMMAND_HISTORY_SIZE 1
 #define FRICTIOND_COMMAND_SUBSCRIBER_MAX_BUFFER_SIZE 1024
 #define FRICTIOND_COMMAND_SUBSCRIBER_MAX_BORROWED_SAMPLES 2
-#define FRICTIOND_COMMAND_MAX_PUBLISHERS 2
+#define FRICTIOND_COMMAND_MAX_PUBLISHERS 1
 #define FRICTIOND_COMMAND_MAX_SUBSCRIBERS 8
 #define FRICTIOND_COMMAND_MAX_NODES 20
 #define FRICTIOND_COMMAND_ENABLE_SAFE_OVERFLOW 1
@@ -418,7 +430,7 @@ FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SimTruth) == FRICTIOND_SIM_T
 #define FRICTIOND_TELEMETRY_HISTORY_SIZE 1
 #define FRICTIOND_TELEMETRY_SUBSCRIBER_MAX_BUFFER_SIZE 1024
 #define FRICTIOND_TELEMETRY_SUBSCRIBER_MAX_BORROWED_SAMPLES 2
-#define FRICTIOND_TELEMETRY_MAX_PUBLISHERS 2
+#define FRICTIOND_TELEMETRY_MAX_PUBLISHERS 1
 #define FRICTIOND_TELEMETRY_MAX_SUBSCRIBERS 8
 #define FRICTIOND_TELEMETRY_MAX_NODES 20
 #define FRICTIOND_TELEMETRY_ENABLE_SAFE_OVERFLOW 1
@@ -429,7 +441,7 @@ FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SimTruth) == FRICTIOND_SIM_T
 #define FRICTIOND_STATS_HISTORY_SIZE 1
 #define FRICTIOND_STATS_SUBSCRIBER_MAX_BUFFER_SIZE 64
 #define FRICTIOND_STATS_SUBSCRIBER_MAX_BORROWED_SAMPLES 2
-#define FRICTIOND_STATS_MAX_PUBLISHERS 2
+#define FRICTIOND_STATS_MAX_PUBLISHERS 1
 #define FRICTIOND_STATS_MAX_SUBSCRIBERS 8
 #define FRICTIOND_STATS_MAX_NODES 20
 #define FRICTIOND_STATS_ENABLE_SAFE_OVERFLOW 1
@@ -440,7 +452,7 @@ FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SimTruth) == FRICTIOND_SIM_T
 #define FRICTIOND_SETPOINT_HISTORY_SIZE 1
 #define FRICTIOND_SETPOINT_SUBSCRIBER_MAX_BUFFER_SIZE 1024
 #define FRICTIOND_SETPOINT_SUBSCRIBER_MAX_BORROWED_SAMPLES 2
-#define FRICTIOND_SETPOINT_MAX_PUBLISHERS 2
+#define FRICTIOND_SETPOINT_MAX_PUBLISHERS 1
 #define FRICTIOND_SETPOINT_MAX_SUBSCRIBERS 8
 #define FRICTIOND_SETPOINT_MAX_NODES 20
 #define FRICTIOND_SETPOINT_ENABLE_SAFE_OVERFLOW 1
@@ -451,7 +463,7 @@ FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SimTruth) == FRICTIOND_SIM_T
 #define FRICTIOND_SIM_TRUTH_HISTORY_SIZE 1
 #define FRICTIOND_SIM_TRUTH_SUBSCRIBER_MAX_BUFFER_SIZE 1024
 #define FRICTIOND_SIM_TRUTH_SUBSCRIBER_MAX_BORROWED_SAMPLES 2
-#define FRICTIOND_SIM_TRUTH_MAX_PUBLISHERS 2
+#define FRICTIOND_SIM_TRUTH_MAX_PUBLISHERS 1
 #define FRICTIOND_SIM_TRUTH_MAX_SUBSCRIBERS 8
 #define FRICTIOND_SIM_TRUTH_MAX_NODES 20
 #define FRICTIOND_SIM_TRUTH_ENABLE_SAFE_OVERFLOW 1
@@ -475,5 +487,8 @@ FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SimTruth) == FRICTIOND_SIM_T
 #define FRICTIOND_REJECT_NON_FINITE 2
 #define FRICTIOND_REJECT_OUT_OF_RANGE 3
 #define FRICTIOND_REJECT_SEQ_NOT_INCREASING 4
+#define FRICTIOND_REJECT_STAMP_INCONSISTENT 5
+#define FRICTIOND_REJECT_THETA_JUMP 6
+#define FRICTIOND_REJECT_UNKNOWN_STATUS 7
 
 #endif  /* FRICTIOND_H_TRAILER */

@@ -122,7 +122,7 @@ pub struct Robot {
     /// Robot name; every service name is `frictiond/<name>/...`.
     #[serde(default = "default_robot_name")]
     pub name: String,
-    /// Number of joints (7 in ABI v1's model).
+    /// Number of joints (7 in ABI v2's model).
     pub joints: u32,
     /// Differentially coupled joint pairs, 1-based (eq. 26).
     #[serde(default)]
@@ -495,8 +495,13 @@ pub struct Safety {
     pub max_abs_theta_m: Joints,
     /// Largest accepted |tau| per joint, the sensor range [Nm].
     pub max_abs_tau: Joints,
-    /// Time to ramp compensation out on SIGINT / SIGTERM [s].
+    /// Time to ramp compensation out on SIGINT, SIGTERM, SIGHUP or SIGQUIT [s].
     pub shutdown_ramp_s: f64,
+    /// Slack of the agreement between a sample's seq gap and stamp gap, for the bridge's
+    /// timing jitter [s].
+    pub stamp_tolerance_s: f64,
+    /// FAULT after this many command publishes in a row failed.
+    pub publish_fail_limit: u32,
 }
 
 impl Default for Safety {
@@ -509,6 +514,8 @@ impl Default for Safety {
             max_abs_theta_m: Joints::splat(12.0),
             max_abs_tau: Joints::splat(400.0),
             shutdown_ramp_s: 0.05,
+            stamp_tolerance_s: 0.05,
+            publish_fail_limit: 10,
         }
     }
 }

@@ -161,7 +161,7 @@ fn check_robot(r: &mut Rules, c: &Config) -> Option<RobotModel> {
         r.fail(
             "robot.joints",
             format!(
-                "must be {N} (ABI v1's model is a {N}-DOF arm), got {}",
+                "must be {N} (ABI v2's model is a {N}-DOF arm), got {}",
                 rb.joints
             ),
         );
@@ -536,12 +536,16 @@ fn check_timing(r: &mut Rules, c: &Config) {
     }
 }
 
+/// Largest `safety.stamp_tolerance_s` [s]: beyond it a jump of the stamps goes unnoticed.
+const STAMP_TOLERANCE_MAX_S: f64 = 1.0;
+
 fn check_safety(r: &mut Rules, c: &Config) {
     let s = &c.safety;
     for (key, v) in [
         ("safety.stale_cycles", s.stale_cycles),
         ("safety.reject_limit", s.reject_limit),
         ("safety.init_cycles", s.init_cycles),
+        ("safety.publish_fail_limit", s.publish_fail_limit),
     ] {
         if v == 0 {
             r.fail(key, "must be at least 1".into());
@@ -556,6 +560,14 @@ fn check_safety(r: &mut Rules, c: &Config) {
         true,
         SHUTDOWN_RAMP_MAX_S,
         " so that shutdown completes within 100 ms",
+    );
+    r.range(
+        "safety.stamp_tolerance_s",
+        s.stamp_tolerance_s,
+        0.0,
+        true,
+        STAMP_TOLERANCE_MAX_S,
+        " (a sample's stamp gap may differ from its seq gap by this much)",
     );
 }
 

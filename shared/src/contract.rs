@@ -1,4 +1,4 @@
-//! The contract between processes, ABI v1 (SPEC section 3, `docs/CONTRACT.md`).
+//! The contract between processes, ABI v2 (SPEC section 3, `docs/CONTRACT.md`).
 //!
 //! Every payload is `#[repr(C)]`, fixed-size, pointer-free and `ZeroCopySend`, with the iceoryx2
 //! type name a C, C++ or Python bridge must declare. Field order is layout order. Units are SI
@@ -17,7 +17,7 @@
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Contract version carried in every payload's `abi_version`.
-pub const ABI_VERSION: u32 = 1;
+pub const ABI_VERSION: u32 = 2;
 /// Capacity of every per-joint array.
 pub const MAX_JOINTS: usize = 7;
 /// Number of reject reasons counted in `LoopStats::rejected` (room for future reasons).
@@ -49,6 +49,8 @@ pub const FAULT_NON_FINITE: u32 = 1 << 2;
 pub const FAULT_ESTOP: u32 = 1 << 3;
 /// `TorqueCommand::fault` bit: the bridge reported a drive fault.
 pub const FAULT_DRIVE: u32 = 1 << 4;
+/// `TorqueCommand::fault` bit: `safety.publish_fail_limit` command publishes in a row failed.
+pub const FAULT_PUBLISH: u32 = 1 << 5;
 
 /// `Telemetry::state` / `LoopStats::state`: no valid sample yet, or recovering.
 pub const STATE_INIT: u32 = 0;
@@ -231,6 +233,15 @@ pub struct LoopStats {
     /// Heap allocations iceoryx2 made on the loop thread to connect ports that appeared after
     /// the loop started (a monitor or a restarted bridge), counted apart.
     pub port_allocations: u64,
+    /// Sensor streams started: the first sample, a new publisher (a restarted or another
+    /// bridge), or a sample after a stale episode.
+    pub streams: u64,
+    /// iceoryx2 receive failures (sensor, setpoint).
+    pub receive_errors: u64,
+    /// iceoryx2 loan, send or notify failures (command, telemetry, stats).
+    pub send_errors: u64,
+    /// iceoryx2 failures to connect a port that appeared (`update_connections`).
+    pub connect_errors: u64,
     /// Rejected samples by reason, indexed by reject reason (docs/CONTRACT.md).
     pub rejected: [u64; REJECT_REASONS],
     /// CPU the loop is pinned to, -1 if not pinned.
@@ -360,13 +371,13 @@ impl Default for Histogram {
     }
 }
 
-/// Size and alignment of every payload, fixed by ABI v1; also written into the C header.
+/// Size and alignment of every payload, fixed by ABI v2; also written into the C header.
 pub const LAYOUT: [(&str, usize, usize); 7] = [
     ("SensorSample", 144, 8),
     ("TorqueCommand", 88, 8),
     ("Telemetry", 464, 8),
     ("Histogram", 32 + 8 * HIST_BUCKETS, 8),
-    ("LoopStats", 248 + 3 * (32 + 8 * HIST_BUCKETS), 8),
+    ("LoopStats", 280 + 3 * (32 + 8 * HIST_BUCKETS), 8),
     ("Setpoint", 144, 8),
     ("SimTruth", 424, 8),
 ];
@@ -401,8 +412,8 @@ macro_rules! assert_layout {
     ($($t:ident),*) => {$(
         const _: () = {
             let (size, align) = layout_of(stringify!($t));
-            assert!(core::mem::size_of::<$t>() == size, concat!("ABI v1 size of ", stringify!($t)));
-            assert!(core::mem::align_of::<$t>() == align, concat!("ABI v1 alignment of ", stringify!($t)));
+            assert!(core::mem::size_of::<$t>() == size, concat!("ABI v2 size of ", stringify!($t)));
+            assert!(core::mem::align_of::<$t>() == align, concat!("ABI v2 alignment of ", stringify!($t)));
         };
     )*};
 }

@@ -1,4 +1,4 @@
-//! frictiond's shared crate: the contract every process exchanges (ABI v1), the service names
+//! frictiond's shared crate: the contract every process exchanges (ABI v2), the service names
 //! and QoS, sample validation, the configuration and its validation, and the robot model
 //! (coupling transforms and rigid-body dynamics) that the controller and the simulator share.
 
@@ -9,6 +9,7 @@ pub mod contract;
 pub mod coupling;
 pub mod dynamics;
 pub mod histogram;
+pub mod leftovers;
 pub mod robot;
 pub mod services;
 pub mod validate;

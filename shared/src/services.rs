@@ -1,9 +1,11 @@
 //! Service names and QoS of every service of the contract, in one place (SPEC section 3).
 //!
 //! Ports are opened with [`open_publish_subscribe`] and [`open_event`]: they open an existing
-//! service without imposing requirements, and create it with the contract's QoS only when it does
-//! not exist yet. So a bridge that uses exactly these QoS values, or none at all, connects in any
-//! start order.
+//! service, refusing one whose QoS breaks what the contract relies on ([`Topic::check`]: safe
+//! overflow everywhere, one publisher on the control streams), and create it with the contract's
+//! QoS when it does not exist yet. Writers are created with [`create_writer`]: never blocked by a
+//! reader, and one per stream. Nodes are created with [`create_node`], which first removes the
+//! leftovers of killed processes that would hang iceoryx2 (see [`crate::leftovers`]).
 //!
 //! ```
 //! use frictiond_shared::services::{service_name, Topic};
@@ -14,6 +16,7 @@ use core::fmt::Debug;
 use core::time::Duration;
 
 use iceoryx2::port::event_id::EventId;
+use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::event::{EventCreateError, EventOpenError};
 use iceoryx2::service::builder::publish_subscribe::{
@@ -76,13 +79,14 @@ pub struct EventQos {
 }
 
 /// Newest-value streams: history 1 for late joiners, safe overflow so a slow reader never blocks
-/// the real-time writer. The buffer bound lets a recorder take every sample at 3 kHz while it
-/// polls at 10 Hz; real-time readers request a buffer of 1 ([`REALTIME_SUBSCRIBER_BUFFER`]).
+/// the real-time writer, one writer per stream. The buffer bound lets a recorder take every
+/// sample at 3 kHz while it polls at 10 Hz; real-time readers request a buffer of 1
+/// ([`REALTIME_SUBSCRIBER_BUFFER`]).
 const STREAM_QOS: PubSubQos = PubSubQos {
     history_size: 1,
     subscriber_max_buffer_size: 1024,
     subscriber_max_borrowed_samples: 2,
-    max_publishers: 2,
+    max_publishers: 1,
     max_subscribers: 8,
     max_nodes: 20,
     enable_safe_overflow: true,
@@ -142,6 +146,29 @@ impl Topic {
     pub const fn has_event(self) -> bool {
         matches!(self, Topic::Sensor | Topic::Command)
     }
+
+    /// Whether the stream moves the robot, so that exactly one writer may exist: a second
+    /// bridge or a foreign command publisher is refused by iceoryx2 itself.
+    pub const fn single_writer(self) -> bool {
+        matches!(self, Topic::Sensor | Topic::Command)
+    }
+
+    /// What an existing service of this topic must satisfy: safe overflow (otherwise a reader
+    /// that stops reading blocks the writer) and, on the control streams, one publisher at most.
+    pub fn check(self, safe_overflow: bool, max_publishers: usize) -> Result<(), String> {
+        if !safe_overflow {
+            return Err("exists with enable_safe_overflow = false; the contract requires true \
+                 (a reader that stops reading would block the real-time writer)"
+                .into());
+        }
+        if self.single_writer() && max_publishers != 1 {
+            return Err(format!(
+                "exists with max_publishers = {max_publishers}; the contract requires 1 \
+                 (one writer per control stream)"
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// A payload type of the contract and the service it travels on.
@@ -179,6 +206,20 @@ pub enum OpenServiceError {
         /// What iceoryx2 reported.
         reason: String,
     },
+    /// The stream already has its one writer (another bridge or daemon for the same robot).
+    #[error(
+        "service {service} already has its one writer{}; is another process running for this robot?",
+        .pid.map(|p| format!(" (pid {p})")).unwrap_or_default()
+    )]
+    WriterTaken {
+        /// Service name.
+        service: String,
+        /// Process of the writer, when iceoryx2 knows it.
+        pid: Option<i32>,
+    },
+    /// The iceoryx2 node could not be created.
+    #[error("cannot create the iceoryx2 node: {0}")]
+    Node(String),
     /// Neither opening nor creating succeeded within the retry time.
     #[error("service {service}: could not be opened or created within {timeout:?} ({last})")]
     Timeout {
@@ -198,6 +239,69 @@ pub fn service_name(robot: &str, topic: Topic) -> Result<ServiceName, OpenServic
             robot: robot.to_string(),
         }
     })
+}
+
+/// Creates a node named `name` for this process's ports, without iceoryx2's signal handling
+/// (the binaries own their signals). Removes the leftovers of killed processes first and starts
+/// the janitor ([`crate::leftovers`]), so neither this call nor any later iceoryx2 call of the
+/// process can hang on them; dead nodes are cleaned up on creation.
+pub fn create_node(name: &str) -> Result<Node<ipc::Service>, OpenServiceError> {
+    crate::leftovers::sweep(crate::leftovers::STALE_AGE);
+    crate::leftovers::start_janitor();
+    let name: NodeName = name
+        .try_into()
+        .map_err(|e| OpenServiceError::Node(format!("invalid node name {name:?}: {e:?}")))?;
+    NodeBuilder::new()
+        .name(&name)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| OpenServiceError::Node(format!("{e:?}")))
+}
+
+/// How long [`create_writer`] waits for the writer slot of a dead process to be cleaned up.
+const WRITER_WAIT: Duration = Duration::from_secs(3);
+
+/// Creates the one publisher of the stream of `M`: samples are discarded rather than waiting on
+/// a full reader ([`BackpressureStrategy::DiscardData`]), and iceoryx2's connection failures
+/// are reported to the caller (not logged). When the slot is taken it cleans up dead nodes and
+/// retries for [`WRITER_WAIT`] (a writer killed a moment ago), then names the live writer.
+pub fn create_writer<M: Message>(
+    node: &Node<ipc::Service>,
+    factory: &publish_subscribe::PortFactory<ipc::Service, M, ()>,
+) -> Result<Publisher<ipc::Service, M, ()>, OpenServiceError> {
+    let start = std::time::Instant::now();
+    loop {
+        let created = factory
+            .publisher_builder()
+            .backpressure_strategy(BackpressureStrategy::DiscardData)
+            .create();
+        match created {
+            Ok(p) => return Ok(p),
+            Err(PublisherCreateError::ExceedsMaxSupportedPublishers)
+                if start.elapsed() < WRITER_WAIT =>
+            {
+                node.try_cleanup_dead_nodes();
+                std::thread::sleep(OPEN_RETRY * 10);
+            }
+            Err(PublisherCreateError::ExceedsMaxSupportedPublishers) => {
+                let mut pid = None;
+                factory.dynamic_config().list_publishers(|p| {
+                    pid = p.node_id.pid::<ipc::Service>().ok().map(|p| p.value());
+                    CallbackProgression::Stop
+                });
+                return Err(OpenServiceError::WriterTaken {
+                    service: factory.name().to_string(),
+                    pid,
+                });
+            }
+            Err(e) => {
+                return Err(OpenServiceError::Incompatible {
+                    service: factory.name().to_string(),
+                    reason: format!("cannot create its publisher: {e:?}"),
+                })
+            }
+        }
+    }
 }
 
 const OPEN_TIMEOUT: Duration = Duration::from_secs(2);
@@ -245,7 +349,13 @@ pub fn open_publish_subscribe<M: Message>(
     let qos = M::TOPIC.qos();
     retry_open(&name, || {
         match node.service_builder(&name).publish_subscribe::<M>().open() {
-            Ok(f) => return Attempt::Done(f),
+            Ok(f) => {
+                let sc = f.static_config();
+                return match M::TOPIC.check(sc.has_safe_overflow(), sc.max_publishers()) {
+                    Ok(()) => Attempt::Done(f),
+                    Err(reason) => Attempt::Fail(reason),
+                };
+            }
             Err(PublishSubscribeOpenError::DoesNotExist)
             | Err(PublishSubscribeOpenError::IsMarkedForDestruction)
             | Err(PublishSubscribeOpenError::HangsInCreation) => {}
@@ -334,6 +444,19 @@ mod tests {
                 "frictiond/arm-1/sim-truth"
             ]
         );
+    }
+
+    #[test]
+    fn existing_services_must_not_block_and_control_streams_take_one_writer() {
+        for t in Topic::ALL {
+            assert!(t.check(false, 1).unwrap_err().contains("enable_safe_overflow"));
+            assert_eq!(t.check(true, 1), Ok(()));
+            let q = t.qos();
+            assert_eq!(t.check(q.enable_safe_overflow, q.max_publishers), Ok(()), "{t:?}");
+        }
+        assert!(Topic::Sensor.check(true, 2).unwrap_err().contains("max_publishers = 2"));
+        assert!(Topic::Command.check(true, 2).is_err());
+        assert_eq!(Topic::Telemetry.check(true, 2), Ok(()));
     }
 
     #[test]

@@ -1,20 +1,32 @@
-//! Validation of an incoming [`SensorSample`] (SPEC section 3): a rejected sample is counted by
-//! reason and never used.
+//! Validation of an incoming [`SensorSample`]: a rejected sample is counted by reason and never
+//! used. The checks against the previous sample ([`Last`]) run within one stream only (one
+//! publisher, see docs/CONTRACT.md), so a restarted bridge starts afresh, and a rejected sample
+//! does not become the reference: one absurd seq, stamp or position costs one sample.
 //!
 //! ```
 //! use frictiond_shared::contract::SensorSample;
-//! use frictiond_shared::validate::{validate_sample, RejectReason, SampleLimits};
-//! let limits = SampleLimits { n_joints: 7, max_abs_theta_m: [10.0; 7], max_abs_tau: [200.0; 7] };
+//! use frictiond_shared::validate::{validate_sample, Last, RejectReason, SampleLimits};
+//! let limits = SampleLimits {
+//!     n_joints: 7, max_abs_theta_m: [10.0; 7], max_abs_tau: [200.0; 7],
+//!     speed_max: [2.0; 7], period_ns: 1_000_000, stamp_tolerance_ns: 50_000_000,
+//! };
 //! let mut s = SensorSample::zeroed();
 //! s.n_joints = 7;
 //! s.seq = 5;
-//! assert_eq!(validate_sample(&s, &limits, Some(4)), Ok(()));
-//! assert_eq!(validate_sample(&s, &limits, Some(5)), Err(RejectReason::SeqNotIncreasing));
+//! s.stamp_ns = 5_000_000;
+//! let last = Last::of(&SensorSample { seq: 4, stamp_ns: 4_000_000, ..s });
+//! assert_eq!(validate_sample(&s, &limits, Some(&last)), Ok(()));
+//! assert_eq!(validate_sample(&s, &limits, Some(&Last::of(&s))), Err(RejectReason::SeqNotIncreasing));
+//! s.seq = 1 << 62; // a seq the stamps do not account for
+//! assert_eq!(validate_sample(&s, &limits, Some(&last)), Err(RejectReason::StampInconsistent));
 //! s.tau[3] = f64::NAN;
 //! assert_eq!(validate_sample(&s, &limits, None), Err(RejectReason::NonFinite));
 //! ```
 
-use crate::contract::{SensorSample, ABI_VERSION, MAX_JOINTS, REJECT_REASONS};
+use crate::contract::{
+    SensorSample, ABI_VERSION, MAX_JOINTS, REJECT_REASONS, STATUS_BRAKES, STATUS_DRIVE_FAULT,
+    STATUS_ESTOP,
+};
 
 /// Why a sample was rejected; the discriminant indexes `LoopStats::rejected`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
@@ -35,16 +47,28 @@ pub enum RejectReason {
     /// `seq` not greater than the last accepted one.
     #[error("seq does not increase")]
     SeqNotIncreasing = 4,
+    /// `stamp_ns` not after the last accepted one, or its gap disagrees with the gap in `seq`.
+    #[error("stamp_ns does not increase or disagrees with seq")]
+    StampInconsistent = 5,
+    /// A motor moved farther than `robot.speed_max` allows since the last accepted sample.
+    #[error("theta_m jumped beyond robot.speed_max")]
+    ThetaJump = 6,
+    /// A `status` bit the contract does not define.
+    #[error("unknown status bits")]
+    UnknownStatus = 7,
 }
 
 impl RejectReason {
     /// All reasons, in index order.
-    pub const ALL: [RejectReason; 5] = [
+    pub const ALL: [RejectReason; 8] = [
         RejectReason::AbiVersion,
         RejectReason::JointCount,
         RejectReason::NonFinite,
         RejectReason::OutOfRange,
         RejectReason::SeqNotIncreasing,
+        RejectReason::StampInconsistent,
+        RejectReason::ThetaJump,
+        RejectReason::UnknownStatus,
     ];
 
     /// Index into `LoopStats::rejected`.
@@ -60,6 +84,9 @@ impl RejectReason {
             RejectReason::NonFinite => "non_finite",
             RejectReason::OutOfRange => "out_of_range",
             RejectReason::SeqNotIncreasing => "seq_not_increasing",
+            RejectReason::StampInconsistent => "stamp_inconsistent",
+            RejectReason::ThetaJump => "theta_jump",
+            RejectReason::UnknownStatus => "unknown_status",
         }
     }
 }
@@ -75,14 +102,59 @@ pub struct SampleLimits {
     pub max_abs_theta_m: [f64; MAX_JOINTS],
     /// Largest |tau| per joint (the sensor's range) [Nm].
     pub max_abs_tau: [f64; MAX_JOINTS],
+    /// Motor speed limit per motor (`robot.speed_max`) [rad/s].
+    pub speed_max: [f64; MAX_JOINTS],
+    /// Control period [ns]: one seq step is one period.
+    pub period_ns: u64,
+    /// Slack of the seq / stamp agreement for the bridge's jitter (`safety.stamp_tolerance_s`) [ns].
+    pub stamp_tolerance_ns: u64,
 }
 
-/// Checks a sample against the configuration; `last_seq` is the seq of the last accepted sample.
-/// Checks run in the order of [`RejectReason::ALL`], so the first problem found is reported.
+/// The status bits the contract defines.
+pub const KNOWN_STATUS: u32 = STATUS_BRAKES | STATUS_ESTOP | STATUS_DRIVE_FAULT;
+
+/// Slack of the position-jump bound for encoder noise and quantisation [rad].
+pub const THETA_JUMP_FLOOR: f64 = 1e-3;
+
+/// Longest time the position-jump bound grows over [s] (after that, only the range check holds).
+const THETA_JUMP_HORIZON_S: f64 = 10.0;
+
+/// What the checks need of the last accepted sample of the stream.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Last {
+    /// Its seq.
+    pub seq: u64,
+    /// Its stamp [ns].
+    pub stamp_ns: u64,
+    /// Its motor positions [rad].
+    pub theta_m: [f64; MAX_JOINTS],
+}
+
+impl Last {
+    /// The reference a sample makes once accepted.
+    pub fn of(s: &SensorSample) -> Self {
+        Self {
+            seq: s.seq,
+            stamp_ns: s.stamp_ns,
+            theta_m: s.theta_m,
+        }
+    }
+}
+
+/// Checks a sample against the configuration and against `last`, the last accepted sample of
+/// the same stream. Checks run in the order of [`RejectReason::ALL`], so the first problem found
+/// is reported. Against `last`, with gaps `dseq` and `dstamp` and period T:
+///
+/// - `seq > last.seq`;
+/// - `stamp_ns > last.stamp_ns`, `dseq T <= 2 dstamp + tol` and `dstamp <= 2 dseq T + tol`
+///   (the gaps agree within a factor of two plus the jitter slack `tol`);
+/// - `|theta_m - last.theta_m| <= 2 speed_max max(dseq T, dstamp) + THETA_JUMP_FLOOR` per motor.
+///
+/// All arithmetic is overflow-free for any field values.
 pub fn validate_sample(
     s: &SensorSample,
     limits: &SampleLimits,
-    last_seq: Option<u64>,
+    last: Option<&Last>,
 ) -> Result<(), RejectReason> {
     if s.abi_version != ABI_VERSION {
         return Err(RejectReason::AbiVersion);
@@ -104,8 +176,30 @@ pub fn validate_sample(
     if !in_range {
         return Err(RejectReason::OutOfRange);
     }
-    if last_seq.is_some_and(|last| s.seq <= last) {
+    if s.status & !KNOWN_STATUS != 0 {
+        return Err(RejectReason::UnknownStatus);
+    }
+    let Some(last) = last else {
+        return Ok(());
+    };
+    if s.seq <= last.seq {
         return Err(RejectReason::SeqNotIncreasing);
+    }
+    if s.stamp_ns <= last.stamp_ns {
+        return Err(RejectReason::StampInconsistent);
+    }
+    let dseq_ns = u128::from(s.seq - last.seq) * u128::from(limits.period_ns);
+    let dstamp = u128::from(s.stamp_ns - last.stamp_ns);
+    let tol = u128::from(limits.stamp_tolerance_ns);
+    if dseq_ns > 2 * dstamp + tol || dstamp > 2 * dseq_ns + tol {
+        return Err(RejectReason::StampInconsistent);
+    }
+    let dt = (dseq_ns.max(dstamp) as f64 * 1e-9).min(THETA_JUMP_HORIZON_S);
+    let moved_ok = (0..n).all(|i| {
+        (s.theta_m[i] - last.theta_m[i]).abs() <= 2.0 * limits.speed_max[i] * dt + THETA_JUMP_FLOOR
+    });
+    if !moved_ok {
+        return Err(RejectReason::ThetaJump);
     }
     Ok(())
 }
@@ -115,11 +209,25 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
+    const T: u64 = 1_000_000;
+
     fn limits() -> SampleLimits {
         SampleLimits {
             n_joints: 7,
             max_abs_theta_m: [6.0; MAX_JOINTS],
             max_abs_tau: [150.0; MAX_JOINTS],
+            speed_max: [2.0; MAX_JOINTS],
+            period_ns: T,
+            stamp_tolerance_ns: 5 * T,
+        }
+    }
+
+    /// The sample before [`good`] in its stream.
+    fn last() -> Last {
+        Last {
+            seq: 9,
+            stamp_ns: 9 * T,
+            ..Last::of(&good())
         }
     }
 
@@ -127,6 +235,7 @@ mod tests {
         let mut s = SensorSample::zeroed();
         s.n_joints = 7;
         s.seq = 10;
+        s.stamp_ns = 10 * T;
         s.theta_m = [0.1, -0.2, 0.3, 1.0, -1.0, 2.0, -2.0];
         s.tau = [10.0, -20.0, 5.0, 1.0, 0.0, -3.0, 149.0];
         s
@@ -135,22 +244,59 @@ mod tests {
     #[test]
     fn each_reason_is_detected() {
         let l = limits();
-        assert_eq!(validate_sample(&good(), &l, Some(9)), Ok(()));
+        assert_eq!(validate_sample(&good(), &l, Some(&last())), Ok(()));
         type Mutation = fn(&mut SensorSample);
-        let cases: [(Mutation, RejectReason); 7] = [
-            (|s| s.abi_version = 2, RejectReason::AbiVersion),
+        let cases: [(Mutation, RejectReason); 15] = [
+            (|s| s.abi_version = ABI_VERSION - 1, RejectReason::AbiVersion),
             (|s| s.n_joints = 6, RejectReason::JointCount),
             (|s| s.theta_m[6] = f64::INFINITY, RejectReason::NonFinite),
             (|s| s.tau[0] = f64::NAN, RejectReason::NonFinite),
             (|s| s.theta_m[2] = 6.5, RejectReason::OutOfRange),
             (|s| s.tau[1] = -151.0, RejectReason::OutOfRange),
+            (|s| s.status = 1 << 3, RejectReason::UnknownStatus),
             (|s| s.seq = 9, RejectReason::SeqNotIncreasing),
+            (|s| s.stamp_ns = 9 * T, RejectReason::StampInconsistent),
+            (|s| s.stamp_ns = 0, RejectReason::StampInconsistent),
+            (|s| s.seq = 1 << 62, RejectReason::StampInconsistent),
+            (|s| s.seq = u64::MAX, RejectReason::StampInconsistent),
+            (|s| s.stamp_ns = u64::MAX, RejectReason::StampInconsistent),
+            (|s| s.stamp_ns = 1 << 63, RejectReason::StampInconsistent),
+            // 2 rad/s over 1 ms allows 4 mrad + 1 mrad of noise.
+            (|s| s.theta_m[4] += 0.006, RejectReason::ThetaJump),
         ];
         for (i, (mutate, reason)) in cases.iter().enumerate() {
             let mut s = good();
             mutate(&mut s);
-            assert_eq!(validate_sample(&s, &l, Some(9)), Err(*reason), "case {i}");
+            assert_eq!(validate_sample(&s, &l, Some(&last())), Err(*reason), "case {i}");
         }
+    }
+
+    #[test]
+    fn gaps_that_agree_within_the_tolerance_are_accepted() {
+        let l = limits();
+        let mut s = good();
+        // Ten samples lost: both gaps are ten periods, and the motors had ten periods to move.
+        s.seq = 19;
+        s.stamp_ns = 19 * T;
+        s.theta_m[0] += 0.03;
+        assert_eq!(validate_sample(&s, &l, Some(&last())), Ok(()));
+        // A burst (a late sample, then an early one) and a late sample are within the slack.
+        s = good();
+        s.stamp_ns = 9 * T + T / 20;
+        assert_eq!(validate_sample(&s, &l, Some(&last())), Ok(()));
+        s.stamp_ns = 9 * T + 6 * T;
+        assert_eq!(validate_sample(&s, &l, Some(&last())), Ok(()));
+        s.stamp_ns = 9 * T + 8 * T;
+        assert_eq!(
+            validate_sample(&s, &l, Some(&last())),
+            Err(RejectReason::StampInconsistent)
+        );
+        // The motor bound scales with each motor's speed limit.
+        let mut fast = limits();
+        fast.speed_max[4] = 4.0;
+        s = good();
+        s.theta_m[4] += 0.006;
+        assert_eq!(validate_sample(&s, &fast, Some(&last())), Ok(()));
     }
 
     #[test]
@@ -160,6 +306,7 @@ mod tests {
         let mut s = good();
         s.n_joints = 3;
         s.seq = 0;
+        s.stamp_ns = 0;
         s.tau[5] = f64::NAN;
         assert_eq!(validate_sample(&s, &l, None), Ok(()));
     }
@@ -177,13 +324,16 @@ mod tests {
         fn arbitrary_bytes_never_panic_and_non_finite_is_never_accepted(
             theta in prop::array::uniform7(prop::num::f64::ANY),
             tau in prop::array::uniform7(prop::num::f64::ANY),
-            seq in any::<u64>(), n in any::<u32>(), abi in any::<u32>(),
+            seq in any::<u64>(), stamp in any::<u64>(), status in any::<u32>(),
+            n in any::<u32>(), abi in any::<u32>(),
         ) {
             let mut s = good();
             s.theta_m = theta; s.tau = tau; s.seq = seq; s.n_joints = n; s.abi_version = abi;
-            if validate_sample(&s, &limits(), Some(100)).is_ok() {
+            s.stamp_ns = stamp; s.status = status;
+            if validate_sample(&s, &limits(), Some(&last())).is_ok() {
                 prop_assert!(theta.iter().chain(&tau).all(|v| v.is_finite()));
-                prop_assert!(seq > 100 && n == 7 && abi == ABI_VERSION);
+                prop_assert!(seq > 9 && n == 7 && abi == ABI_VERSION);
+                prop_assert!(stamp > 9 * T && status & !KNOWN_STATUS == 0);
             }
         }
     }

@@ -168,7 +168,8 @@ contract_structs! {
     }
     LoopStats {
         abi_version, n_joints, seq, stamp_ns, period_ns, start_ns, cycles, overruns,
-        missed_samples, stale_episodes, faults, allocations, port_allocations, rejected, rt_cpu, rt_policy,
+        missed_samples, stale_episodes, faults, allocations, port_allocations, streams,
+        receive_errors, send_errors, connect_errors, rejected, rt_cpu, rt_policy,
         rt_priority, rt_memory_locked, rt_degraded, state, compensation, timing,
         e_fric_threshold, wake_latency, compute, sample_age,
     }
@@ -207,6 +208,7 @@ contract_constants!(
     FAULT_NON_FINITE,
     FAULT_ESTOP,
     FAULT_DRIVE,
+    FAULT_PUBLISH,
     STATE_INIT,
     STATE_ACTIVE,
     STATE_FAULT,

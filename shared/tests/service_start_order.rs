@@ -1,6 +1,7 @@
 //! The contract's services connect in any start order, over real shared memory: a bridge that
-//! opens with iceoryx2 defaults or with exactly the contract's QoS meets our ports whether it
-//! starts first or last.
+//! opens with exactly the contract's QoS meets our ports whether it starts first or last, one
+//! with iceoryx2's defaults when it starts last; a service pre-created with QoS that breaks the
+//! contract (two writers on a control stream, no safe overflow) is refused, naming the field.
 
 use std::sync::atomic::{AtomicU32, Ordering};
 
@@ -150,8 +151,33 @@ fn exchange(bridge_first: bool, qos: BridgeQos) {
 }
 
 #[test]
-fn bridge_with_defaults_first() {
-    exchange(true, BridgeQos::Defaults);
+fn a_service_that_breaks_the_contract_is_refused_naming_the_field() {
+    let iso = Isolated::new();
+    let (ours, theirs) = (node(&iso.config), node(&iso.config));
+    // iceoryx2's defaults allow two publishers: a second bridge could write the stream.
+    let _sensor = bridge_open::<SensorSample>(&theirs, "defaults", BridgeQos::Defaults);
+    let e = open_publish_subscribe::<SensorSample>(&ours, "defaults").unwrap_err();
+    let msg = e.to_string();
+    assert!(
+        msg.contains("frictiond/defaults/sensor") && msg.contains("max_publishers = 2"),
+        "{msg}"
+    );
+    // Without safe overflow a reader that stops reading blocks the writer.
+    let name = service_name("blocking", Topic::Command).unwrap();
+    let _command = theirs
+        .service_builder(&name)
+        .publish_subscribe::<TorqueCommand>()
+        .max_publishers(1)
+        .enable_safe_overflow(false)
+        .create()
+        .unwrap();
+    let msg = open_publish_subscribe::<TorqueCommand>(&ours, "blocking")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("frictiond/blocking/command") && msg.contains("enable_safe_overflow = false"),
+        "{msg}"
+    );
 }
 
 #[test]

@@ -7,7 +7,13 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 
-use frictiond_shared::services::{open_publish_subscribe, Message};
+use frictiond_shared::contract::{SensorSample, TorqueCommand, MAX_JOINTS};
+use frictiond_shared::services::{
+    create_writer, open_event, open_publish_subscribe, Message, Topic, EVENT_NEW_SAMPLE,
+};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 
@@ -152,13 +158,11 @@ impl Drop for Proc {
     }
 }
 
-/// A node for the test's own ports (no signal handling: the test harness owns signals).
+/// A node for the test's own ports (no signal handling: the test harness owns signals), made
+/// like the binaries make theirs: leftovers of killed processes removed, janitor running.
 pub fn node() -> Node<ipc::Service> {
     set_log_level_from_env_or(LogLevel::Error);
-    NodeBuilder::new()
-        .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<ipc::Service>()
-        .expect("iceoryx2 node")
+    frictiond_shared::services::create_node("frictiond-test").expect("iceoryx2 node")
 }
 
 /// A subscriber of `M` for robot `robot` with the largest buffer the contract allows.
@@ -266,4 +270,87 @@ impl Drop for TempConfig {
     fn drop(&mut self) {
         let _ = std::fs::remove_file(&self.path);
     }
+}
+
+/// A bridge inside the test process, foreign to frictiond like a vendor's: the robot's one
+/// sensor writer with its event, and a command reader (buffer 16, so none is lost) with its
+/// event.
+pub struct Bridge {
+    sensor: Publisher<ipc::Service, SensorSample, ()>,
+    sensor_event: Notifier<ipc::Service>,
+    command: Subscriber<ipc::Service, TorqueCommand, ()>,
+    command_event: Listener<ipc::Service>,
+    _node: Node<ipc::Service>,
+}
+
+impl Bridge {
+    /// Opens the bridge side of robot `robot`.
+    pub fn open(robot: &str) -> Self {
+        let node = node();
+        let sensor = open_publish_subscribe::<SensorSample>(&node, robot).expect("sensor");
+        let command = open_publish_subscribe::<TorqueCommand>(&node, robot).expect("command");
+        Self {
+            sensor: create_writer(&node, &sensor).expect("the sensor writer"),
+            sensor_event: open_event(&node, robot, Topic::Sensor)
+                .expect("sensor event")
+                .notifier_builder()
+                .default_event_id(EVENT_NEW_SAMPLE)
+                .create()
+                .expect("notifier"),
+            command: command
+                .subscriber_builder()
+                .buffer_size(16)
+                .create()
+                .expect("command subscriber"),
+            command_event: open_event(&node, robot, Topic::Command)
+                .expect("command event")
+                .listener_builder()
+                .create()
+                .expect("listener"),
+            _node: node,
+        }
+    }
+
+    /// Publishes `s` and raises the sensor event.
+    pub fn send(&self, s: &SensorSample) {
+        self.sensor.send_copy(*s).expect("send");
+        self.sensor_event.notify().expect("notify");
+    }
+
+    /// The first command with seq `seq` within `timeout` (others are skipped).
+    pub fn await_command(&self, seq: u64, timeout: Duration) -> Option<TorqueCommand> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            while let Ok(Some(c)) = self.command.receive() {
+                if c.seq == seq {
+                    return Some(*c);
+                }
+            }
+            let left = deadline.checked_duration_since(Instant::now())?;
+            let _ = self
+                .command_event
+                .timed_wait(|_| {}, left.min(Duration::from_millis(10)));
+        }
+    }
+}
+
+/// A valid sample of a robot at rest (7 joints), with `seq` and `stamp_ns`.
+pub fn rest_sample(seq: u64, stamp_ns: u64) -> SensorSample {
+    let mut s = SensorSample::zeroed();
+    s.n_joints = MAX_JOINTS as u32;
+    s.seq = seq;
+    s.stamp_ns = stamp_ns;
+    s
+}
+
+/// The iceoryx2 files in /dev/shm (to compare before and after a test).
+pub fn shm_files() -> std::collections::BTreeSet<String> {
+    std::fs::read_dir("/dev/shm")
+        .map(|d| {
+            d.filter_map(Result::ok)
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.starts_with("iox2_"))
+                .collect()
+        })
+        .unwrap_or_default()
 }
