@@ -15,13 +15,13 @@
 //!     n_joints: 7, max_abs_theta_m: [10.0; 7], max_abs_tau: [200.0; 7],
 //!     speed_max: [2.0; 7], period_ns: 1_000_000, stamp_tolerance_ns: 0,
 //! };
-//! let sample = |seq: u64| SensorSample { n_joints: 7, seq, stamp_ns: seq * 1_000_000, ..SensorSample::zeroed() };
+//! let sample = |seq: u64, ms: u64| SensorSample { n_joints: 7, seq, stamp_ns: ms * 1_000_000, ..SensorSample::zeroed() };
 //! let mut stream = Stream::default();
-//! assert!(stream.admit(7, &sample(1), &limits).unwrap().new_stream);
-//! assert_eq!(stream.admit(7, &sample(3), &limits).unwrap().steps, 2);
-//! assert_eq!(stream.admit(7, &sample(1 << 62), &limits), Err(RejectReason::StampInconsistent));
-//! assert_eq!(stream.admit(7, &sample(4), &limits).unwrap().steps, 1); // not poisoned
-//! assert!(stream.admit(8, &sample(1), &limits).unwrap().new_stream); // a restarted bridge
+//! assert!(stream.admit(7, &sample(1, 1), &limits).unwrap().new_stream);
+//! assert_eq!(stream.admit(7, &sample(3, 3), &limits).unwrap().steps, 2);
+//! assert_eq!(stream.admit(7, &sample(1 << 62, 4), &limits), Err(RejectReason::StampInconsistent));
+//! assert_eq!(stream.admit(7, &sample(4, 4), &limits).unwrap().steps, 1); // not poisoned
+//! assert!(stream.admit(8, &sample(1, 1), &limits).unwrap().new_stream); // a restarted bridge
 //! ```
 
 use frictiond_shared::contract::SensorSample;

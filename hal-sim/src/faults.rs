@@ -16,7 +16,7 @@
 //! | `seq-repeat` | at | one sample repeats the previous seq |
 //! | `estop` | at, duration | status bit 1 (e-stop pressed) |
 //! | `drive-fault` | at, duration | status bit 2 (drive fault) |
-//! | `abi-version` | at, duration, value (default 2) | abi_version is wrong |
+//! | `abi-version` | at, duration, value (default ABI_VERSION + 1) | abi_version is wrong |
 //!
 //! A scenario file is TOML with one `[[fault]]` table per event; on the command line
 //! `--inject KIND@AT[+DURATION][,KEY=VALUE...]` gives one event with the same keys.
@@ -81,7 +81,7 @@ impl NonFiniteValue {
 }
 
 fn default_abi() -> u32 {
-    2
+    frictiond_shared::contract::ABI_VERSION + 1
 }
 
 /// One time-stamped fault event (times in seconds of simulated time).
@@ -591,8 +591,9 @@ mod tests {
             out.iter().map(|s| s.status).collect::<Vec<_>>(),
             [0, 2, 0, 4, 0, 0]
         );
-        assert_eq!(out[4].abi_version, 2);
-        assert_eq!(out[5].abi_version, 1);
+        let abi = frictiond_shared::contract::ABI_VERSION;
+        assert_eq!(out[4].abi_version, abi + 1);
+        assert_eq!(out[5].abi_version, abi);
     }
 
     #[test]

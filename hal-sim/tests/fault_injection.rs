@@ -112,13 +112,13 @@ fn every_scenario_fault_is_observable_in_the_stream() {
     assert_eq!(drive, [3251]);
     let abi: Vec<u64> = samples
         .iter()
-        .filter(|s| s.abi_version != 1)
+        .filter(|s| s.abi_version != frictiond_shared::contract::ABI_VERSION)
         .map(|s| s.seq)
         .collect();
     assert_eq!(abi, (3401..=3406).collect::<Vec<_>>());
     assert!(samples
         .iter()
-        .filter(|s| s.abi_version != 1)
+        .filter(|s| s.abi_version != frictiond_shared::contract::ABI_VERSION)
         .all(|s| s.abi_version == 7));
     // SimTruth (seq = cycle + 1, never injected) flags every window and nothing else.
     for seq in [301, 700, 1055, 1201, 1501, 1801, 2101, 2251, 2401] {

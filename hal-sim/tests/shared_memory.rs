@@ -70,7 +70,10 @@ fn lockstep_exchanges_10000_cycles_without_lost_or_repeated_seq() {
             ((s.seq - 1) as f64 * 1e9 / RATE_HZ).round() as u64,
             "simulated time"
         );
-        assert_eq!((s.abi_version, s.n_joints, s.reserved), (1, 7, 0));
+        assert_eq!(
+            (s.abi_version, s.n_joints, s.reserved),
+            (frictiond_shared::contract::ABI_VERSION, 7, 0)
+        );
     }
     assert_eq!(
         rec.truths.iter().map(|t| t.seq).collect::<Vec<_>>(),

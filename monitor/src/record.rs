@@ -417,7 +417,7 @@ const INTERVAL_FIELDS: &[Field] = &[
 ];
 
 const REJECTED_FIELDS: &[Field] = &[
-    f("abi_version", Kind::U64, "abi_version != 1."),
+    f("abi_version", Kind::U64, "abi_version differs from the contract's."),
     f(
         "joint_count",
         Kind::U64,
@@ -432,8 +432,19 @@ const REJECTED_FIELDS: &[Field] = &[
     f(
         "seq_not_increasing",
         Kind::U64,
-        "seq not greater than the last accepted one.",
+        "seq not greater than the last accepted one of the stream.",
     ),
+    f(
+        "stamp_inconsistent",
+        Kind::U64,
+        "stamp_ns not after the last accepted one, or its gap disagrees with the seq gap.",
+    ),
+    f(
+        "theta_jump",
+        Kind::U64,
+        "A motor moved farther than robot.speed_max allows.",
+    ),
+    f("unknown_status", Kind::U64, "A status bit the contract does not define."),
 ];
 
 const STATS_FIELDS: &[Field] = &[

@@ -361,6 +361,12 @@ fn draw_timing(frame: &mut Frame, area: Rect, m: &Model, w: Option<&Window>, roo
         win(|w| w.stale_episodes),
         true,
     ));
+    l1.extend(count_span(
+        "streams",
+        total(|s| s.streams),
+        win(|w| w.streams),
+        false,
+    ));
     let mut l2 = count_span("faults", total(|s| s.faults), win(|w| w.faults), true);
     let rejected_total = s.map_or(0, |s| s.rejected.iter().sum());
     l2.extend(count_span(
@@ -391,13 +397,7 @@ fn draw_timing(frame: &mut Frame, area: Rect, m: &Model, w: Option<&Window>, roo
         false,
     ));
     l3.extend(count_span(
-        "streams",
-        total(|s| s.streams),
-        win(|w| w.streams),
-        false,
-    ));
-    l3.extend(count_span(
-        "ipc errors",
+        "ipc err",
         total(|s| s.receive_errors + s.send_errors + s.connect_errors),
         win(|w| w.receive_errors + w.send_errors + w.connect_errors),
         true,

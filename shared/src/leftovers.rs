@@ -1,10 +1,13 @@
 //! Leftovers of killed iceoryx2 processes that would hang ours, and a bounded startup.
 //!
-//! iceoryx2 0.10.0 can leave a zero-size, write-only `iox2_*.connection` file in /dev/shm: a
-//! process that connects, around a SIGKILL, to a half-registered port of the killed process
-//! creates the connection's shared memory, `ftruncate`s it to a garbage size (EINVAL) and returns
-//! the error without removing the file. Every later open of that file spins forever: node
-//! creation (dead-node cleanup), `try_cleanup_dead_nodes` and `update_connections` all open it.
+//! iceoryx2 0.10.0 can leave write-only `iox2_*.connection` files in /dev/shm: a process that
+//! connects, around a SIGKILL, to a half-registered port of the killed process (a publisher
+//! entry whose id and sizes are garbage) creates the connection's shared memory, `ftruncate`s it
+//! to a garbage size and returns the error without removing the file: zero bytes when the
+//! truncate failed (EINVAL), or a sparse file of exabytes when it succeeded and the mapping
+//! failed. Every later open of a zero-size one spins forever: node creation (dead-node cleanup),
+//! `try_cleanup_dead_nodes` and `update_connections` all open it; a huge one makes the dead-node
+//! cleanup of its receiver fail on every try, and neither is ever removed by iceoryx2.
 //! Upstream sources, for removing this workaround once fixed:
 //!
 //! - `iceoryx2-bb-posix-0.10.0/src/shared_memory.rs`, `SharedMemoryCreationBuilder::create`:
@@ -12,8 +15,10 @@
 //! - `iceoryx2-cal-0.10.0/src/dynamic_storage/posix_shared_memory.rs`, `Builder::open_impl`:
 //!   the `MappingSizeIsZero` arm retries without checking its timeout.
 //!
-//! What we do: [`sweep`] removes such files once they are older than [`STALE_AGE`] (a live
-//! creator truncates within microseconds of creating), before our node is created and then every
+//! Every shared memory object of iceoryx2 is created write-only and made readable once it is
+//! initialised, within microseconds to milliseconds. What we do: [`sweep`] removes the
+//! write-only ones older than [`STALE_AGE`], whatever their size (their creator died or gave up
+//! half-way), before our node is created and then every
 //! [`SWEEP_PERIOD`] from a janitor thread ([`start_janitor`]), so a thread of ours stuck in that
 //! loop is released within about a second. [`StartupGuard`] ends a startup that still cannot
 //! complete, with exit code 1 and the files it was stuck on.
@@ -33,7 +38,7 @@ use std::time::{Duration, SystemTime};
 
 /// Where POSIX shared memory objects live on Linux.
 pub const SHM_DIR: &str = "/dev/shm";
-/// An empty, unreadable iceoryx2 file older than this is a leftover, never a creation under way.
+/// An unreadable iceoryx2 file older than this is a leftover, never a creation under way.
 pub const STALE_AGE: Duration = Duration::from_secs(1);
 /// How often the janitor thread sweeps.
 pub const SWEEP_PERIOD: Duration = Duration::from_millis(200);
@@ -63,13 +68,13 @@ fn is_leftover(path: &Path, prefix: &str, min_age: Duration, now: SystemTime) ->
         .unwrap_or_default();
     named
         && m.file_type().is_file()
-        && m.len() == 0
         && m.permissions().mode() & 0o444 == 0
         && m.uid() == rustix::process::geteuid().as_raw()
         && age >= min_age
 }
 
-/// The leftovers in [`SHM_DIR`] at least `min_age` old.
+/// The leftovers in [`SHM_DIR`] (ours, unreadable, named with iceoryx2's prefix) at least
+/// `min_age` old.
 pub fn find(min_age: Duration) -> Vec<PathBuf> {
     let prefix = prefix();
     let now = SystemTime::now();
@@ -204,20 +209,22 @@ mod tests {
     }
 
     #[test]
-    fn only_old_empty_unreadable_files_with_the_prefix_are_leftovers() {
+    fn only_old_unreadable_files_with_the_prefix_are_leftovers() {
         let tag = format!("{}leftover-test-{}", prefix(), std::process::id());
-        let leftover = file(&format!("{tag}-a.connection"), 0o200, 0);
-        let readable = file(&format!("{tag}-b.connection"), 0o600, 0);
-        let sized = file(&format!("{tag}-c.connection"), 0o200, 4096);
+        let empty = file(&format!("{tag}-a.connection"), 0o200, 0);
+        // What a truncate to a garbage size that succeeded leaves: sparse, unreadable.
+        let huge = file(&format!("{tag}-b.connection"), 0o200, 1 << 60);
+        let readable = file(&format!("{tag}-c.connection"), 0o600, 0);
         let other = file(&format!("x{tag}-d.connection"), 0o200, 0);
         let now = SystemTime::now();
         let later = now + Duration::from_secs(2);
-        assert!(!is_leftover(&leftover, &prefix(), STALE_AGE, now), "too young");
-        assert!(is_leftover(&leftover, &prefix(), STALE_AGE, later));
-        for p in [&readable, &sized, &other] {
+        assert!(!is_leftover(&empty, &prefix(), STALE_AGE, now), "too young");
+        assert!(is_leftover(&empty, &prefix(), STALE_AGE, later));
+        assert!(is_leftover(&huge, &prefix(), STALE_AGE, later));
+        for p in [&readable, &other] {
             assert!(!is_leftover(p, &prefix(), STALE_AGE, later), "{}", p.display());
         }
-        for p in [leftover, readable, sized, other] {
+        for p in [empty, huge, readable, other] {
             // A janitor of a process running beside the test may have taken it already.
             let _ = std::fs::remove_file(p);
         }

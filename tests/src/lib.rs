@@ -317,6 +317,20 @@ impl Bridge {
         self.sensor_event.notify().expect("notify");
     }
 
+    /// The next command within `timeout`.
+    pub fn next_command(&self, timeout: Duration) -> Option<TorqueCommand> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            if let Ok(Some(c)) = self.command.receive() {
+                return Some(*c);
+            }
+            let left = deadline.checked_duration_since(Instant::now())?;
+            let _ = self
+                .command_event
+                .timed_wait(|_| {}, left.min(Duration::from_millis(10)));
+        }
+    }
+
     /// The first command with seq `seq` within `timeout` (others are skipped).
     pub fn await_command(&self, seq: u64, timeout: Duration) -> Option<TorqueCommand> {
         let deadline = Instant::now() + timeout;

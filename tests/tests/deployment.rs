@@ -215,11 +215,16 @@ fn the_instance_lock_does_not_follow_tmpdir() {
     assert!(stop(&mut first).success());
 }
 
-/// The connection files in /dev/shm that are not in `before`.
+/// The readable (initialised) connection files in /dev/shm that are not in `before`.
 fn new_connections(before: &std::collections::BTreeSet<String>) -> Vec<String> {
+    use std::os::unix::fs::PermissionsExt;
     frictiond_tests::shm_files()
         .into_iter()
         .filter(|f| f.ends_with(".connection") && !before.contains(f))
+        .filter(|f| {
+            std::fs::metadata(format!("/dev/shm/{f}"))
+                .is_ok_and(|m| m.permissions().mode() & 0o400 != 0)
+        })
         .collect()
 }
 
@@ -242,14 +247,15 @@ fn fabricate_leftover() -> String {
     sim.signal("KILL");
     d.expect_exit(Duration::from_secs(5));
     sim.expect_exit(Duration::from_secs(5));
-    let name = connections[0].clone();
-    let path = format!("/dev/shm/{name}");
-    std::fs::remove_file(&path).expect("remove the real connection");
+    let name = connections
+        .into_iter()
+        .find(|c| std::fs::remove_file(format!("/dev/shm/{c}")).is_ok())
+        .expect("a connection of the dead pair");
     let f = std::fs::OpenOptions::new()
         .write(true)
         .create_new(true)
         .mode(0o200)
-        .open(&path)
+        .open(format!("/dev/shm/{name}"))
         .expect("fabricate the leftover");
     // Fresh, so no janitor takes it before the process under test meets it at start.
     f.set_modified(SystemTime::now()).unwrap();

@@ -3,42 +3,76 @@
 //! ports only when payload type name, size and alignment agree, and frictiond rejects samples
 //! with a wrong layout, so this fails when the Python declarations drift from the contract.
 //!
-//! Needs `python3` with `pip install iceoryx2==0.10.0` (CI installs it); without it the test
-//! fails with that instruction instead of skipping.
+//! Needs `python3`; the test provisions iceoryx2's Python binding itself: when the system's
+//! python3 lacks iceoryx2 0.10, it creates a virtual environment under `target/py-iceoryx2`
+//! and installs `iceoryx2==0.10.0` there from PyPI (once; later runs reuse it).
 
 use std::collections::HashMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::OnceLock;
 use std::time::Duration;
 
 use frictiond_shared::contract::{
     LoopStats, SensorSample, ABI_VERSION, MAX_JOINTS, REJECT_REASONS, TIMING_LOCKSTEP,
 };
 use frictiond_shared::validate::RejectReason;
-use frictiond_tests::{config, unique_robot, Proc, Recorder};
+use frictiond_tests::{bin, config, unique_robot, Proc, Recorder};
 
 const CYCLES: u64 = 3000;
-const INSTALL: &str = "python3 -m pip install iceoryx2==0.10.0";
+const PACKAGE: &str = "iceoryx2==0.10.0";
 
-/// Fails (not skips) when python3 or its iceoryx2 0.10 package is missing.
-fn require_python_iceoryx2() {
+/// Whether `python` imports iceoryx2 0.10.
+fn has_iceoryx2(python: &Path) -> bool {
     let check = "import importlib.metadata as m, iceoryx2; print(m.version('iceoryx2'))";
-    let out = Command::new("python3")
+    Command::new(python)
         .args(["-c", check])
         .output()
-        .unwrap_or_else(|e| {
-            panic!("cannot run python3 ({e}): install Python 3, then `{INSTALL}` (CI does)")
-        });
-    let version = String::from_utf8_lossy(&out.stdout).trim().to_string();
+        .is_ok_and(|o| o.status.success() && String::from_utf8_lossy(&o.stdout).starts_with("0.10."))
+}
+
+fn run(what: &str, cmd: &mut Command) {
+    let out = cmd
+        .output()
+        .unwrap_or_else(|e| panic!("cannot {what} ({e}): is python3 installed?"));
     assert!(
         out.status.success(),
-        "`import iceoryx2` fails in python3: run `{INSTALL}` (CI does)\n{}",
+        "cannot {what}:\n{}{}",
+        String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr)
     );
-    assert!(
-        version.starts_with("0.10."),
-        "python3 has iceoryx2 {version}, frictiond uses 0.10: run `{INSTALL}`"
-    );
+}
+
+/// A python3 with iceoryx2 0.10: the system's, or a virtual environment under target/ made for
+/// the tests (fails, not skips, when neither can be had).
+fn python() -> &'static Path {
+    static PYTHON: OnceLock<PathBuf> = OnceLock::new();
+    PYTHON.get_or_init(|| {
+        let system = PathBuf::from("python3");
+        if has_iceoryx2(&system) {
+            return system;
+        }
+        // bin() is target/<profile>/<binary>: the environment lives beside the profiles.
+        let target = bin("frictiond")
+            .parent()
+            .and_then(Path::parent)
+            .expect("target/")
+            .to_path_buf();
+        let venv = target.join("py-iceoryx2");
+        let venv_python = venv.join("bin/python3");
+        if !has_iceoryx2(&venv_python) {
+            run(
+                "create a Python virtual environment",
+                Command::new("python3").args(["-m", "venv", "--clear"]).arg(&venv),
+            );
+            run(
+                &format!("pip install {PACKAGE}"),
+                Command::new(&venv_python).args(["-m", "pip", "install", "--quiet", PACKAGE]),
+            );
+            assert!(has_iceoryx2(&venv_python), "{PACKAGE} installed but not importable");
+        }
+        venv_python
+    })
 }
 
 /// The Python bridge, killed and reaped when dropped.
@@ -46,7 +80,7 @@ fn bridge(args: &[&str]) -> Proc {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/python/bridge.py");
     let mut all = vec![script.to_str().expect("utf-8 path")];
     all.extend_from_slice(args);
-    Proc::start("bridge.py", Command::new("python3"), &all)
+    Proc::start("bridge.py", Command::new(python()), &all)
 }
 
 /// The bridge's summary line as (key, value), e.g. ("answered", "3000") and ("last mode",
@@ -67,7 +101,6 @@ fn summary(log: &str) -> HashMap<String, String> {
 
 #[test]
 fn python_bridge_in_lockstep_gets_every_sample_answered() {
-    require_python_iceoryx2();
     let cfg_path = config("dlr-medical.toml");
     let cfg = cfg_path.to_str().unwrap();
     let shipped = frictiond_shared::config::read(&cfg_path).expect("shipped configuration");
