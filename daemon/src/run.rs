@@ -105,8 +105,6 @@ fn port<T, E: core::fmt::Debug>(name: &'static str, r: Result<T, E>) -> Result<T
 }
 
 fn open_ports(robot: &str) -> Result<(Ports, u64), RunError> {
-    // iceoryx2's own messages (IOX2_LOG_LEVEL overrides): errors only.
-    set_log_level_from_env_or(LogLevel::Error);
     let node = create_node("frictiond")?;
     // Resources of dead processes (a killed daemon or bridge) are removed before use.
     let cleaned = node.try_cleanup_dead_nodes().cleanups;
@@ -527,6 +525,8 @@ pub fn run(
     options: RunOptions,
 ) -> Result<Vec<String>, RunError> {
     let c = &valid.config;
+    // iceoryx2's own messages (IOX2_LOG_LEVEL overrides): errors only.
+    set_log_level_from_env_or(LogLevel::Error);
     let guard = StartupGuard::arm("frictiond", STARTUP_LIMIT);
     let (ports, cleaned) = open_ports(&c.robot.name)?;
     drop(guard);

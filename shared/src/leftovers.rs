@@ -15,10 +15,24 @@
 //! - `iceoryx2-cal-0.10.0/src/dynamic_storage/posix_shared_memory.rs`, `Builder::open_impl`:
 //!   the `MappingSizeIsZero` arm retries without checking its timeout.
 //!
+//! The garbage ids are recognisable: a port id is a `UniqueSystemId` (seconds, nanoseconds, pid,
+//! counter), and these have pid 0, which no process has. A process SIGKILLed while it creates a
+//! service leaves the service's static config locked (mode 0600 under
+//! `/tmp/iceoryx2/services/`): every later open waits `creation_timeout` and reports
+//! `HangsInCreation`, every create reports `AlreadyExists`, for ever, and the dead node's cleanup
+//! fails on it. A process SIGKILLed while it writes its node's details or a port or service tag
+//! leaves that file locked too: iceoryx2 skips locked files when it lists a dead node's tags, so
+//! the node's directory never empties and its cleanup fails on every try
+//! (`iceoryx2-0.10.0/src/node/mod.rs`, `remove_stale_resources_impl`); a cleanup that fails
+//! half-way also drops the node's monitor, after which iceoryx2 no longer sees the node at all.
+//!
 //! Every shared memory object of iceoryx2 is created write-only and made readable once it is
-//! initialised, within microseconds to milliseconds. What we do: [`sweep`] removes the
-//! write-only ones older than [`STALE_AGE`], whatever their size (their creator died or gave up
-//! half-way), before our node is created and then every
+//! initialised, and every static config is created 0600 and made read-only once written, within
+//! microseconds to milliseconds. What we do: [`sweep`] removes connection files with an
+//! impossible port id at once, and the write-only shared memory objects, locked static configs
+//! and locked files in node directories once older than [`STALE_AGE`] (their creator died or
+//! gave up half-way), and node directories left empty without a monitor, before our node is
+//! created and then every
 //! [`SWEEP_PERIOD`] from a janitor thread ([`start_janitor`]), so a thread of ours stuck in that
 //! loop is released within about a second. [`StartupGuard`] ends a startup that still cannot
 //! complete, with exit code 1 and the files it was stuck on.
@@ -38,10 +52,16 @@ use std::time::{Duration, SystemTime};
 
 /// Where POSIX shared memory objects live on Linux.
 pub const SHM_DIR: &str = "/dev/shm";
+/// iceoryx2's file suffix of a zero-copy connection.
+const CONNECTION_SUFFIX: &str = ".connection";
+/// iceoryx2's file suffix of a service's static config.
+const SERVICE_SUFFIX: &str = ".service";
 /// An unreadable iceoryx2 file older than this is a leftover, never a creation under way.
 pub const STALE_AGE: Duration = Duration::from_secs(1);
 /// How often the janitor thread sweeps.
 pub const SWEEP_PERIOD: Duration = Duration::from_millis(200);
+/// How often the reaper thread retries the cleanup of dead nodes.
+pub const REAP_PERIOD: Duration = Duration::from_secs(1);
 /// Longest startup (node, cleanup, services, ports) before [`StartupGuard`] gives up.
 pub const STARTUP_LIMIT: Duration = Duration::from_secs(5);
 
@@ -53,65 +73,193 @@ fn prefix() -> String {
         .to_string()
 }
 
-fn is_leftover(path: &Path, prefix: &str, min_age: Duration, now: SystemTime) -> bool {
-    let named = path
-        .file_name()
-        .and_then(|n| n.to_str())
-        .is_some_and(|n| n.starts_with(prefix));
+/// Whether a port id could have been made by a process: `UniqueSystemId` puts the pid in bits
+/// 64..96, and no process has pid 0.
+fn is_possible_port_id(id: u128) -> bool {
+    (id >> 64) as u32 != 0
+}
+
+/// Whether a connection file name (`<prefix><hash>_<sender>_<receiver>.connection`) carries a
+/// port id no process can have.
+fn names_impossible_port(name: &str) -> bool {
+    let Some(stem) = name.strip_suffix(CONNECTION_SUFFIX) else {
+        return false;
+    };
+    let mut ids = stem.rsplit('_').take(2).map(str::parse::<u128>);
+    match (ids.next(), ids.next()) {
+        (Some(Ok(receiver)), Some(Ok(sender))) => {
+            !is_possible_port_id(sender) || !is_possible_port_id(receiver)
+        }
+        _ => false,
+    }
+}
+
+/// Which kind of iceoryx2 directory a candidate lives in.
+#[derive(Clone, Copy, PartialEq)]
+enum Dir {
+    /// Shared memory objects: a leftover is write-only.
+    Shm,
+    /// Static service configs: a leftover is still locked (0600, not yet made read-only).
+    Services,
+    /// A node's directory (details, port and service tags): a leftover is still locked.
+    Node,
+    /// The node monitors beside the node directories: a leftover is still write-only (its
+    /// node died before its creation completed, so it owns no port or service yet).
+    Monitors,
+}
+
+fn is_leftover(path: &Path, dir: Dir, prefix: &str, min_age: Duration, now: SystemTime) -> bool {
+    let Some(name) = path.file_name().and_then(|n| n.to_str()) else {
+        return false;
+    };
     let Ok(m) = std::fs::symlink_metadata(path) else {
         return false;
     };
+    if !name.starts_with(prefix)
+        || !m.file_type().is_file()
+        || m.uid() != rustix::process::geteuid().as_raw()
+    {
+        return false;
+    }
     let age = m
         .modified()
         .ok()
         .and_then(|t| now.duration_since(t).ok())
         .unwrap_or_default();
-    named
-        && m.file_type().is_file()
-        && m.permissions().mode() & 0o444 == 0
-        && m.uid() == rustix::process::geteuid().as_raw()
-        && age >= min_age
+    let mode = m.permissions().mode() & 0o777;
+    match dir {
+        Dir::Shm => {
+            names_impossible_port(name) || (mode & 0o444 == 0 && age >= min_age)
+        }
+        Dir::Services => name.ends_with(SERVICE_SUFFIX) && mode == 0o600 && age >= min_age,
+        Dir::Node => mode == 0o600 && age >= min_age,
+        Dir::Monitors => name.contains(".node_monitor") && mode & 0o444 == 0 && age >= min_age,
+    }
 }
 
-/// The leftovers in [`SHM_DIR`] (ours, unreadable, named with iceoryx2's prefix) at least
-/// `min_age` old.
-pub fn find(min_age: Duration) -> Vec<PathBuf> {
-    let prefix = prefix();
-    let now = SystemTime::now();
-    std::fs::read_dir(SHM_DIR)
-        .map(|dir| {
-            dir.filter_map(Result::ok)
-                .map(|e| e.path())
-                .filter(|p| is_leftover(p, &prefix, min_age, now))
-                .collect()
-        })
-        .unwrap_or_default()
-}
+/// The node's details file, the one file a node directory holds before the node has ports.
+const NODE_DETAILS: &str = "node.details";
 
-/// Removes the leftovers at least `min_age` old; returns what was removed.
-pub fn sweep(min_age: Duration) -> Vec<PathBuf> {
-    find(min_age)
+fn entries(dir: &Path) -> impl Iterator<Item = PathBuf> {
+    std::fs::read_dir(dir)
         .into_iter()
-        .filter(|p| std::fs::remove_file(p).is_ok())
+        .flatten()
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+}
+
+/// Node directories at least `min_age` old without a monitor beside them that hold nothing but
+/// their details: what a cleanup that failed half-way, or a node killed while it was created,
+/// leaves. (One that still holds tags is left: its ports are registered in services.)
+fn orphan_node_dirs(node_dir: &Path, prefix: &str, min_age: Duration, now: SystemTime) -> Vec<PathBuf> {
+    let details = format!("{prefix}{NODE_DETAILS}");
+    entries(node_dir)
+        .filter(|d| {
+            let Some(id) = d.file_name().and_then(|n| n.to_str()) else {
+                return false;
+            };
+            let monitor = node_dir.join(format!("{prefix}{id}.node_monitor"));
+            std::fs::symlink_metadata(d).is_ok_and(|m| {
+                m.file_type().is_dir()
+                    && m.uid() == rustix::process::geteuid().as_raw()
+                    && m.modified()
+                        .ok()
+                        .and_then(|t| now.duration_since(t).ok())
+                        .is_some_and(|age| age >= min_age)
+            }) && entries(d).all(|f| f.file_name().is_some_and(|n| *n == *details))
+                && !monitor.exists()
+        })
         .collect()
 }
 
-/// Starts the janitor thread of this process (once; later calls do nothing). It sweeps every
-/// [`SWEEP_PERIOD`] and never touches iceoryx2 itself, so it cannot be caught by the hang.
+/// The leftovers (ours, named with iceoryx2's prefix): in [`SHM_DIR`] connection files with an
+/// impossible port id, and write-only objects at least `min_age` old; in iceoryx2's service
+/// directory, static configs still locked at least `min_age` after their creation.
+pub fn find(min_age: Duration) -> Vec<PathBuf> {
+    let prefix = prefix();
+    let now = SystemTime::now();
+    let global = &iceoryx2::config::Config::global_config().global;
+    let services = PathBuf::from(global.service_dir().to_string());
+    let nodes = PathBuf::from(global.node_dir().to_string());
+    let mut dirs = vec![
+        (PathBuf::from(SHM_DIR), Dir::Shm),
+        (services, Dir::Services),
+        (nodes.clone(), Dir::Monitors),
+    ];
+    dirs.extend(entries(&nodes).map(|d| (d, Dir::Node)));
+    dirs.into_iter()
+        .flat_map(|(path, dir)| {
+            entries(&path)
+                .filter(|p| is_leftover(p, dir, &prefix, min_age, now))
+                .collect::<Vec<_>>()
+        })
+        .collect()
+}
+
+/// Removes the leftovers at least `min_age` old, then the node directories that left empty
+/// and unmonitored; returns what was removed.
+pub fn sweep(min_age: Duration) -> Vec<PathBuf> {
+    let mut removed: Vec<PathBuf> = find(min_age)
+        .into_iter()
+        .filter(|p| std::fs::remove_file(p).is_ok())
+        .collect();
+    let nodes = PathBuf::from(
+        iceoryx2::config::Config::global_config()
+            .global
+            .node_dir()
+            .to_string(),
+    );
+    let details = format!("{}{NODE_DETAILS}", prefix());
+    removed.extend(
+        orphan_node_dirs(&nodes, &prefix(), min_age, SystemTime::now())
+            .into_iter()
+            .filter(|d| {
+                let _ = std::fs::remove_file(d.join(&details));
+                std::fs::remove_dir(d).is_ok()
+            }),
+    );
+    removed
+}
+
+/// Starts the janitor and the reaper threads of this process (once; later calls do nothing).
+/// The janitor sweeps every [`SWEEP_PERIOD`] and never calls iceoryx2, so it cannot be caught
+/// by the hang (and frees a thread that is). The reaper retries the cleanup of dead nodes every
+/// [`REAP_PERIOD`]: iceoryx2 cleans dead nodes only when a node is created, and a cleanup that
+/// met a leftover fails and must be tried again once the janitor removed it.
 pub fn start_janitor() {
     static STARTED: AtomicBool = AtomicBool::new(false);
     if STARTED.swap(true, Ordering::SeqCst) {
         return;
     }
-    let spawned = std::thread::Builder::new()
+    let janitor = std::thread::Builder::new()
         .name("iox2-janitor".into())
         .spawn(|| loop {
             sweep(STALE_AGE);
             std::thread::sleep(SWEEP_PERIOD);
         });
-    if spawned.is_err() {
+    let reaper = std::thread::Builder::new()
+        .name("iox2-reaper".into())
+        .spawn(|| loop {
+            std::thread::sleep(REAP_PERIOD);
+            reap_dead_nodes();
+        });
+    if janitor.is_err() || reaper.is_err() {
         STARTED.store(false, Ordering::SeqCst);
     }
+}
+
+/// Removes what dead nodes left, as node creation does; returns how many were cleaned.
+pub fn reap_dead_nodes() -> usize {
+    use iceoryx2::node::{Node, NodeState};
+    use iceoryx2::prelude::{ipc, CallbackProgression};
+    let mut cleaned = 0;
+    let _ = Node::<ipc::Service>::list(iceoryx2::config::Config::global_config(), |state| {
+        if let NodeState::Dead(view) = state {
+            cleaned += usize::from(view.try_remove_stale_resources().is_ok());
+        }
+        CallbackProgression::Continue
+    });
+    cleaned
 }
 
 /// The iceoryx2 files this process has open (what a stuck startup is stuck on).
@@ -193,6 +341,19 @@ impl Drop for StartupGuard {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn port_ids_with_pid_0_are_impossible() {
+        let real = 396141138714016119109231576769u128; // seen in /dev/shm: pid in bits 64..96
+        assert!(is_possible_port_id(real));
+        assert!(!is_possible_port_id(94545938396773)); // a heap address read as an id
+        let name = |s: u128, r: u128| format!("iox2_b9fc73e5c1f6_{s}_{r}.connection");
+        assert!(names_impossible_port(&name(94545938396773, real)));
+        assert!(names_impossible_port(&name(real, 7)));
+        assert!(!names_impossible_port(&name(real, real)));
+        assert!(!names_impossible_port("iox2_b9fc73e5c1f6_x_y.connection"));
+        assert!(!names_impossible_port("iox2_1234_5.data_segment"));
+    }
+
     use super::*;
     use std::os::unix::fs::OpenOptionsExt;
 
@@ -218,11 +379,21 @@ mod tests {
         let other = file(&format!("x{tag}-d.connection"), 0o200, 0);
         let now = SystemTime::now();
         let later = now + Duration::from_secs(2);
-        assert!(!is_leftover(&empty, &prefix(), STALE_AGE, now), "too young");
-        assert!(is_leftover(&empty, &prefix(), STALE_AGE, later));
-        assert!(is_leftover(&huge, &prefix(), STALE_AGE, later));
+        let leftover = |p: &Path, at| is_leftover(p, Dir::Shm, &prefix(), STALE_AGE, at);
+        assert!(!leftover(&empty, now), "too young");
+        assert!(leftover(&empty, later));
+        assert!(leftover(&huge, later));
         for p in [&readable, &other] {
-            assert!(!is_leftover(p, &prefix(), STALE_AGE, later), "{}", p.display());
+            assert!(!leftover(p, later), "{}", p.display());
+        }
+        // In the service directory: a static config still locked (0600), not a final one.
+        let locked = file(&format!("{tag}-e.service"), 0o600, 0);
+        let done = file(&format!("{tag}-f.service"), 0o400, 0);
+        let service = |p: &Path, at| is_leftover(p, Dir::Services, &prefix(), STALE_AGE, at);
+        assert!(service(&locked, later) && !service(&locked, now));
+        assert!(!service(&done, later) && !service(&readable, later));
+        for p in [locked, done] {
+            let _ = std::fs::remove_file(p);
         }
         for p in [empty, huge, readable, other] {
             // A janitor of a process running beside the test may have taken it already.

@@ -368,3 +368,22 @@ pub fn shm_files() -> std::collections::BTreeSet<String> {
         })
         .unwrap_or_default()
 }
+
+/// Every file iceoryx2 keeps: /dev/shm/iox2_*, and the node and service entries under its
+/// root path (what a dead node that was never cleaned up leaves behind); not the node counter
+/// (`*.global_mgmt`), which iceoryx2 keeps on purpose.
+pub fn iceoryx2_files() -> std::collections::BTreeSet<String> {
+    let global = &iceoryx2::config::Config::global_config().global;
+    let mut all: std::collections::BTreeSet<String> = shm_files()
+        .into_iter()
+        .filter(|f| !f.ends_with(".global_mgmt"))
+        .map(|f| format!("/dev/shm/{f}"))
+        .collect();
+    for dir in [global.node_dir(), global.service_dir()] {
+        let dir = dir.to_string();
+        for e in std::fs::read_dir(&dir).into_iter().flatten().flatten() {
+            all.insert(e.path().display().to_string());
+        }
+    }
+    all
+}

@@ -1,6 +1,7 @@
 //! kill -9 at any instant: hal-sim and frictiond are SIGKILLed alternately at random instants
 //! (some during their own startup) and started again; every restart must reach ACTIVE within
-//! 5 s, nothing may hang, and /dev/shm must hold no more iceoryx2 files afterwards than before.
+//! 5 s, nothing may hang, and iceoryx2 must hold no more files afterwards than before (in
+//! /dev/shm, and the nodes and services under /tmp/iceoryx2: no dead node left uncleaned).
 //!
 //! 20 rounds by default (CI); `FRICTIOND_KILL_ROUNDS=100` for more, `FRICTIOND_KILL_SEED` to
 //! replay a run (`scripts/kill-loop.sh` runs it with counts). The only test of its binary, so no
@@ -9,7 +10,7 @@
 use std::time::{Duration, Instant};
 
 use frictiond_shared::contract::{Telemetry, STATE_ACTIVE};
-use frictiond_tests::{config, drain, node, shm_files, subscribe, unique_robot, Proc};
+use frictiond_tests::{config, drain, iceoryx2_files, node, subscribe, unique_robot, Proc};
 
 /// Longest time from a restart to ACTIVE.
 const ACTIVE_WITHIN: Duration = Duration::from_secs(5);
@@ -67,7 +68,7 @@ fn kill_9_at_random_instants_and_every_restart_reaches_active() {
     let seed = env_u64("FRICTIOND_KILL_SEED").unwrap_or_else(|| now_ns() | 1);
     println!("kill loop: {rounds} rounds, seed {seed}");
     let mut rng = Rng(seed);
-    let before = shm_files();
+    let before = iceoryx2_files();
     let robot = unique_robot("kill");
     let n = node();
     let telemetry = subscribe::<Telemetry>(&n, &robot);
@@ -135,14 +136,14 @@ fn kill_9_at_random_instants_and_every_restart_reaches_active() {
     // Leftovers of the last rounds are removed by this process's janitor once a second old.
     let extra = frictiond_tests::poll_until(Duration::from_secs(5), || {
         std::thread::sleep(Duration::from_millis(100));
-        let extra: Vec<String> = shm_files().difference(&before).cloned().collect();
+        let extra: Vec<String> = iceoryx2_files().difference(&before).cloned().collect();
         extra.is_empty().then_some(())
     });
-    let left: Vec<String> = shm_files().difference(&before).cloned().collect();
-    assert!(extra.is_some(), "iceoryx2 files left in /dev/shm: {left:?}");
+    let left: Vec<String> = iceoryx2_files().difference(&before).cloned().collect();
+    assert!(extra.is_some(), "iceoryx2 files left behind: {left:?}");
     println!(
         "kill loop: {rounds} rounds ({startup_kills} with a kill during startup), ACTIVE again \
-         after a restart within {:.0} ms on average, {:.0} ms at worst; /dev/shm as before",
+         after a restart within {:.0} ms on average, {:.0} ms at worst; iceoryx2's files as before",
         total.as_secs_f64() * 1e3 / rounds.max(1) as f64,
         worst.as_secs_f64() * 1e3
     );
