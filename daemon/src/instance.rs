@@ -163,7 +163,10 @@ mod tests {
         std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700)).unwrap();
         // A lock file that is a symbolic link is not followed.
         std::os::unix::fs::symlink("/etc/hostname", dir.join("r.lock")).unwrap();
-        assert!(matches!(acquire_in(&dir, "r"), Err(InstanceError::Io { .. })));
+        assert!(matches!(
+            acquire_in(&dir, "r"),
+            Err(InstanceError::Io { .. })
+        ));
         let link = scratch("link");
         std::os::unix::fs::symlink(&dir, &link).unwrap();
         assert!(matches!(

@@ -17,7 +17,7 @@ use frictiond_shared::contract::{
     MODE_HOLD, TIMING_LOCKSTEP, TIMING_PERIOD, TIMING_SAMPLE,
 };
 use frictiond_shared::histogram::record;
-use frictiond_shared::leftovers::{StartupGuard, STARTUP_LIMIT};
+use frictiond_shared::leftovers::{self, StartupGuard, STARTUP_LIMIT};
 use frictiond_shared::services::{
     create_node, create_writer, open_event, open_publish_subscribe, OpenServiceError, Topic,
     EVENT_NEW_SAMPLE, REALTIME_SUBSCRIBER_BUFFER,
@@ -292,14 +292,7 @@ impl Daemon {
                 init_cycles: c.safety.init_cycles,
                 auto_recovery: c.safety.auto_recovery,
             }),
-            limits: SampleLimits {
-                n_joints: c.robot.joints,
-                max_abs_theta_m: c.safety.max_abs_theta_m.0,
-                max_abs_tau: c.safety.max_abs_tau.0,
-                speed_max: c.robot.speed_max.0,
-                period_ns,
-                stamp_tolerance_ns: (c.safety.stamp_tolerance_s * 1e9) as u64,
-            },
+            limits: SampleLimits::of(c),
             mode: c.timing.mode,
             period_ns,
             stats_every: (c.timing.rate_hz / c.timing.stats_hz).floor().max(1.0) as u64,
@@ -527,9 +520,19 @@ pub fn run(
     let c = &valid.config;
     // iceoryx2's own messages (IOX2_LOG_LEVEL overrides): errors only.
     set_log_level_from_env_or(LogLevel::Error);
+    let leftovers = leftovers::sweep(leftovers::STALE_AGE).len();
     let guard = StartupGuard::arm("frictiond", STARTUP_LIMIT);
     let (ports, cleaned) = open_ports(&c.robot.name)?;
     drop(guard);
+    let mut removed = Vec::new();
+    if cleaned > 0 {
+        removed.push(format!("{cleaned} dead node(s) cleaned up"));
+    }
+    if leftovers > 0 {
+        removed.push(format!(
+            "{leftovers} leftover file(s) of killed processes removed"
+        ));
+    }
     eprintln!(
         "frictiond: robot {} at {} Hz, timing {}, compensation {}; services frictiond/{}/*{}",
         c.robot.name,
@@ -537,10 +540,10 @@ pub fn run(
         c.timing.mode.name(),
         c.compensation.mode.name(),
         c.robot.name,
-        if cleaned > 0 {
-            format!(" ({cleaned} dead node(s) cleaned up)")
-        } else {
+        if removed.is_empty() {
             String::new()
+        } else {
+            format!(" ({})", removed.join(", "))
         }
     );
     let rt = rt::setup(&c.timing);
@@ -579,7 +582,11 @@ pub fn run(
         format!(
             "allocations in the loop {}, by iceoryx2 port connections {}; iceoryx2 errors: \
              receive {}, send {}, connect {}",
-            st.allocations, st.port_allocations, st.receive_errors, st.send_errors, st.connect_errors
+            st.allocations,
+            st.port_allocations,
+            st.receive_errors,
+            st.send_errors,
+            st.connect_errors
         ),
     ])
 }

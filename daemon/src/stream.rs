@@ -113,7 +113,13 @@ mod tests {
         }
         // Same seq and stamp range again, from another publisher: accepted at once.
         let a = st.admit(2, &sample(1, T), &l).unwrap();
-        assert_eq!(a, Accepted { steps: 1, new_stream: true });
+        assert_eq!(
+            a,
+            Accepted {
+                steps: 1,
+                new_stream: true
+            }
+        );
         assert_eq!(st.admit(2, &sample(2, 2 * T), &l).unwrap().steps, 1);
         // The old publisher's last sample, still in a buffer, starts a stream again (and so
         // two live bridges would never let the daemon settle).
@@ -138,7 +144,14 @@ mod tests {
         }
         for seq in 301..=400 {
             let a = st.admit(1, &sample(seq, seq * T), &l).unwrap();
-            assert_eq!(a, Accepted { steps: 1, new_stream: false }, "seq {seq}");
+            assert_eq!(
+                a,
+                Accepted {
+                    steps: 1,
+                    new_stream: false
+                },
+                "seq {seq}"
+            );
         }
     }
 

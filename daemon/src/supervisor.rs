@@ -25,8 +25,7 @@
 
 use frictiond_shared::contract::{
     FAULT_DRIVE, FAULT_ESTOP, FAULT_NON_FINITE, FAULT_PUBLISH, FAULT_REJECT_LIMIT, FAULT_STALE,
-    MODE_FAULT,
-    MODE_HOLD, STATE_ACTIVE, STATE_FAULT, STATE_INIT, STATUS_DRIVE_FAULT, STATUS_ESTOP,
+    MODE_FAULT, MODE_HOLD, STATE_ACTIVE, STATE_FAULT, STATE_INIT, STATUS_DRIVE_FAULT, STATUS_ESTOP,
 };
 
 /// The daemon state.
@@ -388,7 +387,11 @@ mod tests {
         assert!(s.publish_fault().entered_fault);
         assert_eq!(s.fault_bits(), FAULT_PUBLISH);
         s.new_stream();
-        assert_eq!(s.state(), DaemonState::Fault, "a new stream does not clear a fault");
+        assert_eq!(
+            s.state(),
+            DaemonState::Fault,
+            "a new stream does not clear a fault"
+        );
         s.observe(OK);
         assert_eq!(s.state(), DaemonState::Init);
     }

@@ -41,7 +41,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use frictiond_shared::contract::{SensorSample, SimTruth, TorqueCommand};
-use frictiond_shared::leftovers::{StartupGuard, STARTUP_LIMIT};
+use frictiond_shared::leftovers::{self, StartupGuard, STARTUP_LIMIT};
 use frictiond_shared::services::{
     create_node, create_writer, open_event, open_publish_subscribe, OpenServiceError, Topic,
     EVENT_NEW_SAMPLE, REALTIME_SUBSCRIBER_BUFFER,
@@ -132,6 +132,10 @@ impl Ports {
         // iceoryx2 warns on stdout that no config file exists; keep its errors (IOX2_LOG_LEVEL
         // still overrides).
         set_log_level_from_env_or(LogLevel::Error);
+        let leftovers = leftovers::sweep(leftovers::STALE_AGE).len();
+        if leftovers > 0 {
+            eprintln!("hal-sim: {leftovers} leftover file(s) of killed iceoryx2 processes removed");
+        }
         let _guard = StartupGuard::arm("hal-sim", STARTUP_LIMIT);
         let node = create_node("hal-sim")?;
         let sensor = open_publish_subscribe::<SensorSample>(&node, robot)?;

@@ -64,7 +64,6 @@ pub struct Counters {
     pub overruns: u64,
 }
 
-
 /// The simulated robot behind the bridge.
 #[derive(Debug, Clone)]
 pub struct Simulator {
@@ -306,8 +305,14 @@ mod tests {
         }
         assert_eq!(sim.newest_seq(), Some(3));
         assert!(sim.is_fresh(&command(3), false));
-        assert!(!sim.is_fresh(&command(2), false), "lockstep: the newest only");
-        assert!(sim.is_fresh(&command(2), true), "real time: or the one before");
+        assert!(
+            !sim.is_fresh(&command(2), false),
+            "lockstep: the newest only"
+        );
+        assert!(
+            sim.is_fresh(&command(2), true),
+            "real time: or the one before"
+        );
         assert!(!sim.is_fresh(&command(1), true));
         assert!(!sim.is_fresh(&command(9), true), "never published");
         let hold = TorqueCommand {

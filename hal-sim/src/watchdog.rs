@@ -247,7 +247,10 @@ mod tests {
     fn malformed_commands_brake_and_are_reported() {
         type Spoil = fn(&mut TorqueCommand);
         let cases: [(Spoil, Malformed); 4] = [
-            (|c| c.abi_version = ABI_VERSION + 1, Malformed::AbiVersion(ABI_VERSION + 1)),
+            (
+                |c| c.abi_version = ABI_VERSION + 1,
+                Malformed::AbiVersion(ABI_VERSION + 1),
+            ),
             (|c| c.n_joints = 6, Malformed::JointCount(6)),
             (|c| c.mode = 9, Malformed::Mode(9)),
             (|c| c.u_m[4] = f64::NAN, Malformed::NonFinite),

@@ -417,7 +417,11 @@ const INTERVAL_FIELDS: &[Field] = &[
 ];
 
 const REJECTED_FIELDS: &[Field] = &[
-    f("abi_version", Kind::U64, "abi_version differs from the contract's."),
+    f(
+        "abi_version",
+        Kind::U64,
+        "abi_version differs from the contract's.",
+    ),
     f(
         "joint_count",
         Kind::U64,
@@ -444,7 +448,11 @@ const REJECTED_FIELDS: &[Field] = &[
         Kind::U64,
         "A motor moved farther than robot.speed_max allows.",
     ),
-    f("unknown_status", Kind::U64, "A status bit the contract does not define."),
+    f(
+        "unknown_status",
+        Kind::U64,
+        "A status bit the contract does not define.",
+    ),
 ];
 
 const STATS_FIELDS: &[Field] = &[

@@ -128,9 +128,7 @@ fn is_leftover(path: &Path, dir: Dir, prefix: &str, min_age: Duration, now: Syst
         .unwrap_or_default();
     let mode = m.permissions().mode() & 0o777;
     match dir {
-        Dir::Shm => {
-            names_impossible_port(name) || (mode & 0o444 == 0 && age >= min_age)
-        }
+        Dir::Shm => names_impossible_port(name) || (mode & 0o444 == 0 && age >= min_age),
         Dir::Services => name.ends_with(SERVICE_SUFFIX) && mode == 0o600 && age >= min_age,
         Dir::Node => mode == 0o600 && age >= min_age,
         Dir::Monitors => name.contains(".node_monitor") && mode & 0o444 == 0 && age >= min_age,
@@ -151,7 +149,12 @@ fn entries(dir: &Path) -> impl Iterator<Item = PathBuf> {
 /// Node directories at least `min_age` old without a monitor beside them that hold nothing but
 /// their details: what a cleanup that failed half-way, or a node killed while it was created,
 /// leaves. (One that still holds tags is left: its ports are registered in services.)
-fn orphan_node_dirs(node_dir: &Path, prefix: &str, min_age: Duration, now: SystemTime) -> Vec<PathBuf> {
+fn orphan_node_dirs(
+    node_dir: &Path,
+    prefix: &str,
+    min_age: Duration,
+    now: SystemTime,
+) -> Vec<PathBuf> {
     let details = format!("{prefix}{NODE_DETAILS}");
     entries(node_dir)
         .filter(|d| {
@@ -286,14 +289,8 @@ pub struct StartupGuard {
 }
 
 impl StartupGuard {
-    /// Sweeps, starts the janitor and arms a guard of `limit` for `process` (used in messages).
+    /// Starts the janitor and arms a guard of `limit` for `process` (named in the message).
     pub fn arm(process: &'static str, limit: Duration) -> Self {
-        for p in sweep(STALE_AGE) {
-            eprintln!(
-                "{process}: removed a leftover of a killed iceoryx2 process: {}",
-                p.display()
-            );
-        }
         start_janitor();
         let done = Arc::new(AtomicBool::new(false));
         let flag = done.clone();

@@ -157,9 +157,11 @@ impl Topic {
     /// that stops reading blocks the writer) and, on the control streams, one publisher at most.
     pub fn check(self, safe_overflow: bool, max_publishers: usize) -> Result<(), String> {
         if !safe_overflow {
-            return Err("exists with enable_safe_overflow = false; the contract requires true \
+            return Err(
+                "exists with enable_safe_overflow = false; the contract requires true \
                  (a reader that stops reading would block the real-time writer)"
-                .into());
+                    .into(),
+            );
         }
         if self.single_writer() && max_publishers != 1 {
             return Err(format!(
@@ -449,12 +451,22 @@ mod tests {
     #[test]
     fn existing_services_must_not_block_and_control_streams_take_one_writer() {
         for t in Topic::ALL {
-            assert!(t.check(false, 1).unwrap_err().contains("enable_safe_overflow"));
+            assert!(t
+                .check(false, 1)
+                .unwrap_err()
+                .contains("enable_safe_overflow"));
             assert_eq!(t.check(true, 1), Ok(()));
             let q = t.qos();
-            assert_eq!(t.check(q.enable_safe_overflow, q.max_publishers), Ok(()), "{t:?}");
+            assert_eq!(
+                t.check(q.enable_safe_overflow, q.max_publishers),
+                Ok(()),
+                "{t:?}"
+            );
         }
-        assert!(Topic::Sensor.check(true, 2).unwrap_err().contains("max_publishers = 2"));
+        assert!(Topic::Sensor
+            .check(true, 2)
+            .unwrap_err()
+            .contains("max_publishers = 2"));
         assert!(Topic::Command.check(true, 2).is_err());
         assert_eq!(Topic::Telemetry.check(true, 2), Ok(()));
     }

@@ -110,6 +110,20 @@ pub struct SampleLimits {
     pub stamp_tolerance_ns: u64,
 }
 
+impl SampleLimits {
+    /// The limits a configuration sets.
+    pub fn of(c: &crate::config::Config) -> Self {
+        Self {
+            n_joints: c.robot.joints,
+            max_abs_theta_m: c.safety.max_abs_theta_m.0,
+            max_abs_tau: c.safety.max_abs_tau.0,
+            speed_max: c.robot.speed_max.0,
+            period_ns: (1e9 / c.timing.rate_hz).round() as u64,
+            stamp_tolerance_ns: (c.safety.stamp_tolerance_s * 1e9) as u64,
+        }
+    }
+}
+
 /// The status bits the contract defines.
 pub const KNOWN_STATUS: u32 = STATUS_BRAKES | STATUS_ESTOP | STATUS_DRIVE_FAULT;
 
@@ -247,7 +261,10 @@ mod tests {
         assert_eq!(validate_sample(&good(), &l, Some(&last())), Ok(()));
         type Mutation = fn(&mut SensorSample);
         let cases: [(Mutation, RejectReason); 15] = [
-            (|s| s.abi_version = ABI_VERSION - 1, RejectReason::AbiVersion),
+            (
+                |s| s.abi_version = ABI_VERSION - 1,
+                RejectReason::AbiVersion,
+            ),
             (|s| s.n_joints = 6, RejectReason::JointCount),
             (|s| s.theta_m[6] = f64::INFINITY, RejectReason::NonFinite),
             (|s| s.tau[0] = f64::NAN, RejectReason::NonFinite),
@@ -267,7 +284,11 @@ mod tests {
         for (i, (mutate, reason)) in cases.iter().enumerate() {
             let mut s = good();
             mutate(&mut s);
-            assert_eq!(validate_sample(&s, &l, Some(&last())), Err(*reason), "case {i}");
+            assert_eq!(
+                validate_sample(&s, &l, Some(&last())),
+                Err(*reason),
+                "case {i}"
+            );
         }
     }
 

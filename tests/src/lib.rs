@@ -113,6 +113,15 @@ impl Proc {
         std::fs::read_to_string(&self.log).unwrap_or_default()
     }
 
+    /// Waits up to `timeout` until the process printed `needle`; false if it did not.
+    pub fn wait_for_log(&self, needle: &str, timeout: Duration) -> bool {
+        poll_until(timeout, || {
+            std::thread::sleep(Duration::from_millis(10));
+            self.log().contains(needle).then_some(())
+        })
+        .is_some()
+    }
+
     /// Sends a signal (e.g. "INT", "KILL").
     pub fn signal(&self, sig: &str) {
         let _ = Command::new("kill")

@@ -1,6 +1,6 @@
 //! frictiond's state machine and lifecycle over real shared memory: NaN samples from hal-sim are
 //! rejected by reason and lead to FAULT after `safety.reject_limit`; SIGINT ends with HOLD and
-//! exit 0; a second daemon for the same robot and a `require_rt` daemon that cannot get its
+//! exit 0; a second daemon for the same robot (with another TMPDIR) and a `require_rt` daemon that cannot get its
 //! real-time setup refuse to start.
 
 use std::time::{Duration, Instant};
@@ -139,7 +139,7 @@ fn sigint_ends_with_hold_and_exit_0() {
 }
 
 #[test]
-fn a_second_daemon_for_the_same_robot_refuses_to_start() {
+fn a_second_daemon_for_the_same_robot_refuses_to_start_whatever_its_tmpdir() {
     let robot = unique_robot("twice");
     let cfg = config(SHIPPED);
     let cfg = cfg.to_str().unwrap();
@@ -149,7 +149,10 @@ fn a_second_daemon_for_the_same_robot_refuses_to_start() {
         first.log().contains("rt:").then_some(())
     });
     assert!(up.is_some(), "{}", first.log());
-    let mut second = Proc::spawn("frictiond", &run_args(cfg, &robot, &[]));
+    // The lock does not follow TMPDIR (nor any other variable).
+    let mut cmd = std::process::Command::new(frictiond_tests::bin("frictiond"));
+    cmd.env("TMPDIR", "/var/tmp");
+    let mut second = Proc::start("frictiond", cmd, &run_args(cfg, &robot, &[]));
     let st = second.expect_exit(Duration::from_secs(10));
     assert_eq!(st.code(), Some(1), "{}", second.log());
     assert!(

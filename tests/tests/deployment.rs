@@ -1,19 +1,17 @@
-//! Where users deploy it: restarted and foreign bridges, second writers, the single-instance lock,
-//! leftovers of killed processes, pre-created services that would block, and every way of
+//! Where users deploy it: restarted and foreign bridges, second writers, leftovers of killed
+//! processes, pre-created services that would block, and every way of
 //! stopping. Real binaries over real shared memory.
 
 use std::os::unix::fs::OpenOptionsExt;
-use std::process::Command;
 use std::time::{Duration, Instant, SystemTime};
 
 use frictiond_shared::contract::{
-    LoopStats, SimTruth, Telemetry, TorqueCommand, MODE_ACTIVE, MODE_HOLD, SIM_BRAKED,
-    STATE_ACTIVE,
+    LoopStats, SimTruth, Telemetry, TorqueCommand, MODE_ACTIVE, MODE_HOLD, SIM_BRAKED, STATE_ACTIVE,
 };
 use frictiond_shared::services::{create_writer, open_publish_subscribe, OpenServiceError};
 use frictiond_shared::validate::RejectReason;
 use frictiond_tests::{
-    bin, config, node, poll_until, rest_sample, unique_robot, Bridge, Proc, Recorder,
+    config, node, poll_until, rest_sample, unique_robot, Bridge, Proc, Recorder,
 };
 use iceoryx2::port::publisher::PublisherCreateError;
 use iceoryx2::prelude::*;
@@ -44,11 +42,11 @@ fn hal_sim(robot: &str, extra: &[&str]) -> Proc {
 
 /// Waits until the daemon's log shows its ports are open (the line after the startup).
 fn wait_started(d: &Proc) {
-    let up = poll_until(Duration::from_secs(10), || {
-        std::thread::sleep(Duration::from_millis(20));
-        d.log().contains("frictiond: rt:").then_some(())
-    });
-    assert!(up.is_some(), "frictiond did not start: {}", d.log());
+    assert!(
+        d.wait_for_log("frictiond: rt:", Duration::from_secs(10)),
+        "frictiond did not start: {}",
+        d.log()
+    );
 }
 
 fn stop(p: &mut Proc) -> std::process::ExitStatus {
@@ -75,7 +73,11 @@ fn runs(cmds: &[TorqueCommand]) -> Vec<Vec<TorqueCommand>> {
 #[test]
 fn a_restarted_hal_sim_is_active_again_within_init_cycles_plus_2_samples() {
     for (name, daemon_timing, sim_args) in [
-        ("lockstep", "lockstep", &["--lockstep", "--duration", "0.2"][..]),
+        (
+            "lockstep",
+            "lockstep",
+            &["--lockstep", "--duration", "0.2"][..],
+        ),
         ("real time", "sample", &["--duration", "0.4"][..]),
     ] {
         let robot = unique_robot("restart");
@@ -85,7 +87,11 @@ fn a_restarted_hal_sim_is_active_again_within_init_cycles_plus_2_samples() {
         for _ in 0..2 {
             // The second run starts the moment the first exits, from seq 1 again.
             let mut sim = hal_sim(&robot, sim_args);
-            assert!(sim.expect_exit(Duration::from_secs(30)).success(), "{}", sim.log());
+            assert!(
+                sim.expect_exit(Duration::from_secs(30)).success(),
+                "{}",
+                sim.log()
+            );
         }
         assert!(stop(&mut d).success(), "{}", d.log());
         let runs = runs(&commands.finish());
@@ -122,7 +128,10 @@ fn a_new_publisher_starts_a_new_stream_without_any_pause_and_one_absurd_seq_cost
     }
     // One sample at 2^62 (its stamp one period on): rejected, and the stream goes on.
     let absurd = answer(&first, 1 << 62, 300 * PERIOD_NS);
-    assert_ne!(absurd.mode, MODE_ACTIVE, "the absurd sample is not acted on");
+    assert_ne!(
+        absurd.mode, MODE_ACTIVE,
+        "the absurd sample is not acted on"
+    );
     for seq in 301..=600 {
         let c = answer(&first, seq, (seq - 1) * PERIOD_NS);
         assert_eq!(c.mode, MODE_ACTIVE, "seq {seq} after the absurd one");
@@ -185,34 +194,20 @@ fn a_second_command_publisher_and_a_second_bridge_are_refused() {
         second.log()
     );
     std::thread::sleep(Duration::from_millis(200));
-    assert!(sim.wait_timeout(Duration::ZERO).is_none(), "the first bridge runs on");
+    assert!(
+        sim.wait_timeout(Duration::ZERO).is_none(),
+        "the first bridge runs on"
+    );
     assert!(stop(&mut d).success(), "{}", d.log());
     stop(&mut sim);
     let tel = telemetry.finish();
     let last_active = tel.iter().rev().find(|t| t.state == STATE_ACTIVE);
     assert!(last_active.is_some(), "controlled throughout");
     let stream_changes = tel.windows(2).filter(|w| w[1].seq < w[0].seq).count();
-    assert_eq!(stream_changes, 0, "one stream: the second bridge wrote nothing");
-}
-
-#[test]
-fn the_instance_lock_does_not_follow_tmpdir() {
-    let robot = unique_robot("tmpdir");
-    let mut first = daemon(&robot, &[]);
-    wait_started(&first);
-    let cfg = shipped();
-    let mut cmd = Command::new(bin("frictiond"));
-    cmd.env("TMPDIR", "/var/tmp");
-    let mut second = Proc::start(
-        "frictiond",
-        cmd,
-        &["run", "--config", &cfg, "--robot", &robot],
+    assert_eq!(
+        stream_changes, 0,
+        "one stream: the second bridge wrote nothing"
     );
-    let st = second.expect_exit(Duration::from_secs(10));
-    assert_eq!(st.code(), Some(1), "{}", second.log());
-    assert!(second.log().contains("already running for robot"), "{}", second.log());
-    assert!(first.wait_timeout(Duration::ZERO).is_none());
-    assert!(stop(&mut first).success());
 }
 
 /// The readable (initialised) connection files in /dev/shm that are not in `before`.
@@ -269,12 +264,12 @@ fn a_leftover_of_a_killed_process_does_not_hang_any_of_our_processes() {
     let leftover = fabricate_leftover();
     let started = Instant::now();
     let mut d = daemon(&robot, &[]);
-    let up = poll_until(Duration::from_secs(5), || {
-        std::thread::sleep(Duration::from_millis(10));
-        d.log().contains("frictiond: rt:").then_some(())
-    });
-    assert!(up.is_some(), "frictiond hung on {leftover}: {}", d.log());
-    println!("frictiond started in {:?} beside {leftover}", started.elapsed());
+    let up = d.wait_for_log("frictiond: rt:", Duration::from_secs(5));
+    assert!(up, "frictiond hung on {leftover}: {}", d.log());
+    println!(
+        "frictiond started in {:?} beside {leftover}",
+        started.elapsed()
+    );
     assert!(stop(&mut d).success());
 
     // hal-sim: a whole 0.5 s run within 5 s.
@@ -282,7 +277,11 @@ fn a_leftover_of_a_killed_process_does_not_hang_any_of_our_processes() {
     let started = Instant::now();
     let mut sim = hal_sim(&robot, &["--duration", "0.5"]);
     let st = sim.wait_timeout(Duration::from_secs(5));
-    assert!(st.is_some_and(|s| s.success()), "hal-sim hung on {leftover}: {}", sim.log());
+    assert!(
+        st.is_some_and(|s| s.success()),
+        "hal-sim hung on {leftover}: {}",
+        sim.log()
+    );
     println!("hal-sim ran in {:?} beside {leftover}", started.elapsed());
 
     // frictionmon: connects and reports on a running daemon within 5 s.
@@ -295,9 +294,16 @@ fn a_leftover_of_a_killed_process_does_not_hang_any_of_our_processes() {
         &["stats", "--robot", &robot, "--duration", "0.5", "--json"],
     );
     let st = mon.wait_timeout(Duration::from_secs(5));
-    assert!(st.is_some_and(|s| s.success()), "frictionmon hung on {leftover}: {}", mon.log());
+    assert!(
+        st.is_some_and(|s| s.success()),
+        "frictionmon hung on {leftover}: {}",
+        mon.log()
+    );
     assert!(mon.log().contains("\"cycles\""), "{}", mon.log());
-    println!("frictionmon reported in {:?} beside {leftover}", started.elapsed());
+    println!(
+        "frictionmon reported in {:?} beside {leftover}",
+        started.elapsed()
+    );
     assert!(stop(&mut d).success());
 }
 
@@ -343,7 +349,10 @@ fn every_signal_and_a_panic_end_with_hold_as_the_bridges_last_command() {
         stop(&mut sim);
         assert_eq!(st.code(), Some(code), "{signal}: {}", d.log());
         let cmds = commands.finish();
-        assert!(cmds.iter().any(|c| c.mode == MODE_ACTIVE), "{signal}: it controlled");
+        assert!(
+            cmds.iter().any(|c| c.mode == MODE_ACTIVE),
+            "{signal}: it controlled"
+        );
         let last = cmds.last().unwrap();
         assert_eq!(last.mode, MODE_HOLD, "{signal}: the last command");
         assert!(last.u_m.iter().all(|&u| u == 0.0));

@@ -45,7 +45,14 @@ fn sample(rng: &mut Rng, k: u64, period_ns: u64) -> SensorSample {
         return s;
     }
     let j = rng.below(MAX_JOINTS as u64) as usize;
-    let special = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, f64::MAX, -0.0, 1e308];
+    let special = [
+        f64::NAN,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::MAX,
+        -0.0,
+        1e308,
+    ];
     match rng.below(12) {
         0 => s.abi_version = rng.next() as u32,
         1 => s.n_joints = rng.next() as u32,
@@ -76,15 +83,8 @@ fn random_and_adversarial_samples_never_break_the_daemon() {
     let path = frictiond_tests::config("dlr-medical.toml");
     let valid = config::load(&path).unwrap();
     let c = &valid.config;
-    let period_ns = (1e9 / c.timing.rate_hz).round() as u64;
-    let limits = SampleLimits {
-        n_joints: c.robot.joints,
-        max_abs_theta_m: c.safety.max_abs_theta_m.0,
-        max_abs_tau: c.safety.max_abs_tau.0,
-        speed_max: c.robot.speed_max.0,
-        period_ns,
-        stamp_tolerance_ns: (c.safety.stamp_tolerance_s * 1e9) as u64,
-    };
+    let limits = SampleLimits::of(c);
+    let period_ns = limits.period_ns;
     let robot = unique_robot("fuzz");
     let stats = Recorder::<LoopStats>::start(&robot);
     let mut d = Proc::spawn(
@@ -98,6 +98,11 @@ fn random_and_adversarial_samples_never_break_the_daemon() {
             "--timing",
             "lockstep",
         ],
+    );
+    assert!(
+        d.wait_for_log("frictiond: rt:", Duration::from_secs(10)),
+        "{}",
+        d.log()
     );
     let bridge = Bridge::open(&robot);
     let seed = 0x5eed_f00d_u64;
@@ -114,7 +119,10 @@ fn random_and_adversarial_samples_never_break_the_daemon() {
         assert_eq!(cmd.seq, s.seq, "sample {k}: answered in order");
         assert!(cmd.u_m.iter().all(|u| u.is_finite()), "sample {k}: {cmd:?}");
         for i in 0..MAX_JOINTS {
-            assert!(cmd.u_m[i].abs() <= c.robot.tau_max.0[i], "sample {k}: {cmd:?}");
+            assert!(
+                cmd.u_m[i].abs() <= c.robot.tau_max.0[i],
+                "sample {k}: {cmd:?}"
+            );
         }
         match oracle.admit(0, &s, &limits) {
             Ok(_) => active += u64::from(cmd.mode == MODE_ACTIVE),

@@ -47,10 +47,7 @@ fn start(victim: Victim, robot: &str) -> Proc {
     let cfg = cfg.to_str().unwrap();
     match victim {
         Victim::HalSim => Proc::spawn("hal-sim", &["--config", cfg, "--robot", robot]),
-        Victim::Frictiond => Proc::spawn(
-            "frictiond",
-            &["run", "--config", cfg, "--robot", robot],
-        ),
+        Victim::Frictiond => Proc::spawn("frictiond", &["run", "--config", cfg, "--robot", robot]),
     }
 }
 
@@ -87,7 +84,10 @@ fn kill_9_at_random_instants_and_every_restart_reaches_active() {
             }
             if t0.elapsed() > ACTIVE_WITHIN {
                 let logs: Vec<String> = procs.iter().map(|p| p.log()).collect();
-                panic!("{what}: not ACTIVE within {ACTIVE_WITHIN:?}; logs:\n{}", logs.join("\n---\n"));
+                panic!(
+                    "{what}: not ACTIVE within {ACTIVE_WITHIN:?}; logs:\n{}",
+                    logs.join("\n---\n")
+                );
             }
             std::thread::sleep(Duration::from_millis(5));
         }
@@ -119,7 +119,11 @@ fn kill_9_at_random_instants_and_every_restart_reaches_active() {
         // Samples of a killed bridge go stale within stale_cycles (3.3 ms): ACTIVE after this
         // is the new stream's, or the new daemon's.
         let after = now_ns() + 20_000_000;
-        let took = wait_active(after, &format!("round {round} ({victim:?})"), &[&sim, &daemon]);
+        let took = wait_active(
+            after,
+            &format!("round {round} ({victim:?})"),
+            &[&sim, &daemon],
+        );
         worst = worst.max(took);
         total += took;
     }

@@ -28,7 +28,9 @@ fn has_iceoryx2(python: &Path) -> bool {
     Command::new(python)
         .args(["-c", check])
         .output()
-        .is_ok_and(|o| o.status.success() && String::from_utf8_lossy(&o.stdout).starts_with("0.10."))
+        .is_ok_and(|o| {
+            o.status.success() && String::from_utf8_lossy(&o.stdout).starts_with("0.10.")
+        })
 }
 
 fn run(what: &str, cmd: &mut Command) {
@@ -63,13 +65,18 @@ fn python() -> &'static Path {
         if !has_iceoryx2(&venv_python) {
             run(
                 "create a Python virtual environment",
-                Command::new("python3").args(["-m", "venv", "--clear"]).arg(&venv),
+                Command::new("python3")
+                    .args(["-m", "venv", "--clear"])
+                    .arg(&venv),
             );
             run(
                 &format!("pip install {PACKAGE}"),
                 Command::new(&venv_python).args(["-m", "pip", "install", "--quiet", PACKAGE]),
             );
-            assert!(has_iceoryx2(&venv_python), "{PACKAGE} installed but not importable");
+            assert!(
+                has_iceoryx2(&venv_python),
+                "{PACKAGE} installed but not importable"
+            );
         }
         venv_python
     })
