@@ -13,8 +13,8 @@ use frictiond::stream::Stream;
 use frictiond::supervisor::{DaemonState, Observation, Supervisor, SupervisorConfig, Transition};
 use frictiond_shared::config::{TimingMode, ValidConfig};
 use frictiond_shared::contract::{
-    LoopStats, SensorSample, Setpoint, Telemetry, TorqueCommand, MAX_JOINTS, MODE_ACTIVE,
-    MODE_HOLD, TIMING_LOCKSTEP, TIMING_PERIOD, TIMING_SAMPLE,
+    LoopStats, SensorSample, Setpoint, Telemetry, TorqueCommand, FAULT_PUBLISH, MAX_JOINTS,
+    MODE_ACTIVE, MODE_HOLD, TIMING_LOCKSTEP, TIMING_PERIOD, TIMING_SAMPLE,
 };
 use frictiond_shared::histogram::record;
 use frictiond_shared::leftovers::{self, StartupGuard, STARTUP_LIMIT};
@@ -297,7 +297,7 @@ impl Daemon {
             period_ns,
             stats_every: (c.timing.rate_hz / c.timing.stats_hz).floor().max(1.0) as u64,
             stats,
-            stream: Stream::default(),
+            stream: Stream::new(c.safety.reject_limit),
             last_published_seq: 0,
             shared,
             publish_fail_limit: c.safety.publish_fail_limit,
@@ -335,12 +335,12 @@ impl Daemon {
         let mut stepped = false;
         if let (Some(s), Some(publisher)) = (sample, publisher) {
             cmd.seq = s.seq;
-            if self.stream.is_new(publisher) {
-                self.stats.streams += 1;
-                self.supervisor.new_stream();
-            }
             match self.stream.admit(publisher, s, &self.limits) {
                 Ok(accepted) => {
+                    if accepted.new_stream {
+                        self.stats.streams += 1;
+                        self.supervisor.new_stream();
+                    }
                     let steps = accepted.steps;
                     self.stats.missed_samples += steps - 1;
                     let t = s.stamp_ns as f64 * 1e-9;
@@ -409,7 +409,8 @@ impl Daemon {
                 self.publish_fail_run = 0;
             } else {
                 self.publish_fail_run = self.publish_fail_run.saturating_add(1);
-                if self.publish_fail_run == self.publish_fail_limit {
+                let faulted = self.supervisor.fault_bits() & FAULT_PUBLISH != 0;
+                if self.publish_fail_run >= self.publish_fail_limit && !faulted {
                     let tr = self.supervisor.publish_fault();
                     self.count_transition(tr);
                 }

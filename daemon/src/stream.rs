@@ -4,7 +4,9 @@
 //! A stream is the samples of one iceoryx2 publisher (its id is in every sample's header): a
 //! restarted bridge is a new publisher and so a new stream, whatever its seq, with or without a
 //! pause. A stale episode also ends the stream (a bridge that paused starts afresh). A rejected
-//! sample never becomes the reference, so one absurd seq costs that sample only. Pure: the shell
+//! sample never becomes the reference, so one absurd seq costs that sample only; after
+//! `safety.reject_limit` rejections in a row against the reference, the reference is dropped
+//! (it was the absurd one) and the next valid sample re-anchors the stream. Pure: the shell
 //! passes the publisher id with each sample.
 //!
 //! ```
@@ -16,7 +18,7 @@
 //!     speed_max: [2.0; 7], period_ns: 1_000_000, stamp_tolerance_ns: 0,
 //! };
 //! let sample = |seq: u64, ms: u64| SensorSample { n_joints: 7, seq, stamp_ns: ms * 1_000_000, ..SensorSample::zeroed() };
-//! let mut stream = Stream::default();
+//! let mut stream = Stream::new(5);
 //! assert!(stream.admit(7, &sample(1, 1), &limits).unwrap().new_stream);
 //! assert_eq!(stream.admit(7, &sample(3, 3), &limits).unwrap().steps, 2);
 //! assert_eq!(stream.admit(7, &sample(1 << 62, 4), &limits), Err(RejectReason::StampInconsistent));
@@ -37,22 +39,38 @@ pub struct Accepted {
 }
 
 /// The current stream: its publisher and its last accepted sample.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Stream {
     publisher: Option<u128>,
     last: Option<Last>,
     /// Set when the stream ended by silence; the next sample starts a new one.
     ended: bool,
+    /// Rejections in a row against the reference (seq, stamp, position).
+    relational_run: u32,
+    /// After this many, the reference is dropped (`safety.reject_limit`).
+    resync_after: u32,
 }
 
 impl Stream {
+    /// A stream that re-anchors after `resync_after` rejections in a row against its reference.
+    pub fn new(resync_after: u32) -> Self {
+        Self {
+            publisher: None,
+            last: None,
+            ended: false,
+            relational_run: 0,
+            resync_after: resync_after.max(1),
+        }
+    }
+
     /// Whether a sample of `publisher` would begin a new stream.
     pub fn is_new(&self, publisher: u128) -> bool {
-        self.ended || self.publisher != Some(publisher)
+        self.ended || self.last.is_none() || self.publisher != Some(publisher)
     }
 
     /// Validates `s`, sent by `publisher`, within its stream; an accepted sample becomes the
-    /// reference of the next one.
+    /// reference of the next one, and begins a new stream if its publisher is new (a rejected
+    /// one changes nothing, so a dead bridge's last sample cannot end a good stream).
     pub fn admit(
         &mut self,
         publisher: u128,
@@ -60,16 +78,31 @@ impl Stream {
         limits: &SampleLimits,
     ) -> Result<Accepted, RejectReason> {
         let new_stream = self.is_new(publisher);
-        if new_stream {
-            *self = Self {
-                publisher: Some(publisher),
-                last: None,
-                ended: false,
+        let reference = if new_stream { None } else { self.last.as_ref() };
+        if let Err(r) = validate_sample(s, limits, reference) {
+            let relational = matches!(
+                r,
+                RejectReason::SeqNotIncreasing
+                    | RejectReason::StampInconsistent
+                    | RejectReason::ThetaJump
+            );
+            self.relational_run = if relational {
+                self.relational_run.saturating_add(1)
+            } else {
+                0
             };
+            if self.relational_run >= self.resync_after {
+                // The reference, not the samples, is what is wrong: start afresh.
+                self.last = None;
+                self.relational_run = 0;
+            }
+            return Err(r);
         }
-        validate_sample(s, limits, self.last.as_ref())?;
-        let steps = self.last.map_or(1, |l| s.seq - l.seq);
+        let steps = reference.map_or(1, |l| s.seq - l.seq);
+        self.publisher = Some(publisher);
         self.last = Some(Last::of(s));
+        self.ended = false;
+        self.relational_run = 0;
         Ok(Accepted { steps, new_stream })
     }
 
@@ -107,7 +140,7 @@ mod tests {
 
     #[test]
     fn a_restart_from_seq_1_without_a_pause_is_a_new_stream() {
-        let (l, mut st) = (limits(), Stream::default());
+        let (l, mut st) = (limits(), Stream::new(5));
         for seq in 1..=600 {
             st.admit(1, &sample(seq, seq * T), &l).unwrap();
         }
@@ -124,11 +157,41 @@ mod tests {
         // The old publisher's last sample, still in a buffer, starts a stream again (and so
         // two live bridges would never let the daemon settle).
         assert!(st.admit(1, &sample(601, 601 * T), &l).unwrap().new_stream);
+        // A rejected sample of another publisher changes nothing.
+        let mut bad = sample(1, T);
+        bad.n_joints = 3;
+        assert!(st.admit(3, &bad, &l).is_err());
+        assert!(!st.admit(1, &sample(602, 602 * T), &l).unwrap().new_stream);
+    }
+
+    #[test]
+    fn an_absurd_reference_is_dropped_after_reject_limit_relational_rejections() {
+        let (l, mut st) = (limits(), Stream::new(5));
+        // An absurd first sample becomes the reference...
+        st.admit(1, &sample(u64::MAX, u64::MAX), &l).unwrap();
+        // ...every sane one is rejected against it, five times...
+        for seq in 1..=5 {
+            assert_eq!(
+                st.admit(1, &sample(seq, seq * T), &l),
+                Err(RejectReason::SeqNotIncreasing)
+            );
+        }
+        // ...then the stream re-anchors on the next valid sample.
+        let a = st.admit(1, &sample(6, 6 * T), &l).unwrap();
+        assert_eq!(
+            a,
+            Accepted {
+                steps: 1,
+                new_stream: true
+            }
+        );
+        assert_eq!(st.admit(1, &sample(7, 7 * T), &l).unwrap().steps, 1);
     }
 
     #[test]
     fn absurd_samples_are_rejected_without_poisoning_the_stream() {
-        let (l, mut st) = (limits(), Stream::default());
+        // Fewer absurd samples in a row than the resync count: the reference stays.
+        let (l, mut st) = (limits(), Stream::new(6));
         for seq in 1..=300 {
             st.admit(1, &sample(seq, seq * T), &l).unwrap();
         }
@@ -157,7 +220,7 @@ mod tests {
 
     #[test]
     fn a_stale_episode_ends_the_stream_of_the_same_publisher() {
-        let (l, mut st) = (limits(), Stream::default());
+        let (l, mut st) = (limits(), Stream::new(5));
         st.admit(1, &sample(10, 10 * T), &l).unwrap();
         // A stamp gap of 1000 periods for one seq step would be inconsistent...
         assert!(st.admit(1, &sample(11, 1010 * T), &l).is_err());

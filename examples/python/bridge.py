@@ -164,22 +164,72 @@ def fresh(cmd, newest_seq, real_time):
     return cmd.seq == newest_seq or (real_time and cmd.seq == newest_seq - 1)
 
 
-def remove_leftovers(min_age_s=1.0, shm_dir="/dev/shm", prefix="iox2_"):
-    """Removes zero-size, unreadable iceoryx2 files older than `min_age_s`: a SIGKILL can leave
-    them, and iceoryx2 0.10.0's cleanup waits on them forever (shared/src/leftovers.rs)."""
-    now = time.time()
-    for name in os.listdir(shm_dir) if os.path.isdir(shm_dir) else []:
-        path = os.path.join(shm_dir, name)
+def remove_leftovers(min_age_s=1.0, prefix="iox2_", root="/tmp/iceoryx2"):
+    """Removes what killed iceoryx2 0.10.0 processes leave and what would hang or break every
+    later cleanup (the rules of shared/src/leftovers.rs): connection files naming a port id with
+    pid 0 (bits 64..96), write-only shared memory objects, and static configs and node files
+    still locked (0600), older than `min_age_s` and held by no process."""
+    def files(d):
         try:
-            st = os.lstat(path)
+            return [os.path.join(d, n) for n in os.listdir(d)]
         except OSError:
-            continue
-        if (name.startswith(prefix) and st.st_size == 0 and st.st_mode & 0o444 == 0
-                and st.st_uid == os.geteuid() and now - st.st_mtime >= min_age_s):
+            return []
+
+    def impossible(name):
+        parts = name[: -len(".connection")].rsplit("_", 2) if name.endswith(".connection") else []
+        ids = [int(p) for p in parts[1:] if p.isdigit()]
+        return len(ids) == 2 and any((i >> 64) & 0xFFFFFFFF == 0 for i in ids)
+
+    now, uid, candidates = time.time(), os.geteuid(), []
+    node_dirs = [d for d in files(os.path.join(root, "nodes")) if os.path.isdir(d)]
+    places = [("/dev/shm", "shm"), (os.path.join(root, "services"), "service")]
+    places += [(os.path.join(root, "nodes"), "monitor")] + [(d, "node") for d in node_dirs]
+    for d, kind in places:
+        for path in files(d):
+            name = os.path.basename(path)
+            try:
+                st = os.lstat(path)
+            except OSError:
+                continue
+            if not name.startswith(prefix) or st.st_uid != uid or not os.path.isfile(path):
+                continue
+            old, mode = now - st.st_mtime >= min_age_s, st.st_mode & 0o777
+            if kind == "shm" and impossible(name):
+                candidates.append((path, True))
+            elif old and ((kind == "shm" and mode & 0o444 == 0)
+                          or (kind == "service" and name.endswith(".service") and mode == 0o600)
+                          or (kind == "monitor" and ".node_monitor" in name and mode & 0o444 == 0)
+                          or (kind == "node" and mode == 0o600)):
+                candidates.append((path, False))
+    if not candidates:
+        return
+    in_use = set()
+    for pid in (p for p in os.listdir("/proc") if p.isdigit()):
+        for fd in files(f"/proc/{pid}/fd"):
+            try:
+                in_use.add(os.readlink(fd))
+            except OSError:
+                pass
+        try:
+            with open(f"/proc/{pid}/maps") as maps:
+                in_use.update(line.split()[5] for line in maps if len(line.split()) > 5)
+        except OSError:
+            pass
+    for path, impossible_id in candidates:
+        if impossible_id or path not in in_use:
             try:
                 os.unlink(path)
             except OSError:
                 pass
+
+
+def start_janitor(period_s=0.2):
+    """Sweeps the leftovers from a daemon thread, so a later iceoryx2 call is freed too."""
+    def sweep():
+        while True:
+            remove_leftovers()
+            time.sleep(period_s)
+    threading.Thread(target=sweep, name="iox2-janitor", daemon=True).start()
 
 
 class Robot:
@@ -320,6 +370,7 @@ def main(argv=None):
 
     iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
     remove_leftovers()
+    start_janitor()
     node = (iox2.NodeBuilder.new()
             .name(iox2.NodeName.new("frictiond-python-bridge"))
             .signal_handling_mode(iox2.SignalHandlingMode.Disabled)  # Python handles signals

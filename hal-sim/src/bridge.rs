@@ -249,7 +249,7 @@ pub fn run_lockstep(
         let cmd = match sim.newest_seq() {
             Some(target) if published => {
                 let limit = controller_seen.then(|| Instant::now() + timeout);
-                let cmd = await_command(sim, ports, target, limit, stop)?;
+                let cmd = await_command(sim, ports, target, limit, controller_seen, stop)?;
                 if stop.load(Ordering::Relaxed) {
                     break;
                 }
@@ -263,19 +263,22 @@ pub fn run_lockstep(
     Ok(())
 }
 
-/// Waits for the command with seq `target` until `limit` (none: until `stop`).
+/// Waits for the command with seq `target` until `limit` (none: until `stop`). A HOLD or FAULT
+/// of another seq counts once the controller has answered this run (before that, it is the last
+/// word of an earlier controller, delivered as history).
 fn await_command(
     sim: &mut Simulator,
     ports: &Ports,
     target: u64,
     limit: Option<Instant>,
+    controller_seen: bool,
     stop: &AtomicBool,
 ) -> Result<Option<TorqueCommand>, BridgeError> {
     let started = Instant::now();
     let mut announced = false;
     loop {
         while let Some(c) = ports.next_command()? {
-            if sim.is_fresh(&c, false) {
+            if c.seq == target || (controller_seen && sim.is_fresh(&c, false)) {
                 return Ok(Some(c));
             }
             sim.count_late();

@@ -30,9 +30,10 @@
 //! initialised, and every static config is created 0600 and made read-only once written, within
 //! microseconds to milliseconds. What we do: [`sweep`] removes connection files with an
 //! impossible port id at once, and the write-only shared memory objects, locked static configs
-//! and locked files in node directories once older than [`STALE_AGE`] (their creator died or
-//! gave up half-way), and node directories left empty without a monitor, before our node is
-//! created and then every
+//! and locked files in node directories once older than [`STALE_AGE`] and open or mapped by no
+//! process (their creator died or gave up half-way: a slow or stopped creator still holds its
+//! file), and node directories left empty without a monitor, before our node is created and
+//! then every
 //! [`SWEEP_PERIOD`] from a janitor thread ([`start_janitor`]), so a thread of ours stuck in that
 //! loop is released within about a second. [`StartupGuard`] ends a startup that still cannot
 //! complete, with exit code 1 and the files it was stuck on.
@@ -62,8 +63,9 @@ pub const STALE_AGE: Duration = Duration::from_secs(1);
 pub const SWEEP_PERIOD: Duration = Duration::from_millis(200);
 /// How often the reaper thread retries the cleanup of dead nodes.
 pub const REAP_PERIOD: Duration = Duration::from_secs(1);
-/// Longest startup (node, cleanup, services, ports) before [`StartupGuard`] gives up.
-pub const STARTUP_LIMIT: Duration = Duration::from_secs(5);
+/// Longest startup (node, cleanup, services, ports) before [`StartupGuard`] gives up; beyond
+/// the retries of the service opens and of a writer slot a dead process still holds.
+pub const STARTUP_LIMIT: Duration = Duration::from_secs(10);
 
 /// iceoryx2's file prefix from its global configuration (`iox2_` by default).
 fn prefix() -> String {
@@ -199,11 +201,48 @@ pub fn find(min_age: Duration) -> Vec<PathBuf> {
         .collect()
 }
 
-/// Removes the leftovers at least `min_age` old, then the node directories that left empty
-/// and unmonitored; returns what was removed.
+/// The files some process has open or mapped (from /proc; what this user may see).
+fn files_in_use() -> std::collections::HashSet<PathBuf> {
+    let mut used = std::collections::HashSet::new();
+    for proc_dir in entries(Path::new("/proc")) {
+        let is_pid = proc_dir
+            .file_name()
+            .and_then(|n| n.to_str())
+            .is_some_and(|n| n.bytes().all(|b| b.is_ascii_digit()));
+        if !is_pid {
+            continue;
+        }
+        used.extend(entries(&proc_dir.join("fd")).filter_map(|fd| std::fs::read_link(fd).ok()));
+        if let Ok(maps) = std::fs::read_to_string(proc_dir.join("maps")) {
+            used.extend(
+                maps.lines()
+                    .filter_map(|l| l.split_whitespace().nth(5))
+                    .map(PathBuf::from),
+            );
+        }
+    }
+    used
+}
+
+/// Removes the leftovers at least `min_age` old that no process has open or mapped (those with
+/// an impossible port id whatever), then the node directories that were left empty and
+/// unmonitored; returns what was removed.
 pub fn sweep(min_age: Duration) -> Vec<PathBuf> {
-    let mut removed: Vec<PathBuf> = find(min_age)
+    let candidates = find(min_age);
+    let in_use = if candidates.is_empty() {
+        Default::default()
+    } else {
+        files_in_use()
+    };
+    let mut removed: Vec<PathBuf> = candidates
         .into_iter()
+        .filter(|p| {
+            let impossible = p
+                .file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(names_impossible_port);
+            impossible || !in_use.contains(p)
+        })
         .filter(|p| std::fs::remove_file(p).is_ok())
         .collect();
     let nodes = PathBuf::from(
@@ -246,8 +285,10 @@ pub fn start_janitor() {
             std::thread::sleep(REAP_PERIOD);
             reap_dead_nodes();
         });
-    if janitor.is_err() || reaper.is_err() {
-        STARTED.store(false, Ordering::SeqCst);
+    for (name, spawned) in [("janitor", janitor.err()), ("reaper", reaper.err())] {
+        if let Some(e) = spawned {
+            eprintln!("cannot start the iceoryx2 {name} thread: {e}");
+        }
     }
 }
 
@@ -364,6 +405,22 @@ mod tests {
             .unwrap();
         f.set_len(len).unwrap();
         p
+    }
+
+    #[test]
+    fn a_file_a_process_still_holds_is_not_swept() {
+        let p = file(
+            &format!("{}held-test-{}.connection", prefix(), std::process::id()),
+            0o200,
+            0,
+        );
+        let held = std::fs::OpenOptions::new().write(true).open(&p).unwrap();
+        held.set_modified(SystemTime::now() - Duration::from_secs(10))
+            .unwrap();
+        assert!(find(STALE_AGE).contains(&p), "old enough");
+        assert!(!sweep(STALE_AGE).contains(&p), "but held open");
+        drop(held);
+        assert!(sweep(STALE_AGE).contains(&p), "no longer held");
     }
 
     #[test]

@@ -107,7 +107,7 @@ fn random_and_adversarial_samples_never_break_the_daemon() {
     let bridge = Bridge::open(&robot);
     let seed = 0x5eed_f00d_u64;
     let mut rng = Rng(seed);
-    let mut oracle = Stream::default();
+    let mut oracle = Stream::new(c.safety.reject_limit);
     let mut expected = [0u64; 8];
     let mut active = 0u64;
     for k in 1..=n {
