@@ -160,9 +160,9 @@ impl Last {
 /// is reported. Against `last`, with gaps `dseq` and `dstamp` and period T:
 ///
 /// - `seq > last.seq`;
-/// - `stamp_ns > last.stamp_ns`, `dseq T <= 2 dstamp + 2 T` (seq runs ahead of the stamps by
-///   no more than that: samples are stamped when acquired, so even a burst is spaced) and
-///   `dstamp <= 2 dseq T + tol` (a late acquisition lags by up to the jitter slack `tol`);
+/// - `stamp_ns > last.stamp_ns`, `dseq T <= 2 dstamp + tol` and `dstamp <= 2 dseq T + tol`
+///   (the gaps agree within a factor of two plus the jitter slack `tol`: a bridge that fell
+///   behind and catches up stamps several samples close together, a late one lags);
 /// - `|theta_m - last.theta_m| <= 2 speed_max max(dseq T, dstamp) + THETA_JUMP_FLOOR` per motor.
 ///
 /// All arithmetic is overflow-free for any field values.
@@ -205,9 +205,8 @@ pub fn validate_sample(
     }
     let dseq_ns = u128::from(s.seq - last.seq) * u128::from(limits.period_ns);
     let dstamp = u128::from(s.stamp_ns - last.stamp_ns);
-    let period = u128::from(limits.period_ns);
     let tol = u128::from(limits.stamp_tolerance_ns);
-    if dseq_ns > 2 * dstamp + 2 * period || dstamp > 2 * dseq_ns + tol {
+    if dseq_ns > 2 * dstamp + tol || dstamp > 2 * dseq_ns + tol {
         return Err(RejectReason::StampInconsistent);
     }
     let dt = (dseq_ns.max(dstamp) as f64 * 1e-9).min(THETA_JUMP_HORIZON_S);
@@ -307,9 +306,9 @@ mod tests {
         s = good();
         s.stamp_ns = 9 * T + T / 20;
         assert_eq!(validate_sample(&s, &l, Some(&last())), Ok(()));
-        // ...but seq may not run ahead of the stamps: a bit flip of +100 with a normal stamp.
+        // ...but seq may not run ahead of the stamps beyond the slack.
         s = good();
-        s.seq += 100;
+        s.seq += 10;
         assert_eq!(
             validate_sample(&s, &l, Some(&last())),
             Err(RejectReason::StampInconsistent)

@@ -110,6 +110,7 @@ fn random_and_adversarial_samples_never_break_the_daemon() {
     let mut oracle = Stream::new(c.safety.reject_limit);
     let mut expected = [0u64; 8];
     let mut active = 0u64;
+    let mut streams = 0u64;
     for k in 1..=n {
         let s = sample(&mut rng, k, period_ns);
         bridge.send(&s);
@@ -125,7 +126,10 @@ fn random_and_adversarial_samples_never_break_the_daemon() {
             );
         }
         match oracle.admit(0, &s, &limits) {
-            Ok(_) => active += u64::from(cmd.mode == MODE_ACTIVE),
+            Ok(a) => {
+                active += u64::from(cmd.mode == MODE_ACTIVE);
+                streams += u64::from(a.new_stream);
+            }
             Err(r) => {
                 expected[r.index()] += 1;
                 assert_ne!(cmd.mode, MODE_ACTIVE, "sample {k} ({r:?}) was acted on");
@@ -144,12 +148,13 @@ fn random_and_adversarial_samples_never_break_the_daemon() {
             r.name()
         );
     }
-    assert_eq!(last.streams, 1, "one publisher, never stale");
+    // One publisher, never stale: a new stream only where a wrong reference was dropped.
+    assert_eq!(last.streams, streams, "streams");
     assert_eq!(last.allocations, 0);
     let rejected: u64 = expected.iter().sum();
     println!(
-        "fuzz: {n} samples (seed {seed:#x}), {rejected} rejected ({}), {active} ACTIVE commands, \
-         all finite and within tau_max",
+        "fuzz: {n} samples (seed {seed:#x}), {rejected} rejected ({}), {streams} streams, \
+         {active} ACTIVE commands, all finite and within tau_max",
         RejectReason::ALL
             .iter()
             .map(|r| format!("{} {}", r.name(), expected[r.index()]))
