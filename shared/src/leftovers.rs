@@ -273,23 +273,44 @@ pub fn start_janitor() {
     if STARTED.swap(true, Ordering::SeqCst) {
         return;
     }
-    let janitor = std::thread::Builder::new()
-        .name("iox2-janitor".into())
-        .spawn(|| loop {
-            sweep(STALE_AGE);
-            std::thread::sleep(SWEEP_PERIOD);
-        });
-    let reaper = std::thread::Builder::new()
-        .name("iox2-reaper".into())
-        .spawn(|| loop {
-            std::thread::sleep(REAP_PERIOD);
-            reap_dead_nodes();
-        });
+    let janitor = spawn_background("iox2-janitor", || loop {
+        sweep(STALE_AGE);
+        std::thread::sleep(SWEEP_PERIOD);
+    });
+    let reaper = spawn_background("iox2-reaper", || loop {
+        std::thread::sleep(REAP_PERIOD);
+        reap_dead_nodes();
+    });
     for (name, spawned) in [("janitor", janitor.err()), ("reaper", reaper.err())] {
         if let Some(e) = spawned {
             eprintln!("cannot start the iceoryx2 {name} thread: {e}");
         }
     }
+}
+
+/// Spawns a housekeeping thread at normal priority (SCHED_OTHER, nice 0). A thread inherits
+/// the policy and CPU of its creator: under `chrt -f` or after the creator went real time, a
+/// sweep of /proc would otherwise hold off the control loop on its own CPU for milliseconds.
+fn spawn_background<F>(name: &str, body: F) -> std::io::Result<std::thread::JoinHandle<()>>
+where
+    F: FnOnce() + Send + 'static,
+{
+    use thread_priority::{
+        set_thread_priority_and_policy, thread_native_id, NormalThreadSchedulePolicy,
+        ThreadPriority, ThreadSchedulePolicy,
+    };
+    std::thread::Builder::new()
+        .name(name.into())
+        .spawn(move || {
+            // Lowering one's own policy needs no privilege; should it fail anyway, the thread
+            // still does its work, only at its creator's priority.
+            let _ = set_thread_priority_and_policy(
+                thread_native_id(),
+                ThreadPriority::Min,
+                ThreadSchedulePolicy::Normal(NormalThreadSchedulePolicy::Other),
+            );
+            body()
+        })
 }
 
 /// Removes what dead nodes left, as node creation does; returns how many were cleaned.
@@ -335,35 +356,33 @@ impl StartupGuard {
         start_janitor();
         let done = Arc::new(AtomicBool::new(false));
         let flag = done.clone();
-        let spawned = std::thread::Builder::new()
-            .name("startup-guard".into())
-            .spawn(move || {
-                let start = std::time::Instant::now();
-                while start.elapsed() < limit {
-                    if flag.load(Ordering::SeqCst) {
-                        return;
-                    }
-                    std::thread::sleep(Duration::from_millis(10));
-                }
+        let spawned = spawn_background("startup-guard", move || {
+            let start = std::time::Instant::now();
+            while start.elapsed() < limit {
                 if flag.load(Ordering::SeqCst) {
                     return;
                 }
-                let mut stuck: Vec<String> = open_iceoryx2_files()
-                    .iter()
-                    .chain(&find(Duration::ZERO))
-                    .map(|p| p.display().to_string())
-                    .collect();
-                stuck.dedup();
-                eprintln!(
-                    "{process}: iceoryx2 startup did not complete within {limit:?}; files: {}",
-                    if stuck.is_empty() {
-                        "none open".to_string()
-                    } else {
-                        stuck.join(", ")
-                    }
-                );
-                std::process::exit(1);
-            });
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            if flag.load(Ordering::SeqCst) {
+                return;
+            }
+            let mut stuck: Vec<String> = open_iceoryx2_files()
+                .iter()
+                .chain(&find(Duration::ZERO))
+                .map(|p| p.display().to_string())
+                .collect();
+            stuck.dedup();
+            eprintln!(
+                "{process}: iceoryx2 startup did not complete within {limit:?}; files: {}",
+                if stuck.is_empty() {
+                    "none open".to_string()
+                } else {
+                    stuck.join(", ")
+                }
+            );
+            std::process::exit(1);
+        });
         if let Err(e) = spawned {
             eprintln!("{process}: cannot start the startup guard: {e}");
         }

@@ -386,3 +386,59 @@ fn lockstep_shutdown_ends_with_a_hold_that_hal_sim_applies() {
     );
     assert!(sim.log().contains("holds"), "{}", sim.log());
 }
+
+/// Scheduling policy of each thread of `pid` by name (0 SCHED_OTHER, 1 SCHED_FIFO), from
+/// /proc/PID/task/TID/stat (field 41, counted after the parenthesised name).
+fn thread_policies(pid: u32) -> Vec<(String, u32)> {
+    let tasks = std::fs::read_dir(format!("/proc/{pid}/task")).expect("task dir");
+    tasks
+        .filter_map(|t| {
+            let dir = t.ok()?.path();
+            let name = std::fs::read_to_string(dir.join("comm")).ok()?;
+            let stat = std::fs::read_to_string(dir.join("stat")).ok()?;
+            let after_name = &stat[stat.rfind(')')? + 2..];
+            let policy = after_name.split(' ').nth(38)?.parse().ok()?;
+            Some((name.trim().to_string(), policy))
+        })
+        .collect()
+}
+
+#[test]
+fn housekeeping_threads_never_compete_with_a_real_time_loop() {
+    // hal-sim started under chrt, as the soak and the real-time tests run it: every thread
+    // inherits SCHED_FIFO, and a janitor sweep of /proc at the loop's priority on the loop's
+    // CPU made the bridge miss its periods (stale episodes every few seconds).
+    if !std::process::Command::new("chrt")
+        .args(["-f", "1", "true"])
+        .status()
+        .is_ok_and(|s| s.success())
+    {
+        eprintln!("SKIPPED: SCHED_FIFO not permitted here (needs root or CAP_SYS_NICE)");
+        return;
+    }
+    let robot = unique_robot("housekeeping");
+    let cfg = shipped();
+    let mut sim = Proc::spawn_fifo(
+        "hal-sim",
+        20,
+        &["--config", &cfg, "--robot", &robot, "--cpu", "0"],
+    );
+    let mut d = daemon(&robot, &[]);
+    wait_started(&d);
+    assert!(sim.wait_for_log("hal-sim: robot", Duration::from_secs(10)));
+    for (p, loop_thread) in [(&sim, "hal-sim"), (&d, "frictiond")] {
+        let threads = poll_until(Duration::from_secs(5), || {
+            let t = thread_policies(p.pid());
+            t.iter().any(|(n, _)| n == "iox2-reaper").then_some(t)
+        })
+        .unwrap_or_else(|| panic!("{loop_thread}: no housekeeping threads: {}", p.log()));
+        for (name, policy) in &threads {
+            let expected = if name == loop_thread { 1 } else { 0 };
+            if name.starts_with("iox2-") || name == loop_thread {
+                assert_eq!(*policy, expected, "{loop_thread}: thread {name}: {threads:?}");
+            }
+        }
+    }
+    stop(&mut d);
+    stop(&mut sim);
+}
