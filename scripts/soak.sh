@@ -8,9 +8,12 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 duration=${1:-1800}
 cargo build --release -p hal-sim -p frictiond -p frictionmon
-bin=target/release
 robot="soak-$$"
 logs=$(mktemp -d)
+# Run copies, so a rebuild during the soak changes nothing under it.
+bin="$logs/bin"
+mkdir -p "$bin"
+cp target/release/{hal-sim,frictiond,frictionmon} "$bin/"
 pids=()
 cleanup() {
   trap - EXIT INT TERM
@@ -40,11 +43,14 @@ while (( $(date +%s) - start < duration )); do
 done
 rss1=$(rss)
 echo "soak: ${attaches} monitor attach/detach cycles"
-for f in cycles allocations port_allocations faults rejected_total overruns streams send_errors connect_errors; do
+for f in cycles allocations port_allocations faults stale_episodes missed_samples rejected_total overruns streams receive_errors send_errors connect_errors; do
   echo "soak: $f $(echo "$last" | field "$f")"
 done
+echo "soak: rejected by reason $(echo "$last" | python3 -c "import json,sys; print(json.load(sys.stdin)['totals']['rejected'])")"
 python3 - "$rss0" "$rss1" <<'PY'
 import sys
 a, b = int(sys.argv[1]), int(sys.argv[2])
 print(f"soak: frictiond RSS {a} kB -> {b} kB ({(b - a) / a * 100:+.2f} %)")
 PY
+cleanup
+grep -h "summary" "$logs/hal-sim.log" | sed 's/^/soak: /' 

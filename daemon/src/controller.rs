@@ -126,6 +126,9 @@ pub struct Controller {
     g_d_prev: Option<V7>,
     /// Set when an internal value became non-finite: only `reset` clears it.
     poisoned: bool,
+    /// Time of the last step [s] (on the clock of the stream it came from): where the reference
+    /// paused when the controller is reset after a fault.
+    t_last: Option<f64>,
 }
 
 fn v7(a: &[f64; MAX_JOINTS]) -> V7 {
@@ -181,6 +184,7 @@ impl Controller {
             tau_am_prev: V7::zeros(),
             g_d_prev: None,
             poisoned: false,
+            t_last: None,
         }
     }
 
@@ -194,7 +198,8 @@ impl Controller {
         self.mode
     }
 
-    /// (Re)starts bumplessly at the pose of `sample` at time `t` [s]: the reference starts at the
+    /// (Re)starts bumplessly at the pose of `sample` at time `t` [s]: the reference starts (the
+    /// first time) or resumes where it paused (after a fault, see [`Reference::resume`]) at the
     /// measured link position q = theta - K^-1 tau, filters start at rest, the observer at
     /// tau_f_hat = 0 and the energy window empty. Returns false (and stays poisoned) when the
     /// sample holds a non-finite value.
@@ -214,7 +219,10 @@ impl Controller {
         self.observer
             .reset(&V7::zeros(), &V7::zeros(), &V7::zeros());
         self.energy.reset(&theta_m, &V7::zeros(), &tau_am);
-        self.reference.start(&q0, t);
+        match self.t_last {
+            None => self.reference.start(&q0, t),
+            Some(paused_at) => self.reference.resume(&q0, t, paused_at),
+        }
         // Whatever held the motors before (brakes, another controller) is not friction: start as
         // if the drive had balanced the measured joint torque.
         self.u_applied = tau_am;
@@ -251,6 +259,7 @@ impl Controller {
         if self.poisoned || !inputs_finite {
             return self.fault(cmd, tel);
         }
+        self.t_last = Some(input.t);
         if let Some(sp) = input.setpoint {
             // A rejected setpoint leaves the previous one in force.
             let _ = self.reference.offer_setpoint(sp);

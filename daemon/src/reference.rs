@@ -1,6 +1,9 @@
 //! References q_d, qd_dot for the controller (link coordinates): hold, periodic (Fig. 7),
 //! point-to-point (Fig. 10) and an external setpoint with expiry. Built-in references are offsets
-//! from the pose measured at start, so every start is bumpless.
+//! from the pose measured at the first start, so that start is bumpless. After a fault the
+//! trajectory [resumes](Reference::resume) where it paused, about the same pose: it blends from
+//! the measured pose back onto the paused trajectory, so no number of faults makes the robot
+//! wander, and every restart is bumpless too.
 //!
 //! ```
 //! use frictiond::reference::Reference;
@@ -22,6 +25,11 @@ use frictiond_shared::dynamics::V7;
 
 /// Most waypoints of a point-to-point reference (kept inline, no allocation).
 pub const MAX_WAYPOINTS: usize = 16;
+/// Peak link speed of the blend back onto a resumed trajectory [rad/s]: slow enough for a
+/// robot whose brakes held it anywhere within the workspace.
+pub const REJOIN_SPEED: f64 = 0.25;
+/// Shortest blend back onto a resumed trajectory [s].
+pub const REJOIN_MIN_S: f64 = 0.5;
 
 #[derive(Debug, Clone, Copy)]
 struct PointToPoint {
@@ -42,7 +50,17 @@ pub struct Reference {
     p2p: PointToPoint,
     q0: V7,
     t0: f64,
+    rejoin: Option<Rejoin>,
     setpoint: Option<Active>,
+}
+
+/// A blend from a measured pose onto the built-in trajectory.
+#[derive(Debug, Clone, Copy)]
+struct Rejoin {
+    from: V7,
+    /// Trajectory time the blend starts at [s].
+    tau: f64,
+    duration_s: f64,
 }
 
 /// The newest accepted setpoint.
@@ -128,6 +146,7 @@ impl Reference {
             },
             q0: V7::zeros(),
             t0: 0.0,
+            rejoin: None,
             setpoint: None,
         }
     }
@@ -136,6 +155,29 @@ impl Reference {
     pub fn start(&mut self, q0: &V7, t: f64) {
         self.q0 = *q0;
         self.t0 = t;
+        self.rejoin = None;
+        self.setpoint = None;
+    }
+
+    /// Resumes at time `t` [s], from the measured pose `q` [rad], a reference last evaluated at
+    /// `paused_at` [s] (on the clock of its start; the two clocks may differ, e.g. after a
+    /// bridge restart). A built-in trajectory continues from where it paused about the pose of
+    /// the first start, blended in from `q` with a quintic over at least [`REJOIN_MIN_S`] and
+    /// at a peak speed of at most [`REJOIN_SPEED`]; a setpoint reference holds `q` until the
+    /// next setpoint.
+    pub fn resume(&mut self, q: &V7, t: f64, paused_at: f64) {
+        if self.kind == TrajectoryKind::Setpoint {
+            return self.start(q, t);
+        }
+        let tau = (paused_at - self.t0).max(0.0);
+        self.t0 = t - tau;
+        let gap = (self.built_in(tau).q - q).amax();
+        self.rejoin = Some(Rejoin {
+            from: *q,
+            tau,
+            // The quintic's peak speed is 1.875 times its mean.
+            duration_s: (1.875 * gap / REJOIN_SPEED).max(REJOIN_MIN_S),
+        });
         self.setpoint = None;
     }
 
@@ -164,9 +206,6 @@ impl Reference {
     pub fn at(&self, t: f64, now_ns: u64) -> Desired {
         let tau = (t - self.t0).max(0.0);
         match self.kind {
-            TrajectoryKind::Hold => Desired::at_rest(self.q0),
-            TrajectoryKind::Periodic => self.periodic(tau),
-            TrajectoryKind::PointToPoint => self.point_to_point(tau),
             TrajectoryKind::Setpoint => match self.setpoint {
                 Some(a) if now_ns <= a.expires_ns => Desired {
                     q: a.q_d,
@@ -177,6 +216,32 @@ impl Reference {
                 Some(a) => Desired::at_rest(a.q_d),
                 None => Desired::at_rest(self.q0),
             },
+            _ => {
+                let d = self.built_in(tau);
+                match self.rejoin {
+                    Some(j) if tau < j.tau + j.duration_s => {
+                        // from + s (d - from): at rest at the start, d at the end, smooth.
+                        let (s, ds, dds) = quintic((tau - j.tau) / j.duration_s);
+                        let (ds, dds) = (ds / j.duration_s, dds / (j.duration_s * j.duration_s));
+                        let gap = d.q - j.from;
+                        Desired {
+                            q: j.from + gap * s,
+                            qd: gap * ds + d.qd * s,
+                            qdd: gap * dds + d.qd * (2.0 * ds) + d.qdd * s,
+                        }
+                    }
+                    _ => d,
+                }
+            }
+        }
+    }
+
+    /// The built-in trajectory at trajectory time `tau` [s].
+    fn built_in(&self, tau: f64) -> Desired {
+        match self.kind {
+            TrajectoryKind::Periodic => self.periodic(tau),
+            TrajectoryKind::PointToPoint => self.point_to_point(tau),
+            TrajectoryKind::Hold | TrajectoryKind::Setpoint => Desired::at_rest(self.q0),
         }
     }
 
@@ -307,6 +372,75 @@ mod tests {
         let mid = r.at(0.5, 0).q - q0;
         assert!((mid[0] - 0.05).abs() < 1e-12, "quintic midpoint");
         check_velocity(&r, 0.001, 5.9);
+    }
+
+    #[test]
+    fn a_resumed_trajectory_blends_from_the_measured_pose_back_to_where_it_paused() {
+        for kind in [
+            TrajectoryKind::Periodic,
+            TrajectoryKind::PointToPoint,
+            TrajectoryKind::Hold,
+        ] {
+            let q0 = V7::from_column_slice(&[0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7]);
+            let mut never_paused = Reference::new(&traj(kind));
+            never_paused.start(&q0, 5.0);
+            let mut r = never_paused.clone();
+            // Paused at 6.3 s; resumed at 100 s on another clock (a restarted bridge), braked
+            // 0.1 rad away from where the trajectory was.
+            let q = never_paused.at(6.3, 0).q + V7::repeat(0.1);
+            r.resume(&q, 100.0, 6.3);
+            let d = r.at(100.0, 0);
+            assert_eq!((d.q, d.qd), (q, V7::zeros()), "{kind:?}: bumpless");
+            check_velocity(&r, 100.0001, 104.0);
+            let duration = 1.875 * 0.1 / REJOIN_SPEED;
+            let mut peak = 0.0f64;
+            for k in 0..=400 {
+                let t = 100.0 + 4.0 * f64::from(k) / 400.0;
+                let on_track = never_paused.at(t - 100.0 + 6.3, 0);
+                let d = r.at(t, 0);
+                peak = peak.max((d.qd - on_track.qd).amax());
+                if t >= 100.0 + duration {
+                    assert!(
+                        (d.q - on_track.q).norm() < 1e-12,
+                        "{kind:?}: back on track at {t}"
+                    );
+                }
+            }
+            assert!(
+                peak <= REJOIN_SPEED * (1.0 + 1e-9) + 0.2 * core::f64::consts::PI,
+                "{kind:?}: blend speed {peak}"
+            );
+        }
+    }
+
+    #[test]
+    fn no_number_of_faults_moves_the_trajectory() {
+        // Without resuming, each restart re-centred the trajectory on the pose where it paused
+        // and the robot random-walked out of its range over a long run.
+        let q0 = V7::repeat(0.3);
+        let mut never_paused = Reference::new(&traj(TrajectoryKind::Periodic));
+        never_paused.start(&q0, 0.0);
+        let mut r = never_paused.clone();
+        let (mut clock, mut tau) = (0.0, 0.0);
+        for k in 0..50 {
+            let run = 0.3 + 0.37 * f64::from(k % 5);
+            tau += run;
+            let paused_at = clock + run;
+            let q = never_paused.at(tau, 0).q + V7::repeat(0.01 * f64::from(k % 3) - 0.01);
+            clock = 1000.0 * f64::from(k + 1);
+            r.resume(&q, clock, paused_at);
+        }
+        let later = r.at(clock + 10.0, 0).q;
+        assert!((later - never_paused.at(tau + 10.0, 0).q).norm() < 1e-9);
+    }
+
+    #[test]
+    fn a_resumed_setpoint_reference_holds_the_measured_pose() {
+        let mut r = Reference::new(&traj(TrajectoryKind::Setpoint));
+        r.start(&V7::zeros(), 0.0);
+        let q = V7::repeat(0.4);
+        r.resume(&q, 50.0, 3.0);
+        assert_eq!(r.at(51.0, 0), Desired::at_rest(q));
     }
 
     #[test]

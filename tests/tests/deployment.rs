@@ -435,10 +435,95 @@ fn housekeeping_threads_never_compete_with_a_real_time_loop() {
         for (name, policy) in &threads {
             let expected = if name == loop_thread { 1 } else { 0 };
             if name.starts_with("iox2-") || name == loop_thread {
-                assert_eq!(*policy, expected, "{loop_thread}: thread {name}: {threads:?}");
+                assert_eq!(
+                    *policy, expected,
+                    "{loop_thread}: thread {name}: {threads:?}"
+                );
             }
         }
     }
     stop(&mut d);
     stop(&mut sim);
+}
+
+#[test]
+fn repeated_faults_and_recoveries_keep_the_robot_on_its_trajectory() {
+    // A long run faults now and then (a stalled bridge, an e-stop); each recovery used to
+    // re-centre the periodic trajectory on the pose where it paused, and over the 30-minute
+    // soak the robot random-walked out of range. Twelve e-stops of 50 ms, 0.9 s apart, in
+    // lockstep: the robot stays in the trajectory's envelope and each restart is bumpless.
+    let text = std::fs::read_to_string(shipped()).unwrap();
+    let c = frictiond_shared::config::parse(&text).unwrap().config;
+    let robot = unique_robot("recoveries");
+    let truth_rec = Recorder::<SimTruth>::start(&robot);
+    let tel_rec = Recorder::<Telemetry>::start(&robot);
+    let mut d = daemon(&robot, &["--timing", "lockstep"]);
+    let cfg = shipped();
+    let mut args = vec![
+        "--config".to_string(),
+        cfg,
+        "--robot".into(),
+        robot.clone(),
+        "--lockstep".into(),
+        "--duration".into(),
+        "14".into(),
+    ];
+    const ESTOPS: usize = 12;
+    for k in 0..ESTOPS {
+        args.push("--inject".into());
+        args.push(format!("estop@{:.2}+0.05", 2.0 + 0.9 * k as f64));
+    }
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let mut sim = Proc::spawn("hal-sim", &args);
+    let st = sim.expect_exit(Duration::from_secs(120));
+    assert!(st.success(), "hal-sim: {st}\n{}", sim.log());
+    assert!(stop(&mut d).success(), "{}", d.log());
+    let (truth, tel) = (truth_rec.finish(), tel_rec.finish());
+
+    let q_of: std::collections::HashMap<u64, [f64; 7]> =
+        truth.iter().map(|s| (s.seq, s.q)).collect();
+    let mut entries = 0;
+    for w in tel.windows(2) {
+        if w[1].state == STATE_ACTIVE && w[0].state != STATE_ACTIVE {
+            entries += 1;
+            let q = q_of[&w[1].seq];
+            for (i, (q_d, q)) in w[1].q_d.iter().zip(q).enumerate() {
+                let jump = (q_d - q).abs();
+                assert!(
+                    jump < 2e-3,
+                    "entry {entries}, joint {}: q_d - q = {jump}",
+                    i + 1
+                );
+            }
+        }
+    }
+    assert_eq!(
+        entries,
+        ESTOPS + 1,
+        "the first start and one recovery per e-stop"
+    );
+    let (q0, a) = (c.plant.initial_q.0, c.trajectory.periodic.amplitude.0);
+    for s in &truth {
+        for i in 0..7 {
+            let off = (s.q[i] - q0[i]).abs();
+            assert!(
+                off <= 2.0 * a[i] + 0.02,
+                "joint {} at {} s: {off} rad from the start pose, envelope {}",
+                i + 1,
+                s.stamp_ns as f64 * 1e-9,
+                2.0 * a[i]
+            );
+        }
+    }
+    let last = tel
+        .iter()
+        .rev()
+        .take(3000)
+        .filter(|t| t.state == STATE_ACTIVE);
+    for t in last {
+        let q = q_of[&t.seq];
+        for (q_d, q) in t.q_d.iter().zip(q) {
+            assert!((q_d - q).abs() < 0.01, "tracking after the last recovery");
+        }
+    }
 }
