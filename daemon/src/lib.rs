@@ -12,12 +12,18 @@
 //! | [`controller`] | MIMO flexible-joint controller and compensation | eqs. (8), (25), (35) |
 //! | [`supervisor`] | INIT / ACTIVE / FAULT state machine | |
 //! | [`stream`] | which sensor samples form one stream, validated within it | |
+//! | [`pacer`] | the grid of period mode, the spin window of sample mode | |
+//! | [`shutdown`] | the compensation ramp after a stop request | |
+//! | [`cycle`] | one cycle's decisions: stream, supervisor, step, what to publish, counters | |
 
 pub mod controller;
+pub mod cycle;
 pub mod energy;
 pub mod filters;
 pub mod friction;
 pub mod observer;
+pub mod pacer;
 pub mod reference;
+pub mod shutdown;
 pub mod stream;
 pub mod supervisor;

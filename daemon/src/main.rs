@@ -13,9 +13,10 @@ use std::sync::Arc;
 use clap::{Parser, Subcommand};
 use frictiond_shared::config::{self, CompensationMode, TimingMode};
 
-mod clock;
 mod instance;
 mod loop_alloc;
+mod pacing;
+mod ports;
 mod rt;
 mod run;
 mod status;

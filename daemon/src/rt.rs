@@ -1,6 +1,7 @@
 //! Real-time setup of the loop thread (SPEC section 6): mlockall, CPU pinning, SCHED_FIFO, and
 //! the environment report printed at start. Without the rights it still runs, flagged degraded.
 
+use frictiond_shared::clock::{available_cpus, pin_to_cpu};
 use frictiond_shared::config::Timing;
 use frictiond_shared::contract::{
     DEGRADED_NO_FIFO, DEGRADED_NO_MLOCK, DEGRADED_NO_PIN, POLICY_FIFO, POLICY_OTHER,
@@ -53,23 +54,18 @@ pub fn setup(timing: &Timing) -> RtStatus {
             st.failures.push(format!("mlockall failed: {e}"));
         }
     }
-    let cores = core_affinity::get_core_ids().unwrap_or_default();
-    let want = timing.cpu.or(cores.last().map(|c| c.id));
-    match want {
-        Some(id) if cores.iter().any(|c| c.id == id) => {
-            if core_affinity::set_for_current(core_affinity::CoreId { id }) {
-                st.cpu = Some(id);
-            } else {
-                st.degraded |= DEGRADED_NO_PIN;
-                st.failures.push(format!("pinning to CPU {id} failed"));
-            }
-        }
-        other => {
+    // Default: the last CPU (CPU 0 takes most interrupts and housekeeping).
+    let want = timing.cpu.or(available_cpus().last().copied());
+    match want.map(|id| (id, pin_to_cpu(id))) {
+        Some((id, Ok(()))) => st.cpu = Some(id),
+        Some((_, Err(e))) => {
             st.degraded |= DEGRADED_NO_PIN;
-            st.failures.push(format!(
-                "CPU {} is not available to this process",
-                other.map_or("(none)".into(), |c| c.to_string())
-            ));
+            st.failures.push(e.to_string());
+        }
+        None => {
+            st.degraded |= DEGRADED_NO_PIN;
+            st.failures
+                .push("no CPU is available to this process".into());
         }
     }
     let fifo = ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo);

@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{decoupled_config, run_closed_loop, FlexPlant, Friction};
+use common::{coulomb_viscous, decoupled_config, no_friction, run_closed_loop, FlexPlant};
 use frictiond::controller::{Controller, StepInput};
 use frictiond_shared::config::{parse, CompensationMode, Joints, TrajectoryKind};
 use frictiond_shared::contract::{SensorSample, MODE_ACTIVE, MODE_FAULT};
@@ -64,7 +64,7 @@ fn regulation_error(mode: CompensationMode) -> V7 {
         c.trajectory.point_to_point.dwell_s = 10.0;
     });
     let mut ctl = Controller::new(&valid);
-    let mut plant = FlexPlant::new(&valid, Friction::coulomb_viscous(&valid));
+    let mut plant = FlexPlant::new(&valid, coulomb_viscous(&valid));
     let (mut sum, mut n) = (V7::zeros(), 0.0);
     run_closed_loop(&mut ctl, &mut plant, 3.0, |t, cmd, tel| {
         assert_eq!(cmd.mode, MODE_ACTIVE);
@@ -115,7 +115,7 @@ fn saturation_is_not_mistaken_for_friction() {
         c.trajectory.point_to_point.move_s = 0.2;
     });
     let mut ctl = Controller::new(&valid);
-    let mut plant = FlexPlant::new(&valid, Friction::none());
+    let mut plant = FlexPlant::new(&valid, no_friction());
     let (mut saturated, mut worst) = (0, 0.0f64);
     run_closed_loop(&mut ctl, &mut plant, 0.5, |_, cmd, tel| {
         saturated += cmd.u_m.iter().filter(|u| u.abs() >= 5.0).count();

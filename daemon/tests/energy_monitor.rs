@@ -5,8 +5,10 @@
 
 use frictiond::energy::{EnergyMonitor, EnergyParams};
 use frictiond::observer::FrictionObserver;
+use frictiond_shared::config::FrictionModel;
 use frictiond_shared::config::Reaction;
 use frictiond_shared::dynamics::V7;
+use hal_sim::friction::Friction;
 
 const J: f64 = 0.3;
 const L: f64 = 700.0;
@@ -19,16 +21,9 @@ const F_V: f64 = 2.0;
 const THRESHOLD: f64 = 5e-4;
 const RECOVERY_RATE: f64 = 2.0;
 
-/// Static friction curve g(v) >= 0 of the plant; Coulomb when `f_s == F_C`.
-struct Friction {
-    f_s: f64,
-    v_s: f64,
-}
-
-impl Friction {
-    fn level(&self, v: f64) -> f64 {
-        F_C + (self.f_s - F_C) * (-(v / self.v_s).powi(2)).exp()
-    }
+/// Stribeck friction of the plant (hal-sim's law), Coulomb when `f_s == F_C`.
+fn friction(f_s: f64, v_s: f64) -> Friction {
+    Friction::uniform(FrictionModel::Stribeck, F_C, F_V, f_s / F_C, v_s)
 }
 
 /// A motor with Karnopp sticking: at rest it stays at rest while |u| <= breakaway.
@@ -43,7 +38,7 @@ impl Motor {
         let h = DT / SUBSTEPS as f64;
         for _ in 0..SUBSTEPS {
             if self.stuck {
-                if u.abs() <= f.level(0.0) {
+                if u.abs() <= f.breakaway(0, 0.0) {
                     continue;
                 }
                 self.stuck = false;
@@ -53,7 +48,7 @@ impl Motor {
             } else {
                 u.signum()
             };
-            let tau_f = dir * f.level(self.v) + F_V * self.v;
+            let tau_f = dir * f.level(0, self.v, 0.0) + f.f_v[0] * self.v;
             let v_new = self.v + h * (u - tau_f) / J;
             if self.v != 0.0 && v_new.signum() != self.v.signum() {
                 self.v = 0.0;
@@ -135,14 +130,7 @@ fn run_with(friction: Friction, move_s: f64, total_s: f64, kp: f64, kd: f64, amp
 
 #[test]
 fn coulomb_and_viscous_friction_never_trigger_the_monitor() {
-    let r = run(
-        Friction {
-            f_s: F_C,
-            v_s: 0.02,
-        },
-        6.0,
-        6.0,
-    );
+    let r = run(friction(F_C, 0.02), 6.0, 6.0);
     println!("Coulomb + viscous: max E_fric {:.3e} J", r.e_max);
     assert!(r.e_max < THRESHOLD, "max E_fric {}", r.e_max);
     assert_eq!(r.rho_min, 1.0);
@@ -150,14 +138,7 @@ fn coulomb_and_viscous_friction_never_trigger_the_monitor() {
 
 #[test]
 fn stribeck_overcompensation_scales_down_then_recovers_at_the_configured_rate() {
-    let r = run(
-        Friction {
-            f_s: 3.0 * F_C,
-            v_s: 0.1,
-        },
-        4.0,
-        8.0,
-    );
+    let r = run(friction(3.0 * F_C, 0.1), 4.0, 8.0);
     println!(
         "Stribeck: max E_fric {:.3e} J, min rho {:.3}",
         r.e_max, r.rho_min

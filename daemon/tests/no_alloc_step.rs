@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{decoupled_config, FlexPlant, Friction};
+use common::{coulomb_viscous, decoupled_config, FlexPlant};
 use frictiond::controller::{Controller, StepInput};
 use frictiond_shared::alloc_counter::{thread_allocations, CountingAllocator};
 use frictiond_shared::config::TrajectoryKind;
@@ -22,7 +22,7 @@ fn step_does_not_allocate() {
     ] {
         let valid = decoupled_config(|c| c.trajectory.kind = kind);
         let mut ctl = Controller::new(&valid);
-        let mut plant = FlexPlant::new(&valid, Friction::coulomb_viscous(&valid));
+        let mut plant = FlexPlant::new(&valid, coulomb_viscous(&valid));
         let dt = ctl.dt();
         let mut sp = Setpoint::zeroed();
         sp.n_joints = 7;

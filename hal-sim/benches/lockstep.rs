@@ -111,14 +111,10 @@ fn main() {
         "hal-sim throughput, 7 DOF, {RATE_HZ} Hz control, {} substeps, {seconds} s simulated",
         valid.config.plant.substeps
     );
+    // Unpinned first: a pinned thread cannot widen its mask again through core_affinity.
+    lockstep(&valid, seconds, None);
     let cpu = std::thread::available_parallelism().map_or(0, |n| n.get() - 1);
-    hal_sim::bridge::pin_to_cpu(cpu).unwrap();
+    frictiond_shared::clock::pin_to_cpu(cpu).unwrap();
     plant_only(&valid, seconds);
     lockstep(&valid, seconds, Some(cpu));
-    let mut all = rustix::thread::CpuSet::new();
-    for c in 0..=cpu {
-        all.set(c);
-    }
-    rustix::thread::sched_setaffinity(None, &all).unwrap();
-    lockstep(&valid, seconds, None);
 }

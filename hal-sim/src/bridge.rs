@@ -40,6 +40,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use frictiond_shared::clock::{now_ns, pin_to_cpu, sleep_until_ns, PinError};
 use frictiond_shared::contract::{SensorSample, SimTruth, TorqueCommand};
 use frictiond_shared::leftovers::{self, StartupGuard, STARTUP_LIMIT};
 use frictiond_shared::services::{
@@ -52,8 +53,6 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
-use rustix::thread::{clock_nanosleep_absolute, sched_setaffinity, CpuSet};
-use rustix::time::{clock_gettime, ClockId, Timespec};
 
 use crate::cli::Setup;
 use crate::plant::PlantError;
@@ -84,29 +83,8 @@ pub enum BridgeError {
     #[error(transparent)]
     Plant(#[from] PlantError),
     /// `--cpu` could not be applied.
-    #[error("cannot pin to CPU {cpu}: {reason}")]
-    Pin {
-        /// The CPU asked for.
-        cpu: usize,
-        /// What the OS reported.
-        reason: String,
-    },
-}
-
-/// Pins the calling thread to `cpu`.
-pub fn pin_to_cpu(cpu: usize) -> Result<(), BridgeError> {
-    let mut set = CpuSet::new();
-    if cpu >= CpuSet::MAX_CPU {
-        return Err(BridgeError::Pin {
-            cpu,
-            reason: format!("at most {} CPUs", CpuSet::MAX_CPU),
-        });
-    }
-    set.set(cpu);
-    sched_setaffinity(None, &set).map_err(|e| BridgeError::Pin {
-        cpu,
-        reason: e.to_string(),
-    })
+    #[error("--cpu: {0}")]
+    Pin(#[from] PinError),
 }
 
 fn port<T, E: core::fmt::Debug>(what: &'static str, r: Result<T, E>) -> Result<T, BridgeError> {
@@ -213,26 +191,6 @@ impl Ports {
     }
 }
 
-fn monotonic_ns() -> u64 {
-    let t = clock_gettime(ClockId::Monotonic);
-    t.tv_sec as u64 * 1_000_000_000 + t.tv_nsec as u64
-}
-
-fn timespec(ns: u64) -> Timespec {
-    Timespec {
-        tv_sec: (ns / 1_000_000_000) as i64,
-        tv_nsec: (ns % 1_000_000_000) as i64,
-    }
-}
-
-/// Sleeps on the absolute CLOCK_MONOTONIC time `ns`; a signal ends it early only with `stop` set.
-fn sleep_until(ns: u64, stop: &AtomicBool) {
-    while monotonic_ns() < ns && !stop.load(Ordering::Relaxed) {
-        // Err is EINTR: check the time and `stop` again.
-        let _ = clock_nanosleep_absolute(ClockId::Monotonic, &timespec(ns));
-    }
-}
-
 /// Lockstep: publish sample k, wait for command k (event-driven), step; see the module docs.
 pub fn run_lockstep(
     sim: &mut Simulator,
@@ -316,7 +274,7 @@ pub fn run_realtime(
     rate_hz: f64,
     stop: &AtomicBool,
 ) -> Result<(), BridgeError> {
-    let start = monotonic_ns();
+    let start = now_ns();
     let deadline = |k: u64| start + (k as f64 * 1e9 / rate_hz).round() as u64;
     let mut published_last = false;
     while !stop.load(Ordering::Relaxed) && cycles.is_none_or(|n| sim.cycle() < n) {
@@ -337,14 +295,14 @@ pub fn run_realtime(
                 None
             }
         };
-        if monotonic_ns() > deadline(sim.cycle() + 1) {
+        if now_ns() > deadline(sim.cycle() + 1) {
             sim.count_overrun();
         }
-        let (samples, truth) = sim.acquire(monotonic_ns());
+        let (samples, truth) = sim.acquire(now_ns());
         published_last = !samples.is_empty();
         ports.publish(samples, truth)?;
         sim.advance(cmd.as_ref())?;
-        sleep_until(deadline(sim.cycle()), stop);
+        sleep_until_ns(deadline(sim.cycle()), Some(stop));
     }
     Ok(())
 }

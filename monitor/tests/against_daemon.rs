@@ -16,13 +16,17 @@ use std::collections::BTreeMap;
 use std::sync::Mutex;
 use std::time::Duration;
 
-use common::{bin, config, frictionmon, poll_until, unique_robot, Collector, Proc, TempPath};
 use frictiond_shared::contract::LoopStats;
+use frictiond_tests::{config, poll_until, unique_robot, Proc, Recorder, TempPath};
 use serde_json::Value;
 
 static SERIAL: Mutex<()> = Mutex::new(());
 
 const CONFIG: &str = "dlr-medical.toml";
+
+fn shipped() -> String {
+    config(CONFIG).display().to_string()
+}
 
 fn serial() -> std::sync::MutexGuard<'static, ()> {
     SERIAL.lock().unwrap_or_else(|e| e.into_inner())
@@ -30,11 +34,11 @@ fn serial() -> std::sync::MutexGuard<'static, ()> {
 
 fn lockstep_daemon(robot: &str) -> Proc {
     Proc::spawn(
-        &bin("frictiond"),
+        "frictiond",
         &[
             "run",
             "--config",
-            &config(CONFIG),
+            &shipped(),
             "--robot",
             robot,
             "--timing",
@@ -44,7 +48,7 @@ fn lockstep_daemon(robot: &str) -> Proc {
 }
 
 fn lockstep_sim(robot: &str, duration: &str, extra: &[&str]) -> Proc {
-    let cfg = config(CONFIG);
+    let cfg = shipped();
     let mut args = vec![
         "--config",
         &cfg,
@@ -57,7 +61,7 @@ fn lockstep_sim(robot: &str, duration: &str, extra: &[&str]) -> Proc {
         "1",
     ];
     args.extend_from_slice(extra);
-    Proc::spawn(&bin("hal-sim"), &args)
+    Proc::spawn("hal-sim", &args)
 }
 
 /// The number after `key ` in `log` (e.g. "samples published 6000").
@@ -80,7 +84,7 @@ fn record_captures_every_message_of_a_lockstep_run() {
     let file = TempPath::new(".mcap");
     let out = file.0.to_str().unwrap().to_string();
     let mut rec = Proc::spawn(
-        &frictionmon(),
+        "frictionmon",
         &["record", &out, "--robot", &robot, "--wait", "60"],
     );
     poll_until(Duration::from_secs(20), || {
@@ -193,7 +197,7 @@ fn record_captures_every_message_of_a_lockstep_run() {
 fn stats_json_reports_the_counters_the_daemon_published() {
     let _serial = serial();
     let robot = unique_robot("stats");
-    let published = Collector::<LoopStats>::start(&robot);
+    let published = Recorder::<LoopStats>::start(&robot);
     let mut daemon = lockstep_daemon(&robot);
     // A long run with faults that move the counters: lost samples and rejected ones.
     let mut sim = lockstep_sim(
@@ -211,13 +215,13 @@ fn stats_json_reports_the_counters_the_daemon_published() {
     })
     .unwrap_or_else(|| panic!("no LoopStats; frictiond:\n{}", daemon.log()));
     let mut mon = Proc::spawn(
-        &frictionmon(),
+        "frictionmon",
         &["stats", "--robot", &robot, "--duration", "1.5", "--json"],
     );
     let st = mon.expect_exit(Duration::from_secs(30));
     let out = mon.log();
     assert!(st.success(), "stats: {st}\n{out}");
-    sim.signal(libc::SIGINT);
+    sim.signal("INT");
     sim.expect_exit(Duration::from_secs(10));
     daemon.interrupt(Duration::from_secs(10));
     let all = published.finish();
@@ -272,7 +276,7 @@ fn stats_json_reports_the_counters_the_daemon_published() {
 fn live_waits_connects_and_reconnects_across_a_daemon_restart() {
     let _serial = serial();
     let robot = unique_robot("live");
-    let mut mon = Proc::spawn(&frictionmon(), &["live", "--robot", &robot]);
+    let mut mon = Proc::spawn("frictionmon", &["live", "--robot", &robot]);
     let waiting = format!("frictionmon {robot}: waiting for frictiond");
     let connected = format!("frictionmon {robot}: INIT");
     // The position of the first line after `from` that contains `what`.
@@ -286,8 +290,8 @@ fn live_waits_connects_and_reconnects_across_a_daemon_restart() {
     // A daemon without a bridge stays in INIT and publishes LoopStats at 20 Hz.
     let run = |robot: &str| {
         Proc::spawn(
-            &bin("frictiond"),
-            &["run", "--config", &config(CONFIG), "--robot", robot],
+            "frictiond",
+            &["run", "--config", &shipped(), "--robot", robot],
         )
     };
     let mut d1 = run(&robot);

@@ -6,12 +6,13 @@ mod common;
 
 use std::time::Duration;
 
-use common::{frictionmon, poll_until, unique_robot, FakeDaemon, Proc, TempPath};
+use common::FakeDaemon;
+use frictiond_tests::{poll_until, unique_robot, Proc, TempPath};
 
 const EXIT_TIMEOUT: Duration = Duration::from_secs(20);
 
 fn run(args: &[&str]) -> (i32, String) {
-    let mut p = Proc::spawn(&frictionmon(), args);
+    let mut p = Proc::spawn("frictionmon", args);
     let st = p.expect_exit(EXIT_TIMEOUT);
     (st.code().unwrap_or(-1), p.log())
 }
@@ -100,7 +101,7 @@ fn stats_fails_when_the_daemon_stops_in_the_window() {
     let robot = unique_robot("stops");
     let daemon = FakeDaemon::start(&robot, true);
     let mut p = Proc::spawn(
-        &frictionmon(),
+        "frictionmon",
         &["stats", "--robot", &robot, "--duration", "30", "--json"],
     );
     // Once the monitor subscribed it has the history sample within a poll; then stop.
@@ -118,7 +119,7 @@ fn stats_fails_when_the_daemon_stops_in_the_window() {
 #[test]
 fn live_in_a_pipe_prints_plain_status_lines_and_exits_0_on_sigint() {
     let robot = unique_robot("pipe");
-    let mut p = Proc::spawn(&frictionmon(), &["live", "--robot", &robot]);
+    let mut p = Proc::spawn("frictionmon", &["live", "--robot", &robot]);
     let waiting = format!(
         "frictionmon {robot}: waiting for frictiond (no LoopStats on frictiond/{robot}/stats)"
     );

@@ -9,7 +9,8 @@ use std::io::{Read, Write};
 use std::os::fd::FromRawFd;
 use std::time::{Duration, Instant};
 
-use common::{frictionmon, unique_robot, FakeDaemon, Proc};
+use common::FakeDaemon;
+use frictiond_tests::{unique_robot, Proc};
 
 /// A pty pair of `cols` x `rows`: (master, non-blocking; slave).
 fn pty(cols: u16, rows: u16) -> (File, File) {
@@ -65,7 +66,7 @@ const T: Duration = Duration::from_secs(15);
 fn draws_reacts_to_keys_and_restores_the_terminal_on_q() {
     let robot = unique_robot("tty");
     let (mut master, slave) = pty(120, 40);
-    let mut p = Proc::spawn_tty(&frictionmon(), &["live", "--robot", &robot], &slave);
+    let mut p = Proc::spawn_tty("frictionmon", &["live", "--robot", &robot], &slave);
     drop(slave);
     let mut out = Vec::new();
     assert!(
@@ -104,7 +105,7 @@ fn draws_reacts_to_keys_and_restores_the_terminal_on_q() {
 fn exits_when_its_terminal_hangs_up() {
     let robot = unique_robot("hup");
     let (mut master, slave) = pty(80, 24);
-    let mut p = Proc::spawn_tty(&frictionmon(), &["live", "--robot", &robot], &slave);
+    let mut p = Proc::spawn_tty("frictionmon", &["live", "--robot", &robot], &slave);
     drop(slave);
     let mut out = Vec::new();
     assert!(

@@ -1,8 +1,10 @@
 //! frictiond's shared crate: the contract every process exchanges (ABI v2), the service names
 //! and QoS, sample validation, the configuration and its validation, and the robot model
-//! (coupling transforms and rigid-body dynamics) that the controller and the simulator share.
+//! (coupling transforms and rigid-body dynamics) that the controller and the simulator share,
+//! and the monotonic clock all of them stamp with.
 
 pub mod alloc_counter;
+pub mod clock;
 pub mod config;
 pub mod config_rules;
 pub mod contract;

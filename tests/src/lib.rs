@@ -74,6 +74,36 @@ impl Proc {
         Self::start(program, Command::new(bin(program)), args)
     }
 
+    /// Starts `program args` in a session of its own whose controlling terminal is the pty
+    /// slave `slave` (stdin, stdout and stderr; [`Proc::log`] stays empty).
+    pub fn spawn_tty(program: &str, args: &[&str], slave: &std::fs::File) -> Proc {
+        use std::os::unix::process::CommandExt;
+        let mut cmd = Command::new(bin(program));
+        cmd.args(args)
+            .stdin(slave.try_clone().expect("pty"))
+            .stdout(slave.try_clone().expect("pty"))
+            .stderr(slave.try_clone().expect("pty"));
+        // SAFETY: setsid, the ioctl and prctl are async-signal-safe.
+        unsafe {
+            cmd.pre_exec(|| {
+                rustix::process::setsid()?;
+                rustix::process::ioctl_tiocsctty(rustix::stdio::stdin())?;
+                rustix::process::set_parent_process_death_signal(Some(
+                    rustix::process::Signal::KILL,
+                ))?;
+                Ok(())
+            });
+        }
+        let child = cmd
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {program}: {e}"));
+        Proc {
+            child: Some(child),
+            name: program.into(),
+            log: std::env::temp_dir().join(format!("{program}-{}.log", unique_robot("tty"))),
+        }
+    }
+
     /// Starts `cmd args` (any program, e.g. an interpreter), named `program` in messages.
     pub fn start(program: &str, mut cmd: Command, args: &[&str]) -> Proc {
         let log = std::env::temp_dir().join(format!("{}-{}.log", program, unique_robot("log")));
@@ -122,11 +152,33 @@ impl Proc {
         .is_some()
     }
 
-    /// Sends a signal (e.g. "INT", "KILL").
+    /// Sends a signal by name ("INT", "TERM", "HUP", "QUIT", "KILL", "STOP", "CONT").
     pub fn signal(&self, sig: &str) {
-        let _ = Command::new("kill")
-            .args([&format!("-{sig}"), &self.pid().to_string()])
-            .status();
+        use rustix::process::Signal;
+        let sig = match sig {
+            "INT" => Signal::INT,
+            "TERM" => Signal::TERM,
+            "HUP" => Signal::HUP,
+            "QUIT" => Signal::QUIT,
+            "KILL" => Signal::KILL,
+            "STOP" => Signal::STOP,
+            "CONT" => Signal::CONT,
+            other => panic!("no signal {other} in the test harness"),
+        };
+        // Only a child not yet reaped: its pid cannot have been reused.
+        if let Some(pid) = self
+            .child
+            .as_ref()
+            .and_then(|c| rustix::process::Pid::from_raw(c.id() as i32))
+        {
+            let _ = rustix::process::kill_process(pid, sig);
+        }
+    }
+
+    /// SIGINT, then the exit status within `timeout` (panics with the log otherwise).
+    pub fn interrupt(&mut self, timeout: Duration) -> ExitStatus {
+        self.signal("INT");
+        self.expect_exit(timeout)
     }
 
     /// Waits up to `timeout` for the exit.
@@ -212,6 +264,7 @@ pub fn poll_until<T>(timeout: Duration, mut f: impl FnMut() -> Option<T>) -> Opt
 /// never overflows the subscriber buffer while the test waits on processes.
 pub struct Recorder<M: Message + Send> {
     stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    seen: std::sync::Arc<std::sync::atomic::AtomicUsize>,
     handle: Option<std::thread::JoinHandle<Vec<M>>>,
 }
 
@@ -222,6 +275,8 @@ impl<M: Message + Send> Recorder<M> {
         let (ready_tx, ready_rx) = std::sync::mpsc::channel();
         let robot = robot.to_string();
         let flag = stop.clone();
+        let seen = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
+        let count = seen.clone();
         let handle = std::thread::spawn(move || {
             let n = node();
             let sub = subscribe::<M>(&n, &robot);
@@ -230,6 +285,7 @@ impl<M: Message + Send> Recorder<M> {
             while !flag.load(Ordering::Relaxed) {
                 let before = out.len();
                 drain(&sub, &mut out);
+                count.store(out.len(), Ordering::Relaxed);
                 if out.len() == before {
                     std::thread::sleep(Duration::from_micros(100));
                 }
@@ -240,8 +296,14 @@ impl<M: Message + Send> Recorder<M> {
         ready_rx.recv().expect("recorder thread subscribed");
         Self {
             stop,
+            seen,
             handle: Some(handle),
         }
+    }
+
+    /// How many samples were recorded so far.
+    pub fn seen(&self) -> usize {
+        self.seen.load(Ordering::Relaxed)
     }
 
     /// Stops and returns everything recorded.
@@ -251,6 +313,31 @@ impl<M: Message + Send> Recorder<M> {
             .take()
             .and_then(|h| h.join().ok())
             .unwrap_or_default()
+    }
+}
+
+impl<M: Message + Send> Drop for Recorder<M> {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(h) = self.handle.take() {
+            let _ = h.join();
+        }
+    }
+}
+
+/// A temporary file path, removed when dropped.
+pub struct TempPath(pub PathBuf);
+
+impl TempPath {
+    /// A fresh path in the temp dir ending in `suffix`.
+    pub fn new(suffix: &str) -> Self {
+        Self(std::env::temp_dir().join(format!("{}{suffix}", unique_robot("file"))))
+    }
+}
+
+impl Drop for TempPath {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
     }
 }
 

@@ -9,16 +9,12 @@
 
 use std::time::{Duration, Instant};
 
+use frictiond_shared::clock::now_ns;
 use frictiond_shared::contract::{Telemetry, STATE_ACTIVE};
 use frictiond_tests::{config, drain, iceoryx2_files, node, subscribe, unique_robot, Proc};
 
 /// Longest time from a restart to ACTIVE.
 const ACTIVE_WITHIN: Duration = Duration::from_secs(5);
-
-fn now_ns() -> u64 {
-    let t = rustix::time::clock_gettime(rustix::time::ClockId::Monotonic);
-    t.tv_sec as u64 * 1_000_000_000 + t.tv_nsec as u64
-}
 
 /// xorshift64*: reproducible random instants from a printed seed.
 struct Rng(u64);

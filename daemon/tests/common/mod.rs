@@ -1,5 +1,6 @@
 //! A small test plant: seven independent 1-DOF flexible joints (motor inertia J_m, spring K,
-//! damping D, link inertia M, motor friction with true sticking), integrated with fine substeps.
+//! damping D, link inertia M, motor friction of hal-sim's laws with true sticking), integrated
+//! with fine substeps.
 //! With no coupling and no gravity the 7-DOF controller sees exactly this.
 
 #![allow(dead_code)]
@@ -8,6 +9,7 @@ use frictiond::controller::{Controller, StepInput};
 use frictiond_shared::config::{Config, ValidConfig};
 use frictiond_shared::contract::{SensorSample, TorqueCommand};
 use frictiond_shared::dynamics::V7;
+pub use hal_sim::friction::Friction;
 
 /// The shipped configuration, decoupled and without gravity, after `edit`.
 pub fn decoupled_config(edit: impl FnOnce(&mut Config)) -> ValidConfig {
@@ -19,38 +21,17 @@ pub fn decoupled_config(edit: impl FnOnce(&mut Config)) -> ValidConfig {
     frictiond_shared::config::validate(c).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// Friction of one motor: Stribeck curve g(v) = f_c + (f_s - f_c) e^{-(v/v_s)^2} plus f_v v.
-#[derive(Clone, Copy)]
-pub struct Friction {
-    pub f_c: V7,
-    pub f_v: V7,
-    /// Static friction; `f_c` for plain Coulomb.
-    pub f_s: V7,
-    pub v_s: f64,
+/// Friction-free motors.
+pub fn no_friction() -> Friction {
+    Friction::none()
 }
 
-impl Friction {
-    pub fn none() -> Self {
-        Self {
-            f_c: V7::zeros(),
-            f_v: V7::zeros(),
-            f_s: V7::zeros(),
-            v_s: 0.01,
-        }
-    }
-
-    pub fn coulomb_viscous(valid: &ValidConfig) -> Self {
-        Self {
-            f_c: valid.model.f_c,
-            f_v: valid.model.f_v,
-            f_s: valid.model.f_c,
-            v_s: 0.01,
-        }
-    }
-
-    fn level(&self, i: usize, v: f64) -> f64 {
-        self.f_c[i] + (self.f_s[i] - self.f_c[i]) * (-(v / self.v_s).powi(2)).exp()
-    }
+/// Table I Coulomb and viscous friction of `valid`, exactly (no drift).
+pub fn coulomb_viscous(valid: &ValidConfig) -> Friction {
+    let mut f = Friction::none();
+    f.f_c = valid.model.f_c;
+    f.f_v = valid.model.f_v;
+    f
 }
 
 pub struct FlexPlant {
@@ -96,14 +77,15 @@ impl FlexPlant {
                     + self.d[i] * (self.theta_dot[i] - self.q_dot[i]);
                 let net = u[i] - tau_a;
                 let v = self.theta_dot[i];
-                if self.stuck[i] && net.abs() > self.friction.level(i, 0.0) {
+                if self.stuck[i] && net.abs() > self.friction.breakaway(i, 0.0) {
                     self.stuck[i] = false;
                 }
                 if !self.stuck[i] {
                     let dir = if v != 0.0 { v.signum() } else { net.signum() };
-                    let tau_f = dir * self.friction.level(i, v) + self.friction.f_v[i] * v;
+                    let tau_f = dir * self.friction.level(i, v, 0.0) + self.friction.f_v[i] * v;
                     let v_new = v + h * (net - tau_f) / self.j_m[i];
-                    if v != 0.0 && v_new.signum() != v.signum() && self.friction.f_s[i] > 0.0 {
+                    let sticks = self.friction.breakaway(i, 0.0) > 0.0;
+                    if v != 0.0 && v_new.signum() != v.signum() && sticks {
                         self.theta_dot[i] = 0.0;
                         self.stuck[i] = true;
                     } else {

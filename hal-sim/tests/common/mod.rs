@@ -1,17 +1,16 @@
-//! Test harness: the real `hal-sim` binary in a guard that kills and reaps it, and a test
-//! controller with its own iceoryx2 node that answers samples over shared memory.
+//! What only hal-sim's tests need beside the shared harness (`frictiond-tests`): hal-sim on the
+//! shipped configuration, its summary counters, and a test controller with its own iceoryx2
+//! node that answers samples over shared memory.
 
 #![allow(dead_code)] // each test binary uses a different part
 
-use std::io::Read;
-use std::process::{Child, Command, ExitStatus, Stdio};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Arc, Mutex};
-use std::thread::JoinHandle;
+use std::process::{Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 use frictiond_shared::contract::{SensorSample, SimTruth, TorqueCommand, MODE_ACTIVE};
 use frictiond_shared::services::{open_event, open_publish_subscribe, Topic, EVENT_NEW_SAMPLE};
+pub use frictiond_tests::unique_robot;
+use frictiond_tests::{bin, node, Proc};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -21,89 +20,33 @@ use iceoryx2::prelude::*;
 pub const CONFIG: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/dlr-medical.toml");
 pub const RATE_HZ: f64 = 3000.0;
 
-/// A robot name no other test (or test process) uses, so tests run in parallel.
-pub fn unique_robot(tag: &str) -> String {
-    static N: AtomicUsize = AtomicUsize::new(0);
-    format!(
-        "t{}-{}-{tag}",
-        std::process::id(),
-        N.fetch_add(1, Ordering::Relaxed)
-    )
-}
-
-/// A running hal-sim; killed and reaped when dropped, even when the test fails.
-pub struct HalSim {
-    child: Option<Child>,
-    stderr: Arc<Mutex<String>>,
-    reader: Option<JoinHandle<()>>,
-}
+/// A running hal-sim on the shipped 3 kHz configuration; killed and reaped when dropped, even
+/// when the test fails.
+pub struct HalSim(Proc);
 
 impl HalSim {
     /// Starts hal-sim with `--config` (the shipped 3 kHz file), `--robot robot` and `args`.
     pub fn spawn(robot: &str, args: &[&str]) -> Self {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_hal-sim"))
-            .args(["--config", CONFIG, "--robot", robot])
-            .args(args)
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("hal-sim starts");
-        let mut pipe = child.stderr.take().expect("stderr piped");
-        let stderr = Arc::new(Mutex::new(String::new()));
-        let sink = Arc::clone(&stderr);
-        let reader = std::thread::spawn(move || {
-            let mut text = String::new();
-            let _ = pipe.read_to_string(&mut text);
-            sink.lock().unwrap().push_str(&text);
-        });
-        Self {
-            child: Some(child),
-            stderr,
-            reader: Some(reader),
-        }
+        let mut all = vec!["--config", CONFIG, "--robot", robot];
+        all.extend_from_slice(args);
+        Self(Proc::spawn("hal-sim", &all))
     }
 
     /// Its process id.
     pub fn pid(&self) -> u32 {
-        self.child.as_ref().map_or(0, Child::id)
+        self.0.pid()
     }
 
-    /// Waits up to `timeout` for it to exit by itself; returns its status and stderr.
+    /// Waits up to `timeout` for it to exit by itself; returns its status and output.
     pub fn wait(mut self, timeout: Duration) -> (ExitStatus, String) {
-        let mut child = self.child.take().expect("running");
-        let end = Instant::now() + timeout;
-        let status = loop {
-            if let Some(s) = child.try_wait().expect("try_wait") {
-                break s;
-            }
-            if Instant::now() > end {
-                let _ = child.kill();
-                let _ = child.wait();
-                panic!("hal-sim did not exit within {timeout:?}");
-            }
-            std::thread::sleep(Duration::from_millis(5));
-        };
-        if let Some(r) = self.reader.take() {
-            let _ = r.join();
-        }
-        let text = self.stderr.lock().unwrap().clone();
-        (status, text)
-    }
-}
-
-impl Drop for HalSim {
-    fn drop(&mut self) {
-        if let Some(mut c) = self.child.take() {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
+        let status = self.0.expect_exit(timeout);
+        (status, self.0.log())
     }
 }
 
 /// Runs hal-sim with `args` to completion (no controller needed), returning exit code and stderr.
 pub fn run_to_exit(args: &[&str]) -> (Option<i32>, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_hal-sim"))
+    let out = Command::new(bin("hal-sim"))
         .args(args)
         .stdin(Stdio::null())
         .output()
@@ -172,11 +115,7 @@ pub fn active(sample: &SensorSample, u_m: [f64; 7]) -> TorqueCommand {
 
 impl Controller {
     pub fn connect(robot: &str) -> Self {
-        set_log_level_from_env_or(LogLevel::Error);
-        let node = NodeBuilder::new()
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<ipc::Service>()
-            .expect("node");
+        let node = node();
         let sensor = open_publish_subscribe::<SensorSample>(&node, robot).unwrap();
         let truth = open_publish_subscribe::<SimTruth>(&node, robot).unwrap();
         let command = open_publish_subscribe::<TorqueCommand>(&node, robot).unwrap();

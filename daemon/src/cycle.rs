@@ -1,0 +1,521 @@
+//! One cycle of the daemon, decided without I/O: which sample counts, what the supervisor
+//! makes of it, the controller's step, what to publish, and the loop's counters.
+//!
+//! The shell (`frictiond run`) receives, calls [`Cycle::decide`], publishes the command it
+//! returns, and reports back with [`Cycle::finish`], which completes the telemetry and the
+//! statistics. The same two calls run in the daemon, in unit tests and in offline replay
+//! (`frictiond replay`); nothing here allocates, reads a clock or touches shared memory.
+//!
+//! ```
+//! use frictiond::cycle::{Cycle, CycleInput, Published, Wake};
+//! use frictiond_shared::config::{from_toml, validate, TimingMode};
+//! use frictiond_shared::contract::{SensorSample, MODE_ACTIVE, MODE_HOLD};
+//! let text = std::fs::read_to_string("../config/dlr-medical.toml").unwrap();
+//! let mut config = from_toml(&text).unwrap();
+//! config.timing.mode = TimingMode::Lockstep;
+//! let mut cycle = Cycle::new(&validate(config).unwrap());
+//! let mut sample = SensorSample::zeroed();
+//! sample.n_joints = 7;
+//! let mut modes = Vec::new();
+//! for seq in 1..=12u64 {
+//!     sample.seq = seq;
+//!     sample.stamp_ns = seq * 333_333;
+//!     let input = CycleInput { sample: Some((&sample, 1)), ..CycleInput::idle(Wake::default()) };
+//!     let d = cycle.decide(&input);
+//!     let cmd = d.command.unwrap(); // every sample is answered
+//!     modes.push(cmd.mode);
+//!     cycle.finish(d, Some(Published { at_ns: 0, ok: true }), 0);
+//! }
+//! assert_eq!(modes[0], MODE_HOLD); // INIT for `safety.init_cycles` samples
+//! assert_eq!(modes[11], MODE_ACTIVE);
+//! ```
+
+use frictiond_shared::config::{TimingMode, ValidConfig};
+use frictiond_shared::contract::{
+    LoopStats, SensorSample, Setpoint, Telemetry, TorqueCommand, FAULT_PUBLISH, MAX_JOINTS,
+    MODE_ACTIVE, MODE_HOLD, TIMING_LOCKSTEP, TIMING_PERIOD, TIMING_SAMPLE,
+};
+use frictiond_shared::histogram::record;
+use frictiond_shared::validate::SampleLimits;
+
+use crate::controller::{Controller, StepInput};
+use crate::stream::Stream;
+use crate::supervisor::{DaemonState, Observation, Supervisor, SupervisorConfig, Transition};
+
+/// When a cycle woke, by the timing mode's clock.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Wake {
+    /// Wake time, CLOCK_MONOTONIC [ns].
+    pub at_ns: u64,
+    /// How late the wake was against its target [ns] (0 in lockstep).
+    pub latency_ns: i64,
+}
+
+/// What one cycle brought.
+#[derive(Debug, Clone, Copy)]
+pub struct CycleInput<'a> {
+    /// The newest sensor sample, with the id of its iceoryx2 publisher (none: nothing new).
+    pub sample: Option<(&'a SensorSample, u128)>,
+    /// The newest setpoint, if one came.
+    pub setpoint: Option<&'a Setpoint>,
+    /// When the cycle woke.
+    pub wake: Wake,
+    /// Compensation scale of the shutdown ramp, 1 outside it ([`crate::shutdown`]).
+    pub compensation_scale: f64,
+}
+
+impl CycleInput<'_> {
+    /// A cycle with nothing new, at full compensation.
+    pub fn idle(wake: Wake) -> Self {
+        Self {
+            sample: None,
+            setpoint: None,
+            wake,
+            compensation_scale: 1.0,
+        }
+    }
+}
+
+/// The decision of one cycle: what to publish now.
+#[derive(Debug, Clone, Copy)]
+pub struct Decision {
+    /// The command to publish (stamp it when sending), or none: this cycle says nothing to the
+    /// bridge (no sample and no change of state, or lockstep without a sample).
+    pub command: Option<TorqueCommand>,
+    /// The cycle's telemetry, completed by [`Cycle::finish`].
+    pub telemetry: Telemetry,
+    sampled_stamp_ns: Option<u64>,
+    wake: Wake,
+}
+
+/// How the publish of a decided command went.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Published {
+    /// When it was sent, CLOCK_MONOTONIC [ns] (the command's stamp).
+    pub at_ns: u64,
+    /// Whether iceoryx2 took it.
+    pub ok: bool,
+}
+
+/// The daemon's state from one cycle to the next: stream, supervisor, controller, counters.
+pub struct Cycle {
+    controller: Controller,
+    supervisor: Supervisor,
+    stream: Stream,
+    limits: SampleLimits,
+    mode: TimingMode,
+    period_ns: u64,
+    stats_every: u64,
+    stats: LoopStats,
+    last_published_seq: u64,
+    publish_fail_limit: u32,
+    publish_fail_run: u32,
+}
+
+impl Cycle {
+    /// The daemon of `valid`, before its first sample (INIT).
+    pub fn new(valid: &ValidConfig) -> Self {
+        let c = &valid.config;
+        let period_ns = (1e9 / c.timing.rate_hz).round() as u64;
+        let mut stats = LoopStats::zeroed();
+        stats.n_joints = MAX_JOINTS as u32;
+        stats.period_ns = period_ns;
+        stats.compensation = c.compensation.mode.code();
+        stats.timing = match c.timing.mode {
+            TimingMode::Period => TIMING_PERIOD,
+            TimingMode::Sample => TIMING_SAMPLE,
+            TimingMode::Lockstep => TIMING_LOCKSTEP,
+        };
+        stats.e_fric_threshold = c.energy.threshold_j.0;
+        Self {
+            controller: Controller::new(valid),
+            supervisor: Supervisor::new(SupervisorConfig {
+                stale_cycles: c.safety.stale_cycles,
+                reject_limit: c.safety.reject_limit,
+                init_cycles: c.safety.init_cycles,
+                auto_recovery: c.safety.auto_recovery,
+            }),
+            stream: Stream::new(c.safety.reject_limit),
+            limits: SampleLimits::of(c),
+            mode: c.timing.mode,
+            period_ns,
+            stats_every: (c.timing.rate_hz / c.timing.stats_hz).floor().max(1.0) as u64,
+            stats,
+            last_published_seq: 0,
+            publish_fail_limit: c.safety.publish_fail_limit,
+            publish_fail_run: 0,
+        }
+    }
+
+    /// The period [ns].
+    pub fn period_ns(&self) -> u64 {
+        self.period_ns
+    }
+
+    /// The supervisor's state.
+    pub fn state(&self) -> DaemonState {
+        self.supervisor.state()
+    }
+
+    /// The counters so far; the shell adds what only it knows (allocations, iceoryx2 errors,
+    /// real-time setup, stamps) before publishing them.
+    pub fn stats(&self) -> &LoopStats {
+        &self.stats
+    }
+
+    /// Counts a cycle that ended after the next one was due.
+    pub fn count_overrun(&mut self) {
+        self.stats.overruns += 1;
+    }
+
+    /// Whether the statistics are due after the cycles so far (`timing.stats_hz`).
+    pub fn stats_due(&self) -> bool {
+        self.stats.cycles.is_multiple_of(self.stats_every)
+    }
+
+    fn count_transition(&mut self, t: Transition) {
+        if t.entered_fault {
+            self.stats.faults += 1;
+        }
+        if t.stale_episode {
+            self.stats.stale_episodes += 1;
+            // After a silence the next sample starts a new stream.
+            self.stream.end();
+        }
+    }
+
+    /// Decides the cycle on what arrived. Every sample is answered; without one, only a change
+    /// of state is announced (never in lockstep, where the bridge expects exactly one command
+    /// per sample, and where a cycle without a sample means the stream was lost).
+    pub fn decide(&mut self, input: &CycleInput) -> Decision {
+        let state_before = self.supervisor.state();
+        let mut cmd = TorqueCommand::zeroed();
+        cmd.n_joints = MAX_JOINTS as u32;
+        cmd.seq = self.last_published_seq;
+        let mut tel = Telemetry::zeroed();
+        let mut stepped = false;
+        if let Some((s, publisher)) = input.sample {
+            cmd.seq = s.seq;
+            match self.stream.admit(publisher, s, &self.limits) {
+                Ok(accepted) => {
+                    if accepted.new_stream {
+                        self.stats.streams += 1;
+                        self.supervisor.new_stream();
+                    }
+                    self.stats.missed_samples += accepted.steps - 1;
+                    let t = s.stamp_ns as f64 * 1e-9;
+                    let tr = self.supervisor.observe(Observation::Sample {
+                        valid: true,
+                        status: s.status,
+                    });
+                    self.count_transition(tr);
+                    if tr.entered_active {
+                        // Bumpless: start at this sample, and answer it already (at rest).
+                        self.controller.reset(s, t);
+                    }
+                    if self.supervisor.state() == DaemonState::Active {
+                        let step = StepInput {
+                            dt: accepted.steps as f64 * self.period_ns as f64 * 1e-9,
+                            t,
+                            now_ns: input.wake.at_ns,
+                            setpoint: input.setpoint,
+                            compensation_scale: input.compensation_scale,
+                        };
+                        (cmd, tel) = self.controller.step(s, &step);
+                        stepped = cmd.mode == MODE_ACTIVE;
+                        if !stepped {
+                            let tr = self.supervisor.controller_fault();
+                            self.count_transition(tr);
+                        }
+                    }
+                }
+                Err(reason) => {
+                    self.stats.rejected[reason.index()] += 1;
+                    let tr = self.supervisor.observe(Observation::Sample {
+                        valid: false,
+                        status: s.status,
+                    });
+                    self.count_transition(tr);
+                }
+            }
+        } else {
+            let tr = if self.mode == TimingMode::Lockstep {
+                self.supervisor.stream_lost()
+            } else {
+                self.supervisor.observe(Observation::NoSample)
+            };
+            self.count_transition(tr);
+        }
+        let state = self.supervisor.state();
+        if !stepped {
+            cmd.mode = state.idle_mode();
+            cmd.fault = self.supervisor.fault_bits();
+            cmd.u_m = [0.0; MAX_JOINTS];
+            tel.n_joints = MAX_JOINTS as u32;
+            tel.seq = cmd.seq;
+            tel.compensation = self.controller.mode().code();
+            tel.mode = cmd.mode;
+            tel.fault = cmd.fault;
+        }
+        tel.state = state.code();
+        let announce = state != state_before && self.mode != TimingMode::Lockstep;
+        Decision {
+            command: (input.sample.is_some() || announce).then_some(cmd),
+            telemetry: tel,
+            sampled_stamp_ns: input.sample.map(|(s, _)| s.stamp_ns),
+            wake: input.wake,
+        }
+    }
+
+    /// Completes the cycle: how the command's publish went (none: there was no command), and
+    /// the time the telemetry is stamped with [ns]. Returns the telemetry to publish. After
+    /// `safety.publish_fail_limit` failed publishes in a row the daemon goes to FAULT.
+    pub fn finish(
+        &mut self,
+        decision: Decision,
+        published: Option<Published>,
+        now_ns: u64,
+    ) -> Telemetry {
+        let mut tel = decision.telemetry;
+        if let (Some(p), Some(cmd)) = (published, decision.command) {
+            if p.ok {
+                self.publish_fail_run = 0;
+            } else {
+                self.publish_fail_run = self.publish_fail_run.saturating_add(1);
+                let faulted = self.supervisor.fault_bits() & FAULT_PUBLISH != 0;
+                if self.publish_fail_run >= self.publish_fail_limit && !faulted {
+                    let tr = self.supervisor.publish_fault();
+                    self.count_transition(tr);
+                }
+            }
+            self.last_published_seq = cmd.seq;
+            let age = match decision.sampled_stamp_ns {
+                Some(stamp) if self.mode != TimingMode::Lockstep => signed_gap(p.at_ns, stamp),
+                _ => 0,
+            };
+            tel.compute_ns = signed_gap(p.at_ns, decision.wake.at_ns);
+            tel.sample_age_ns = age;
+            record(&mut self.stats.compute, tel.compute_ns);
+            record(&mut self.stats.sample_age, age);
+        }
+        // Wake latency and telemetry every cycle, sample or not.
+        record(&mut self.stats.wake_latency, decision.wake.latency_ns);
+        tel.stamp_ns = now_ns;
+        tel.cycle = self.stats.cycles;
+        tel.wake_latency_ns = decision.wake.latency_ns;
+        self.stats.cycles += 1;
+        self.stats.state = self.supervisor.state().code();
+        tel
+    }
+
+    /// The last word: HOLD with zero torque and the seq of the last answered sample (a bridge
+    /// applies HOLD whatever its seq); stamp it when sending.
+    pub fn hold(&self) -> TorqueCommand {
+        let mut cmd = TorqueCommand::zeroed();
+        cmd.n_joints = MAX_JOINTS as u32;
+        cmd.seq = self.last_published_seq;
+        cmd.mode = MODE_HOLD;
+        cmd
+    }
+}
+
+/// `a - b` [ns] as i64, saturating instead of overflowing on any stamps.
+pub fn signed_gap(a: u64, b: u64) -> i64 {
+    (i128::from(a) - i128::from(b)).clamp(i128::from(i64::MIN), i128::from(i64::MAX)) as i64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use frictiond_shared::config::{from_toml, validate, Config};
+    use frictiond_shared::contract::{
+        FAULT_STALE, MODE_FAULT, STATE_ACTIVE, STATE_FAULT, STATE_INIT, STATUS_ESTOP,
+    };
+
+    fn cycle(timing: TimingMode, edit: impl FnOnce(&mut Config)) -> (Cycle, Config) {
+        let text = include_str!("../../config/dlr-medical.toml");
+        let mut c = from_toml(text).unwrap();
+        c.timing.mode = timing;
+        edit(&mut c);
+        (Cycle::new(&validate(c.clone()).unwrap()), c)
+    }
+
+    /// The shipped start pose, at rest, as a bridge would measure it.
+    fn sample(seq: u64) -> SensorSample {
+        let mut s = SensorSample::zeroed();
+        s.n_joints = 7;
+        s.seq = seq;
+        s.stamp_ns = seq * 333_333;
+        s
+    }
+
+    /// Runs one cycle on `s` (from publisher `pub_id`) with a publish that `ok`s; the command.
+    fn run(
+        c: &mut Cycle,
+        s: Option<&SensorSample>,
+        pub_id: u128,
+        ok: bool,
+    ) -> Option<TorqueCommand> {
+        let wake = Wake {
+            at_ns: s.map_or(0, |s| s.stamp_ns),
+            latency_ns: 0,
+        };
+        let input = CycleInput {
+            sample: s.map(|s| (s, pub_id)),
+            ..CycleInput::idle(wake)
+        };
+        let d = c.decide(&input);
+        let cmd = d.command;
+        let published = cmd.map(|_| Published {
+            at_ns: wake.at_ns + 1_000,
+            ok,
+        });
+        let state = c.state().code();
+        let tel = c.finish(d, published, wake.at_ns + 2_000);
+        assert_eq!(
+            tel.state, state,
+            "telemetry reports the state the command was decided in"
+        );
+        cmd
+    }
+
+    #[test]
+    fn init_cycles_of_valid_samples_make_it_active_and_every_sample_is_answered() {
+        let (mut c, cfg) = cycle(TimingMode::Period, |_| {});
+        let n = u64::from(cfg.safety.init_cycles);
+        for seq in 1..=n + 3 {
+            let cmd = run(&mut c, Some(&sample(seq)), 7, true).expect("answered");
+            assert_eq!(cmd.seq, seq);
+            let active = seq >= n;
+            assert_eq!(
+                cmd.mode,
+                if active { MODE_ACTIVE } else { MODE_HOLD },
+                "seq {seq}"
+            );
+            assert!(cmd.u_m.iter().all(|u| u.is_finite()));
+        }
+        assert_eq!(c.stats().cycles, n + 3);
+        assert_eq!(
+            c.stats().compute.count,
+            n + 3,
+            "compute time per answered sample"
+        );
+    }
+
+    #[test]
+    fn a_stale_stream_faults_once_and_announces_it_outside_lockstep_only() {
+        for timing in [TimingMode::Period, TimingMode::Lockstep] {
+            let (mut c, cfg) = cycle(timing, |_| {});
+            for seq in 1..=20 {
+                run(&mut c, Some(&sample(seq)), 7, true);
+            }
+            assert_eq!(c.state().code(), STATE_ACTIVE);
+            let mut announced = Vec::new();
+            for _ in 0..cfg.safety.stale_cycles + 5 {
+                announced.extend(run(&mut c, None, 7, true));
+            }
+            assert_eq!(c.state().code(), STATE_FAULT, "{timing:?}");
+            assert_eq!(c.stats().stale_episodes, 1);
+            assert_eq!(c.stats().faults, 1);
+            if timing == TimingMode::Lockstep {
+                assert!(announced.is_empty(), "lockstep answers samples only");
+            } else {
+                assert_eq!(announced.len(), 1, "the change of state, once");
+                assert_eq!(announced[0].mode, MODE_FAULT);
+                assert_eq!(announced[0].fault, FAULT_STALE);
+                assert_eq!(announced[0].seq, 20, "the last answered sample's seq");
+            }
+            // A sample after the silence starts a new stream and recovers through INIT.
+            run(&mut c, Some(&sample(40)), 7, true);
+            assert_eq!(c.state().code(), STATE_INIT);
+            assert_eq!(c.stats().streams, 2);
+        }
+    }
+
+    #[test]
+    fn failed_publishes_in_a_row_fault_after_the_limit_and_recover() {
+        let (mut c, cfg) = cycle(TimingMode::Period, |_| {});
+        let limit = u64::from(cfg.safety.publish_fail_limit);
+        let mut seq = 0;
+        let mut next = || {
+            seq += 1;
+            sample(seq)
+        };
+        for _ in 0..20 {
+            run(&mut c, Some(&next()), 7, true);
+        }
+        // One short of the limit, then a success: the run starts again.
+        for _ in 0..limit - 1 {
+            run(&mut c, Some(&next()), 7, false);
+        }
+        run(&mut c, Some(&next()), 7, true);
+        assert_eq!(c.state().code(), STATE_ACTIVE);
+        for k in 1..=limit {
+            let cmd = run(&mut c, Some(&next()), 7, false).unwrap();
+            assert_eq!(c.state().code() == STATE_FAULT, k == limit, "failure {k}");
+            assert_eq!(
+                cmd.mode, MODE_ACTIVE,
+                "decided before the failure was known"
+            );
+        }
+        assert_eq!(c.stats().faults, 1);
+        // The next valid sample recovers through INIT: no ACTIVE torque for init_cycles, and
+        // the limit counts afresh.
+        let cmd = run(&mut c, Some(&next()), 7, true).unwrap();
+        assert_eq!(cmd.mode, MODE_HOLD);
+        assert_eq!(c.state().code(), STATE_INIT);
+    }
+
+    #[test]
+    fn a_new_publisher_restarts_from_any_seq_and_an_estop_faults() {
+        let (mut c, cfg) = cycle(TimingMode::Period, |_| {});
+        for seq in 1..=30 {
+            run(&mut c, Some(&sample(seq)), 7, true);
+        }
+        let n = u64::from(cfg.safety.init_cycles);
+        for seq in 1..=n {
+            let cmd = run(&mut c, Some(&sample(seq)), 8, true).unwrap();
+            assert_eq!(
+                cmd.mode == MODE_ACTIVE,
+                seq == n,
+                "seq {seq} of the new bridge"
+            );
+        }
+        assert_eq!(c.stats().streams, 2);
+        let mut s = sample(n + 1);
+        s.status = STATUS_ESTOP;
+        let cmd = run(&mut c, Some(&s), 8, true).unwrap();
+        assert_eq!(cmd.mode, MODE_FAULT);
+    }
+
+    #[test]
+    fn rejected_samples_are_counted_by_reason_and_answered_without_torque() {
+        let (mut c, _) = cycle(TimingMode::Sample, |_| {});
+        for seq in 1..=20 {
+            run(&mut c, Some(&sample(seq)), 7, true);
+        }
+        let mut s = sample(21);
+        s.tau[3] = f64::NAN;
+        let cmd = run(&mut c, Some(&s), 7, true).unwrap();
+        assert_eq!(cmd.mode, MODE_HOLD, "no torque on a rejected sample");
+        assert!(cmd.u_m.iter().all(|u| *u == 0.0));
+        assert_eq!(
+            c.state().code(),
+            STATE_ACTIVE,
+            "one rejection is not a fault"
+        );
+        let reason = frictiond_shared::validate::RejectReason::NonFinite;
+        assert_eq!(c.stats().rejected[reason.index()], 1);
+    }
+
+    #[test]
+    fn the_last_word_is_hold_with_the_last_answered_seq() {
+        let (mut c, _) = cycle(TimingMode::Period, |_| {});
+        for seq in 1..=15 {
+            run(&mut c, Some(&sample(seq)), 7, true);
+        }
+        let hold = c.hold();
+        assert_eq!((hold.mode, hold.seq), (MODE_HOLD, 15));
+        assert!(hold.u_m.iter().all(|u| *u == 0.0));
+    }
+}

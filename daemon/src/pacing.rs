@@ -1,0 +1,85 @@
+//! The three timing modes, one cycle each: how the cycle waits and what it takes, over the
+//! pure pacers of [`frictiond::pacer`]; [`Daemon::serve`] does the rest.
+//!
+//! - period: sleep to the next slot of a fixed grid, take the newest sample if any;
+//! - sample: wait for the sensor event (or, with `timing.spin_us`, poll around the expected
+//!   sample), then serve it at once;
+//! - lockstep: wait for the next sample without a clock; time comes from the sample stamps
+//!   and wall time only bounds the wait (`timing.lockstep_timeout_s`).
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use frictiond::cycle::{signed_gap, Wake};
+use frictiond::pacer::{Pacer, SpinWindow};
+
+use crate::run::Daemon;
+use frictiond_shared::clock::{now_ns, sleep_until_ns};
+
+/// Longest single blocking wait in lockstep, so a shutdown request is seen quickly.
+const LOCKSTEP_WAIT_SLICE: Duration = Duration::from_millis(10);
+
+/// Period mode: one slot of the grid.
+pub fn period_cycle(d: &mut Daemon, grid: &mut Pacer, scale: f64) {
+    sleep_until_ns(grid.target_ns(), None);
+    let wake = grid.wake(now_ns());
+    let sample = d.ports.newest_sample();
+    d.serve(sample.as_ref(), wake, scale);
+    if grid.advance(now_ns()) {
+        d.cycle.count_overrun();
+    }
+}
+
+/// Sample mode: the next sample, polled in its spin window or waited for by event.
+pub fn sample_cycle(d: &mut Daemon, spin: &mut SpinWindow, scale: f64) {
+    let mut got = None;
+    if let Some((start, deadline)) = spin.window() {
+        sleep_until_ns(start, None);
+        while now_ns() < deadline {
+            got = d.ports.newest_sample();
+            if got.is_some() {
+                break;
+            }
+            core::hint::spin_loop();
+        }
+        d.ports.clear_sensor_events();
+    }
+    if got.is_none() {
+        d.ports
+            .wait_sensor_event(Duration::from_nanos(d.cycle.period_ns() * 3 / 2));
+        got = d.ports.newest_sample();
+    }
+    let at = now_ns();
+    let wake = Wake {
+        at_ns: at,
+        latency_ns: got.map_or(0, |(s, _)| signed_gap(at, s.stamp_ns)),
+    };
+    spin.taken(got.map(|_| at));
+    d.serve(got.as_ref(), wake, scale);
+    if spin.overran(at, now_ns()) {
+        d.cycle.count_overrun();
+    }
+}
+
+/// Lockstep: the next sample, or none after `timeout` (the stream is lost); nothing while a
+/// shutdown is pending and no sample came.
+pub fn lockstep_cycle(d: &mut Daemon, timeout: Duration, shutdown: &AtomicBool, scale: f64) {
+    let started = now_ns();
+    let mut got = d.ports.newest_sample();
+    while got.is_none()
+        && now_ns() - started < timeout.as_nanos() as u64
+        && !shutdown.load(Ordering::Relaxed)
+    {
+        d.ports.wait_sensor_event(LOCKSTEP_WAIT_SLICE);
+        d.ports.update_connections();
+        got = d.ports.newest_sample();
+    }
+    if got.is_none() && shutdown.load(Ordering::Relaxed) {
+        return;
+    }
+    let wake = Wake {
+        at_ns: now_ns(),
+        latency_ns: 0,
+    };
+    d.serve(got.as_ref(), wake, scale);
+}
