@@ -5,17 +5,45 @@
 //! `/run/frictiond` for root, `/tmp/frictiond-<uid>` otherwise, created owner-only (0700) and
 //! refused when it is a symbolic link, belongs to another user or is writable by others. The
 //! file is opened with `O_NOFOLLOW`.
+//!
+//! Beside the lock, the holder keeps its effective configuration
+//! ([`InstanceLock::publish_config`]) for `frictionmon record`, which stores it in the recording
+//! so `frictiond replay` can rerun the same daemon.
 
 use std::fs::File;
 use std::io::{Read, Seek, Write};
 use std::os::unix::fs::{DirBuilderExt, MetadataExt, OpenOptionsExt, PermissionsExt};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use rustix::fs::{flock, FlockOperation};
 
 /// Held for the life of the daemon.
 pub struct InstanceLock {
     _file: File,
+    config: std::path::PathBuf,
+}
+
+impl InstanceLock {
+    /// Writes the effective configuration `toml` beside the lock (atomically: a reader sees the
+    /// old file or the new one); it is removed when the lock is dropped.
+    pub fn publish_config(&self, toml: &str) -> std::io::Result<()> {
+        let tmp = self.config.with_extension("toml.tmp");
+        let mut f = std::fs::OpenOptions::new()
+            .write(true)
+            .create(true)
+            .truncate(true)
+            .mode(0o600)
+            .custom_flags(rustix::fs::OFlags::NOFOLLOW.bits() as i32)
+            .open(&tmp)?;
+        f.write_all(toml.as_bytes())?;
+        std::fs::rename(&tmp, &self.config)
+    }
+}
+
+impl Drop for InstanceLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.config);
+    }
 }
 
 /// Why the lock could not be taken.
@@ -47,16 +75,6 @@ pub enum InstanceError {
         /// The OS error.
         source: std::io::Error,
     },
-}
-
-/// The lock directory of this user.
-pub fn lock_dir() -> PathBuf {
-    let uid = rustix::process::geteuid();
-    if uid.is_root() {
-        PathBuf::from("/run/frictiond")
-    } else {
-        PathBuf::from(format!("/tmp/frictiond-{}", uid.as_raw()))
-    }
 }
 
 /// Creates `dir` owner-only if missing and checks that only this user can write into it.
@@ -91,9 +109,9 @@ fn ensure_private_dir(dir: &Path) -> Result<(), InstanceError> {
     Ok(())
 }
 
-/// Takes the lock of `robot` in [`lock_dir`].
+/// Takes the lock of `robot` in [`frictiond_shared::rundir::run_dir`].
 pub fn acquire(robot: &str) -> Result<InstanceLock, InstanceError> {
-    acquire_in(&lock_dir(), robot)
+    acquire_in(&frictiond_shared::rundir::run_dir(), robot)
 }
 
 fn acquire_in(dir: &Path, robot: &str) -> Result<InstanceLock, InstanceError> {
@@ -125,12 +143,16 @@ fn acquire_in(dir: &Path, robot: &str) -> Result<InstanceLock, InstanceError> {
     file.set_len(0).map_err(io)?;
     file.rewind().map_err(io)?;
     writeln!(file, "{}", std::process::id()).map_err(io)?;
-    Ok(InstanceLock { _file: file })
+    Ok(InstanceLock {
+        _file: file,
+        config: dir.join(format!("{robot}.toml")),
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::path::PathBuf;
 
     fn scratch(tag: &str) -> PathBuf {
         std::env::temp_dir().join(format!("frictiond-instance-{}-{tag}", std::process::id()))

@@ -14,6 +14,7 @@
 //! | [`stream`] | which sensor samples form one stream, validated within it | |
 //! | [`pacer`] | the grid of period mode, the spin window of sample mode | |
 //! | [`shutdown`] | the compensation ramp after a stop request | |
+//! | [`replay`] | a recording fed through [`cycle`], compared field by field | |
 //! | [`cycle`] | one cycle's decisions: stream, supervisor, step, what to publish, counters | |
 
 pub mod controller;
@@ -24,6 +25,7 @@ pub mod friction;
 pub mod observer;
 pub mod pacer;
 pub mod reference;
+pub mod replay;
 pub mod shutdown;
 pub mod stream;
 pub mod supervisor;

@@ -145,13 +145,22 @@ fn run(
     for w in &valid.warnings {
         eprintln!("frictiond: warning: {w}");
     }
-    let _lock = match instance::acquire(&valid.config.robot.name) {
+    let lock = match instance::acquire(&valid.config.robot.name) {
         Ok(l) => l,
         Err(e) => {
             eprintln!("frictiond: {e}");
             return ExitCode::from(EXIT_FAILURE);
         }
     };
+    let effective = format!(
+        "# Effective configuration of frictiond {} (pid {}), for recordings and replay.\n{}",
+        env!("CARGO_PKG_VERSION"),
+        std::process::id(),
+        toml::to_string(&valid.config).unwrap_or_default()
+    );
+    if let Err(e) = lock.publish_config(&effective) {
+        eprintln!("frictiond: warning: cannot write the effective configuration: {e}");
+    }
     let shutdown = Arc::new(AtomicBool::new(false));
     let flag = shutdown.clone();
     // SIGINT, SIGTERM and SIGHUP (ctrlc's "termination"), and SIGQUIT: each one stops the loop

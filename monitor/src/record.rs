@@ -920,6 +920,16 @@ impl<W: Write + Seek> McapRecorder<W> {
             ]);
             channels[s as usize] = mcap.add_channel(schema_id, &topic, "json", &metadata)?;
         }
+        // The daemon's effective configuration, for `frictiond replay` (absent when no daemon
+        // runs, or it runs as another user).
+        if let Ok(config) =
+            std::fs::read_to_string(frictiond_shared::rundir::effective_config_path(robot))
+        {
+            mcap.write_metadata(&mcap::records::Metadata {
+                name: "frictiond".into(),
+                metadata: BTreeMap::from([("config".to_string(), config)]),
+            })?;
+        }
         mcap.write_metadata(&mcap::records::Metadata {
             name: "frictionmon".into(),
             metadata: BTreeMap::from([

@@ -13,5 +13,6 @@ pub mod dynamics;
 pub mod histogram;
 pub mod leftovers;
 pub mod robot;
+pub mod rundir;
 pub mod services;
 pub mod validate;
