@@ -1,15 +1,15 @@
-//! One control cycle (SPEC section 5): the MIMO flexible-joint controller of eq. (35) in link
-//! coordinates with the friction observer (eqs. 5-8), the energy monitor (eq. 19) and the
+//! One control step (docs/DESIGN.md, "One cycle"): the MIMO flexible-joint controller of eq. (35) in link
+//! coordinates with the friction observer (eqs. (5)-(8)), the energy monitor (eq. (19)) and the
 //! motor-coordinate transforms of eqs. (25), (29). Pure: no I/O, no clock, no allocation after
 //! [`Controller::new`]; the daemon, the tests and offline replay call the same [`Controller::step`].
 //!
-//! The law, with K_T = beta K (eq. 45), so K_T K^-1 = beta I and (K + K_T) K^-1 = (1 + beta) I:
+//! The law, with K_T = beta K (eq. (45)), so K_T K^-1 = beta I and (K + K_T) K^-1 = (1 + beta) I:
 //!
 //! theta_d = q_d + K^-1 g(q_d)
 //! u_c  = K_P (theta_d - theta) + K_D (theta_d' - theta') - beta tau - K_S K^-1 tau'
-//!        + (1 + beta) g(q_d)                                             (eq. 35)
-//! u_cm = T^T u_c                                                         (eq. 25)
-//! u_m  = sat(u_cm + rho tau_f_hat)                                       (eq. 8)
+//!        + (1 + beta) g(q_d)                                             (eq. (35))
+//! u_cm = T^T u_c                                                         (eq. (25))
+//! u_m  = sat(u_cm + rho tau_f_hat)                                       (eq. (8))
 //!
 //! At the equilibrium of eqs. (48)-(49) (theta = theta_d, tau = g(q_d), zero rates) u_c = g(q_d):
 //! the motor torque exactly balances the spring.
@@ -85,7 +85,7 @@ impl StepInput<'_> {
 struct Law {
     coupling: Coupling,
     k_inv: M7,
-    /// D K^-1, for tau_a = tau + D K^-1 tau' (eq. 22).
+    /// D K^-1, for tau_a = tau + D K^-1 tau' (eq. (22)).
     d_k_inv: M7,
     /// K_S K^-1.
     k_s_k_inv: M7,
@@ -123,7 +123,7 @@ pub struct Controller {
     /// tau_am of the previous sample [Nm].
     tau_am_prev: V7,
     /// tau_d of the previous cycle, for theta_d' [Nm].
-    g_d_prev: Option<V7>,
+    tau_d_prev: Option<V7>,
     /// Set when an internal value became non-finite: only `reset` clears it.
     poisoned: bool,
     /// Time of the last step [s] (on the clock of the stream it came from): where the reference
@@ -182,7 +182,7 @@ impl Controller {
             u_applied: V7::zeros(),
             u_cm_applied: V7::zeros(),
             tau_am_prev: V7::zeros(),
-            g_d_prev: None,
+            tau_d_prev: None,
             poisoned: false,
             t_last: None,
         }
@@ -227,15 +227,9 @@ impl Controller {
         // if the drive had balanced the measured joint torque.
         self.u_applied = tau_am;
         self.u_cm_applied = tau_am;
-        self.g_d_prev = None;
+        self.tau_d_prev = None;
         self.poisoned = false;
         true
-    }
-
-    /// Switches the compensation mode bumplessly: the observer keeps running in every mode, so
-    /// its estimate is current when it is switched in.
-    pub fn set_mode(&mut self, mode: CompensationMode) {
-        self.mode = mode;
     }
 
     /// One cycle on a sample (validated by the caller; this is still safe on any input): the
@@ -274,23 +268,26 @@ impl Controller {
         let theta = c.theta_from_motor(&theta_m);
         let theta_dot = c.theta_from_motor(&v);
 
-        // tau_a = tau + D K^-1 tau' (eq. 22), in motor coordinates (eq. 25).
+        // tau_a = tau + D K^-1 tau' (eq. (22)), in motor coordinates (eq. (25)).
         let tau_am = c.torque_to_motor(&(tau + law.d_k_inv * tau_dot));
 
-        // Reference (step 4): theta_d = q_d + K^-1 tau_d, with tau_d = g(q_d) (eq. 35), or with
+        // Reference (step 4): theta_d = q_d + K^-1 tau_d, with tau_d = g(q_d) (eq. (35)), or with
         // `dynamics` feedforward the whole link torque of the reference,
         // tau_d = M(q_d) q_d'' + C(q_d, q_d') q_d' + g(q_d), plus the motor inertia J q_d''.
         let d = self.reference.at(input.t, input.now_ns);
         let (tau_d, motor_ff) = match law.feedforward {
-            Feedforward::Gravity => (law.arm.gravity(&d.q), V7::zeros()),
-            Feedforward::Dynamics => (law.arm.rnea(&d.q, &d.qd, &d.qdd), law.j * d.qdd),
+            Feedforward::Gravity => (law.arm.gravity(&d.q_d), V7::zeros()),
+            Feedforward::Dynamics => (
+                law.arm.rnea(&d.q_d, &d.q_d_dot, &d.q_d_ddot),
+                law.j * d.q_d_ddot,
+            ),
         };
         let tau_d_dot = self
-            .g_d_prev
+            .tau_d_prev
             .map_or(V7::zeros(), |prev| (tau_d - prev) / dt);
-        let q_d = d.q;
+        let q_d = d.q_d;
         let theta_d = q_d + law.k_inv * tau_d;
-        let theta_d_dot = d.qd + law.k_inv * tau_d_dot;
+        let theta_d_dot = d.q_d_dot + law.k_inv * tau_d_dot;
 
         // Eq. (35) with K_T K^-1 = beta I and (K + K_T) K^-1 = (1 + beta) I.
         let u_c = law.k_p.component_mul(&(theta_d - theta))
@@ -349,7 +346,7 @@ impl Controller {
         }
         self.u_applied = u_m;
         self.u_cm_applied = u_cm;
-        self.g_d_prev = Some(tau_d);
+        self.tau_d_prev = Some(tau_d);
         cmd.mode = MODE_ACTIVE;
         cmd.u_m.copy_from_slice(u_m.as_slice());
         tel.state = STATE_ACTIVE;

@@ -1,8 +1,8 @@
 //! Friction energy monitoring with switch-off / scale-down, paper Sec. II.C, per motor.
 //!
-//! E_fric(t) = S(t) - S(t0) - integral_{t0}^{t} theta_m' (u_cm - tau_am) dt  (eq. 19), with the
-//! storage S = 1/2 J_m theta_m'^2 + 1/2 f_v L^-1 nu_m^2 (eq. 16) and nu_m the motor velocity
-//! through the observer's low-pass (eq. 14). By eqs. (17)-(18) E_fric is the energy friction and
+//! E_fric(t) = S(t) - S(t0) - integral_{t0}^{t} theta_m' (u_cm - tau_am) dt  (eq. (19)), with the
+//! storage S = 1/2 J_m theta_m'^2 + 1/2 f_v L^-1 nu_m^2 (eq. (16)) and nu_m the motor velocity
+//! through the observer's low-pass (eq. (14)). By eqs. (17)-(18) E_fric is the energy friction and
 //! compensation together dissipate (< 0) or generate (> 0): with Coulomb and viscous friction it
 //! stays <= 0, stiction overcompensation (Fig. 5) makes it positive.
 //!
@@ -46,7 +46,7 @@ use frictiond_shared::dynamics::V7;
 pub struct EnergyParams {
     /// Motor inertias J_m [kg m^2].
     pub j_m: V7,
-    /// Viscous friction f_v used in the storage (eq. 16) [Nm s/rad].
+    /// Viscous friction f_v used in the storage (eq. (16)) [Nm s/rad].
     pub f_v: V7,
     /// Observer gains L [1/s].
     pub l: V7,
@@ -129,7 +129,7 @@ impl EnergyMonitor {
         } else {
             self.p.l.map(|l| (-l * dt).exp())
         };
-        // nu_m = s / (s/L + 1) theta_m (eq. 14), exact for a held velocity.
+        // nu_m = s / (s/L + 1) theta_m (eq. (14)), exact for a held velocity.
         self.nu = phi.component_mul(&self.nu) + (V7::repeat(1.0) - phi).component_mul(v);
         let s = self.storage(v, &self.nu);
         let tau_mean = (self.tau_am_prev + tau_am) * 0.5;

@@ -1,4 +1,4 @@
-//! Signal conditioning (SPEC section 5 step 2): the motor velocity theta_m' from differentiated
+//! Signal conditioning (step 2 of a cycle, docs/DESIGN.md): the motor velocity theta_m' from differentiated
 //! encoder positions and the joint-torque derivative tau' from differentiated torque
 //! measurements, each through a first-order low-pass ([`FilteredDerivative`]). The velocity the
 //! observer sees is the velocity the controller sees.
@@ -58,11 +58,6 @@ impl LowPass {
         self.y += (x - self.y) * alpha;
         self.y
     }
-
-    /// The last output.
-    pub fn value(&self) -> &V7 {
-        &self.y
-    }
 }
 
 /// Backward difference (x_k - x_{k-1}) / dt through a [`LowPass`].
@@ -94,11 +89,6 @@ impl FilteredDerivative {
         let raw = (x - self.prev) / dt;
         self.prev = *x;
         self.lp.update(&raw, dt)
-    }
-
-    /// The last output.
-    pub fn value(&self) -> &V7 {
-        self.lp.value()
     }
 }
 

@@ -4,7 +4,7 @@
 //!
 //! | module | what | paper |
 //! |---|---|---|
-//! | [`filters`] | motor velocity and torque derivative, filtered | Sec. V, DOMAIN |
+//! | [`filters`] | motor velocity and torque derivative, filtered | Sec. V |
 //! | [`observer`] | friction observer | eqs. (5)-(7) |
 //! | [`energy`] | friction energy monitor, switch-off / scale-down | eqs. (16), (19) |
 //! | [`friction`] | model-based compensation for comparison | eq. (4), Sec. VI |

@@ -1,9 +1,10 @@
 //! `frictiond`: the real-time friction-observer control daemon.
 //!
-//! Exit codes: 0 stopped by SIGINT, SIGTERM, SIGHUP or SIGQUIT (after the shutdown ramp and a
-//! final HOLD); 1 runtime failure (iceoryx2 setup, another daemon for the robot, real-time setup
-//! with `timing.require_rt`); 2 bad usage or configuration; 3 the control loop panicked (HOLD was
-//! published first).
+//! Exit codes of `run`: 0 stopped by SIGINT, SIGTERM, SIGHUP or SIGQUIT (after the shutdown ramp
+//! and a final HOLD); 1 runtime failure (iceoryx2 setup, another daemon for the robot, real-time
+//! setup with `timing.require_rt`); 2 bad usage or configuration; 3 the control loop panicked
+//! (HOLD was published first). Of `replay`: 0 bit-exact, 1 diverged, 2 unreadable recording or
+//! configuration.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -71,11 +72,21 @@ enum Command {
         /// The TOML configuration file.
         file: PathBuf,
     },
+    /// Feed a `frictionmon record` file through the control loop's step offline and compare
+    /// every command and telemetry field: exit 0 when bit-exact, 1 at the first divergence.
+    Replay {
+        /// The MCAP recording.
+        file: PathBuf,
+        /// Configuration to replay with, instead of the one stored in the recording.
+        #[arg(long)]
+        config: Option<PathBuf>,
+    },
 }
 
 fn main() -> ExitCode {
     match Cli::parse().command {
         Command::CheckConfig { file } => check_config(&file),
+        Command::Replay { file, config } => replay(&file, config.as_deref()),
         Command::Run {
             config,
             robot,
@@ -111,6 +122,44 @@ fn check_config(file: &Path) -> ExitCode {
             ExitCode::SUCCESS
         }
         Err(e) => config_error(file, &e.messages()),
+    }
+}
+
+fn replay(file: &Path, config_file: Option<&Path>) -> ExitCode {
+    use frictiond::replay::{replay, Outcome, Recording};
+    let bytes = match std::fs::read(file) {
+        Ok(b) => b,
+        Err(e) => {
+            eprintln!("frictiond: cannot read {}: {e}", file.display());
+            return ExitCode::from(EXIT_CONFIG);
+        }
+    };
+    let fail = |e: &dyn std::fmt::Display| {
+        eprintln!("frictiond: {}: {e}", file.display());
+        ExitCode::from(EXIT_CONFIG)
+    };
+    let rec = match Recording::parse(&bytes) {
+        Ok(r) => r,
+        Err(e) => return fail(&e),
+    };
+    let valid = match (config_file, &rec.config) {
+        (Some(f), _) => config::load(f).map_err(|e| (f.to_path_buf(), e)),
+        (None, Some(text)) => config::parse(text).map_err(|e| (file.to_path_buf(), e)),
+        (None, None) => return fail(&frictiond::replay::ReplayError::NoConfig),
+    };
+    let valid = match valid {
+        Ok(v) => v,
+        Err((f, e)) => return config_error(&f, &e.messages()),
+    };
+    match replay(&valid, &rec) {
+        Ok(outcome) => {
+            println!("{outcome}");
+            match outcome {
+                Outcome::BitExact { .. } => ExitCode::SUCCESS,
+                Outcome::Diverged(_) => ExitCode::from(EXIT_FAILURE),
+            }
+        }
+        Err(e) => fail(&e),
     }
 }
 

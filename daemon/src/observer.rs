@@ -2,7 +2,7 @@
 //!
 //! Continuous form, eqs. (5)-(6): with the observer state z (an estimated motor velocity),
 //! J_m z' = u_m - tau_am - tau_f_hat and tau_f_hat = L J_m (z - theta_m'), so that
-//! tau_f_hat = tau_fm / (s/L + 1) (eq. 7): the true friction through a first-order low-pass of
+//! tau_f_hat = tau_fm / (s/L + 1) (eq. (7)): the true friction through a first-order low-pass of
 //! bandwidth L. No rigid-body model enters.
 //!
 //! Discretisation: z' = -L z + (u_m - tau_am) / J_m + L theta_m' is integrated exactly over each
@@ -64,7 +64,6 @@ pub struct FrictionObserver {
     z: V7,
     v_prev: V7,
     tau_am_prev: V7,
-    tau_f_hat: V7,
 }
 
 impl FrictionObserver {
@@ -79,7 +78,6 @@ impl FrictionObserver {
             z: V7::zeros(),
             v_prev: V7::zeros(),
             tau_am_prev: V7::zeros(),
-            tau_f_hat: V7::zeros(),
         }
     }
 
@@ -90,7 +88,6 @@ impl FrictionObserver {
         self.z = v + tau_f_hat.component_div(&self.l.component_mul(&self.j_m));
         self.v_prev = *v;
         self.tau_am_prev = *tau_am;
-        self.tau_f_hat = *tau_f_hat;
     }
 
     /// One cycle: `u_applied` [Nm] is the motor torque applied since the previous sample,
@@ -110,13 +107,7 @@ impl FrictionObserver {
             + c.c1.component_mul(v);
         self.v_prev = *v;
         self.tau_am_prev = *tau_am;
-        self.tau_f_hat = lj.component_mul(&(self.z - v));
-        self.tau_f_hat
-    }
-
-    /// The last estimate tau_f_hat [Nm].
-    pub fn tau_f_hat(&self) -> &V7 {
-        &self.tau_f_hat
+        lj.component_mul(&(self.z - v))
     }
 }
 
@@ -266,7 +257,7 @@ mod tests {
                 let tau_f = tau_c + f_v * v;
                 let v_next = v + dt * (u - tau_f) / J;
                 let est = obs.update(&V7::repeat(u), &V7::zeros(), &V7::repeat(v_next), dt)[0];
-                // The viscous part of the estimate is f_v nu (eqs. 12-14), nu the filtered speed.
+                // The viscous part of the estimate is f_v nu (eqs. (12)-(14)), nu the filtered speed.
                 nu = phi * nu + (1.0 - phi) * v;
                 tau_c_hat_filter = phi * tau_c_hat_filter + (1.0 - phi) * tau_c;
                 let tau_c_hat = est - f_v * nu;
@@ -274,9 +265,9 @@ mod tests {
                 v = v_next;
                 let tau_c_now = f_c * sgn(v);
                 prop_assert!(tau_c_hat.abs() <= f_c * (1.0 + 1e-9) + 1e-9);
-                prop_assert!(v * (tau_c_hat - tau_c_now) <= 1e-9, "eq. 15: v {} est {}", v, tau_c_hat);
+                prop_assert!(v * (tau_c_hat - tau_c_now) <= 1e-9, "eq. (15): v {} est {}", v, tau_c_hat);
                 let p_fric = v * (est - (tau_c_now + f_v * v)) + f_v * nu * (v - nu);
-                prop_assert!(p_fric <= 1e-9, "eq. 18: P_fric {}", p_fric);
+                prop_assert!(p_fric <= 1e-9, "eq. (18): P_fric {}", p_fric);
             }
         }
     }

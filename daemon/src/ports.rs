@@ -48,10 +48,13 @@ pub struct Ports {
     _node: Node<ipc::Service>,
 }
 
-fn port<T, E: core::fmt::Debug>(name: &'static str, r: Result<T, E>) -> Result<T, RunError> {
+fn port<T, E>(name: &'static str, r: Result<T, E>) -> Result<T, RunError>
+where
+    E: std::error::Error + Send + Sync + 'static,
+{
     r.map_err(|e| RunError::Port {
         port: name,
-        reason: format!("{e:?}"),
+        source: Box::new(e),
     })
 }
 

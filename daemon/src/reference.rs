@@ -1,4 +1,4 @@
-//! References q_d, qd_dot for the controller (link coordinates): hold, periodic (Fig. 7),
+//! References q_d, q_d_dot, q_d_ddot for the controller (link coordinates): hold, periodic (Fig. 7),
 //! point-to-point (Fig. 10) and an external setpoint with expiry. Built-in references are offsets
 //! from the pose measured at the first start, so that start is bumpless. After a fault the
 //! trajectory [resumes](Reference::resume) where it paused, about the same pose: it blends from
@@ -7,24 +7,23 @@
 //!
 //! ```
 //! use frictiond::reference::Reference;
-//! use frictiond_shared::config::{Trajectory, TrajectoryKind};
+//! use frictiond_shared::config::{TrajectoryConfig, TrajectoryKind};
 //! use frictiond_shared::dynamics::V7;
-//! let mut traj = Trajectory::default();
+//! let mut traj = TrajectoryConfig::default();
 //! traj.kind = TrajectoryKind::Periodic;
 //! let mut r = Reference::new(&traj);
 //! let q0 = V7::repeat(0.3);
 //! r.start(&q0, 10.0);
 //! let d = r.at(10.0, 0);
-//! assert_eq!(d.q, q0); // bumpless
-//! assert_eq!(d.qd, V7::zeros());
+//! assert_eq!(d.q_d, q0); // bumpless
+//! assert_eq!(d.q_d_dot, V7::zeros());
 //! ```
 
-use frictiond_shared::config::{Joints, Trajectory, TrajectoryKind};
+use frictiond_shared::config::{Joints, TrajectoryConfig, TrajectoryKind};
 use frictiond_shared::contract::{Setpoint, ABI_VERSION, MAX_JOINTS};
 use frictiond_shared::dynamics::V7;
 
-/// Most waypoints of a point-to-point reference (kept inline, no allocation).
-pub const MAX_WAYPOINTS: usize = 16;
+pub use frictiond_shared::config::MAX_WAYPOINTS;
 /// Peak link speed of the blend back onto a resumed trajectory [rad/s]: slow enough for a
 /// robot whose brakes held it anywhere within the workspace.
 pub const REJOIN_SPEED: f64 = 0.25;
@@ -94,19 +93,19 @@ fn v7(j: &Joints) -> V7 {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Desired {
     /// q_d [rad].
-    pub q: V7,
+    pub q_d: V7,
     /// q_d' [rad/s].
-    pub qd: V7,
+    pub q_d_dot: V7,
     /// q_d'' [rad/s^2].
-    pub qdd: V7,
+    pub q_d_ddot: V7,
 }
 
 impl Desired {
-    fn at_rest(q: V7) -> Self {
+    fn at_rest(q_d: V7) -> Self {
         Self {
-            q,
-            qd: V7::zeros(),
-            qdd: V7::zeros(),
+            q_d,
+            q_d_dot: V7::zeros(),
+            q_d_ddot: V7::zeros(),
         }
     }
 }
@@ -124,8 +123,8 @@ fn quintic(s: f64) -> (f64, f64, f64) {
 }
 
 impl Reference {
-    /// The reference of the configuration (more than [`MAX_WAYPOINTS`] waypoints are cut).
-    pub fn new(t: &Trajectory) -> Self {
+    /// The reference of the configuration (validated: at most [`MAX_WAYPOINTS`] waypoints).
+    pub fn new(t: &TrajectoryConfig) -> Self {
         let mut waypoints = [V7::zeros(); MAX_WAYPOINTS];
         let n = t.point_to_point.waypoints.len().min(MAX_WAYPOINTS);
         for (w, j) in waypoints.iter_mut().zip(&t.point_to_point.waypoints) {
@@ -171,7 +170,7 @@ impl Reference {
         }
         let tau = (paused_at - self.t0).max(0.0);
         self.t0 = t - tau;
-        let gap = (self.built_in(tau).q - q).amax();
+        let gap = (self.built_in(tau).q_d - q).amax();
         self.rejoin = Some(Rejoin {
             from: *q,
             tau,
@@ -208,9 +207,9 @@ impl Reference {
         match self.kind {
             TrajectoryKind::Setpoint => match self.setpoint {
                 Some(a) if now_ns <= a.expires_ns => Desired {
-                    q: a.q_d,
-                    qd: a.qd_dot,
-                    qdd: V7::zeros(),
+                    q_d: a.q_d,
+                    q_d_dot: a.qd_dot,
+                    q_d_ddot: V7::zeros(),
                 },
                 // An expired setpoint is held still where it was.
                 Some(a) => Desired::at_rest(a.q_d),
@@ -223,11 +222,11 @@ impl Reference {
                         // from + s (d - from): at rest at the start, d at the end, smooth.
                         let (s, ds, dds) = quintic((tau - j.tau) / j.duration_s);
                         let (ds, dds) = (ds / j.duration_s, dds / (j.duration_s * j.duration_s));
-                        let gap = d.q - j.from;
+                        let gap = d.q_d - j.from;
                         Desired {
-                            q: j.from + gap * s,
-                            qd: gap * ds + d.qd * s,
-                            qdd: gap * dds + d.qd * (2.0 * ds) + d.qdd * s,
+                            q_d: j.from + gap * s,
+                            q_d_dot: gap * ds + d.q_d_dot * s,
+                            q_d_ddot: gap * dds + d.q_d_dot * (2.0 * ds) + d.q_d_ddot * s,
                         }
                     }
                     _ => d,
@@ -264,9 +263,9 @@ impl Reference {
                 .component_mul(&arg.map(f64::sin)),
         );
         Desired {
-            q: self.q0 + wave * r,
-            qd: wave * dr + wave_d * r,
-            qdd: wave * ddr + wave_d * (2.0 * dr) + wave_dd * r,
+            q_d: self.q0 + wave * r,
+            q_d_dot: wave * dr + wave_d * r,
+            q_d_ddot: wave * ddr + wave_d * (2.0 * dr) + wave_dd * r,
         }
     }
 
@@ -290,13 +289,13 @@ impl Reference {
         let moving = local < p.move_s;
         let delta = to - from;
         Desired {
-            q: self.q0 + from + delta * s,
-            qd: if moving {
+            q_d: self.q0 + from + delta * s,
+            q_d_dot: if moving {
                 delta * (ds / p.move_s)
             } else {
                 V7::zeros()
             },
-            qdd: if moving {
+            q_d_ddot: if moving {
                 delta * (dds / (p.move_s * p.move_s))
             } else {
                 V7::zeros()
@@ -308,12 +307,12 @@ impl Reference {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use frictiond_shared::config::{Periodic, PointToPoint as P2p};
+    use frictiond_shared::config::{PeriodicConfig, PointToPointConfig as P2p};
 
-    fn traj(kind: TrajectoryKind) -> Trajectory {
-        Trajectory {
+    fn traj(kind: TrajectoryKind) -> TrajectoryConfig {
+        TrajectoryConfig {
             kind,
-            periodic: Periodic {
+            periodic: PeriodicConfig {
                 ramp_s: 0.5,
                 amplitude: Joints::splat(0.2),
                 period_s: Joints::splat(2.0),
@@ -334,10 +333,18 @@ mod tests {
         while t < t1 {
             let d = r.at(t, 0);
             let (after, before) = (r.at(t + h, 0), r.at(t - h, 0));
-            let num = (after.q - before.q) / (2.0 * h);
-            assert!((d.qd - num).norm() < 1e-5, "t = {t}: {} vs {num}", d.qd);
-            let num = (after.qd - before.qd) / (2.0 * h);
-            assert!((d.qdd - num).norm() < 1e-4, "t = {t}: {} vs {num}", d.qdd);
+            let num = (after.q_d - before.q_d) / (2.0 * h);
+            assert!(
+                (d.q_d_dot - num).norm() < 1e-5,
+                "t = {t}: {} vs {num}",
+                d.q_d_dot
+            );
+            let num = (after.q_d_dot - before.q_d_dot) / (2.0 * h);
+            assert!(
+                (d.q_d_ddot - num).norm() < 1e-4,
+                "t = {t}: {} vs {num}",
+                d.q_d_ddot
+            );
             t += 0.0137;
         }
     }
@@ -347,10 +354,13 @@ mod tests {
         let mut r = Reference::new(&traj(TrajectoryKind::Periodic));
         let q0 = V7::from_column_slice(&[0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7]);
         r.start(&q0, 5.0);
-        assert!((r.at(5.0, 0).q - q0).norm() < 1e-15);
-        assert!(r.at(5.0, 0).qd.norm() < 1e-15, "starts at rest (fade-in)");
-        assert!((r.at(7.0, 0).q - q0).norm() < 1e-12, "period 2 s");
-        let amp = (r.at(7.5, 0).q - q0)[0];
+        assert!((r.at(5.0, 0).q_d - q0).norm() < 1e-15);
+        assert!(
+            r.at(5.0, 0).q_d_dot.norm() < 1e-15,
+            "starts at rest (fade-in)"
+        );
+        assert!((r.at(7.0, 0).q_d - q0).norm() < 1e-12, "period 2 s");
+        let amp = (r.at(7.5, 0).q_d - q0)[0];
         assert!(
             (amp - 0.2).abs() < 1e-12,
             "quarter period at phase 0 is the amplitude"
@@ -363,13 +373,13 @@ mod tests {
         let mut r = Reference::new(&traj(TrajectoryKind::PointToPoint));
         let q0 = V7::repeat(1.0);
         r.start(&q0, 0.0);
-        assert_eq!(r.at(0.0, 0).q, q0);
+        assert_eq!(r.at(0.0, 0).q_d, q0);
         for (t, off) in [(1.0, 0.1), (1.4, 0.1), (2.5, -0.1), (2.9, -0.1), (4.0, 0.1)] {
             let d = r.at(t, 0);
-            assert!((d.q - q0 - V7::repeat(off)).norm() < 1e-12, "t = {t}");
-            assert!(d.qd.norm() < 1e-12, "at rest at t = {t}");
+            assert!((d.q_d - q0 - V7::repeat(off)).norm() < 1e-12, "t = {t}");
+            assert!(d.q_d_dot.norm() < 1e-12, "at rest at t = {t}");
         }
-        let mid = r.at(0.5, 0).q - q0;
+        let mid = r.at(0.5, 0).q_d - q0;
         assert!((mid[0] - 0.05).abs() < 1e-12, "quintic midpoint");
         check_velocity(&r, 0.001, 5.9);
     }
@@ -387,10 +397,10 @@ mod tests {
             let mut r = never_paused.clone();
             // Paused at 6.3 s; resumed at 100 s on another clock (a restarted bridge), braked
             // 0.1 rad away from where the trajectory was.
-            let q = never_paused.at(6.3, 0).q + V7::repeat(0.1);
+            let q = never_paused.at(6.3, 0).q_d + V7::repeat(0.1);
             r.resume(&q, 100.0, 6.3);
             let d = r.at(100.0, 0);
-            assert_eq!((d.q, d.qd), (q, V7::zeros()), "{kind:?}: bumpless");
+            assert_eq!((d.q_d, d.q_d_dot), (q, V7::zeros()), "{kind:?}: bumpless");
             check_velocity(&r, 100.0001, 104.0);
             let duration = 1.875 * 0.1 / REJOIN_SPEED;
             let mut peak = 0.0f64;
@@ -398,10 +408,10 @@ mod tests {
                 let t = 100.0 + 4.0 * f64::from(k) / 400.0;
                 let on_track = never_paused.at(t - 100.0 + 6.3, 0);
                 let d = r.at(t, 0);
-                peak = peak.max((d.qd - on_track.qd).amax());
+                peak = peak.max((d.q_d_dot - on_track.q_d_dot).amax());
                 if t >= 100.0 + duration {
                     assert!(
-                        (d.q - on_track.q).norm() < 1e-12,
+                        (d.q_d - on_track.q_d).norm() < 1e-12,
                         "{kind:?}: back on track at {t}"
                     );
                 }
@@ -426,12 +436,12 @@ mod tests {
             let run = 0.3 + 0.37 * f64::from(k % 5);
             tau += run;
             let paused_at = clock + run;
-            let q = never_paused.at(tau, 0).q + V7::repeat(0.01 * f64::from(k % 3) - 0.01);
+            let q = never_paused.at(tau, 0).q_d + V7::repeat(0.01 * f64::from(k % 3) - 0.01);
             clock = 1000.0 * f64::from(k + 1);
             r.resume(&q, clock, paused_at);
         }
-        let later = r.at(clock + 10.0, 0).q;
-        assert!((later - never_paused.at(tau + 10.0, 0).q).norm() < 1e-9);
+        let later = r.at(clock + 10.0, 0).q_d;
+        assert!((later - never_paused.at(tau + 10.0, 0).q_d).norm() < 1e-9);
     }
 
     #[test]
@@ -457,7 +467,7 @@ mod tests {
         sp.q_d = [0.7; 7];
         sp.qd_dot = [0.1; 7];
         r.offer_setpoint(&sp).unwrap();
-        assert_eq!(r.at(1.0, 1_200).qd, V7::repeat(0.1));
+        assert_eq!(r.at(1.0, 1_200).q_d_dot, V7::repeat(0.1));
         let held = Desired::at_rest(V7::repeat(0.7));
         assert_eq!(r.at(1.0, 2_000), held, "expired: hold still");
         assert_eq!(r.offer_setpoint(&sp), Err(SetpointError::Stale));

@@ -187,7 +187,6 @@ fn telemetry_of(v: &Value) -> Result<Telemetry, String> {
         e_fric: joints_of(v, "e_fric")?,
         rho: joints_of(v, "rho")?,
         u_m: joints_of(v, "u_m")?,
-        ..Telemetry::zeroed()
     })
 }
 
@@ -369,4 +368,107 @@ pub fn replay(valid: &ValidConfig, rec: &Recording) -> Result<Outcome, ReplayErr
         cycles: telemetry.len() as u64,
         commands: compared,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use frictiond_shared::config::{from_toml, validate, TimingMode};
+
+    fn lockstep() -> ValidConfig {
+        let mut c = from_toml(include_str!("../../config/dlr-medical.toml")).unwrap();
+        c.timing.mode = TimingMode::Lockstep;
+        validate(c).unwrap()
+    }
+
+    /// A recording as the daemon would publish it: 200 samples of a robot drifting slowly, so
+    /// the controller computes non-trivial torques.
+    fn recorded(valid: &ValidConfig) -> Recording {
+        let mut cycle = Cycle::new(valid);
+        let mut rec = Recording::default();
+        for seq in 1..=200u64 {
+            let mut s = SensorSample::zeroed();
+            s.n_joints = 7;
+            s.seq = seq;
+            s.stamp_ns = seq * 333_333;
+            for (i, th) in s.theta_m.iter_mut().enumerate() {
+                *th = 1e-4 * (seq as f64) * (i as f64 + 1.0);
+            }
+            s.tau = [1.0, -2.0, 0.5, 3.0, -1.0, 0.2, 0.1];
+            rec.sensor.push(s);
+            let input = CycleInput {
+                sample: Some((&s, 1)),
+                ..CycleInput::idle(Wake {
+                    at_ns: s.stamp_ns,
+                    latency_ns: 0,
+                })
+            };
+            let mut d = cycle.decide(&input);
+            let cmd = d.command.as_mut().unwrap();
+            cmd.stamp_ns = s.stamp_ns + 10_000;
+            rec.command.push(*cmd);
+            let published = Published {
+                at_ns: cmd.stamp_ns,
+                ok: true,
+            };
+            rec.telemetry
+                .push(cycle.finish(d, Some(published), s.stamp_ns + 20_000));
+        }
+        rec
+    }
+
+    #[test]
+    fn a_faithful_recording_replays_bit_exact() {
+        let valid = lockstep();
+        let rec = recorded(&valid);
+        assert!(rec.command.iter().any(|c| c.u_m.iter().any(|u| *u != 0.0)));
+        assert_eq!(
+            replay(&valid, &rec).unwrap(),
+            Outcome::BitExact {
+                cycles: 200,
+                commands: 200
+            }
+        );
+    }
+
+    #[test]
+    fn the_first_changed_bit_is_reported_with_its_cycle_and_field() {
+        let valid = lockstep();
+        let mut rec = recorded(&valid);
+        let u = &mut rec.command[150].u_m[2];
+        *u = f64::from_bits(u.to_bits() + 1);
+        let Outcome::Diverged(d) = replay(&valid, &rec).unwrap() else {
+            panic!("one ulp must be seen");
+        };
+        assert_eq!(
+            (d.cycle, d.seq, d.field.as_str()),
+            (150, 151, "command.u_m[2]")
+        );
+        // A changed gain diverges at the first ACTIVE cycle's telemetry or command.
+        let mut c = valid.config.clone();
+        c.controller.k_p.0[0] *= 1.01;
+        let changed = validate(c).unwrap();
+        let first_active = rec
+            .telemetry
+            .iter()
+            .find(|t| t.state == frictiond_shared::contract::STATE_ACTIVE)
+            .unwrap()
+            .cycle;
+        let Outcome::Diverged(d) = replay(&changed, &recorded(&valid)).unwrap() else {
+            panic!("a changed gain must diverge");
+        };
+        assert!(d.cycle >= first_active, "{d:?}");
+    }
+
+    #[test]
+    fn missing_telemetry_is_refused_rather_than_guessed() {
+        let valid = lockstep();
+        let mut rec = recorded(&valid);
+        rec.telemetry.retain(|t| !(40..45).contains(&t.cycle));
+        let err = replay(&valid, &rec).unwrap_err();
+        assert!(
+            matches!(err, ReplayError::Incomplete { from: 40, to: 45 }),
+            "{err}"
+        );
+    }
 }

@@ -1,8 +1,8 @@
-//! Real-time setup of the loop thread (SPEC section 6): mlockall, CPU pinning, SCHED_FIFO, and
+//! Real-time setup of the loop thread: mlockall, CPU pinning, SCHED_FIFO, and
 //! the environment report printed at start. Without the rights it still runs, flagged degraded.
 
 use frictiond_shared::clock::{available_cpus, pin_to_cpu};
-use frictiond_shared::config::Timing;
+use frictiond_shared::config::TimingConfig;
 use frictiond_shared::contract::{
     DEGRADED_NO_FIFO, DEGRADED_NO_MLOCK, DEGRADED_NO_PIN, POLICY_FIFO, POLICY_OTHER,
 };
@@ -37,7 +37,7 @@ impl RtStatus {
 
 /// Locks memory, pins the calling thread and makes it SCHED_FIFO at `timing.priority`.
 /// `timing.cpu` none pins to the last CPU.
-pub fn setup(timing: &Timing) -> RtStatus {
+pub fn setup(timing: &TimingConfig) -> RtStatus {
     let mut st = RtStatus {
         cpu: None,
         policy: POLICY_OTHER,

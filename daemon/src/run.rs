@@ -30,12 +30,13 @@ pub enum RunError {
     #[error(transparent)]
     Service(#[from] OpenServiceError),
     /// A port could not be created.
-    #[error("cannot create the {port} port: {reason}")]
+    #[error("cannot create the {port} port: {source}")]
     Port {
         /// Which port.
         port: &'static str,
         /// What iceoryx2 said.
-        reason: String,
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
     },
     /// `timing.require_rt` is set and the real-time setup failed.
     #[error("timing.require_rt is set but the real-time setup failed: {0}")]

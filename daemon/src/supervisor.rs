@@ -1,4 +1,4 @@
-//! The daemon's state machine (SPEC section 6): INIT -> ACTIVE -> FAULT -> INIT.
+//! The daemon's state machine: INIT -> ACTIVE -> FAULT -> INIT.
 //!
 //! - INIT: no valid sample yet, or recovering; `init_cycles` valid samples in a row -> ACTIVE
 //!   (the shell then resets the controller at that sample: bumpless).

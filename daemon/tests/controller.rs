@@ -15,7 +15,7 @@ fn shipped() -> frictiond_shared::config::ValidConfig {
     parse(include_str!("../../config/dlr-medical.toml")).unwrap()
 }
 
-/// At theta = theta_d, tau = g(q_d) and zero rates (eqs. 48-49) the motor torque equals the
+/// At theta = theta_d, tau = g(q_d) and zero rates (eqs. (48)-(49)) the motor torque equals the
 /// spring torque in motor coordinates, u_m = T^T g(q_d), in every compensation mode.
 #[test]
 fn equilibrium_output_balances_exactly() {

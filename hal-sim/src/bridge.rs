@@ -1,6 +1,6 @@
 //! The imperative shell: iceoryx2 ports and the two clocking modes around [`Simulator`].
 //!
-//! Ports (SPEC section 3, opened through `frictiond_shared::services` so the QoS is the
+//! Ports (docs/CONTRACT.md, opened through `frictiond_shared::services` so the QoS is the
 //! contract's): publisher of `SensorSample` plus a notifier of `EVENT_NEW_SAMPLE` on the sensor
 //! event after each sample, publisher of `SimTruth` (every cycle), subscriber of `TorqueCommand`
 //! plus a listener on the command event.
@@ -72,12 +72,13 @@ pub enum BridgeError {
     #[error(transparent)]
     Service(#[from] OpenServiceError),
     /// A node or port could not be created, or a send or receive failed.
-    #[error("iceoryx2 {what}: {reason}")]
+    #[error("iceoryx2 {what}: {source}")]
     Port {
         /// What failed.
         what: &'static str,
         /// What iceoryx2 reported.
-        reason: String,
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
     },
     /// The plant could not be stepped.
     #[error(transparent)]
@@ -87,10 +88,13 @@ pub enum BridgeError {
     Pin(#[from] PinError),
 }
 
-fn port<T, E: core::fmt::Debug>(what: &'static str, r: Result<T, E>) -> Result<T, BridgeError> {
+fn port<T, E>(what: &'static str, r: Result<T, E>) -> Result<T, BridgeError>
+where
+    E: std::error::Error + Send + Sync + 'static,
+{
     r.map_err(|e| BridgeError::Port {
         what,
-        reason: format!("{e:?}"),
+        source: Box::new(e),
     })
 }
 

@@ -1,4 +1,4 @@
-//! The command line (SPEC section 11) and how it turns into a validated setup.
+//! The command line and how it turns into a validated setup.
 //!
 //! `hal-sim --config FILE [--robot NAME] [--lockstep] [--seed N] [--scenario FILE]
 //! [--duration SECONDS]`, plus overrides of the `[plant]` section (`--friction`, `--drift`,

@@ -183,28 +183,42 @@ impl Fault {
         }
     }
 
-    /// Checks the values; the error names the key.
-    pub fn validate(&self, n_joints: usize) -> Result<(), String> {
+    /// Checks the values; the error names the key of the event.
+    pub fn validate(&self, n_joints: usize) -> Result<(), InvalidValue> {
+        let invalid = |key, message| Err(InvalidValue { key, message });
         let (at, duration) = self.window();
         if !(at.is_finite() && at >= 0.0) {
-            return Err(format!("at: must be a finite time >= 0 [s], got {at}"));
+            return invalid("at", format!("must be a finite time >= 0 [s], got {at}"));
         }
         if !(duration.is_finite() && duration >= 0.0) {
-            return Err(format!(
-                "duration: must be a finite time >= 0 [s], got {duration}"
-            ));
+            return invalid(
+                "duration",
+                format!("must be a finite time >= 0 [s], got {duration}"),
+            );
         }
         match *self {
-            Fault::Drop { fraction, .. } if !(0.0..=1.0).contains(&fraction) => Err(format!(
-                "fraction: must be a probability in [0, 1], got {fraction}"
-            )),
-            Fault::NonFinite { joint: Some(j), .. } if j == 0 || j > n_joints => Err(format!(
-                "joint: must be a joint number in 1..={n_joints}, got {j}"
-            )),
-            Fault::SeqJump { by: 0, .. } => Err("by: must not be 0".into()),
+            Fault::Drop { fraction, .. } if !(0.0..=1.0).contains(&fraction) => invalid(
+                "fraction",
+                format!("must be a probability in [0, 1], got {fraction}"),
+            ),
+            Fault::NonFinite { joint: Some(j), .. } if j == 0 || j > n_joints => invalid(
+                "joint",
+                format!("must be a joint number in 1..={n_joints}, got {j}"),
+            ),
+            Fault::SeqJump { by: 0, .. } => invalid("by", "must not be 0".into()),
             _ => Ok(()),
         }
     }
+}
+
+/// A value of an event out of its range.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{key}: {message}")]
+pub struct InvalidValue {
+    /// The event's key.
+    pub key: &'static str,
+    /// The rule and the value.
+    pub message: String,
 }
 
 /// Why a scenario or an `--inject` event could not be used.
@@ -222,12 +236,9 @@ fn from_value(value: toml::Value, key: &str, n_joints: usize) -> Result<Fault, F
         key: key.into(),
         message: e.message().trim().to_string(),
     })?;
-    fault.validate(n_joints).map_err(|m| {
-        let (k, rest) = m.split_once(": ").unwrap_or(("", &m));
-        FaultError {
-            key: format!("{key}.{k}"),
-            message: rest.to_string(),
-        }
+    fault.validate(n_joints).map_err(|e| FaultError {
+        key: format!("{key}.{}", e.key),
+        message: e.message,
     })?;
     Ok(fault)
 }

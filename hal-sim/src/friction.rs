@@ -7,7 +7,7 @@
 //!
 //! - f_c,i = drift_i f_c,i(Table I) (1 + lambda |tau_m,i|) \[Nm\]: Coulomb level; lambda is
 //!   `plant.load_coefficient` [1/Nm] and tau_m = T^T tau is the elastic torque the motor's gear
-//!   carries (eq. 25), so Coulomb friction grows with load (0 = off);
+//!   carries (eq. (25)), so Coulomb friction grows with load (0 = off);
 //! - f_v,i = drift_i f_v,i(Table I) [Nm s/rad]: viscous coefficient;
 //! - f_s,i = `plant.stribeck_ratio` f_c,i \[Nm\]: static (breakaway) level of `stribeck` and `lugre`;
 //! - v_s = `plant.stribeck_velocity` [rad/s], motor side.
@@ -41,7 +41,7 @@
 //! assert!((f.steady(0, -1.0, 0.0) + 3.0).abs() < 1e-12);
 //! ```
 
-use frictiond_shared::config::{FrictionModel, Plant as PlantConfig};
+use frictiond_shared::config::{FrictionModel, PlantConfig};
 use frictiond_shared::dynamics::V7;
 use frictiond_shared::robot::RobotModel;
 
@@ -133,7 +133,7 @@ impl Friction {
     }
 
     /// The friction of a motor slipping at the constant velocity v, without the viscous part:
-    /// sgn(v) g(v) \[Nm\] (eq. 4 for `coulomb-viscous`; the LuGre steady state).
+    /// sgn(v) g(v) \[Nm\] (eq. (4) for `coulomb-viscous`; the LuGre steady state).
     pub fn kinetic(&self, i: usize, v: f64, tau_m: f64) -> f64 {
         v.signum() * self.level(i, v, tau_m)
     }

@@ -1,15 +1,15 @@
-//! hal-sim: the simulated hardware bridge of frictiond (SPEC section 7, issue #4).
+//! hal-sim: the simulated hardware bridge of frictiond.
 //!
 //! A physics-true stand-in for the vendor bridge: the 7-DOF flexible-joint robot of the paper
-//! (Le Tien et al., IROS 2008, Sec. III, eqs. 20-26) with per-motor friction and true sticking,
+//! (Le Tien et al., IROS 2008, Sec. III, eqs. (20)-(26)) with per-motor friction and true sticking,
 //! real sensors and fault injection, speaking the iceoryx2 contract.
 //!
 //! Functional core (pure, allocation-free per cycle, fixed-size nalgebra types):
 //!
 //! | module | concept |
 //! |---|---|
-//! | [`plant`] | eqs. 20-23 and the fixed-step integrator with substeps |
-//! | [`friction`] | `coulomb-viscous` (eq. 4), `stribeck`, `lugre`; drift and load dependence |
+//! | [`plant`] | eqs. (20)-(23) and the fixed-step integrator with substeps |
+//! | [`friction`] | `coulomb-viscous` (eq. (4)), `stribeck`, `lugre`; drift and load dependence |
 //! | [`sensors`] | encoder quantisation, seeded torque noise and offset, transport delay line |
 //! | [`watchdog`] | command checks, saturation, HOLD / FAULT / timeout brakes |
 //! | [`faults`] | scenario and `--inject` parsing, injection as a transform of the stream |

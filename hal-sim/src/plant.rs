@@ -2,11 +2,11 @@
 //!
 //! Equations (link coordinates unless marked "motor"):
 //!
-//! - theta = T theta_m (eq. 25), T of eq. (26) ([`frictiond_shared::coupling`]);
-//! - elastic torque tau = K (T theta_m - q) (eq. 23), K = T^-T K_m T^-1 [Nm/rad];
-//! - total joint torque tau_a = tau + D K^-1 tau' = K (theta - q) + D (theta' - q') (eq. 22);
-//! - links: M(q) q'' + C(q, q') q' + g(q) = tau_a (eq. 21), from the shared rigid-body model;
-//! - motors (motor coordinates): J_m theta_m'' = u_m - T^T tau_a - tau_fm (eq. 20), with the
+//! - theta = T theta_m (eq. (25)), T of eq. (26) ([`frictiond_shared::coupling`]);
+//! - elastic torque tau = K (T theta_m - q) (eq. (23)), K = T^-T K_m T^-1 [Nm/rad];
+//! - total joint torque tau_a = tau + D K^-1 tau' = K (theta - q) + D (theta' - q') (eq. (22));
+//! - links: M(q) q'' + C(q, q') q' + g(q) = tau_a (eq. (21)), from the shared rigid-body model;
+//! - motors (motor coordinates): J_m theta_m'' = u_m - T^T tau_a - tau_fm (eq. (20)), with the
 //!   per-motor friction tau_fm of [`crate::friction`].
 //!
 //! Integrator (one call of [`Plant::step`] = one control period of `substeps` equal steps h). The

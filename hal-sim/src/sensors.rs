@@ -1,5 +1,5 @@
 //! The robot's sensors as a bridge reads them: motor encoders (quantised theta_m), strain-gauge
-//! joint torque sensors (tau of eq. 23 plus seeded Gaussian noise and a fixed offset), and an
+//! joint torque sensors (tau of eq. (23) plus seeded Gaussian noise and a fixed offset), and an
 //! optional transport delay of whole samples.
 //!
 //! - Encoder: theta_m,meas = r round(theta_m / r), r = `plant.encoder_resolution` \[rad\]

@@ -1,4 +1,4 @@
-//! Physics acceptance tests of the pure core (issue #4): energy, gravity, stiction against the
+//! Physics acceptance tests of the pure core: energy, gravity, stiction against the
 //! friction formulas, stability with stiff joints, determinism.
 
 use frictiond_shared::config::{self, FrictionModel, ValidConfig};
@@ -226,8 +226,8 @@ fn stiction_config(law: FrictionModel) -> ValidConfig {
 }
 
 /// Friction of motor `i` measured from two consecutive SimTruth records (one control period
-/// apart): tau_fm = u_m - (T^T tau_a)_i - J_m,i theta_m,i'' (eq. 20), with
-/// tau_a = tau + D (T theta_m' - q') (eq. 22) averaged over the period ends. Returns it with the
+/// apart): tau_fm = u_m - (T^T tau_a)_i - J_m,i theta_m,i'' (eq. (20)), with
+/// tau_a = tau + D (T theta_m' - q') (eq. (22)) averaged over the period ends. Returns it with the
 /// mean velocity of the period.
 fn measured_friction(m: &RobotModel, a: &SimTruth, b: &SimTruth, u: f64, i: usize) -> (f64, f64) {
     let tau_a = |t: &SimTruth| {
@@ -267,7 +267,7 @@ fn truths(valid: &ValidConfig, periods: usize, u: impl Fn(usize) -> f64) -> Vec<
     out
 }
 
-/// Stiction of one law on motor 1, whose joint is not coupled (eq. 26) and carries no gravity
+/// Stiction of one law on motor 1, whose joint is not coupled (eq. (26)) and carries no gravity
 /// load here, all read from SimTruth: ramped up to 0.9 x breakaway it stays at rest with the
 /// friction equal to the holding torque; ramped up to 1.5 x breakaway it accelerates, and once
 /// sliding (after 0.5 s) the friction measured from the dynamics and the reported `tau_f` both

@@ -1,4 +1,4 @@
-//! CPU use of the monitor at 3 kHz telemetry (issue 6: under 5 % of one core).
+//! CPU use of the monitor at 3 kHz telemetry (goal: under 5 % of one core).
 //!
 //! A publisher thread plays frictiond and hal-sim: `Telemetry`, `SensorSample`,
 //! `TorqueCommand` and `SimTruth` at 3 kHz on an absolute-time grid and cumulative `LoopStats`

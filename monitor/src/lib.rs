@@ -1,4 +1,4 @@
-//! frictionmon: the monitor of frictiond (SPEC section 8).
+//! frictionmon: the monitor of frictiond.
 //!
 //! Functional core, imperative shell:
 //!

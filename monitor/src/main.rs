@@ -1,5 +1,5 @@
 //! `frictionmon`: live loop jitter, friction estimates and friction energy of frictiond;
-//! headless stats; MCAP recording (SPEC sections 8 and 11). Exit codes: 0 success, 2 bad usage,
+//! headless stats; MCAP recording. Exit codes: 0 success, 2 bad usage,
 //! 1 other failures (such as no daemon running), each with one line on stderr.
 
 use std::path::PathBuf;

@@ -340,17 +340,17 @@ const TELEMETRY_FIELDS: &[Field] = &[
     f(
         "tau_f_hat",
         Kind::F64s(J),
-        "Observer friction estimate tau_f_hat, motor coordinates [Nm] (eq. 6).",
+        "Observer friction estimate tau_f_hat, motor coordinates [Nm] (eq. (6)).",
     ),
     f(
         "tau_f_model",
         Kind::F64s(J),
-        "Model friction f_c sgn(theta_m') + f_v theta_m', motor coordinates [Nm] (eq. 4).",
+        "Model friction f_c sgn(theta_m') + f_v theta_m', motor coordinates [Nm] (eq. (4)).",
     ),
     f(
         "e_fric",
         Kind::F64s(J),
-        "Friction energy over the monitor window, per motor [J] (eq. 19).",
+        "Friction energy over the monitor window, per motor [J] (eq. (19)).",
     ),
     f(
         "rho",

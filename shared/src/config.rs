@@ -90,41 +90,41 @@ pub enum Gain {
 #[serde(deny_unknown_fields)]
 pub struct Config {
     /// The robot: joints, coupling, motors, limits, rigid-body model.
-    pub robot: Robot,
+    pub robot: RobotConfig,
     /// Gains of the controller of eq. (35).
-    pub controller: Controller,
+    pub controller: ControllerConfig,
     /// Friction observer, eqs. (5)-(7), and signal conditioning.
-    pub observer: Observer,
+    pub observer: ObserverConfig,
     /// Friction energy monitor, eq. (19).
     #[serde(default)]
-    pub energy: Energy,
+    pub energy: EnergyConfig,
     /// Friction compensation mode.
     #[serde(default)]
-    pub compensation: Compensation,
+    pub compensation: CompensationConfig,
     /// Built-in reference or external setpoint.
     #[serde(default)]
-    pub trajectory: Trajectory,
+    pub trajectory: TrajectoryConfig,
     /// Loop timing and real-time setup.
     #[serde(default)]
-    pub timing: Timing,
+    pub timing: TimingConfig,
     /// Sample acceptance and fault handling.
     #[serde(default)]
-    pub safety: Safety,
+    pub safety: SafetyConfig,
     /// The simulated plant (hal-sim only).
     #[serde(default)]
-    pub plant: Plant,
+    pub plant: PlantConfig,
 }
 
 /// `[robot]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct Robot {
+pub struct RobotConfig {
     /// Robot name; every service name is `frictiond/<name>/...`.
     #[serde(default = "default_robot_name")]
     pub name: String,
     /// Number of joints (7 in ABI v2's model).
     pub joints: u32,
-    /// Differentially coupled joint pairs, 1-based (eq. 26).
+    /// Differentially coupled joint pairs, 1-based (eq. (26)).
     #[serde(default)]
     pub coupled_pairs: Vec<[usize; 2]>,
     /// Motor inertia J_m per motor, reflected through the gear [kg m^2] (Table I).
@@ -152,12 +152,12 @@ pub struct Robot {
 /// `[controller]`: gains of eq. (35), link coordinates.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct Controller {
+pub struct ControllerConfig {
     /// Position gain K_P, diagonal [Nm/rad].
     pub k_p: Joints,
     /// Velocity gain K_D, diagonal [Nm s/rad].
     pub k_d: Joints,
-    /// Torque feedback K_T = beta K (eq. 45) [-]. Give this or `k_t`.
+    /// Torque feedback K_T = beta K (eq. (45)) [-]. Give this or `k_t`.
     pub beta: Option<f64>,
     /// Explicit torque feedback gain K_T; refused unless it equals beta K with beta > 0.
     pub k_t: Option<Gain>,
@@ -192,7 +192,7 @@ impl Feedforward {
 /// `[observer]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct Observer {
+pub struct ObserverConfig {
     /// Observer gain L per motor [1/s] (Table I); bandwidth of eq. (7).
     pub l: Joints,
     /// Cutoff of the low-pass on the differentiated motor position [Hz].
@@ -224,7 +224,7 @@ impl Reaction {
 /// `[energy]`: eq. (19) over a sliding window, per motor.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct Energy {
+pub struct EnergyConfig {
     /// Monitor on or off.
     pub enabled: bool,
     /// Length of the sliding window t - t0 [s].
@@ -239,7 +239,7 @@ pub struct Energy {
     pub recovery_rate: f64,
 }
 
-impl Default for Energy {
+impl Default for EnergyConfig {
     fn default() -> Self {
         Self {
             enabled: true,
@@ -297,14 +297,14 @@ impl CompensationMode {
 /// `[compensation]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct Compensation {
+pub struct CompensationConfig {
     /// The mode.
     pub mode: CompensationMode,
     /// Velocity below which the model's sgn(theta_m') is taken as 0 [rad/s].
     pub model_deadband: f64,
 }
 
-impl Default for Compensation {
+impl Default for CompensationConfig {
     fn default() -> Self {
         Self {
             mode: CompensationMode::Observer,
@@ -342,21 +342,21 @@ impl TrajectoryKind {
 /// `[trajectory]`; all built-in references are relative to the measured start pose.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct Trajectory {
+pub struct TrajectoryConfig {
     /// The reference.
     pub kind: TrajectoryKind,
     /// Parameters of `periodic`.
-    pub periodic: Periodic,
+    pub periodic: PeriodicConfig,
     /// Parameters of `point-to-point`.
-    pub point_to_point: PointToPoint,
+    pub point_to_point: PointToPointConfig,
 }
 
-impl Default for Trajectory {
+impl Default for TrajectoryConfig {
     fn default() -> Self {
         Self {
             kind: TrajectoryKind::Hold,
-            periodic: Periodic::default(),
-            point_to_point: PointToPoint::default(),
+            periodic: PeriodicConfig::default(),
+            point_to_point: PointToPointConfig::default(),
         }
     }
 }
@@ -365,7 +365,7 @@ impl Default for Trajectory {
 /// with r a quintic ramp from 0 to 1 over `ramp_s`, so q_d' starts at 0 (bumpless).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct Periodic {
+pub struct PeriodicConfig {
     /// Fade-in time of the amplitude [s]; 0: none.
     pub ramp_s: f64,
     /// Amplitude per joint [rad].
@@ -376,7 +376,7 @@ pub struct Periodic {
     pub phase: Joints,
 }
 
-impl Default for Periodic {
+impl Default for PeriodicConfig {
     fn default() -> Self {
         Self {
             ramp_s: 1.0,
@@ -387,10 +387,13 @@ impl Default for Periodic {
     }
 }
 
+/// Most waypoints of a point-to-point trajectory (the daemon keeps them inline, allocation-free).
+pub const MAX_WAYPOINTS: usize = 16;
+
 /// `[trajectory.point_to_point]`: quintic moves through waypoints (offsets from the start pose).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct PointToPoint {
+pub struct PointToPointConfig {
     /// Waypoints as offsets from the start pose [rad]; the cycle returns to the first.
     pub waypoints: Vec<Joints>,
     /// Duration of each move [s].
@@ -399,7 +402,7 @@ pub struct PointToPoint {
     pub dwell_s: f64,
 }
 
-impl Default for PointToPoint {
+impl Default for PointToPointConfig {
     fn default() -> Self {
         Self {
             waypoints: vec![Joints::splat(0.0), Joints::splat(0.3)],
@@ -409,7 +412,7 @@ impl Default for PointToPoint {
     }
 }
 
-/// How the loop is clocked (SPEC section 6).
+/// How the loop is clocked (docs/DESIGN.md, "Timing modes").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum TimingMode {
@@ -445,7 +448,7 @@ impl TimingMode {
 /// `[timing]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct Timing {
+pub struct TimingConfig {
     /// Control rate [Hz].
     pub rate_hz: f64,
     /// Clocking mode.
@@ -464,7 +467,7 @@ pub struct Timing {
     pub stats_hz: f64,
 }
 
-impl Default for Timing {
+impl Default for TimingConfig {
     fn default() -> Self {
         Self {
             rate_hz: 3000.0,
@@ -482,7 +485,7 @@ impl Default for Timing {
 /// `[safety]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct Safety {
+pub struct SafetyConfig {
     /// FAULT after this many cycles without a new sample.
     pub stale_cycles: u32,
     /// FAULT after this many rejected samples in a row.
@@ -504,7 +507,7 @@ pub struct Safety {
     pub publish_fail_limit: u32,
 }
 
-impl Default for Safety {
+impl Default for SafetyConfig {
     fn default() -> Self {
         Self {
             stale_cycles: 10,
@@ -546,7 +549,7 @@ impl FrictionModel {
 /// `[plant]`: the simulated robot of hal-sim.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct Plant {
+pub struct PlantConfig {
     /// Friction model.
     pub friction: FrictionModel,
     /// True friction = nominal Table I values times this (temperature drift) [-].
@@ -579,7 +582,7 @@ pub struct Plant {
     pub initial_q: Joints,
 }
 
-impl Default for Plant {
+impl Default for PlantConfig {
     fn default() -> Self {
         Self {
             friction: FrictionModel::Stribeck,
@@ -620,7 +623,7 @@ pub struct ValidConfig {
     pub config: Config,
     /// The robot model derived from `config.robot`.
     pub model: RobotModel,
-    /// beta of K_T = beta K (eq. 45), from `controller.beta` or `controller.k_t`.
+    /// beta of K_T = beta K (eq. (45)), from `controller.beta` or `controller.k_t`.
     pub beta: f64,
     /// Accepted but questionable settings.
     pub warnings: Vec<ConfigIssue>,
@@ -677,9 +680,15 @@ pub fn read(path: &Path) -> Result<Config, ConfigError> {
     from_toml(&text)
 }
 
-/// Parses configuration text without validating it.
+/// Parses configuration text without validating it; errors name the full key path
+/// (`robot.coupled_pairs[2][1]`) where the schema knows it.
 pub fn from_toml(text: &str) -> Result<Config, ConfigError> {
-    toml::from_str(text).map_err(|e| parse_error(text, &e))
+    let de = toml::Deserializer::parse(text).map_err(|e| parse_error(text, &e, None))?;
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        let known = !path.is_empty() && path != ".";
+        parse_error(text, e.inner(), known.then_some(path))
+    })
 }
 
 /// Parses and validates configuration text.
@@ -701,11 +710,11 @@ pub fn validate(config: Config) -> Result<ValidConfig, ConfigError> {
     }
 }
 
-fn parse_error(text: &str, e: &toml::de::Error) -> ConfigError {
+fn parse_error(text: &str, e: &toml::de::Error, path: Option<String>) -> ConfigError {
     let message = e.message().trim().to_string();
     let Some(span) = e.span() else {
         return ConfigError::Parse {
-            key: "(file)".into(),
+            key: path.unwrap_or_else(|| "(file)".into()),
             line: None,
             message,
         };
@@ -729,7 +738,9 @@ fn parse_error(text: &str, e: &toml::de::Error) -> ConfigError {
     }
     let line = text[..start].matches('\n').count() + 1;
     ConfigError::Parse {
-        key: key_at(text, start).unwrap_or_else(|| "(file)".into()),
+        key: path
+            .or_else(|| key_at(text, start))
+            .unwrap_or_else(|| "(file)".into()),
         line: Some(line),
         message,
     }
@@ -767,6 +778,20 @@ fn key_at(text: &str, pos: usize) -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_wrong_value_inside_a_multi_line_array_is_named_by_its_full_path() {
+        let mut text = include_str!("../../config/dlr-medical.toml").to_string();
+        text = text.replace(
+            "coupled_pairs = [[2, 3], [4, 5], [6, 7]]",
+            "coupled_pairs = [\n  [2, 3],\n  [4, -1.0],\n  [6, 7],\n]",
+        );
+        let e = from_toml(&text).unwrap_err();
+        let ConfigError::Parse { key, .. } = &e else {
+            panic!("{e}");
+        };
+        assert_eq!(key, "robot.coupled_pairs[1][1]", "{e}");
+    }
 
     #[test]
     fn key_at_finds_table_and_key() {

@@ -1,7 +1,7 @@
-//! Every rule a configuration must satisfy before any process uses it (SPEC section 5).
+//! Every rule a configuration must satisfy before any process uses it (docs/DESIGN.md, "Configuration").
 //!
 //! Each broken rule gives one [`ConfigIssue`] naming the key and the rule: passivity
-//! (K_T = beta K, beta > 0, eq. 45), condition (38) with the gravity Lipschitz bound of eq. (27)
+//! (K_T = beta K, beta > 0, eq. (45)), condition (38) with the gravity Lipschitz bound of eq. (27)
 //! computed from the model, discrete observer stability, positive definite K, D, J_m, positive
 //! limits, and the ranges of every other setting.
 
@@ -16,13 +16,19 @@ use crate::robot::{MotorParams, RobotModel};
 /// Largest observer gain times sample time L*T accepted.
 ///
 /// The exact zero-order-hold observer with one sample of computational delay first goes
-/// unstable near L*T = 1.7 (DOMAIN.md, 1-DOF sweep); 1.0 keeps a margin of 1.7.
+/// unstable near L*T = 1.7 (a 1-DOF sweep of the discretised observer); 1.0 keeps a margin of 1.7.
 pub const OBSERVER_LT_MAX: f64 = 1.0;
 /// Above this L*T the closed loop is poorly damped (damping ratio near 0.09 at 0.7): a warning.
 pub const OBSERVER_LT_WARN: f64 = 0.5;
 /// Largest energy-monitor window, in samples (its ring buffer is allocated at start).
 pub const ENERGY_WINDOW_MAX_SAMPLES: f64 = 1_000_000.0;
-/// Lowest simulation integration rate [Hz] (SPEC section 7).
+/// Largest motor inertia [kg m^2] (Table I: about 1).
+const MAX_J_M: f64 = 1e4;
+/// Largest motor-side stiffness [Nm/rad] (harmonic drives with torque sensors: 1e4 - 1e5).
+const MAX_K_M: f64 = 1e9;
+/// Largest motor-side damping [Nm s/rad].
+const MAX_D_M: f64 = 1e7;
+/// Lowest simulation integration rate [Hz].
 pub const PLANT_MIN_STEP_HZ: f64 = 10_000.0;
 /// Longest shutdown ramp [s], so that SIGINT to exit stays within 100 ms.
 pub const SHUTDOWN_RAMP_MAX_S: f64 = 0.08;
@@ -189,6 +195,20 @@ fn check_robot(r: &mut Rules, c: &Config) -> Option<RobotModel> {
         &rb.d_m,
         " (D = T^-T D_m T^-1 must be positive definite)",
     );
+    // Beyond these the derived matrices (K, D, J and their inverses) lose all precision or
+    // overflow, and a rule downstream would fail in terms of something else.
+    for (key, j, max) in [
+        ("robot.j_m", &rb.j_m, MAX_J_M),
+        ("robot.k_m", &rb.k_m, MAX_K_M),
+        ("robot.d_m", &rb.d_m, MAX_D_M),
+    ] {
+        ok &= r.each(
+            key,
+            j,
+            |v| v <= max,
+            &format!("every value must be at most {max:e} (the derived matrices would overflow)"),
+        );
+    }
     ok &= r.each_non_negative("robot.f_c", &rb.f_c);
     ok &= r.each_non_negative("robot.f_v", &rb.f_v);
     ok &= r.each_positive("robot.tau_max", &rb.tau_max, "");
@@ -322,12 +342,12 @@ fn check_controller(r: &mut Rules, c: &Config, m: Option<&RobotModel>) -> Option
         (None, None) => {
             r.fail(
                 "controller.beta",
-                "missing: K_T = beta K needs beta > 0 (eq. 45), or give controller.k_t".into(),
+                "missing: K_T = beta K needs beta > 0 (eq. (45)), or give controller.k_t".into(),
             );
             None
         }
         (Some(b), None) => r
-            .positive("controller.beta", *b, " (K_T = beta K, eq. 45)")
+            .positive("controller.beta", *b, " (K_T = beta K, eq. (45))")
             .then_some(*b),
         (None, Some(k_t)) => beta_of(r, &gain_matrix(k_t), &m?.k),
     };
@@ -364,7 +384,7 @@ fn beta_of(r: &mut Rules, k_t: &M7, k: &M7) -> Option<f64> {
     r.fail(
         "controller.k_t",
         format!(
-            "K_T must equal beta K with beta > 0 (eq. 45), else A = T^T K (K + K_T)^-1 T^-T is not diagonal and the compensation is not passive (eq. 44); best beta = {beta:.4}, relative mismatch {residual:.3}. Use controller.beta instead"
+            "K_T must equal beta K with beta > 0 (eq. (45)), else A = T^T K (K + K_T)^-1 T^-T is not diagonal and the compensation is not passive (eq. (44)); best beta = {beta:.4}, relative mismatch {residual:.3}. Use controller.beta instead"
         ),
     );
     None
@@ -477,6 +497,16 @@ fn check_trajectory(r: &mut Rules, c: &Config) {
                 r.fail(
                     "trajectory.point_to_point.waypoints",
                     "needs at least one waypoint".into(),
+                );
+            }
+            if p.waypoints.len() > crate::config::MAX_WAYPOINTS {
+                r.fail(
+                    "trajectory.point_to_point.waypoints",
+                    format!(
+                        "{} waypoints, at most {} (the loop keeps them inline)",
+                        p.waypoints.len(),
+                        crate::config::MAX_WAYPOINTS
+                    ),
                 );
             }
             for (i, w) in p.waypoints.iter().enumerate() {
@@ -637,6 +667,35 @@ mod tests {
             assert!(v.warnings.is_empty(), "{:?}", v.warnings);
             assert_eq!(v.beta, 1.5);
         }
+    }
+
+    #[test]
+    fn an_absurd_stiffness_is_named_not_a_rule_derived_from_it() {
+        let mut c = shipped();
+        c.robot.k_m.0[3] = 1e308;
+        let found = issues(c);
+        assert!(
+            found
+                .iter()
+                .any(|i| i.key == "robot.k_m" && i.rule.contains("at most")),
+            "{found:?}"
+        );
+        assert!(found.iter().all(|i| i.key != "controller.k_p"), "{found:?}");
+    }
+
+    #[test]
+    fn more_waypoints_than_the_reference_holds_are_refused_by_name() {
+        let mut c = shipped();
+        c.trajectory.kind = TrajectoryKind::PointToPoint;
+        c.trajectory.point_to_point.waypoints = vec![Joints::splat(0.01); 17];
+        let found = issues(c);
+        assert!(
+            found
+                .iter()
+                .any(|i| i.key == "trajectory.point_to_point.waypoints"
+                    && i.rule.contains("17 waypoints, at most 16")),
+            "{found:?}"
+        );
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! Differential coupling between motor and link coordinates, paper Sec. III, eqs. (25), (26), (29).
 //!
 //! Sign convention (fixed here, once): for a coupled pair (a, b) the 2x2 block of T is
-//! `1/2 [[1, 1], [-1, 1]]` (eq. 26), so theta_a = (theta_m,a + theta_m,b) / 2 and
+//! `1/2 [[1, 1], [-1, 1]]` (eq. (26)), so theta_a = (theta_m,a + theta_m,b) / 2 and
 //! theta_b = (theta_m,b - theta_m,a) / 2: both motors turning "+" drive joint a "+", motor b
 //! against motor a drives joint b "+".
 //!
@@ -57,7 +57,7 @@ impl Coupling {
                 }
                 used[j] = true;
             }
-            // Block 1/2 [[1, 1], [-1, 1]] (eq. 26); its inverse is [[1, -1], [1, 1]].
+            // Block 1/2 [[1, 1], [-1, 1]] (eq. (26)); its inverse is [[1, -1], [1, 1]].
             t[(a, a)] = 0.5;
             t[(a, b)] = 0.5;
             t[(b, a)] = -0.5;
@@ -152,7 +152,7 @@ mod tests {
 
     #[test]
     fn inertia_of_unequal_motors_is_really_coupled() {
-        // DOMAIN: J_link block = [[j1 + j2, j2 - j1], [j2 - j1, j1 + j2]].
+        // The J_link block of one pair: = [[j1 + j2, j2 - j1], [j2 - j1, j1 + j2]].
         let c = dlr();
         let j_m = M7::from_diagonal(&V7::from_column_slice(&[
             0.6504, 1.0, 1.5, 0.2984, 0.2984, 0.2, 0.4,

@@ -1,5 +1,5 @@
 //! Rigid-body dynamics of the 7-joint arm: the link equation
-//! tau = M(q) q'' + C(q, q') q' + g(q) (paper eq. 21) and the gravity Lipschitz constant alpha of
+//! tau = M(q) q'' + C(q, q') q' + g(q) (paper eq. (21)) and the gravity Lipschitz constant alpha of
 //! eq. (27).
 //!
 //! The arm is described by standard (distal) Denavit-Hartenberg parameters, one [`Link`] per joint.
@@ -279,12 +279,12 @@ impl ArmModel {
 
     /// Inverse dynamics by the recursive Newton-Euler algorithm: the joint torques \[Nm\] that
     /// produce accelerations `qdd` at `q`, `qd` with no external load,
-    /// tau = M(q) q'' + C(q, q') q' + g(q) (eq. 21).
+    /// tau = M(q) q'' + C(q, q') q' + g(q) (eq. (21)).
     pub fn rnea(&self, q: &V7, qd: &V7, qdd: &V7) -> V7 {
         self.rnea_with(q, qd, qdd, &-self.gravity)
     }
 
-    /// Gravity torques g(q) = dU/dq \[Nm\] (eq. 21), equal to `rnea(q, 0, 0)`. Computed from the
+    /// Gravity torques g(q) = dU/dq \[Nm\] (eq. (21)), equal to `rnea(q, 0, 0)`. Computed from the
     /// first moments of the distal composite bodies: g_i = z_i . (g0 x (h_i - m_i o_i)), with
     /// m_i, h_i the mass and first moment of links i..7 and z_i, o_i the axis and origin of joint i.
     pub fn gravity(&self, q: &V7) -> V7 {
@@ -302,13 +302,13 @@ impl ArmModel {
         tau
     }
 
-    /// Coriolis and centrifugal torques C(q, q') q' \[Nm\] (eq. 21): RNEA with q'' = 0 and without
+    /// Coriolis and centrifugal torques C(q, q') q' \[Nm\] (eq. (21)): RNEA with q'' = 0 and without
     /// gravity.
     pub fn coriolis(&self, q: &V7, qd: &V7) -> V7 {
         self.rnea_with(q, qd, &V7::zeros(), &Vector3::zeros())
     }
 
-    /// Joint-space inertia matrix M(q) [kg m^2] (eq. 21) by the composite rigid body algorithm:
+    /// Joint-space inertia matrix M(q) [kg m^2] (eq. (21)) by the composite rigid body algorithm:
     /// M_ij = s_i . (I^c_j s_j) for i <= j, with s_i the spatial axis of joint i and I^c_j the
     /// spatial inertia of links j..7, all in base coordinates.
     pub fn mass_matrix(&self, q: &V7) -> M7 {
@@ -370,7 +370,7 @@ impl ArmModel {
     }
 
     /// Gravitational potential energy U_g(q) = -sum_k m_k g0 . c_k(q) \[J\], zero at the base origin;
-    /// g(q) = dU_g/dq (eq. 21).
+    /// g(q) = dU_g/dq (eq. (21)).
     pub fn potential_energy(&self, q: &V7) -> f64 {
         let fr = self.forward(q);
         let mut u = 0.0;

@@ -1,4 +1,4 @@
-//! The robot model shared by controller and simulator (paper Sec. III, SPEC section 4): motor
+//! The robot model shared by controller and simulator (paper Sec. III): motor
 //! inertias, the coupling T, stiffness K and damping D in link coordinates derived from the
 //! per-motor elastic elements, nominal friction, limits, and the rigid-body arm.
 //!
@@ -6,7 +6,7 @@
 //! use frictiond_shared::config::parse;
 //! let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../config/dlr-medical.toml")).unwrap();
 //! let m = parse(&text).unwrap().model;
-//! // K is block diagonal with really coupled 2x2 blocks for unequal motors (eq. 24).
+//! // K is block diagonal with really coupled 2x2 blocks for unequal motors (eq. (24)).
 //! assert!(m.k[(1, 2)].abs() > 0.0);
 //! assert!((m.k * m.k_inv - frictiond_shared::dynamics::M7::identity()).norm() < 1e-9);
 //! ```

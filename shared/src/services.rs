@@ -1,4 +1,4 @@
-//! Service names and QoS of every service of the contract, in one place (SPEC section 3).
+//! Service names and QoS of every service of the contract, in one place (docs/CONTRACT.md).
 //!
 //! Ports are opened with [`open_publish_subscribe`] and [`open_event`]: they open an existing
 //! service, refusing one whose QoS breaks what the contract relies on ([`Topic::check`]: safe

@@ -832,14 +832,13 @@ fn cpp_header_is_valid_cpp() {
         &include,
         "header.cpp",
     ];
-    match Command::new("c++").arg("--version").output() {
-        Err(e) if e.kind() == ErrorKind::NotFound => {
-            eprintln!("SKIPPED: `c++` not found, the header is not checked as C++");
-            return;
-        }
-        _ => {}
-    }
-    run("c++", &args, &dir.0, "unreachable");
+    // No silent skip: a machine without c++ fails here (CI installs the compilers).
+    run(
+        "c++",
+        &args,
+        &dir.0,
+        "install a C++ compiler (g++); CI installs it",
+    );
 }
 
 /// docs/CONTRACT.md states every payload's size and every field's offset; they must match Rust.

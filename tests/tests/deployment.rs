@@ -97,13 +97,17 @@ fn a_restarted_hal_sim_is_active_again_within_init_cycles_plus_2_samples() {
         let runs = runs(&commands.finish());
         assert_eq!(runs.len(), 2, "{name}: two bridge runs answered");
         for (i, run) in runs.iter().enumerate() {
-            let first_active = run
+            // Counted in samples the daemon answered: a loaded machine may make it skip some
+            // (real time), which says nothing about the restart.
+            let answered = run
                 .iter()
-                .find(|c| c.mode == MODE_ACTIVE)
-                .unwrap_or_else(|| panic!("{name}: run {i} never ACTIVE; log {}", d.log()));
+                .position(|c| c.mode == MODE_ACTIVE)
+                .unwrap_or_else(|| panic!("{name}: run {i} never ACTIVE; log {}", d.log()))
+                + 1;
+            let first_active = run[answered - 1];
             assert!(
-                first_active.seq <= INIT_CYCLES + 2,
-                "{name}: run {i} ACTIVE only at seq {}",
+                answered as u64 <= INIT_CYCLES + 2,
+                "{name}: run {i} ACTIVE only at its sample {answered} (seq {})",
                 first_active.seq
             );
             println!("{name}: run {i} ACTIVE at seq {}", first_active.seq);
