@@ -20,7 +20,7 @@
 //! tracking error the arm's own dynamics cause, leaving what friction causes.
 //!
 //! ```
-//! use frictiond::controller::{Controller, StepInput};
+//! use frictiond::controller::{Controller, StepInput, StepOutcome};
 //! use frictiond_shared::config::parse;
 //! use frictiond_shared::contract::{SensorSample, MODE_ACTIVE};
 //! let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../config/dlr-medical.toml")).unwrap();
@@ -31,7 +31,9 @@
 //! s.seq = 1;
 //! c.reset(&s, 0.0);
 //! s.seq = 2;
-//! let (cmd, tel) = c.step(&s, &StepInput::nominal(c.dt(), c.dt()));
+//! let step = c.step(&s, &StepInput::nominal(c.dt(), c.dt()));
+//! assert_eq!(step.outcome, StepOutcome::Active);
+//! let (cmd, tel) = (step.command, step.telemetry);
 //! assert_eq!(cmd.mode, MODE_ACTIVE);
 //! assert_eq!(cmd.seq, 2);
 //! assert!(cmd.u_m.iter().all(|u| u.is_finite()));
@@ -51,6 +53,27 @@ use crate::filters::{FilteredDerivative, LowPass};
 use crate::friction::model_friction;
 use crate::observer::FrictionObserver;
 use crate::reference::Reference;
+
+/// How a step ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StepOutcome {
+    /// The command carries the control law's torque (mode ACTIVE).
+    Active,
+    /// An input or internal value was not finite: zero torque, FAULT with the non-finite bit,
+    /// and the controller stays poisoned until the next `reset`.
+    NonFinite,
+}
+
+/// What one step produced.
+#[derive(Debug, Clone, Copy)]
+pub struct Step {
+    /// The command to publish.
+    pub command: TorqueCommand,
+    /// The cycle's telemetry (timing fields left 0 for the caller).
+    pub telemetry: Telemetry,
+    /// How it ended.
+    pub outcome: StepOutcome,
+}
 
 /// What a cycle needs besides the sample.
 #[derive(Debug, Clone, Copy)]
@@ -234,7 +257,7 @@ impl Controller {
 
     /// One cycle on a sample (validated by the caller; this is still safe on any input): the
     /// command to publish and the cycle's telemetry (timing fields left 0 for the caller).
-    pub fn step(&mut self, sample: &SensorSample, input: &StepInput) -> (TorqueCommand, Telemetry) {
+    pub fn step(&mut self, sample: &SensorSample, input: &StepInput) -> Step {
         let mut cmd = TorqueCommand::zeroed();
         cmd.n_joints = MAX_JOINTS as u32;
         cmd.seq = sample.seq;
@@ -352,11 +375,15 @@ impl Controller {
         tel.state = STATE_ACTIVE;
         tel.mode = MODE_ACTIVE;
         tel.u_m = cmd.u_m;
-        (cmd, tel)
+        Step {
+            command: cmd,
+            telemetry: tel,
+            outcome: StepOutcome::Active,
+        }
     }
 
     /// Zero torque, FAULT, the non-finite bit; nothing non-finite leaves.
-    fn fault(&mut self, mut cmd: TorqueCommand, mut tel: Telemetry) -> (TorqueCommand, Telemetry) {
+    fn fault(&mut self, mut cmd: TorqueCommand, mut tel: Telemetry) -> Step {
         self.u_applied = V7::zeros();
         self.u_cm_applied = V7::zeros();
         cmd.mode = MODE_FAULT;
@@ -377,7 +404,11 @@ impl Controller {
         tel.state = STATE_FAULT;
         tel.mode = MODE_FAULT;
         tel.fault = FAULT_NON_FINITE;
-        (cmd, tel)
+        Step {
+            command: cmd,
+            telemetry: tel,
+            outcome: StepOutcome::NonFinite,
+        }
     }
 
     /// Whether a non-finite value was seen since the last successful `reset`.

@@ -33,12 +33,12 @@
 use frictiond_shared::config::{TimingMode, ValidConfig};
 use frictiond_shared::contract::{
     LoopStats, SensorSample, Setpoint, Telemetry, TorqueCommand, FAULT_PUBLISH, MAX_JOINTS,
-    MODE_ACTIVE, MODE_HOLD, TIMING_LOCKSTEP, TIMING_PERIOD, TIMING_SAMPLE,
+    MODE_HOLD, TIMING_LOCKSTEP, TIMING_PERIOD, TIMING_SAMPLE,
 };
 use frictiond_shared::histogram::record;
 use frictiond_shared::validate::SampleLimits;
 
-use crate::controller::{Controller, StepInput};
+use crate::controller::{Controller, StepInput, StepOutcome};
 use crate::stream::Stream;
 use crate::supervisor::{DaemonState, Observation, Supervisor, SupervisorConfig, Transition};
 
@@ -221,8 +221,9 @@ impl Cycle {
                             setpoint: input.setpoint,
                             compensation_scale: input.compensation_scale,
                         };
-                        (cmd, tel) = self.controller.step(s, &step);
-                        stepped = cmd.mode == MODE_ACTIVE;
+                        let out = self.controller.step(s, &step);
+                        (cmd, tel) = (out.command, out.telemetry);
+                        stepped = out.outcome == StepOutcome::Active;
                         if !stepped {
                             let tr = self.supervisor.controller_fault();
                             self.count_transition(tr);
@@ -329,7 +330,7 @@ mod tests {
     use super::*;
     use frictiond_shared::config::{from_toml, validate, Config};
     use frictiond_shared::contract::{
-        FAULT_STALE, MODE_FAULT, STATE_ACTIVE, STATE_FAULT, STATE_INIT, STATUS_ESTOP,
+        FAULT_STALE, MODE_ACTIVE, MODE_FAULT, STATE_ACTIVE, STATE_FAULT, STATE_INIT, STATUS_ESTOP,
     };
 
     fn cycle(timing: TimingMode, edit: impl FnOnce(&mut Config)) -> (Cycle, Config) {

@@ -5,7 +5,7 @@
 mod common;
 
 use common::{coulomb_viscous, decoupled_config, no_friction, run_closed_loop, FlexPlant};
-use frictiond::controller::{Controller, StepInput};
+use frictiond::controller::{Controller, Step, StepInput};
 use frictiond_shared::config::{parse, CompensationMode, Joints, TrajectoryKind};
 use frictiond_shared::contract::{SensorSample, MODE_ACTIVE, MODE_FAULT};
 use frictiond_shared::dynamics::V7;
@@ -42,7 +42,11 @@ fn equilibrium_output_balances_exactly() {
         c.reset(&s, 0.0);
         for k in 2..200 {
             s.seq = k;
-            let (cmd, tel) = c.step(&s, &StepInput::nominal(c.dt(), k as f64 * c.dt()));
+            let Step {
+                command: cmd,
+                telemetry: tel,
+                ..
+            } = c.step(&s, &StepInput::nominal(c.dt(), k as f64 * c.dt()));
             assert_eq!(cmd.mode, MODE_ACTIVE);
             let u = V7::from_column_slice(&cmd.u_m);
             assert!(
@@ -165,7 +169,7 @@ proptest! {
             s.theta_m = *theta_m;
             s.tau = *tau;
             let dt = dts[k % dts.len()];
-            let (cmd, tel) = c.step(&s, &StepInput::nominal(dt, k as f64 / 3000.0));
+            let Step { command: cmd, telemetry: tel, .. } = c.step(&s, &StepInput::nominal(dt, k as f64 / 3000.0));
             prop_assert!(cmd.mode == MODE_ACTIVE || cmd.mode == MODE_FAULT);
             for i in 0..7 {
                 prop_assert!(cmd.u_m[i].is_finite());
@@ -180,7 +184,7 @@ proptest! {
         }
         let sane = SensorSample { seq: 1000, theta_m: [0.0; 7], tau: [0.0; 7], ..s };
         prop_assert!(c.reset(&sane, 0.0));
-        let (cmd, _) = c.step(&SensorSample { seq: 1001, ..sane }, &StepInput::nominal(c.dt(), c.dt()));
+        let Step { command: cmd, .. } = c.step(&SensorSample { seq: 1001, ..sane }, &StepInput::nominal(c.dt(), c.dt()));
         prop_assert_eq!(cmd.mode, MODE_ACTIVE);
     }
 }

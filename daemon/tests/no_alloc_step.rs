@@ -4,7 +4,7 @@
 mod common;
 
 use common::{coulomb_viscous, decoupled_config, FlexPlant};
-use frictiond::controller::{Controller, StepInput};
+use frictiond::controller::{Controller, Step, StepInput};
 use frictiond_shared::alloc_counter::{thread_allocations, CountingAllocator};
 use frictiond_shared::config::TrajectoryKind;
 use frictiond_shared::contract::Setpoint;
@@ -45,7 +45,7 @@ fn step_does_not_allocate() {
                 now_ns: k,
                 ..StepInput::nominal(dt, k as f64 * dt)
             };
-            let (cmd, _tel) = ctl.step(&s, &input);
+            let Step { command: cmd, .. } = ctl.step(&s, &input);
             if ctl.is_poisoned() {
                 ctl.reset(&plant.sample(), k as f64 * dt);
             }

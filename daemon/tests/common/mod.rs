@@ -5,7 +5,7 @@
 
 #![allow(dead_code)]
 
-use frictiond::controller::{Controller, StepInput};
+use frictiond::controller::{Controller, Step, StepInput};
 use frictiond_shared::config::{Config, ValidConfig};
 use frictiond_shared::contract::{SensorSample, TorqueCommand};
 use frictiond_shared::dynamics::V7;
@@ -129,7 +129,11 @@ pub fn run_closed_loop(
         plant.step(&u, dt, 20);
         let s = plant.sample();
         let t = k as f64 * dt;
-        let (cmd, tel) = ctl.step(&s, &StepInput::nominal(dt, t));
+        let Step {
+            command: cmd,
+            telemetry: tel,
+            ..
+        } = ctl.step(&s, &StepInput::nominal(dt, t));
         u = V7::from_column_slice(&cmd.u_m);
         each(t, &cmd, &tel);
     }
