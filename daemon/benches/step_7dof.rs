@@ -1,5 +1,6 @@
 //! One full 7-DOF control step (observer + energy monitor + controller + gravity) on the shipped
 //! DLR configuration: `cargo bench -p frictiond --bench step_7dof`.
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 use std::hint::black_box;
 

@@ -1,5 +1,6 @@
 //! `frictiond check-config`: both shipped configurations validate; each invalid configuration
 //! gives exit code 2 and one message naming the offending key and the rule.
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

@@ -1,6 +1,7 @@
 //! The controller of eq. (35) with friction compensation: equilibrium of eqs. (48)-(49),
 //! closed-loop regulation on a flexible-joint plant written in the test, saturation handling,
 //! and safety on adversarial input.
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 mod common;
 

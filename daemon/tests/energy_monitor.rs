@@ -2,6 +2,7 @@
 //! written here (J_m theta'' = u - tau_f, friction with true sticking, fine integration steps):
 //! it never triggers for Coulomb + viscous friction, and in a Stribeck overcompensation (Fig. 5)
 //! E_fric crosses the threshold, rho goes down, then recovers at the configured rate.
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 use frictiond::energy::{EnergyMonitor, EnergyParams};
 use frictiond::observer::FrictionObserver;

@@ -1,5 +1,6 @@
 //! `Controller::step` performs no heap allocation: a counting global allocator around many
 //! cycles of closed-loop control, faults, setpoints and resets.
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 mod common;
 

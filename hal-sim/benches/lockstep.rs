@@ -13,6 +13,7 @@
 //! unpinned lockstep figure is printed too.
 //!
 //! Prints the numbers; asserts nothing about time.
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 #[path = "../tests/common/mod.rs"]
 mod common;

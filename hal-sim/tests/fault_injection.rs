@@ -1,5 +1,6 @@
 //! Every fault injection is observable in the stream a controller receives over shared memory,
 //! from a scenario file and from `--inject`, with SimTruth flagging the injection.
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 mod common;
 

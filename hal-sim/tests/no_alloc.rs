@@ -1,5 +1,6 @@
 //! The simulated cycle does not allocate: plant, sensors, delay line, fault injection (with a
 //! delay spike holding and releasing samples) and the watchdog, after construction.
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 use frictiond_shared::alloc_counter::{thread_allocations, CountingAllocator};
 use frictiond_shared::config;

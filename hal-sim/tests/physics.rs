@@ -1,5 +1,6 @@
 //! Physics acceptance tests of the pure core: energy, gravity, stiction against the
 //! friction formulas, stability with stiff joints, determinism.
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 use frictiond_shared::config::{self, FrictionModel, ValidConfig};
 use frictiond_shared::contract::{SimTruth, TorqueCommand, MODE_ACTIVE};

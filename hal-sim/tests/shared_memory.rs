@@ -1,6 +1,7 @@
 //! hal-sim over real iceoryx2 shared memory, against a test controller with its own node in the
 //! test process: lockstep exchange, determinism of the byte stream, the watchdog, the command
 //! line and Ctrl-C.
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 mod common;
 

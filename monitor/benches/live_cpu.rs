@@ -13,6 +13,7 @@
 //! Each prints CPU-seconds per wall-second. `cargo bench -p frictionmon --bench live_cpu`
 //! runs 10 s per case (`FRICTIONMON_BENCH_SECONDS` overrides); without `--bench` (as
 //! `cargo test --benches` runs it) each case runs 0.5 s as a smoke test.
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 use std::io;
 use std::process::{Command, Stdio};

@@ -9,6 +9,7 @@
 //!
 //! Build the other binaries first: `cargo build --release -p frictiond -p hal-sim`. The tests
 //! run one at a time (they share two CPUs with the processes they start).
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 mod common;
 

@@ -1,6 +1,7 @@
 //! The command line without a real daemon: exit codes and messages when none runs, a dead
 //! daemon's leftover LoopStats not taken for a live one, bad usage, and `live` in a pipe. A
 //! stand-in publisher of LoopStats plays the daemon where one is needed.
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 mod common;
 

@@ -2,6 +2,7 @@
 //! accepts (checked by a small validator of the schema text itself), every field has a
 //! description with a unit where it has one, and an MCAP file written in memory reads back with
 //! the mcap crate: channels, schemas, encodings, counts, sequences and times.
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 use std::collections::BTreeMap;
 use std::io::Cursor;

@@ -1,5 +1,6 @@
 //! `stats --json` is stable and documented: the keys and types emitted are exactly those of the
 //! table in monitor/README.md, and the values are those of the two snapshots.
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 use std::collections::BTreeMap;
 

@@ -1,6 +1,7 @@
 //! `frictionmon live` on a real pseudo-terminal: it draws the screen, reacts to keys, leaves the
 //! alternate screen on `q`, and exits when its terminal hangs up (crossterm alone would spin
 //! reading the dead terminal forever).
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 mod common;
 

@@ -6,6 +6,7 @@
 //! Snapshots live in `tests/snapshots/*.txt`; after an intended change of the screen, regenerate
 //! them with `FRICTIONMON_UPDATE_SNAPSHOTS=1 cargo test -p frictionmon --test ui_snapshots` and
 //! review the diff.
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 use std::path::PathBuf;
 

@@ -12,6 +12,7 @@
 //! [`c_layout_matches_rust`] and [`cpp_header_is_valid_cpp`] compile the checked-in header with
 //! the system C and C++ compilers and compare every offset, size, alignment, field type and
 //! constant with Rust.
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;

@@ -1,5 +1,6 @@
 //! The dynamics routines run in the control loop: they must not touch the heap. A counting global
 //! allocator (one per test binary, hence this file) counts allocations made by the current thread.
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 use std::hint::black_box;
 

@@ -2,6 +2,7 @@
 //! opens with exactly the contract's QoS meets our ports whether it starts first or last, one
 //! with iceoryx2's defaults when it starts last; a service pre-created with QoS that breaks the
 //! contract (two writers on a control stream, no safe overflow) is refused, naming the field.
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 use std::sync::atomic::{AtomicU32, Ordering};
 

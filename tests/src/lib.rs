@@ -1,6 +1,7 @@
 //! Helpers for the integration tests in `tests/tests/`: the real binaries of the workspace,
 //! started as child processes that are always killed and reaped, under robot names unique to a
 //! test, so tests run in parallel and leave nothing behind.
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};

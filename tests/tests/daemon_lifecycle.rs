@@ -2,6 +2,7 @@
 //! rejected by reason and lead to FAULT after `safety.reject_limit`; SIGINT ends with HOLD and
 //! exit 0; a second daemon for the same robot (with another TMPDIR) and a `require_rt` daemon that cannot get its
 //! real-time setup refuse to start.
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 use std::time::{Duration, Instant};
 

@@ -1,6 +1,7 @@
 //! frictiond in real time (period timing, the shipped 1 kHz configuration) against hal-sim in
 //! real time, over real shared memory: a clean 10 s run, the loss and return of the bridge, and
 //! the loss of the daemon. These tests measure timing, so they run one at a time.
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 use std::sync::Mutex;
 use std::time::Duration;

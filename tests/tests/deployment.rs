@@ -1,6 +1,7 @@
 //! Where users deploy it: restarted and foreign bridges, second writers, leftovers of killed
 //! processes, pre-created services that would block, and every way of
 //! stopping. Real binaries over real shared memory.
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 use std::os::unix::fs::OpenOptionsExt;
 use std::time::{Duration, Instant, SystemTime};

@@ -6,6 +6,7 @@
 //! rules applied here to the same samples).
 //!
 //! 10^5 samples by default (CI); `FRICTIOND_FUZZ_SAMPLES=1000000` for the full run.
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 use std::time::Duration;
 

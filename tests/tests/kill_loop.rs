@@ -6,6 +6,7 @@
 //! 20 rounds by default (CI); `FRICTIOND_KILL_ROUNDS=100` for more, `FRICTIOND_KILL_SEED` to
 //! replay a run (`scripts/kill-loop.sh` runs it with counts). The only test of its binary, so no
 //! other test's files come and go in /dev/shm meanwhile.
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 use std::time::{Duration, Instant};
 

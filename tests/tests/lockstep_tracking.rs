@@ -2,6 +2,7 @@
 //! simulated DLR robot with friction drifted to 1.3 x Table I. The max tracking error q_d - q
 //! (q from SimTruth) with the observer is at least 5x smaller than without compensation on every
 //! joint, and model-based compensation (nominal values, so 30 % off) is worse than the observer.
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 use std::collections::HashMap;
 use std::time::Duration;

@@ -6,6 +6,7 @@
 //! Needs `python3`; the test provisions iceoryx2's Python binding itself: when the system's
 //! python3 lacks iceoryx2 0.10, it creates a virtual environment under `target/py-iceoryx2`
 //! and installs `iceoryx2==0.10.0` there from PyPI (once; later runs reuse it).
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};

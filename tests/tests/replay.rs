@@ -1,6 +1,7 @@
 //! Offline replay of a real run: frictiond and hal-sim in lockstep, recorded by
 //! `frictionmon record`, then `frictiond replay` on the file: bit-exact with the recorded
 //! configuration, and the first divergence (exit 1) with one gain changed.
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 use std::time::Duration;
 
