@@ -1,0 +1,77 @@
+//! The imperative shell of `live`, `stats` and `record`: ports, clocks, terminal, files and
+//! signals around the pure [`crate::model`], [`crate::ui`], [`crate::stats`] and
+//! [`crate::record`].
+
+use std::time::Duration;
+
+use crate::model::Model;
+use crate::now_ns;
+use crate::source::{drain, drain_opt, Source, SourceError};
+
+mod live;
+mod record;
+mod stats;
+
+pub use live::*;
+pub use record::*;
+pub use stats::*;
+
+/// Why a command failed (exit code 1, this one line on stderr).
+#[derive(Debug, thiserror::Error)]
+pub enum AppError {
+    /// The iceoryx2 ports could not be opened.
+    #[error(transparent)]
+    Source(#[from] SourceError),
+    /// No daemon published fresh LoopStats in time.
+    #[error("no frictiond running for robot {robot} (no fresh LoopStats on frictiond/{robot}/stats within {wait:.1} s)")]
+    NoDaemon {
+        /// Robot name.
+        robot: String,
+        /// How long the monitor waited [s].
+        wait: f64,
+    },
+    /// The daemon stopped publishing during `stats`.
+    #[error("frictiond for robot {robot} stopped publishing LoopStats after {after:.1} s; the summary covers that much")]
+    Stopped {
+        /// Robot name.
+        robot: String,
+        /// Seconds of window collected.
+        after: f64,
+    },
+    /// The terminal failed.
+    #[error("terminal: {0}")]
+    Terminal(String),
+    /// A file could not be written.
+    #[error("{path}: {reason}")]
+    File {
+        /// The file.
+        path: String,
+        /// What failed.
+        reason: String,
+    },
+    /// The recorder dropped messages because writing fell behind.
+    #[error(
+        "{dropped} messages dropped because the writer fell behind; the file is complete otherwise"
+    )]
+    Dropped {
+        /// Messages dropped.
+        dropped: u64,
+    },
+    /// The recorder's receiving thread failed.
+    #[error("recorder: {0}")]
+    Recorder(String),
+}
+
+/// Poll interval of every command's receive loop: 100 Hz, well within the 1024-sample buffers
+/// at 3 kHz.
+pub const POLL: Duration = Duration::from_millis(10);
+
+/// Folds everything pending on `source` (stats and telemetry) into `model`, then advances its
+/// clock; returns the number of messages.
+pub fn fold_pending(source: &Source, model: &mut Model) -> usize {
+    let now = now_ns();
+    let mut n = drain(&source.stats, |s| model.on_stats(s, now));
+    n += drain_opt(&source.telemetry, |t| model.on_telemetry(t));
+    model.tick(now_ns());
+    n
+}
