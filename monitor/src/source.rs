@@ -20,19 +20,17 @@ pub type Sub<M> = Subscriber<ipc::Service, M, ()>;
 /// Why the ports could not be opened.
 #[derive(Debug, thiserror::Error)]
 pub enum SourceError {
-    /// The iceoryx2 node could not be created.
-    #[error("cannot create the iceoryx2 node: {0}")]
-    Node(String),
-    /// A service could not be opened.
+    /// The node could not be created or a service could not be opened.
     #[error(transparent)]
     Service(#[from] OpenServiceError),
     /// A subscriber could not be created.
-    #[error("cannot subscribe to {topic}: {reason}")]
+    #[error("cannot subscribe to {topic}: {source}")]
     Port {
         /// Topic suffix.
         topic: &'static str,
         /// What iceoryx2 said.
-        reason: String,
+        #[source]
+        source: iceoryx2::port::subscriber::SubscriberCreateError,
     },
 }
 
@@ -58,9 +56,9 @@ fn subscribe<M: Message>(node: &Node<ipc::Service>, robot: &str) -> Result<Sub<M
         .subscriber_builder()
         .buffer_size(buffer)
         .create()
-        .map_err(|e| SourceError::Port {
+        .map_err(|source| SourceError::Port {
             topic: M::TOPIC.suffix(),
-            reason: format!("{e:?}"),
+            source,
         })
 }
 
@@ -69,7 +67,7 @@ impl Source {
     pub fn open(robot: &str, extra: &[Topic]) -> Result<Self, SourceError> {
         set_log_level_from_env_or(LogLevel::Error);
         let _guard = StartupGuard::arm("frictionmon", STARTUP_LIMIT);
-        let node = create_node("frictionmon").map_err(|e| SourceError::Node(e.to_string()))?;
+        let node = create_node("frictionmon")?;
         let want = |t: Topic| extra.contains(&t);
         Ok(Self {
             stats: subscribe(&node, robot)?,

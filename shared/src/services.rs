@@ -220,8 +220,14 @@ pub enum OpenServiceError {
         pid: Option<i32>,
     },
     /// The iceoryx2 node could not be created.
-    #[error("cannot create the iceoryx2 node: {0}")]
-    Node(String),
+    #[error("cannot create the iceoryx2 node {name:?}: {source}")]
+    Node {
+        /// The node's name.
+        name: String,
+        /// What iceoryx2 reported.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
     /// Neither opening nor creating succeeded within the retry time.
     #[error("service {service}: could not be opened or created within {timeout:?} ({last})")]
     Timeout {
@@ -250,14 +256,16 @@ pub fn service_name(robot: &str, topic: Topic) -> Result<ServiceName, OpenServic
 pub fn create_node(name: &str) -> Result<Node<ipc::Service>, OpenServiceError> {
     crate::leftovers::sweep(crate::leftovers::STALE_AGE);
     crate::leftovers::start_janitor();
-    let name: NodeName = name
-        .try_into()
-        .map_err(|e| OpenServiceError::Node(format!("invalid node name {name:?}: {e:?}")))?;
+    let node_error = |source: Box<dyn std::error::Error + Send + Sync>| OpenServiceError::Node {
+        name: name.to_string(),
+        source,
+    };
+    let node_name: NodeName = name.try_into().map_err(|e| node_error(Box::new(e)))?;
     NodeBuilder::new()
-        .name(&name)
+        .name(&node_name)
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
-        .map_err(|e| OpenServiceError::Node(format!("{e:?}")))
+        .map_err(|e| node_error(Box::new(e)))
 }
 
 /// How long [`create_writer`] waits for the writer slot of a dead process to be cleaned up.
