@@ -70,10 +70,9 @@ pub fn setup(timing: &TimingConfig) -> RtStatus {
     }
     let fifo = ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo);
     let result = ThreadPriority::try_from(timing.priority)
-        .map_err(|e| format!("{e:?}"))
+        .map_err(|e| e.to_string())
         .and_then(|p| {
-            set_thread_priority_and_policy(thread_native_id(), p, fifo)
-                .map_err(|e| format!("{e:?}"))
+            set_thread_priority_and_policy(thread_native_id(), p, fifo).map_err(|e| e.to_string())
         });
     if let Err(e) = result {
         st.failures.push(format!(

@@ -201,12 +201,22 @@ pub enum OpenServiceError {
         robot: String,
     },
     /// The service exists with a payload, pattern or settings this process cannot use.
-    #[error("service {service}: {reason}")]
+    #[error("service {service}: {source}")]
     Incompatible {
         /// Service name.
         service: String,
+        /// What iceoryx2 reported, or which contract QoS the service breaks.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// The stream's writer could not be created for another reason than a taken slot.
+    #[error("service {service}: cannot create its writer: {source}")]
+    Writer {
+        /// Service name.
+        service: String,
         /// What iceoryx2 reported.
-        reason: String,
+        #[source]
+        source: PublisherCreateError,
     },
     /// The stream already has its one writer (another bridge or daemon for the same robot).
     #[error(
@@ -304,10 +314,10 @@ pub fn create_writer<M: Message>(
                     pid,
                 });
             }
-            Err(e) => {
-                return Err(OpenServiceError::Incompatible {
+            Err(source) => {
+                return Err(OpenServiceError::Writer {
                     service: factory.name().to_string(),
-                    reason: format!("cannot create its publisher: {e:?}"),
+                    source,
                 })
             }
         }
@@ -320,8 +330,9 @@ const OPEN_RETRY: Duration = Duration::from_millis(5);
 /// Whether to retry opening after a failure, as opposed to giving up.
 enum Attempt<T> {
     Done(T),
+    /// Worth another try; the error as text, for the timeout's message.
     Retry(String),
-    Fail(String),
+    Fail(Box<dyn std::error::Error + Send + Sync>),
 }
 
 fn retry_open<T>(
@@ -332,10 +343,10 @@ fn retry_open<T>(
     loop {
         match attempt() {
             Attempt::Done(v) => return Ok(v),
-            Attempt::Fail(reason) => {
+            Attempt::Fail(source) => {
                 return Err(OpenServiceError::Incompatible {
                     service: service.to_string(),
-                    reason,
+                    source,
                 })
             }
             Attempt::Retry(last) if start.elapsed() >= OPEN_TIMEOUT => {
@@ -363,13 +374,13 @@ pub fn open_publish_subscribe<M: Message>(
                 let sc = f.static_config();
                 return match M::TOPIC.check(sc.has_safe_overflow(), sc.max_publishers()) {
                     Ok(()) => Attempt::Done(f),
-                    Err(reason) => Attempt::Fail(reason),
+                    Err(reason) => Attempt::Fail(reason.into()),
                 };
             }
             Err(PublishSubscribeOpenError::DoesNotExist)
             | Err(PublishSubscribeOpenError::IsMarkedForDestruction)
             | Err(PublishSubscribeOpenError::HangsInCreation) => {}
-            Err(e) => return Attempt::Fail(format!("{e:?}")),
+            Err(e) => return Attempt::Fail(Box::new(e)),
         }
         let created = node
             .service_builder(&name)
@@ -387,8 +398,8 @@ pub fn open_publish_subscribe<M: Message>(
             Err(
                 e @ (PublishSubscribeCreateError::AlreadyExists
                 | PublishSubscribeCreateError::IsBeingCreatedByAnotherInstance),
-            ) => Attempt::Retry(format!("{e:?}")),
-            Err(e) => Attempt::Fail(format!("{e:?}")),
+            ) => Attempt::Retry(e.to_string()),
+            Err(e) => Attempt::Fail(Box::new(e)),
         }
     })
 }
@@ -403,7 +414,7 @@ pub fn open_event(
     if !topic.has_event() {
         return Err(OpenServiceError::Incompatible {
             service: name.to_string(),
-            reason: "the contract has no event service of this name".into(),
+            source: "the contract has no event service of this name".into(),
         });
     }
     retry_open(&name, || {
@@ -412,7 +423,7 @@ pub fn open_event(
             Err(EventOpenError::DoesNotExist)
             | Err(EventOpenError::IsMarkedForDestruction)
             | Err(EventOpenError::HangsInCreation) => {}
-            Err(e) => return Attempt::Fail(format!("{e:?}")),
+            Err(e) => return Attempt::Fail(Box::new(e)),
         }
         let created = node
             .service_builder(&name)
@@ -427,8 +438,8 @@ pub fn open_event(
             Err(
                 e @ (EventCreateError::AlreadyExists
                 | EventCreateError::IsBeingCreatedByAnotherInstance),
-            ) => Attempt::Retry(format!("{e:?}")),
-            Err(e) => Attempt::Fail(format!("{e:?}")),
+            ) => Attempt::Retry(e.to_string()),
+            Err(e) => Attempt::Fail(Box::new(e)),
         }
     })
 }
