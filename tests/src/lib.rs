@@ -95,14 +95,8 @@ impl Proc {
                 Ok(())
             });
         }
-        let child = cmd
-            .spawn()
-            .unwrap_or_else(|e| panic!("cannot start {program}: {e}"));
-        Proc {
-            child: Some(child),
-            name: program.into(),
-            log: std::env::temp_dir().join(format!("{program}-{}.log", unique_robot("tty"))),
-        }
+        let log = std::env::temp_dir().join(format!("{program}-{}.log", unique_robot("tty")));
+        Self::launch(program, cmd, log)
     }
 
     /// Starts `cmd args` (any program, e.g. an interpreter), named `program` in messages.
@@ -124,6 +118,10 @@ impl Proc {
                 .map_err(std::io::Error::from)
             });
         }
+        Self::launch(program, cmd, log)
+    }
+
+    fn launch(program: &str, mut cmd: Command, log: PathBuf) -> Proc {
         let child = cmd
             .spawn()
             .unwrap_or_else(|e| panic!("cannot start {program}: {e}"));
