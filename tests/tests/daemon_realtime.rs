@@ -143,6 +143,7 @@ fn losing_and_regaining_the_bridge_and_the_daemon() {
     std::thread::sleep(Duration::from_millis(200));
     d.signal("KILL");
     d.expect_exit(Duration::from_secs(2));
+    frictiond_tests::forget_killed_daemon(&robot);
     std::thread::sleep(Duration::from_millis(300));
     let (truth, cmds) = (truth.finish(), commands.finish());
     let last_cmd = cmds.last().expect("commands before the kill");

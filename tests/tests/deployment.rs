@@ -247,6 +247,7 @@ fn fabricate_leftover() -> String {
     sim.signal("KILL");
     d.expect_exit(Duration::from_secs(5));
     sim.expect_exit(Duration::from_secs(5));
+    frictiond_tests::forget_killed_daemon(&robot);
     let name = connections
         .into_iter()
         .find(|c| std::fs::remove_file(format!("/dev/shm/{c}")).is_ok())

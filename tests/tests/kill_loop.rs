@@ -134,6 +134,7 @@ fn kill_9_at_random_instants_and_every_restart_reaches_active() {
     }
     drop(telemetry);
     drop(n);
+    frictiond_tests::forget_killed_daemon(&robot);
     // Leftovers of the last rounds are removed by this process's janitor once a second old.
     let extra = frictiond_tests::poll_until(Duration::from_secs(5), || {
         std::thread::sleep(Duration::from_millis(100));
