@@ -309,16 +309,21 @@ pub fn replay(valid: &ValidConfig, rec: &Recording) -> Result<Outcome, ReplayErr
     }
     let mut commands = rec.command.iter().peekable();
     let mut next_sample = 0;
+    let mut last_served: Option<u64> = None;
     let mut cycle = Cycle::new(valid);
     let mut compared = 0;
     for t in &telemetry {
-        // The sample this cycle served: the next unserved one with its seq.
+        // The sample this cycle served: the next unserved one with its seq. A cycle without a
+        // sample carries the seq it served last; never look ahead for that one (a restarted
+        // bridge may count through the same seq again, much later).
         let served = samples[next_sample..]
             .iter()
             .position(|(s, _)| s.seq == t.seq)
+            .filter(|_| last_served != Some(t.seq))
             .map(|i| next_sample + i);
         let sample = served.map(|i| {
             next_sample = i + 1;
+            last_served = Some(t.seq);
             &samples[i]
         });
         let wake = Wake {
@@ -458,6 +463,58 @@ mod tests {
             panic!("a changed gain must diverge");
         };
         assert!(d.cycle >= first_active, "{d:?}");
+    }
+
+    #[test]
+    fn idle_cycles_before_a_restarted_bridge_are_not_matched_to_its_later_samples() {
+        let mut c = from_toml(include_str!("../../config/dlr-medical.toml")).unwrap();
+        c.timing.mode = TimingMode::Period;
+        let valid = validate(c).unwrap();
+        let mut cycle = Cycle::new(&valid);
+        let mut rec = Recording::default();
+        // Bridge 1: seq 1..=30, then 3 cycles without a sample; bridge 2 counts from 1 again.
+        let mut feed = |s: Option<(SensorSample, u128)>, rec: &mut Recording| {
+            let wake = Wake {
+                at_ns: s.map_or(0, |(s, _)| s.stamp_ns),
+                latency_ns: 0,
+            };
+            if let Some((s, _)) = s {
+                rec.sensor.push(s);
+            }
+            let input = CycleInput {
+                sample: s.as_ref().map(|(s, p)| (s, *p)),
+                ..CycleInput::idle(wake)
+            };
+            let d = cycle.decide(&input);
+            let published = d.command.map(|c| {
+                rec.command.push(c);
+                Published {
+                    at_ns: c.stamp_ns,
+                    ok: true,
+                }
+            });
+            rec.telemetry.push(cycle.finish(d, published, 0));
+        };
+        let sample = |seq: u64, stamp: u64| {
+            let mut s = SensorSample::zeroed();
+            s.n_joints = 7;
+            s.seq = seq;
+            s.stamp_ns = stamp;
+            s
+        };
+        for seq in 1..=30 {
+            feed(Some((sample(seq, seq * 333_333), 1)), &mut rec);
+        }
+        for _ in 0..3 {
+            feed(None, &mut rec);
+        }
+        for seq in 1..=40 {
+            feed(Some((sample(seq, (100 + seq) * 333_333), 2)), &mut rec);
+        }
+        let Outcome::BitExact { cycles, .. } = replay(&valid, &rec).unwrap() else {
+            panic!("{}", replay(&valid, &rec).unwrap());
+        };
+        assert_eq!(cycles, 73);
     }
 
     #[test]
