@@ -48,6 +48,7 @@ use frictiond_shared::contract::{
 use frictiond_shared::coupling::Coupling;
 use frictiond_shared::dynamics::{ArmModel, M7, V7};
 
+use crate::actuation::{Acted, CommandHistory};
 use crate::energy::{EnergyMonitor, EnergyParams};
 use crate::filters::{FilteredDerivative, LowPass};
 use crate::friction::model_friction;
@@ -139,10 +140,8 @@ pub struct Controller {
     energy: EnergyMonitor,
     energy_enabled: bool,
     reference: Reference,
-    /// Motor torque applied during the current cycle (after scaling and saturation) [Nm].
-    u_applied: V7,
-    /// Controller part of it, without compensation [Nm].
-    u_cm_applied: V7,
+    /// The commands sent, for the torque that acted over each sample interval.
+    history: CommandHistory,
     /// tau_am of the previous sample [Nm].
     tau_am_prev: V7,
     /// tau_d of the previous cycle, for theta_d' [Nm].
@@ -174,6 +173,7 @@ impl Controller {
             threshold: v7(&c.energy.threshold_j.0),
             reaction: c.energy.reaction,
             hysteresis: c.energy.hysteresis,
+            fall_rate: c.energy.fall_rate,
             recovery_rate: c.energy.recovery_rate,
         };
         Self {
@@ -202,8 +202,10 @@ impl Controller {
             energy: EnergyMonitor::new(&energy, dt),
             energy_enabled: c.energy.enabled,
             reference: Reference::new(&c.trajectory),
-            u_applied: V7::zeros(),
-            u_cm_applied: V7::zeros(),
+            history: CommandHistory::new(Acted {
+                u_m: V7::zeros(),
+                compensation: V7::zeros(),
+            }),
             tau_am_prev: V7::zeros(),
             tau_d_prev: None,
             poisoned: false,
@@ -248,8 +250,10 @@ impl Controller {
         }
         // Whatever held the motors before (brakes, another controller) is not friction: start as
         // if the drive had balanced the measured joint torque.
-        self.u_applied = tau_am;
-        self.u_cm_applied = tau_am;
+        self.history.reset(Acted {
+            u_m: tau_am,
+            compensation: V7::zeros(),
+        });
         self.tau_d_prev = None;
         self.poisoned = false;
         true
@@ -321,19 +325,23 @@ impl Controller {
             + motor_ff;
         let u_cm = c.torque_to_motor(&u_c);
 
-        // Observer (step 7) on the torque applied last cycle, filtered like the velocity: the
-        // cycle-mean net torque and the encoder difference describe the same interval, and the
-        // same low-pass keeps them consistent, so acceleration is not mistaken for friction (the
-        // estimate is tau_fm / (s/L + 1) through the velocity filter).
+        // Observer (step 7) on the torque that acted over the interval this sample closes (the
+        // bridge names it, `applied_seq`), filtered like the velocity: the interval-mean net
+        // torque and the encoder difference describe the same interval, and the same low-pass
+        // keeps them consistent, so acceleration is not mistaken for friction (the estimate is
+        // tau_fm / (s/L + 1) through the velocity filter).
+        let acted = self.history.acting(sample.applied_seq);
         let net = self
             .net_torque
-            .update(&(self.u_applied - (self.tau_am_prev + tau_am) * 0.5), dt);
+            .update(&(acted.u_m - (self.tau_am_prev + tau_am) * 0.5), dt);
         let tau_f_hat = self.observer.update(&V7::zeros(), &-net, &v, dt);
         self.tau_am_prev = tau_am;
-        // Energy monitor (step 8) on the controller torque applied last cycle.
+        // Energy monitor (step 8) on the same interval: the torque that acted minus the
+        // compensation in it is the controller's part u_cm of eq. (19), saturation included, so
+        // E_fric is the energy of compensation and friction alone (energy.rs).
         if self.energy_enabled {
             self.energy
-                .update(&theta_m, &v, &self.u_cm_applied, &tau_am, dt);
+                .update(&theta_m, &v, &(acted.u_m - acted.compensation), &tau_am, dt);
         }
         let rho = if self.energy_enabled {
             *self.energy.rho()
@@ -367,8 +375,7 @@ impl Controller {
             self.poisoned = true;
             return self.fault(cmd, tel);
         }
-        self.u_applied = u_m;
-        self.u_cm_applied = u_cm;
+        self.history.record(sample.seq, &u_m, &compensation);
         self.tau_d_prev = Some(tau_d);
         cmd.mode = MODE_ACTIVE;
         cmd.u_m.copy_from_slice(u_m.as_slice());
@@ -384,8 +391,6 @@ impl Controller {
 
     /// Zero torque, FAULT, the non-finite bit; nothing non-finite leaves.
     fn fault(&mut self, mut cmd: TorqueCommand, mut tel: Telemetry) -> Step {
-        self.u_applied = V7::zeros();
-        self.u_cm_applied = V7::zeros();
         cmd.mode = MODE_FAULT;
         cmd.fault = FAULT_NON_FINITE;
         cmd.u_m = [0.0; MAX_JOINTS];
@@ -409,6 +414,11 @@ impl Controller {
             telemetry: tel,
             outcome: StepOutcome::NonFinite,
         }
+    }
+
+    /// Reported `applied_seq`s that named no command among the last ones sent, since start.
+    pub fn unmatched_applied(&self) -> u64 {
+        self.history.unmatched()
     }
 
     /// Whether a non-finite value was seen since the last successful `reset`.

@@ -6,15 +6,23 @@
 //! compensation together dissipate (< 0) or generate (> 0): with Coulomb and viscous friction it
 //! stays <= 0, stiction overcompensation (Fig. 5) makes it positive.
 //!
-//! Discrete form: the power integral uses position increments, sum dtheta_m (u_cm - tau_am),
-//! with the controller torque u_cm held over the cycle in which it was applied and tau_am
-//! averaged over the cycle, which is exact for a held torque. The window t - t0 slides: a ring
-//! buffer of per-cycle energy increments, allocated once, so old dissipation cannot hide a new
-//! limit cycle.
+//! u_cm is the torque that acted on the motor over the interval minus the compensation in it,
+//! u_cm = u_m - rho tau_f_hat with u_m after saturation (the controller calls
+//! [`EnergyMonitor::update`] with the command the bridge reports as applied). With the motor
+//! equation J_m theta_m'' = u_m - tau_am - tau_fm, eq. (19) is then exactly the energy of
+//! compensation and friction, integral theta_m' (rho tau_f_hat - tau_fm) dt plus the filter
+//! storage: clipping a braking torque is not mistaken for generated energy, and a command that
+//! acts one period late is paired with its own interval.
 //!
-//! Reaction when E_fric exceeds its threshold: `switch-off` sets the compensation scale rho to
-//! 0, `scale-down` lowers it to threshold / E_fric. Once E_fric falls below hysteresis x
-//! threshold, rho recovers towards 1 at `recovery_rate` [1/s]; in between it holds.
+//! Discrete form: the power integral uses position increments, sum dtheta_m (u_cm - tau_am),
+//! with u_cm held over the interval and tau_am averaged over it, which is exact for a held
+//! torque. The window t - t0 slides: a ring buffer of per-cycle energy increments, allocated
+//! once, so old dissipation cannot hide a new limit cycle.
+//!
+//! Reaction when E_fric exceeds its threshold: `switch-off` drives the compensation scale rho
+//! towards 0, `scale-down` towards threshold / E_fric. Once E_fric falls below hysteresis x
+//! threshold, rho recovers towards 1; in between it holds. rho moves at most `fall_rate` [1/s]
+//! down and `recovery_rate` [1/s] up, so neither reaction is a torque step.
 //!
 //! ```
 //! use frictiond::energy::{EnergyMonitor, EnergyParams};
@@ -23,7 +31,7 @@
 //! let p = EnergyParams {
 //!     j_m: V7::repeat(0.3), f_v: V7::repeat(2.0), l: V7::repeat(700.0),
 //!     window: 100, threshold: V7::repeat(0.01), reaction: Reaction::SwitchOff,
-//!     hysteresis: 0.5, recovery_rate: 2.0,
+//!     hysteresis: 0.5, fall_rate: 50.0, recovery_rate: 2.0,
 //! };
 //! let dt = 1e-3;
 //! let mut m = EnergyMonitor::new(&p, dt);
@@ -35,7 +43,7 @@
 //!     m.update(&theta, &V7::repeat(1.0), &V7::repeat(-5.0), &V7::zeros(), dt);
 //! }
 //! assert!(m.e_fric()[0] > 0.01);
-//! assert_eq!(m.rho()[0], 0.0);
+//! assert!(m.rho()[0] < 1.0 && m.rho()[0] > 0.9); // falling at 50 /s, never a step
 //! ```
 
 use frictiond_shared::config::Reaction;
@@ -58,6 +66,8 @@ pub struct EnergyParams {
     pub reaction: Reaction,
     /// Recovery below hysteresis x threshold, in (0, 1).
     pub hysteresis: f64,
+    /// Largest rate at which rho falls [1/s].
+    pub fall_rate: f64,
     /// Recovery rate of rho [1/s].
     pub recovery_rate: f64,
 }
@@ -152,15 +162,20 @@ impl EnergyMonitor {
 
     fn react(&mut self, dt: f64) {
         for i in 0..self.rho.len() {
-            let (e, thr) = (self.e_fric[i], self.p.threshold[i]);
-            if e > thr {
-                self.rho[i] = match self.p.reaction {
+            let (e, thr, rho) = (self.e_fric[i], self.p.threshold[i], self.rho[i]);
+            let target = if e > thr {
+                match self.p.reaction {
                     Reaction::SwitchOff => 0.0,
-                    Reaction::ScaleDown => self.rho[i].min(thr / e),
-                };
+                    Reaction::ScaleDown => rho.min(thr / e),
+                }
             } else if e < self.p.hysteresis * thr {
-                self.rho[i] = (self.rho[i] + self.p.recovery_rate * dt).min(1.0);
-            }
+                1.0
+            } else {
+                rho
+            };
+            // Never a step: rho tau_f_hat is a torque of up to f_s on the motor.
+            let step = (target - rho).clamp(-self.p.fall_rate * dt, self.p.recovery_rate * dt);
+            self.rho[i] = (rho + step).clamp(0.0, 1.0);
         }
     }
 

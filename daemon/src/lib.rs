@@ -17,6 +17,7 @@
 //! | [`replay`] | a recording fed through [`cycle`], compared field by field | |
 //! | [`cycle`] | one cycle's decisions: stream, supervisor, step, what to publish, counters | |
 
+pub mod actuation;
 pub mod controller;
 pub mod cycle;
 pub mod energy;

@@ -142,6 +142,7 @@ fn sensor_of(v: &Value) -> Result<SensorSample, String> {
         n_joints: u32_of(v, "n_joints")?,
         seq: u64_of(v, "seq")?,
         stamp_ns: u64_of(v, "stamp_ns")?,
+        applied_seq: u64_of(v, "applied_seq")?,
         theta_m: joints_of(v, "theta_m")?,
         tau: joints_of(v, "tau")?,
         status: u32_of(v, "status")?,

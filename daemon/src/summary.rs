@@ -80,12 +80,13 @@ pub fn summary(file: &Path, v: &ValidConfig) -> String {
     let e = &c.energy;
     let _ = writeln!(
         s,
-        "energy       {}, window {} s, threshold {} J, reaction {}, hysteresis {}, recovery {} 1/s",
+        "energy       {}, window {} s, threshold {} J, reaction {}, hysteresis {}, rho rate -{}/+{} 1/s",
         if e.enabled { "on" } else { "off" },
         e.window_s,
         list(e.threshold_j.0, 4),
         e.reaction.name(),
         e.hysteresis,
+        e.fall_rate,
         e.recovery_rate
     );
     let _ = writeln!(

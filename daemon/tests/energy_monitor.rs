@@ -1,7 +1,9 @@
 //! The energy monitor of Sec. II.C in closed loop with the observer, on a 1-DOF motor plant
 //! written here (J_m theta'' = u - tau_f, friction with true sticking, fine integration steps):
 //! it never triggers for Coulomb + viscous friction, and in a Stribeck overcompensation (Fig. 5)
-//! E_fric crosses the threshold, rho goes down, then recovers at the configured rate.
+//! E_fric crosses the threshold, rho goes down no faster than the fall rate, then recovers at
+//! the configured rate. The system-level counterpart, with hal-sim and the daemon, is E3 in
+//! tests/tests/experiments.rs.
 #![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 use frictiond::energy::{EnergyMonitor, EnergyParams};
@@ -21,6 +23,7 @@ const F_V: f64 = 2.0;
 /// one stick-slip overcompensation of this small motor generates (~1e-3 J).
 const THRESHOLD: f64 = 5e-4;
 const RECOVERY_RATE: f64 = 2.0;
+const FALL_RATE: f64 = 50.0;
 
 /// Stribeck friction of the plant (hal-sim's law), Coulomb when `f_s == F_C`.
 fn friction(f_s: f64, v_s: f64) -> Friction {
@@ -84,6 +87,7 @@ fn run_with(friction: Friction, move_s: f64, total_s: f64, kp: f64, kd: f64, amp
         threshold: V7::repeat(THRESHOLD),
         reaction: Reaction::ScaleDown,
         hysteresis: 0.5,
+        fall_rate: FALL_RATE,
         recovery_rate: RECOVERY_RATE,
     };
     let mut mon = EnergyMonitor::new(&p, DT);
@@ -151,6 +155,10 @@ fn stribeck_overcompensation_scales_down_then_recovers_at_the_configured_rate() 
     let mut recovering = 0;
     for w in r.trace.windows(2) {
         let ((_, _, rho0), (_, e1, rho1)) = (w[0], w[1]);
+        assert!(
+            rho1 - rho0 >= -FALL_RATE * DT * (1.0 + 1e-9),
+            "rho fell faster than the fall rate: {rho0} -> {rho1}"
+        );
         if e1 < 0.5 * THRESHOLD && rho0 < 1.0 - RECOVERY_RATE * DT {
             let slope = (rho1 - rho0) / DT;
             assert!((slope - RECOVERY_RATE).abs() < 1e-6, "slope {slope}");

@@ -24,6 +24,10 @@ answer the newest sample (lockstep) or the newest or the one before (real time);
 act at once whatever their seq. Before creating its node it removes the leftovers of killed
 iceoryx2 processes that would hang iceoryx2's cleanup (CONTRACT.md, "Leftovers").
 
+Each sample names the command that acted on the motors since the previous sample in
+`applied_seq` (CONTRACT.md, "Actuation"; 0 while braked): frictiond's friction observer pairs
+each interval with that torque, so a drive that applies commands a period late is no error.
+
 At the end (after --cycles, or Ctrl-C) it prints one line:
   bridge: samples N, commands N, answered N, unanswered N, active N, last mode ACTIVE
 where `answered` counts samples that got a command carrying their seq, `active` the ACTIVE
@@ -43,6 +47,7 @@ import iceoryx2 as iox2
 
 from frictiond_contract import (
     ABI_VERSION,
+    APPLIED_NONE,
     EVENT_NEW_SAMPLE,
     EVENT_QOS,
     MAX_JOINTS,
@@ -243,10 +248,12 @@ class Robot:
         self.theta_m = [0.0] * MAX_JOINTS  # straight up: no gravity torque at the start
         self.velocity = [0.0] * MAX_JOINTS
         self.braked = True
+        self.acting_seq = APPLIED_NONE  # the command acting until the next sample
 
     def read(self, seq, stamp_ns):
         """Encoders and strain gauges (here: the simulated state; no links, so tau = 0)."""
-        s = SensorSample(abi_version=ABI_VERSION, n_joints=MAX_JOINTS, seq=seq, stamp_ns=stamp_ns)
+        s = SensorSample(abi_version=ABI_VERSION, n_joints=MAX_JOINTS, seq=seq, stamp_ns=stamp_ns,
+                         applied_seq=self.acting_seq)
         s.theta_m[:] = self.theta_m
         s.status = STATUS_BRAKES if self.braked else 0
         return s
@@ -254,6 +261,8 @@ class Robot:
     def step(self, cmd):
         """One period under `cmd` (None: brakes), semi-implicit Euler."""
         self.braked = cmd is None
+        # Reported in the next sample: frictiond pairs this period with this command's torque.
+        self.acting_seq = APPLIED_NONE if cmd is None else cmd.seq
         for i in range(MAX_JOINTS):
             if self.braked:
                 self.velocity[i] = 0.0

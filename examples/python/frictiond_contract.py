@@ -1,4 +1,4 @@
-"""The frictiond contract, ABI v2, for Python bridges: payloads, codes, service names, QoS.
+"""The frictiond contract, ABI v3, for Python bridges: payloads, codes, service names, QoS.
 
 Mirrors docs/CONTRACT.md and shared/include/frictiond.h (generated from shared/src/contract.rs
 and shared/src/services.rs, the source of truth). Only ctypes, no iceoryx2: importing this
@@ -11,7 +11,8 @@ alignment are identical; the type name is what `type_name()` returns.
 import ctypes
 
 # Codes (frictiond.h: FRICTIOND_<NAME>).
-ABI_VERSION = 2
+ABI_VERSION = 3
+APPLIED_NONE = 0  # SensorSample.applied_seq: no ACTIVE command acted (brakes, zero torque)
 MAX_JOINTS = 7
 
 STATUS_BRAKES = 1 << 0  # SensorSample.status: brakes engaged
@@ -41,6 +42,9 @@ class SensorSample(ctypes.Structure):
         ("n_joints", ctypes.c_uint32),  # active joints
         ("seq", ctypes.c_uint64),  # +1 per hardware cycle, from 1
         ("stamp_ns", ctypes.c_uint64),  # acquisition time, CLOCK_MONOTONIC [ns]
+        # seq of the ACTIVE command that acted since the previous sample, APPLIED_NONE if none
+        # (CONTRACT.md, "Actuation"): frictiond's observer pairs each interval with that torque
+        ("applied_seq", ctypes.c_uint64),
         ("theta_m", Joints),  # motor positions, motor coordinates [rad]
         ("tau", Joints),  # joint torques (strain gauges), link coordinates [Nm]
         ("status", ctypes.c_uint32),  # STATUS_* bits
@@ -73,8 +77,9 @@ class TorqueCommand(ctypes.Structure):
 # Layout check against docs/CONTRACT.md (frictiond.h has the same _Static_asserts): size,
 # alignment and every field offset.
 _LAYOUT = {
-    SensorSample: (144, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16,
-                         "theta_m": 24, "tau": 80, "status": 136, "reserved": 140}),
+    SensorSample: (152, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16,
+                         "applied_seq": 24, "theta_m": 32, "tau": 88, "status": 144,
+                         "reserved": 148}),
     TorqueCommand: (88, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16,
                          "u_m": 24, "mode": 80, "fault": 84}),
 }

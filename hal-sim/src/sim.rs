@@ -5,7 +5,10 @@
 //! state; it returns what to publish now and the ground truth), then hands the command meant for
 //! this period to [`Simulator::advance`], which steps the plant over the period. Cycle c starts
 //! at simulated time c / rate; the sample taken in it gets seq c + 1 (before injection) and is
-//! published `plant.delay_samples` cycles later.
+//! published `plant.delay_samples` cycles later. Its `applied_seq` names the command that
+//! acted over the period it closes: in lockstep the one answering the previous sample, in real
+//! time (a command arrives during the period after its sample and acts from the next tick) the
+//! one before that.
 //!
 //! ```
 //! use frictiond_shared::config::parse;
@@ -25,8 +28,8 @@
 
 use frictiond_shared::config::ValidConfig;
 use frictiond_shared::contract::{
-    SensorSample, SimTruth, TorqueCommand, MAX_JOINTS, MODE_ACTIVE, MODE_HOLD, SIM_BRAKED,
-    SIM_INJECTING, STATUS_BRAKES,
+    SensorSample, SimTruth, TorqueCommand, APPLIED_NONE, MAX_JOINTS, MODE_ACTIVE, MODE_HOLD,
+    SIM_BRAKED, SIM_INJECTING, STATUS_BRAKES,
 };
 use frictiond_shared::dynamics::V7;
 
@@ -77,6 +80,8 @@ pub struct Simulator {
     rate_hz: f64,
     cycle: u64,
     brake_status: u32,
+    /// `seq` of the command acting over the current period, for the next sample.
+    acting_seq: u64,
     newest_seq: Option<u64>,
     outbox: Vec<SensorSample>,
     counters: Counters,
@@ -120,6 +125,7 @@ impl Simulator {
             cycle: 0,
             // Braked until the first ACTIVE command (see `watchdog`).
             brake_status: SIM_BRAKED,
+            acting_seq: APPLIED_NONE,
             newest_seq: None,
             counters: Counters::default(),
             plant,
@@ -199,6 +205,7 @@ impl Simulator {
             n_joints: self.n_joints,
             seq,
             stamp_ns,
+            applied_seq: self.acting_seq,
             theta_m,
             tau: tau_meas,
             status: if self.brake_status & SIM_BRAKED != 0 {
@@ -244,6 +251,7 @@ impl Simulator {
         self.counters.malformed += u64::from(out.malformed.is_some());
         self.counters.commands_applied += u64::from(out.applied);
         self.brake_status = out.status;
+        self.acting_seq = out.acting_seq;
         self.plant.step(&mut self.state, &out.u_m, out.brakes)?;
         self.cycle += 1;
         Ok(())

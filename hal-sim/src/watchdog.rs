@@ -3,7 +3,7 @@
 //!
 //! Per period the bridge hands over the command meant for it, or none:
 //!
-//! - a valid command (abi_version 1, the configured n_joints, mode ACTIVE, every active u_m
+//! - a valid command (abi_version `ABI_VERSION`, the configured n_joints, mode ACTIVE, every active u_m
 //!   finite) releases the brakes and applies u_m saturated to +-`robot.tau_max`;
 //! - mode HOLD engages the brakes until the next ACTIVE command (no trip);
 //! - mode FAULT, or a malformed command (wrong abi_version or n_joints, unknown mode, a NaN or
@@ -31,7 +31,8 @@
 //! ```
 
 use frictiond_shared::contract::{
-    TorqueCommand, ABI_VERSION, MODE_ACTIVE, MODE_FAULT, MODE_HOLD, SIM_BRAKED, SIM_WATCHDOG,
+    TorqueCommand, ABI_VERSION, APPLIED_NONE, MODE_ACTIVE, MODE_FAULT, MODE_HOLD, SIM_BRAKED,
+    SIM_WATCHDOG,
 };
 use frictiond_shared::dynamics::V7;
 
@@ -76,6 +77,9 @@ pub struct Output {
     pub malformed: Option<Malformed>,
     /// A valid ACTIVE command was applied this period.
     pub applied: bool,
+    /// `seq` of the ACTIVE command whose torque acts this period (a held one included),
+    /// `APPLIED_NONE` while braked: what the next sample reports as `applied_seq`.
+    pub acting_seq: u64,
 }
 
 /// The watchdog and torque gate.
@@ -87,6 +91,7 @@ pub struct Watchdog {
     since_valid: u32,
     reason: BrakeReason,
     u_m: V7,
+    acting_seq: u64,
     trips: u64,
 }
 
@@ -117,6 +122,7 @@ impl Watchdog {
             since_valid: 0,
             reason: BrakeReason::Hold,
             u_m: V7::zeros(),
+            acting_seq: APPLIED_NONE,
             trips: 0,
         }
     }
@@ -141,6 +147,7 @@ impl Watchdog {
                         0.0
                     }
                 });
+                self.acting_seq = c.seq;
                 applied = true;
             }
             Some((_, Ok(MODE_HOLD))) => {
@@ -164,6 +171,7 @@ impl Watchdog {
         let brakes = self.reason != BrakeReason::Released;
         if brakes {
             self.u_m = V7::zeros();
+            self.acting_seq = APPLIED_NONE;
         }
         let mut status = 0;
         if brakes {
@@ -178,6 +186,7 @@ impl Watchdog {
             status,
             malformed,
             applied,
+            acting_seq: self.acting_seq,
         }
     }
 

@@ -1,5 +1,5 @@
 /*
- * frictiond contract, ABI v2: payloads, constants, iceoryx2 type names, service names
+ * frictiond contract, ABI v3: payloads, constants, iceoryx2 type names, service names
  * and QoS, for bridges written in C or C++ (the static assertions need C11 or C++11).
  *
  * GENERATED FILE, DO NOT EDIT. cbindgen generates the structs and constants from
@@ -20,7 +20,7 @@
 #include <stdint.h>
 
 // Contract version carried in every payload's `abi_version`.
-#define FRICTIOND_ABI_VERSION 2
+#define FRICTIOND_ABI_VERSION 3
 
 // Capacity of every per-joint array.
 #define FRICTIOND_MAX_JOINTS 7
@@ -30,6 +30,10 @@
 
 // Number of buckets of every `Histogram`; the edges are given in docs/CONTRACT.md.
 #define FRICTIOND_HIST_BUCKETS 336
+
+// `SensorSample::applied_seq` when no ACTIVE command acted over the interval (sample seqs
+// start at 1).
+#define FRICTIOND_APPLIED_NONE 0
 
 // `SensorSample::status` bit: brakes engaged.
 #define FRICTIOND_STATUS_BRAKES (1 << 0)
@@ -128,6 +132,11 @@ typedef struct frictiond_SensorSample {
   uint64_t seq;
   // Acquisition time [ns, CLOCK_MONOTONIC] (simulated time in lockstep).
   uint64_t stamp_ns;
+  // `seq` of the ACTIVE `TorqueCommand` whose `u_m` acted on the motors over the interval that
+  // ended at this acquisition (from the previous sample to this one), `APPLIED_NONE` when no
+  // ACTIVE command acted (brakes, zero torque). The observer and the energy monitor pair each
+  // interval with the torque that really acted, whatever the bridge's actuation delay.
+  uint64_t applied_seq;
   // Motor positions theta_m, motor coordinates (after the gear, before the coupling) [rad].
   double theta_m[FRICTIOND_MAX_JOINTS];
   // Elastic joint torques tau from the strain gauges, link coordinates [Nm], eq. (23).
@@ -358,8 +367,8 @@ typedef struct frictiond_SimTruth {
 #define FRICTIOND_SETPOINT_TYPE_NAME "frictiond::Setpoint"
 #define FRICTIOND_SIM_TRUTH_TYPE_NAME "frictiond::SimTruth"
 
-/* Size and alignment of each struct [bytes], ABI v2. */
-#define FRICTIOND_SENSOR_SAMPLE_SIZE 144
+/* Size and alignment of each struct [bytes], ABI v3. */
+#define FRICTIOND_SENSOR_SAMPLE_SIZE 152
 #define FRICTIOND_SENSOR_SAMPLE_ALIGN 8
 #define FRICTIOND_TORQUE_COMMAND_SIZE 88
 #define FRICTIOND_TORQUE_COMMAND_ALIGN 8
@@ -374,20 +383,20 @@ typedef struct frictiond_SimTruth {
 #define FRICTIOND_SIM_TRUTH_SIZE 424
 #define FRICTIOND_SIM_TRUTH_ALIGN 8
 
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_SensorSample) == FRICTIOND_SENSOR_SAMPLE_SIZE, "size of frictiond_SensorSample differs from ABI v2");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SensorSample) == FRICTIOND_SENSOR_SAMPLE_ALIGN, "alignment of frictiond_SensorSample differs from ABI v2");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_TorqueCommand) == FRICTIOND_TORQUE_COMMAND_SIZE, "size of frictiond_TorqueCommand differs from ABI v2");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_TorqueCommand) == FRICTIOND_TORQUE_COMMAND_ALIGN, "alignment of frictiond_TorqueCommand differs from ABI v2");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Telemetry) == FRICTIOND_TELEMETRY_SIZE, "size of frictiond_Telemetry differs from ABI v2");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Telemetry) == FRICTIOND_TELEMETRY_ALIGN, "alignment of frictiond_Telemetry differs from ABI v2");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Histogram) == FRICTIOND_HISTOGRAM_SIZE, "size of frictiond_Histogram differs from ABI v2");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Histogram) == FRICTIOND_HISTOGRAM_ALIGN, "alignment of frictiond_Histogram differs from ABI v2");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_LoopStats) == FRICTIOND_LOOP_STATS_SIZE, "size of frictiond_LoopStats differs from ABI v2");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_LoopStats) == FRICTIOND_LOOP_STATS_ALIGN, "alignment of frictiond_LoopStats differs from ABI v2");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Setpoint) == FRICTIOND_SETPOINT_SIZE, "size of frictiond_Setpoint differs from ABI v2");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Setpoint) == FRICTIOND_SETPOINT_ALIGN, "alignment of frictiond_Setpoint differs from ABI v2");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_SimTruth) == FRICTIOND_SIM_TRUTH_SIZE, "size of frictiond_SimTruth differs from ABI v2");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SimTruth) == FRICTIOND_SIM_TRUTH_ALIGN, "alignment of frictiond_SimTruth differs from ABI v2");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_SensorSample) == FRICTIOND_SENSOR_SAMPLE_SIZE, "size of frictiond_SensorSample differs from ABI v3");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SensorSample) == FRICTIOND_SENSOR_SAMPLE_ALIGN, "alignment of frictiond_SensorSample differs from ABI v3");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_TorqueCommand) == FRICTIOND_TORQUE_COMMAND_SIZE, "size of frictiond_TorqueCommand differs from ABI v3");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_TorqueCommand) == FRICTIOND_TORQUE_COMMAND_ALIGN, "alignment of frictiond_TorqueCommand differs from ABI v3");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Telemetry) == FRICTIOND_TELEMETRY_SIZE, "size of frictiond_Telemetry differs from ABI v3");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Telemetry) == FRICTIOND_TELEMETRY_ALIGN, "alignment of frictiond_Telemetry differs from ABI v3");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Histogram) == FRICTIOND_HISTOGRAM_SIZE, "size of frictiond_Histogram differs from ABI v3");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Histogram) == FRICTIOND_HISTOGRAM_ALIGN, "alignment of frictiond_Histogram differs from ABI v3");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_LoopStats) == FRICTIOND_LOOP_STATS_SIZE, "size of frictiond_LoopStats differs from ABI v3");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_LoopStats) == FRICTIOND_LOOP_STATS_ALIGN, "alignment of frictiond_LoopStats differs from ABI v3");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Setpoint) == FRICTIOND_SETPOINT_SIZE, "size of frictiond_Setpoint differs from ABI v3");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Setpoint) == FRICTIOND_SETPOINT_ALIGN, "alignment of frictiond_Setpoint differs from ABI v3");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_SimTruth) == FRICTIOND_SIM_TRUTH_SIZE, "size of frictiond_SimTruth differs from ABI v3");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SimTruth) == FRICTIOND_SIM_TRUTH_ALIGN, "alignment of frictiond_SimTruth differs from ABI v3");
 
 /* Service names: "frictiond/<robot>/<suffix>", e.g. "frictiond/sim/sensor".
  * FRICTIOND_SERVICE_NAME("sim", FRICTIOND_SENSOR_SERVICE_SUFFIX) builds one from string literals. */

@@ -167,7 +167,7 @@ fn check_robot(r: &mut Rules, c: &Config) -> Option<RobotModel> {
         r.fail(
             "robot.joints",
             format!(
-                "must be {N} (ABI v2's model is a {N}-DOF arm), got {}",
+                "must be {N} (ABI v3's model is a {N}-DOF arm), got {}",
                 rb.joints
             ),
         );
@@ -458,6 +458,7 @@ fn check_energy(r: &mut Rules, c: &Config) {
         0.999,
         " (fraction of the threshold below which compensation recovers)",
     );
+    r.positive("energy.fall_rate", e.fall_rate, " [1/s]");
     r.positive("energy.recovery_rate", e.recovery_rate, " [1/s]");
     r.non_negative(
         "compensation.model_deadband",

@@ -1,4 +1,4 @@
-//! The contract between processes, ABI v2 (`docs/CONTRACT.md`).
+//! The contract between processes, ABI v3 (`docs/CONTRACT.md`).
 //!
 //! Every payload is `#[repr(C)]`, fixed-size, pointer-free and `ZeroCopySend`, with the iceoryx2
 //! type name a C, C++ or Python bridge must declare. Field order is layout order. Units are SI
@@ -11,19 +11,23 @@
 //! s.n_joints = 7;
 //! s.theta_m[0] = 0.1;
 //! assert_eq!(s.abi_version, ABI_VERSION);
-//! assert_eq!(core::mem::size_of::<SensorSample>(), 144);
+//! assert_eq!(core::mem::size_of::<SensorSample>(), 152);
 //! ```
 
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Contract version carried in every payload's `abi_version`.
-pub const ABI_VERSION: u32 = 2;
+pub const ABI_VERSION: u32 = 3;
 /// Capacity of every per-joint array.
 pub const MAX_JOINTS: usize = 7;
 /// Number of reject reasons counted in `LoopStats::rejected` (room for future reasons).
 pub const REJECT_REASONS: usize = 8;
 /// Number of buckets of every `Histogram`; the edges are given in docs/CONTRACT.md.
 pub const HIST_BUCKETS: usize = 336;
+
+/// `SensorSample::applied_seq` when no ACTIVE command acted over the interval (sample seqs
+/// start at 1).
+pub const APPLIED_NONE: u64 = 0;
 
 /// `SensorSample::status` bit: brakes engaged.
 pub const STATUS_BRAKES: u32 = 1 << 0;
@@ -105,6 +109,11 @@ pub struct SensorSample {
     pub seq: u64,
     /// Acquisition time [ns, CLOCK_MONOTONIC] (simulated time in lockstep).
     pub stamp_ns: u64,
+    /// `seq` of the ACTIVE `TorqueCommand` whose `u_m` acted on the motors over the interval that
+    /// ended at this acquisition (from the previous sample to this one), `APPLIED_NONE` when no
+    /// ACTIVE command acted (brakes, zero torque). The observer and the energy monitor pair each
+    /// interval with the torque that really acted, whatever the bridge's actuation delay.
+    pub applied_seq: u64,
     /// Motor positions theta_m, motor coordinates (after the gear, before the coupling) [rad].
     pub theta_m: [f64; MAX_JOINTS],
     /// Elastic joint torques tau from the strain gauges, link coordinates [Nm], eq. (23).
@@ -371,9 +380,9 @@ impl Default for Histogram {
     }
 }
 
-/// Size and alignment of every payload, fixed by ABI v2; also written into the C header.
+/// Size and alignment of every payload, fixed by ABI v3; also written into the C header.
 pub const LAYOUT: [(&str, usize, usize); 7] = [
-    ("SensorSample", 144, 8),
+    ("SensorSample", 152, 8),
     ("TorqueCommand", 88, 8),
     ("Telemetry", 464, 8),
     ("Histogram", 32 + 8 * HIST_BUCKETS, 8),
@@ -412,8 +421,8 @@ macro_rules! assert_layout {
     ($($t:ident),*) => {$(
         const _: () = {
             let (size, align) = layout_of(stringify!($t));
-            assert!(core::mem::size_of::<$t>() == size, concat!("ABI v2 size of ", stringify!($t)));
-            assert!(core::mem::align_of::<$t>() == align, concat!("ABI v2 alignment of ", stringify!($t)));
+            assert!(core::mem::size_of::<$t>() == size, concat!("ABI v3 size of ", stringify!($t)));
+            assert!(core::mem::align_of::<$t>() == align, concat!("ABI v3 alignment of ", stringify!($t)));
         };
     )*};
 }
@@ -452,10 +461,11 @@ mod tests {
         assert_eq!(offset_of!(SensorSample, n_joints), 4);
         assert_eq!(offset_of!(SensorSample, seq), 8);
         assert_eq!(offset_of!(SensorSample, stamp_ns), 16);
-        assert_eq!(offset_of!(SensorSample, theta_m), 24);
-        assert_eq!(offset_of!(SensorSample, tau), 80);
-        assert_eq!(offset_of!(SensorSample, status), 136);
-        assert_eq!(offset_of!(SensorSample, reserved), 140);
+        assert_eq!(offset_of!(SensorSample, applied_seq), 24);
+        assert_eq!(offset_of!(SensorSample, theta_m), 32);
+        assert_eq!(offset_of!(SensorSample, tau), 88);
+        assert_eq!(offset_of!(SensorSample, status), 144);
+        assert_eq!(offset_of!(SensorSample, reserved), 148);
         assert_eq!(offset_of!(TorqueCommand, u_m), 24);
         assert_eq!(offset_of!(TorqueCommand, mode), 80);
         assert_eq!(offset_of!(TorqueCommand, fault), 84);

@@ -18,13 +18,20 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 
-/// A binary of the workspace (built by `cargo test --workspace`, next to the test's own deps).
+pub mod experiment;
+pub mod plot;
+pub mod report;
+
+/// A binary of the workspace (built by `cargo test --workspace`, next to the test's own deps, or
+/// next to a binary of this crate).
 pub fn bin(name: &str) -> PathBuf {
     let exe = std::env::current_exe().expect("test executable path");
-    let dir = exe
-        .parent()
-        .and_then(Path::parent)
-        .expect("target/<profile>");
+    let parent = exe.parent().expect("target/<profile>");
+    let dir = if parent.ends_with("deps") {
+        parent.parent().expect("target/<profile>")
+    } else {
+        parent
+    };
     let path = dir.join(name);
     assert!(
         path.exists(),

@@ -67,9 +67,9 @@ fn sample(rng: &mut Rng, k: u64, period_ns: u64) -> SensorSample {
         9 => s.theta_m[j] += (rng.unit() - 0.5) * 2.0,
         10 => s.status = rng.next() as u32,
         _ => {
-            let bytes: [u8; 144] = core::array::from_fn(|_| rng.next() as u8);
+            let bytes: [u8; 152] = core::array::from_fn(|_| rng.next() as u8);
             // SAFETY: SensorSample is repr(C) plain data: every bit pattern is a value.
-            s = unsafe { core::mem::transmute::<[u8; 144], SensorSample>(bytes) };
+            s = unsafe { core::mem::transmute::<[u8; 152], SensorSample>(bytes) };
         }
     }
     s

@@ -15,7 +15,7 @@ use std::sync::OnceLock;
 use std::time::Duration;
 
 use frictiond_shared::contract::{
-    LoopStats, SensorSample, ABI_VERSION, MAX_JOINTS, REJECT_REASONS, TIMING_LOCKSTEP,
+    LoopStats, SensorSample, ABI_VERSION, APPLIED_NONE, MAX_JOINTS, REJECT_REASONS, TIMING_LOCKSTEP,
 };
 use frictiond_shared::validate::RejectReason;
 use frictiond_tests::{bin, config, unique_robot, Proc, Recorder};
@@ -178,7 +178,21 @@ fn python_bridge_in_lockstep_gets_every_sample_answered() {
         );
         assert_eq!(s.stamp_ns, (seq - 1) * period_ns, "simulated time from 0");
         assert!(s.tau.iter().all(|&t| t == 0.0) && s.theta_m.iter().all(|t| t.is_finite()));
+        // Lockstep: command k acts from sample k to k + 1 (CONTRACT.md, "Actuation").
+        assert!(
+            s.applied_seq == APPLIED_NONE || s.applied_seq == seq - 1,
+            "sample {seq} names command {}",
+            s.applied_seq
+        );
     }
+    let acted = samples
+        .iter()
+        .filter(|s| s.applied_seq != APPLIED_NONE)
+        .count() as u64;
+    assert!(
+        acted + init + 1 >= CYCLES,
+        "{acted} of {CYCLES} samples name the ACTIVE command that acted"
+    );
     let moved = samples
         .iter()
         .flat_map(|s| s.theta_m)

@@ -186,11 +186,12 @@ impl Controller {
 
 /// The bytes of a sample, field by field (the layout has no padding).
 pub fn sample_bytes(s: &SensorSample) -> Vec<u8> {
-    let mut b = Vec::with_capacity(144);
+    let mut b = Vec::with_capacity(152);
     b.extend(s.abi_version.to_le_bytes());
     b.extend(s.n_joints.to_le_bytes());
     b.extend(s.seq.to_le_bytes());
     b.extend(s.stamp_ns.to_le_bytes());
+    b.extend(s.applied_seq.to_le_bytes());
     for x in s.theta_m.iter().chain(s.tau.iter()) {
         b.extend(x.to_le_bytes());
     }

@@ -124,6 +124,7 @@ pub fn encode_sensor(out: &mut String, s: &SensorSample) {
     o.u64("n_joints", s.n_joints.into());
     o.u64("seq", s.seq);
     o.u64("stamp_ns", s.stamp_ns);
+    o.u64("applied_seq", s.applied_seq);
     o.f64s("theta_m", &s.theta_m);
     o.f64s("tau", &s.tau);
     o.u64("status", s.status.into());

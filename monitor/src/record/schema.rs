@@ -82,6 +82,11 @@ pub(super) const SENSOR_FIELDS: &[Field] = &[
         "Acquisition time [ns, CLOCK_MONOTONIC; simulated time in lockstep].",
     ),
     f(
+        "applied_seq",
+        Kind::U64,
+        "seq of the command that acted over the interval this sample closes, 0 for none.",
+    ),
+    f(
         "theta_m",
         Kind::F64s(J),
         "Motor positions theta_m, motor coordinates (after the gear, before the coupling) [rad].",

@@ -108,7 +108,7 @@ pub struct RobotConfig {
     /// Robot name; every service name is `frictiond/<name>/...`.
     #[serde(default = "default_robot_name")]
     pub name: String,
-    /// Number of joints (7 in ABI v2's model).
+    /// Number of joints (7 in ABI v3's model).
     pub joints: u32,
     /// Differentially coupled joint pairs, 1-based (eq. (26)).
     #[serde(default)]
@@ -221,6 +221,8 @@ pub struct EnergyConfig {
     pub reaction: Reaction,
     /// Recovery starts once E_fric falls below hysteresis * threshold [-], in (0, 1).
     pub hysteresis: f64,
+    /// Largest rate at which rho falls towards its target above the threshold [1/s].
+    pub fall_rate: f64,
     /// Rate at which rho recovers towards 1 [1/s].
     pub recovery_rate: f64,
 }
@@ -233,6 +235,7 @@ impl Default for EnergyConfig {
             threshold_j: Joints::splat(0.01),
             reaction: Reaction::ScaleDown,
             hysteresis: 0.5,
+            fall_rate: 50.0,
             recovery_rate: 2.0,
         }
     }

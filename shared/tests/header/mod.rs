@@ -142,7 +142,7 @@ macro_rules! contract_structs {
 }
 contract_structs! {
     SensorSample {
-        abi_version, n_joints, seq, stamp_ns, theta_m, tau, status, reserved,
+        abi_version, n_joints, seq, stamp_ns, applied_seq, theta_m, tau, status, reserved,
     }
     TorqueCommand {
         abi_version, n_joints, seq, stamp_ns, u_m, mode, fault,
@@ -185,6 +185,7 @@ contract_constants!(
     MAX_JOINTS,
     REJECT_REASONS,
     HIST_BUCKETS,
+    APPLIED_NONE,
     STATUS_BRAKES,
     STATUS_ESTOP,
     STATUS_DRIVE_FAULT,

@@ -1,0 +1,332 @@
+//! The paper's experiments with the real processes: hal-sim and frictiond over shared memory,
+//! recorded from the outside (frictiond's `Telemetry` joined with hal-sim's `SimTruth` by seq),
+//! and the figures of merit computed from the recording. Used by the CI tests
+//! (`tests/tests/experiments.rs`) and by the report generator (`src/bin/experiments.rs`,
+//! `scripts/experiments.sh`), so the committed figures and the asserted ones come from the same
+//! code.
+
+use std::collections::HashMap;
+use std::time::Duration;
+
+use frictiond_shared::config::{CompensationMode, Config, FrictionModel, TrajectoryKind};
+use frictiond_shared::contract::{SimTruth, Telemetry, MAX_JOINTS, STATE_ACTIVE};
+
+use crate::{Proc, Recorder, TempConfig};
+
+/// Per-joint values.
+pub type J7 = [f64; MAX_JOINTS];
+
+/// How hal-sim and frictiond are clocked.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Clocking {
+    /// One command per sample, simulated time: deterministic and faster than real time.
+    Lockstep,
+    /// hal-sim on its real-time grid (a command acts one period late), frictiond in period
+    /// mode, both SCHED_FIFO when allowed.
+    RealTime,
+}
+
+/// One run: the shipped 3 kHz configuration with edits.
+#[derive(Clone)]
+pub struct Scenario {
+    /// Name in progress lines and file names.
+    pub name: String,
+    /// Compensation mode.
+    pub compensation: CompensationMode,
+    /// Clocking.
+    pub clocking: Clocking,
+    /// Simulated (lockstep) or wall (real time) length [s].
+    pub seconds: f64,
+    /// Edits of the configuration (the plant section is hal-sim's, the rest frictiond's).
+    pub edit: fn(&mut Config),
+}
+
+impl Scenario {
+    /// A scenario of `seconds` in lockstep.
+    pub fn new(
+        name: &str,
+        compensation: CompensationMode,
+        seconds: f64,
+        edit: fn(&mut Config),
+    ) -> Self {
+        Self {
+            name: name.into(),
+            compensation,
+            clocking: Clocking::Lockstep,
+            seconds,
+            edit,
+        }
+    }
+
+    /// The same in real time.
+    pub fn real_time(mut self) -> Self {
+        self.clocking = Clocking::RealTime;
+        self
+    }
+}
+
+/// E1 (Figs. 7-9): the periodic trajectory, Stribeck friction drifted to 1.3 x Table I.
+pub fn e1(c: &mut Config) {
+    c.trajectory.kind = TrajectoryKind::Periodic;
+    c.plant.friction = FrictionModel::Stribeck;
+    c.plant.drift_factor = frictiond_shared::config::Joints::splat(1.3);
+}
+
+/// E2 (Figs. 10-12): point-to-point moves with dwells, the same plant as E1.
+pub fn e2(c: &mut Config) {
+    e1(c);
+    c.trajectory.kind = TrajectoryKind::PointToPoint;
+}
+
+/// One control cycle as seen from outside.
+#[derive(Debug, Clone, Copy)]
+pub struct Cycle {
+    /// Simulated time of the sample [s].
+    pub t: f64,
+    /// Desired link position [rad].
+    pub q_d: J7,
+    /// True link position [rad].
+    pub q: J7,
+    /// True motor position [rad].
+    pub theta_m: J7,
+    /// True motor friction [Nm].
+    pub tau_f: J7,
+    /// Observer estimate [Nm].
+    pub tau_f_hat: J7,
+    /// Model friction [Nm].
+    pub tau_f_model: J7,
+    /// Friction energy over the window [J].
+    pub e_fric: J7,
+    /// Compensation scale.
+    pub rho: J7,
+}
+
+/// A run's cycles in ACTIVE, in seq order, with what is needed to judge them.
+#[derive(Debug, Clone)]
+pub struct Trace {
+    /// The cycles.
+    pub cycles: Vec<Cycle>,
+    /// The configuration that ran.
+    pub config: Config,
+}
+
+fn spawn(real_time: bool, priority: u8, program: &str, args: &[&str]) -> Proc {
+    if real_time && rustix::process::geteuid().is_root() {
+        Proc::spawn_fifo(program, priority, args)
+    } else {
+        Proc::spawn(program, args)
+    }
+}
+
+/// Runs `s` to its end; an error names what went wrong, with both logs.
+pub fn run(s: &Scenario) -> Result<Trace, String> {
+    let robot = crate::unique_robot(&s.name);
+    let cfg = TempConfig::new("dlr-medical.toml", |c| {
+        (s.edit)(c);
+        c.compensation.mode = s.compensation;
+    });
+    let config = frictiond_shared::config::read(std::path::Path::new(cfg.path()))
+        .map_err(|e| format!("{}: {e}", s.name))?;
+    let truth_rec = Recorder::<SimTruth>::start(&robot);
+    let tel_rec = Recorder::<Telemetry>::start(&robot);
+    let real_time = s.clocking == Clocking::RealTime;
+    let timing = if real_time { "period" } else { "lockstep" };
+    let mut daemon = spawn(
+        real_time,
+        80,
+        "frictiond",
+        &[
+            "run",
+            "--config",
+            cfg.path(),
+            "--robot",
+            &robot,
+            "--timing",
+            timing,
+        ],
+    );
+    let duration = format!("{}", s.seconds);
+    let mut sim_args = vec![
+        "--config",
+        cfg.path(),
+        "--robot",
+        &robot,
+        "--duration",
+        &duration,
+    ];
+    if !real_time {
+        sim_args.push("--lockstep");
+    }
+    let mut sim = spawn(real_time, 70, "hal-sim", &sim_args);
+    let limit = Duration::from_secs_f64(if real_time {
+        s.seconds + 30.0
+    } else {
+        s.seconds * 20.0 + 60.0
+    });
+    let st = sim
+        .wait_timeout(limit)
+        .ok_or_else(|| format!("{}: hal-sim did not end within {limit:?}", s.name))?;
+    daemon.signal("INT");
+    let dst = daemon.wait_timeout(Duration::from_secs(10));
+    let (truth, tel) = (truth_rec.finish(), tel_rec.finish());
+    if !st.success() || dst.is_none_or(|d| !d.success()) {
+        return Err(format!(
+            "{}: hal-sim {st}, frictiond {dst:?}\nfrictiond:\n{}\nhal-sim:\n{}",
+            s.name,
+            daemon.log(),
+            sim.log()
+        ));
+    }
+    Ok(Trace {
+        cycles: join(&truth, &tel),
+        config,
+    })
+}
+
+/// The first ACTIVE telemetry of each seq (the cycle that ran on that sample) with the truth of
+/// the same sample.
+fn join(truth: &[SimTruth], tel: &[Telemetry]) -> Vec<Cycle> {
+    let mut by_seq: HashMap<u64, &Telemetry> = HashMap::new();
+    for t in tel.iter().filter(|t| t.state == STATE_ACTIVE) {
+        by_seq.entry(t.seq).or_insert(t);
+    }
+    let mut out: Vec<Cycle> = truth
+        .iter()
+        .filter_map(|s| {
+            by_seq.get(&s.seq).map(|t| Cycle {
+                t: s.stamp_ns as f64 * 1e-9,
+                q_d: t.q_d,
+                q: s.q,
+                theta_m: s.theta_m,
+                tau_f: s.tau_f,
+                tau_f_hat: t.tau_f_hat,
+                tau_f_model: t.tau_f_model,
+                e_fric: t.e_fric,
+                rho: t.rho,
+            })
+        })
+        .collect();
+    out.sort_by(|a, b| a.t.total_cmp(&b.t));
+    out
+}
+
+impl Trace {
+    /// The cycles from `t0` [s] on.
+    pub fn after(&self, t0: f64) -> &[Cycle] {
+        let i = self.cycles.partition_point(|c| c.t < t0);
+        &self.cycles[i..]
+    }
+
+    /// The control period [s].
+    pub fn dt(&self) -> f64 {
+        1.0 / self.config.timing.rate_hz
+    }
+
+    /// Max and RMS of |q_d - q| per joint from `t0` on [rad].
+    pub fn tracking(&self, t0: f64) -> (J7, J7) {
+        let c = self.after(t0);
+        let mut max = [0.0; MAX_JOINTS];
+        let mut sq = [0.0; MAX_JOINTS];
+        for x in c {
+            for i in 0..MAX_JOINTS {
+                let e = x.q_d[i] - x.q[i];
+                max[i] = f64::max(max[i], e.abs());
+                sq[i] += e * e;
+            }
+        }
+        let n = c.len().max(1) as f64;
+        (max, sq.map(|s| (s / n).sqrt()))
+    }
+
+    /// Largest E_fric and smallest rho per joint from `t0` on.
+    pub fn energy(&self, t0: f64) -> (J7, J7) {
+        let mut e = [f64::MIN; MAX_JOINTS];
+        let mut rho = [1.0f64; MAX_JOINTS];
+        for x in self.after(t0) {
+            for i in 0..MAX_JOINTS {
+                e[i] = e[i].max(x.e_fric[i]);
+                rho[i] = rho[i].min(x.rho[i]);
+            }
+        }
+        (e, rho)
+    }
+
+    /// The dwells of a point-to-point run: index ranges where q_d stays constant for at least
+    /// `min_s` [s].
+    pub fn dwells(&self, min_s: f64) -> Vec<std::ops::Range<usize>> {
+        let c = &self.cycles;
+        let mut out = Vec::new();
+        let mut start = 0;
+        for k in 1..=c.len() {
+            if k == c.len() || c[k].q_d != c[k - 1].q_d {
+                if c.get(k - 1).is_some_and(|e| e.t - c[start].t >= min_s) {
+                    out.push(start..k);
+                }
+                start = k;
+            }
+        }
+        out
+    }
+
+    /// Over the last `window_s` [s] of every dwell: the worst |mean(q_d - q)| [rad] and the
+    /// worst peak-to-peak motor position [rad] (a limit cycle), per joint.
+    pub fn end_points(&self, window_s: f64) -> (J7, J7) {
+        let mut err = [0.0f64; MAX_JOINTS];
+        let mut p2p = [0.0f64; MAX_JOINTS];
+        for d in self.dwells(window_s * 2.0) {
+            let span = &self.cycles[d];
+            let t_end = span[span.len() - 1].t;
+            let w: Vec<&Cycle> = span.iter().filter(|c| c.t > t_end - window_s).collect();
+            for i in 0..MAX_JOINTS {
+                let mean = w.iter().map(|c| c.q_d[i] - c.q[i]).sum::<f64>() / w.len() as f64;
+                let (lo, hi) = w.iter().fold((f64::MAX, f64::MIN), |(lo, hi), c| {
+                    (lo.min(c.theta_m[i]), hi.max(c.theta_m[i]))
+                });
+                err[i] = err[i].max(mean.abs());
+                p2p[i] = p2p[i].max(hi - lo);
+            }
+        }
+        (err, p2p)
+    }
+
+    /// What the observer should output for the recorded true friction: tau_f through the
+    /// velocity filter (the observer's net torque is filtered like the velocity) and the
+    /// observer's own low-pass 1 / (s/L + 1) (eq. (7)), discretised as the daemon does.
+    pub fn expected_estimate(&self, joint: usize) -> Vec<f64> {
+        let dt = self.dt();
+        let l = self.config.observer.l.0[joint];
+        let fc = self.config.observer.velocity_cutoff_hz;
+        let a = (-2.0 * std::f64::consts::PI * fc * dt).exp();
+        let phi = (-l * dt).exp();
+        let c1 = 1.0 - (1.0 - phi) / (l * dt);
+        let c0 = 1.0 - phi - c1;
+        let (mut y1, mut y1_prev, mut y2) = (0.0, 0.0, 0.0);
+        let mut prev = None;
+        self.cycles
+            .iter()
+            .map(|c| {
+                let x = c.tau_f[joint];
+                let mean = prev.map_or(x, |p: f64| 0.5 * (p + x));
+                prev = Some(x);
+                y1 = a * y1 + (1.0 - a) * mean;
+                y2 = phi * y2 + c0 * y1_prev + c1 * y1;
+                y1_prev = y1;
+                y2
+            })
+            .collect()
+    }
+
+    /// RMS of tau_f_hat minus [`Self::expected_estimate`] from `t0` on, relative to the largest
+    /// |tau_f| then, for `joint`.
+    pub fn estimate_residual(&self, joint: usize, t0: f64) -> f64 {
+        let expected = self.expected_estimate(joint);
+        let i0 = self.cycles.partition_point(|c| c.t < t0);
+        let (mut sq, mut amp) = (0.0, 0.0f64);
+        for (c, e) in self.cycles[i0..].iter().zip(&expected[i0..]) {
+            sq += (c.tau_f_hat[joint] - e).powi(2);
+            amp = amp.max(c.tau_f[joint].abs());
+        }
+        let n = (self.cycles.len() - i0).max(1) as f64;
+        (sq / n).sqrt() / amp.max(f64::MIN_POSITIVE)
+    }
+}
