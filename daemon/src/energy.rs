@@ -16,13 +16,20 @@
 //!
 //! Discrete form: the power integral uses position increments, sum dtheta_m (u_cm - tau_am),
 //! with u_cm held over the interval and tau_am averaged over it, which is exact for a held
-//! torque. The window t - t0 slides: a ring buffer of per-cycle energy increments, allocated
-//! once, so old dissipation cannot hide a new limit cycle.
+//! torque.
 //!
-//! Reaction when E_fric exceeds its threshold: `switch-off` drives the compensation scale rho
-//! towards 0, `scale-down` towards threshold / E_fric. Once E_fric falls below hysteresis x
-//! threshold, rho recovers towards 1; in between it holds. rho moves at most `fall_rate` [1/s]
-//! down and `recovery_rate` [1/s] up, so neither reaction is a torque step.
+//! The window: eq. (19) leaves t0 open. A fixed t0 = t - window lets the dissipation of a fast
+//! move (joules) hide the energy a limit cycle generates after it (tenths of millijoules per
+//! slip, measured in docs/results/RESULTS.md, E3). So E_fric takes the t0 within the last
+//! `window` that gives the most: the energy friction and compensation generated over any
+//! interval ending now, >= 0, 0 while they dissipate. The window is kept as [`BLOCKS`] block
+//! minima of the cumulative energy (t0 resolved to window / BLOCKS cycles), allocated once.
+//!
+//! Reaction: a motor trips when E_fric exceeds its threshold and stays tripped until E_fric
+//! falls below hysteresis x threshold (a Schmitt trigger). While tripped, `switch-off` drives the
+//! compensation scale rho towards 0 and `scale-down` towards threshold / (the largest E_fric
+//! since the trip); released, rho recovers towards 1. rho moves at most `fall_rate` [1/s] down
+//! and `recovery_rate` [1/s] up, so neither reaction is a torque step.
 //!
 //! ```
 //! use frictiond::energy::{EnergyMonitor, EnergyParams};
@@ -47,7 +54,11 @@
 //! ```
 
 use frictiond_shared::config::Reaction;
+use frictiond_shared::contract::MAX_JOINTS;
 use frictiond_shared::dynamics::V7;
+
+/// Blocks the window is kept in: t0 is resolved to a block, window / BLOCKS cycles.
+pub const BLOCKS: usize = 32;
 
 /// Parameters of [`EnergyMonitor`].
 #[derive(Debug, Clone)]
@@ -78,16 +89,27 @@ pub struct EnergyMonitor {
     p: EnergyParams,
     phi_nominal: V7,
     dt_nominal: f64,
-    /// Per-cycle increments of E_fric [J], oldest at `head` once full.
-    ring: Box<[V7]>,
+    /// Cumulative energy since `reset`, eq. (19) from the reset on [J].
+    total: V7,
+    /// Smallest `total` of each of the last [`BLOCKS`] blocks of the window, oldest at `head`.
+    block_min: Box<[V7]>,
     head: usize,
-    filled: usize,
+    /// Cycles per block, and cycles so far in the current block.
+    block_len: usize,
+    in_block: usize,
+    /// Smallest `total` of the current block.
+    current_min: V7,
     e_fric: V7,
     nu: V7,
     s_prev: V7,
     theta_prev: V7,
     tau_am_prev: V7,
     rho: V7,
+    /// Per motor: E_fric went above the threshold and has not yet fallen below hysteresis x
+    /// threshold.
+    tripped: [bool; MAX_JOINTS],
+    /// Largest E_fric since the trip [J].
+    e_peak: V7,
 }
 
 impl EnergyMonitor {
@@ -96,15 +118,20 @@ impl EnergyMonitor {
         Self {
             phi_nominal: p.l.map(|l| (-l * dt).exp()),
             dt_nominal: dt,
-            ring: vec![V7::zeros(); p.window.max(1)].into_boxed_slice(),
+            total: V7::zeros(),
+            block_min: vec![V7::zeros(); BLOCKS].into_boxed_slice(),
             head: 0,
-            filled: 0,
+            block_len: p.window.max(1).div_ceil(BLOCKS),
+            in_block: 0,
+            current_min: V7::zeros(),
             e_fric: V7::zeros(),
             nu: V7::zeros(),
             s_prev: V7::zeros(),
             theta_prev: V7::zeros(),
             tau_am_prev: V7::zeros(),
             rho: V7::repeat(1.0),
+            tripped: [false; MAX_JOINTS],
+            e_peak: V7::zeros(),
             p: p.clone(),
         }
     }
@@ -112,15 +139,19 @@ impl EnergyMonitor {
     /// Empties the window and starts from motor position `theta_m` [rad], velocity `v` [rad/s]
     /// and joint torque `tau_am` [Nm]; rho = 1.
     pub fn reset(&mut self, theta_m: &V7, v: &V7, tau_am: &V7) {
-        self.ring.fill(V7::zeros());
+        // Every block starts at the reset's energy 0: t0 never lies before the reset.
+        self.total = V7::zeros();
+        self.block_min.fill(V7::zeros());
         self.head = 0;
-        self.filled = 0;
+        self.in_block = 0;
+        self.current_min = V7::zeros();
         self.e_fric = V7::zeros();
         self.nu = *v;
         self.s_prev = self.storage(v, &self.nu.clone());
         self.theta_prev = *theta_m;
         self.tau_am_prev = *tau_am;
         self.rho = V7::repeat(1.0);
+        self.tripped = [false; MAX_JOINTS];
     }
 
     /// S = 1/2 J_m v^2 + 1/2 f_v L^-1 nu^2 [J], eq. (16).
@@ -144,16 +175,20 @@ impl EnergyMonitor {
         let s = self.storage(v, &self.nu);
         let tau_mean = (self.tau_am_prev + tau_am) * 0.5;
         let work = (theta_m - self.theta_prev).component_mul(&(u_cm - tau_mean));
-        let increment = s - self.s_prev - work;
-        let oldest = if self.filled == self.ring.len() {
-            self.ring[self.head]
-        } else {
-            self.filled += 1;
-            V7::zeros()
-        };
-        self.ring[self.head] = increment;
-        self.head = (self.head + 1) % self.ring.len();
-        self.e_fric += increment - oldest;
+        self.total += s - self.s_prev - work;
+        self.current_min = self.current_min.inf(&self.total);
+        let lowest = self
+            .block_min
+            .iter()
+            .fold(self.current_min, |m, b| m.inf(b));
+        self.e_fric = self.total - lowest;
+        self.in_block += 1;
+        if self.in_block == self.block_len {
+            self.block_min[self.head] = self.current_min;
+            self.head = (self.head + 1) % BLOCKS;
+            self.current_min = self.total;
+            self.in_block = 0;
+        }
         self.s_prev = s;
         self.theta_prev = *theta_m;
         self.tau_am_prev = *tau_am;
@@ -163,15 +198,22 @@ impl EnergyMonitor {
     fn react(&mut self, dt: f64) {
         for i in 0..self.rho.len() {
             let (e, thr, rho) = (self.e_fric[i], self.p.threshold[i], self.rho[i]);
-            let target = if e > thr {
-                match self.p.reaction {
-                    Reaction::SwitchOff => 0.0,
-                    Reaction::ScaleDown => rho.min(thr / e),
-                }
+            // A Schmitt trigger: tripped above the threshold, released below hysteresis x
+            // threshold, so that E_fric wavering about the threshold cannot stall rho half-way.
+            if e > thr {
+                self.e_peak[i] = if self.tripped[i] {
+                    self.e_peak[i].max(e)
+                } else {
+                    e
+                };
+                self.tripped[i] = true;
             } else if e < self.p.hysteresis * thr {
-                1.0
-            } else {
-                rho
+                self.tripped[i] = false;
+            }
+            let target = match (self.tripped[i], self.p.reaction) {
+                (false, _) => 1.0,
+                (true, Reaction::SwitchOff) => 0.0,
+                (true, Reaction::ScaleDown) => thr / self.e_peak[i],
             };
             // Never a step: rho tau_f_hat is a torque of up to f_s on the motor.
             let step = (target - rho).clamp(-self.p.fall_rate * dt, self.p.recovery_rate * dt);
@@ -179,7 +221,7 @@ impl EnergyMonitor {
         }
     }
 
-    /// E_fric over the window, per motor [J], eq. (19).
+    /// E_fric per motor [J]: eq. (19) from the t0 in the window that gives the most, >= 0.
     pub fn e_fric(&self) -> &V7 {
         &self.e_fric
     }
@@ -187,5 +229,120 @@ impl EnergyMonitor {
     /// Compensation scale rho in [0, 1], per motor.
     pub fn rho(&self) -> &V7 {
         &self.rho
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const DT: f64 = 1e-3;
+
+    fn monitor(reaction: Reaction) -> EnergyMonitor {
+        // No storage (J_m = f_v = 0): E_fric is the work term of eq. (19) alone.
+        let p = EnergyParams {
+            j_m: V7::zeros(),
+            f_v: V7::zeros(),
+            l: V7::repeat(700.0),
+            window: 1000,
+            threshold: V7::repeat(0.01),
+            reaction,
+            hysteresis: 0.5,
+            fall_rate: 50.0,
+            recovery_rate: 2.0,
+        };
+        let mut m = EnergyMonitor::new(&p, DT);
+        m.reset(&V7::zeros(), &V7::zeros(), &V7::zeros());
+        m
+    }
+
+    /// `cycles` cycles at constant speed `v` with controller torque `u_cm` and no joint torque:
+    /// friction and compensation together deliver -u_cm, so the energy rate is -v u_cm.
+    fn drive(m: &mut EnergyMonitor, theta: &mut f64, v: f64, u_cm: f64, cycles: usize) {
+        for _ in 0..cycles {
+            *theta += v * DT;
+            m.update(
+                &V7::repeat(*theta),
+                &V7::repeat(v),
+                &V7::repeat(u_cm),
+                &V7::zeros(),
+                DT,
+            );
+        }
+    }
+
+    #[test]
+    fn old_dissipation_does_not_hide_energy_generated_after_it() {
+        let mut m = monitor(Reaction::SwitchOff);
+        let mut theta = 0.0;
+        // 1 J dissipated within the window (a move against friction)...
+        drive(&mut m, &mut theta, 1.0, 2.0, 500);
+        assert_eq!(m.e_fric()[0], 0.0, "dissipation is no generated energy");
+        // ...then 0.02 J generated: a plain window sum would still read -0.98 J.
+        drive(&mut m, &mut theta, 0.1, -1.0, 200);
+        assert!(
+            (m.e_fric()[0] - 0.02).abs() < 1e-9,
+            "E_fric {}",
+            m.e_fric()[0]
+        );
+        assert!(m.rho()[0] < 1.0, "the monitor reacts");
+    }
+
+    #[test]
+    fn generated_energy_leaves_with_the_window() {
+        let mut m = monitor(Reaction::SwitchOff);
+        let mut theta = 0.0;
+        drive(&mut m, &mut theta, 0.1, -1.0, 200);
+        let e = m.e_fric()[0];
+        assert!((e - 0.02).abs() < 1e-9);
+        // At rest nothing changes until the generation is older than the window (1000 cycles
+        // plus at most one block of 1000 / BLOCKS).
+        drive(&mut m, &mut theta, 0.0, 0.0, 700);
+        assert!((m.e_fric()[0] - e).abs() < 1e-12);
+        drive(&mut m, &mut theta, 0.0, 0.0, 1000 + 1000 / BLOCKS + 1);
+        assert_eq!(m.e_fric()[0], 0.0);
+    }
+
+    #[test]
+    fn switch_off_latches_until_below_hysteresis_and_rho_never_steps() {
+        let mut m = monitor(Reaction::SwitchOff);
+        let mut theta = 0.0;
+        // Above the threshold for 20 cycles only: rho keeps falling while E_fric stays above
+        // hysteresis x threshold (the trip latches), by fall_rate x dt per cycle at most.
+        drive(&mut m, &mut theta, 0.1, -1.0, 120);
+        assert!(m.e_fric()[0] > 0.01);
+        let mut last = m.rho()[0];
+        for _ in 0..100 {
+            drive(&mut m, &mut theta, 0.0, 0.0, 1);
+            let rho = m.rho()[0];
+            assert!(last - rho <= 50.0 * DT + 1e-12 && rho <= last);
+            last = rho;
+        }
+        assert_eq!(m.rho()[0], 0.0, "switched off although E_fric held still");
+        // Released once the energy has left the window, then back at recovery_rate.
+        let mut waited = 0;
+        while m.rho()[0] == 0.0 {
+            drive(&mut m, &mut theta, 0.0, 0.0, 1);
+            waited += 1;
+            assert!(waited < 1200, "never released");
+        }
+        assert!(
+            waited > 900,
+            "released after {waited} cycles, with E_fric still in the window"
+        );
+        for _ in 0..100 {
+            let before = m.rho()[0];
+            drive(&mut m, &mut theta, 0.0, 0.0, 1);
+            assert!((m.rho()[0] - before - 2.0 * DT).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn scale_down_aims_at_threshold_over_the_peak_energy() {
+        let mut m = monitor(Reaction::ScaleDown);
+        let mut theta = 0.0;
+        drive(&mut m, &mut theta, 0.1, -1.0, 400); // E_fric 0.04 J: four times the threshold
+        drive(&mut m, &mut theta, 0.0, 0.0, 200);
+        assert!((m.rho()[0] - 0.25).abs() < 1e-9, "rho {}", m.rho()[0]);
     }
 }

@@ -99,8 +99,9 @@ pub struct PlantState {
     pub z: V7,
     /// Bit i: motor i is sticking (or locked by the brakes).
     pub stuck: u32,
-    /// Friction torque tau_fm of the last step per motor \[Nm\]; while braked, the holding torque
-    /// of brake and friction together.
+    /// Friction torque tau_fm per motor, the mean over the last control period (its impulse
+    /// over the period, what an observer integrating over sample intervals sees) \[Nm\]; while
+    /// braked, the holding torque of brake and friction together.
     pub tau_f: V7,
     /// Mean link accelerations q'' over the last step [rad/s^2], for the midpoint predictor.
     pub q_ddot: V7,
@@ -233,9 +234,12 @@ impl Plant {
     /// \[Nm\]) held, or with every motor locked when `brakes` is set. The period is fixed at
     /// construction, because the matrices of the implicit spring-damper step depend on it.
     pub fn step(&self, s: &mut PlantState, u_m: &V7, brakes: bool) -> Result<(), PlantError> {
+        let mut impulse = V7::zeros();
         for _ in 0..self.substeps {
             self.substep_once(s, u_m, brakes)?;
+            impulse += s.tau_f;
         }
+        s.tau_f = impulse / self.substeps as f64;
         Ok(())
     }
 

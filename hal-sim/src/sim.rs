@@ -333,6 +333,41 @@ mod tests {
         assert_eq!(sim.counters().holds, 1);
     }
 
+    /// Each sample names the command that acted over the period it closes: the one given to the
+    /// previous `advance`, held by the watchdog, or none while braked.
+    #[test]
+    fn each_sample_names_the_command_that_acted_over_its_period() {
+        let mut sim = Simulator::new(&config(|c| c.plant.watchdog_periods = 3), &[]).unwrap();
+        let applied = |sim: &mut Simulator| sim.acquire(0).0[0].applied_seq;
+        assert_eq!(
+            applied(&mut sim),
+            APPLIED_NONE,
+            "braked before the first command"
+        );
+        sim.advance(Some(&command(1))).unwrap();
+        assert_eq!(
+            applied(&mut sim),
+            1,
+            "lockstep: the previous sample's command"
+        );
+        // Real time: the command answering sample 2 arrives during period 3 and acts from then.
+        sim.advance(None).unwrap();
+        assert_eq!(applied(&mut sim), 1, "held by the watchdog");
+        sim.advance(Some(&command(2))).unwrap();
+        assert_eq!(applied(&mut sim), 2);
+        for _ in 0..3 {
+            sim.advance(None).unwrap();
+        }
+        assert_eq!(applied(&mut sim), APPLIED_NONE, "the watchdog braked");
+        let hold = TorqueCommand {
+            mode: MODE_HOLD,
+            ..command(7)
+        };
+        sim.advance(Some(&command(7))).unwrap();
+        sim.advance(Some(&hold)).unwrap();
+        assert_eq!(applied(&mut sim), APPLIED_NONE, "HOLD brakes");
+    }
+
     #[test]
     fn sim_truth_is_the_true_state_and_the_sample_its_measurement() {
         let mut sim = Simulator::new(&config(|c| c.plant.torque_offset.0[2] = 0.5), &[]).unwrap();

@@ -750,12 +750,16 @@ mod tests {
         let mut c = shipped();
         c.controller.beta = Some(-1.0);
         c.energy.window_s = 0.0;
+        c.energy.fall_rate = f64::NAN;
+        c.energy.recovery_rate = -1.0;
         c.timing.priority = 100;
         c.robot.links[2].inertia = [1.0, 1.0, 1.0, 5.0, 0.0, 0.0];
         let keys: Vec<String> = issues(c).into_iter().map(|i| i.key).collect();
         for k in [
             "controller.beta",
             "energy.window_s",
+            "energy.fall_rate",
+            "energy.recovery_rate",
             "timing.priority",
             "robot.links[3].inertia",
         ] {

@@ -182,7 +182,8 @@ pub struct Telemetry {
     pub tau_f_hat: [f64; MAX_JOINTS],
     /// Model friction f_c sgn(theta_m') + f_v theta_m', motor coordinates [Nm], eq. (4).
     pub tau_f_model: [f64; MAX_JOINTS],
-    /// Friction energy over the monitor window, per motor [J], eq. (19).
+    /// Friction energy per motor [J], eq. (19): what friction and compensation generated over the
+    /// worst interval ending now within the monitor window, >= 0 (daemon/src/energy.rs).
     pub e_fric: [f64; MAX_JOINTS],
     /// Compensation scale rho in [0, 1], per motor.
     pub rho: [f64; MAX_JOINTS],
@@ -323,7 +324,8 @@ pub struct SimTruth {
     pub theta_m_dot: [f64; MAX_JOINTS],
     /// True elastic joint torque tau, link coordinates [Nm] (before sensor noise).
     pub tau: [f64; MAX_JOINTS],
-    /// True motor friction tau_fm, motor coordinates [Nm].
+    /// True motor friction tau_fm, motor coordinates, the mean over the period that ended at this
+    /// sample [Nm].
     pub tau_f: [f64; MAX_JOINTS],
     /// Friction model state: LuGre bristle deflection z [rad], 0 for the static models.
     pub friction_state: [f64; MAX_JOINTS],

@@ -9,7 +9,7 @@ use std::collections::HashMap;
 use std::time::Duration;
 
 use frictiond_shared::config::{CompensationMode, Config, FrictionModel, TrajectoryKind};
-use frictiond_shared::contract::{SimTruth, Telemetry, MAX_JOINTS, STATE_ACTIVE};
+use frictiond_shared::contract::{SimTruth, Telemetry, MAX_JOINTS, STATE_ACTIVE, STATE_FAULT};
 
 use crate::{Proc, Recorder, TempConfig};
 
@@ -26,6 +26,9 @@ pub enum Clocking {
     RealTime,
 }
 
+/// An edit of the configuration.
+pub type Edit = std::sync::Arc<dyn Fn(&mut Config) + Send + Sync>;
+
 /// One run: the shipped 3 kHz configuration with edits.
 #[derive(Clone)]
 pub struct Scenario {
@@ -38,7 +41,7 @@ pub struct Scenario {
     /// Simulated (lockstep) or wall (real time) length [s].
     pub seconds: f64,
     /// Edits of the configuration (the plant section is hal-sim's, the rest frictiond's).
-    pub edit: fn(&mut Config),
+    pub edit: Edit,
 }
 
 impl Scenario {
@@ -47,14 +50,14 @@ impl Scenario {
         name: &str,
         compensation: CompensationMode,
         seconds: f64,
-        edit: fn(&mut Config),
+        edit: impl Fn(&mut Config) + Send + Sync + 'static,
     ) -> Self {
         Self {
             name: name.into(),
             compensation,
             clocking: Clocking::Lockstep,
             seconds,
-            edit,
+            edit: std::sync::Arc::new(edit),
         }
     }
 
@@ -72,10 +75,32 @@ pub fn e1(c: &mut Config) {
     c.plant.drift_factor = frictiond_shared::config::Joints::splat(1.3);
 }
 
-/// E2 (Figs. 10-12): point-to-point moves with dwells, the same plant as E1.
+/// E2 (Figs. 10-12): point-to-point moves with dwells, LuGre friction at Table I: the
+/// model-based compensation's values are right, as on the paper's robot, and the friction has
+/// what real friction has at an end point, pre-sliding (bristle deflection under torque) and
+/// the Stribeck effect. With Stribeck's law instead, a stopped motor sticks exactly (Karnopp),
+/// its velocity is 0, and f_c sgn(theta_m') has nothing to chatter on.
 pub fn e2(c: &mut Config) {
-    e1(c);
     c.trajectory.kind = TrajectoryKind::PointToPoint;
+    c.plant.friction = FrictionModel::Lugre;
+    c.plant.drift_factor = frictiond_shared::config::Joints::splat(1.0);
+}
+
+/// E3 (Fig. 5): point-to-point on Stribeck friction with a stiction ratio `ratio` and Stribeck
+/// velocity `v_s` [rad/s]; the other plant and observer values stay the shipped ones.
+pub fn e3(ratio: f64, v_s: f64) -> impl Fn(&mut Config) + Send + Sync + 'static {
+    move |c| {
+        e2(c);
+        c.plant.friction = FrictionModel::Stribeck;
+        c.plant.stribeck_ratio = ratio;
+        c.plant.stribeck_velocity = v_s;
+    }
+}
+
+/// The energy monitor measuring but never acting (a threshold no run reaches): the observer
+/// alone, with E_fric still in the telemetry.
+pub fn monitor_passive(c: &mut Config) {
+    c.energy.threshold_j = frictiond_shared::config::Joints::splat(1e9);
 }
 
 /// One control cycle as seen from outside.
@@ -99,6 +124,8 @@ pub struct Cycle {
     pub e_fric: J7,
     /// Compensation scale.
     pub rho: J7,
+    /// Motor torque commanded on this sample [Nm].
+    pub u_m: J7,
 }
 
 /// A run's cycles in ACTIVE, in seq order, with what is needed to judge them.
@@ -108,6 +135,8 @@ pub struct Trace {
     pub cycles: Vec<Cycle>,
     /// The configuration that ran.
     pub config: Config,
+    /// Cycles frictiond spent in FAULT (a real-time run that missed its deadlines).
+    pub fault_cycles: usize,
 }
 
 fn spawn(real_time: bool, priority: u8, program: &str, args: &[&str]) -> Proc {
@@ -120,7 +149,20 @@ fn spawn(real_time: bool, priority: u8, program: &str, args: &[&str]) -> Proc {
 
 /// Runs `s` to its end; an error names what went wrong, with both logs.
 pub fn run(s: &Scenario) -> Result<Trace, String> {
-    let robot = crate::unique_robot(&s.name);
+    // A robot name: letters, digits, '-' and '_', at most 64 characters.
+    let tag: String = s
+        .name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .take(40)
+        .collect();
+    let robot = crate::unique_robot(&tag);
     let cfg = TempConfig::new("dlr-medical.toml", |c| {
         (s.edit)(c);
         c.compensation.mode = s.compensation;
@@ -177,14 +219,11 @@ pub fn run(s: &Scenario) -> Result<Trace, String> {
             sim.log()
         ));
     }
-    Ok(Trace {
-        cycles: join(&truth, &tel),
-        config,
-    })
+    Ok(Trace::from_recordings(&truth, &tel, config))
 }
 
 /// The first ACTIVE telemetry of each seq (the cycle that ran on that sample) with the truth of
-/// the same sample.
+/// the same sample, in time order.
 fn join(truth: &[SimTruth], tel: &[Telemetry]) -> Vec<Cycle> {
     let mut by_seq: HashMap<u64, &Telemetry> = HashMap::new();
     for t in tel.iter().filter(|t| t.state == STATE_ACTIVE) {
@@ -203,6 +242,7 @@ fn join(truth: &[SimTruth], tel: &[Telemetry]) -> Vec<Cycle> {
                 tau_f_model: t.tau_f_model,
                 e_fric: t.e_fric,
                 rho: t.rho,
+                u_m: t.u_m,
             })
         })
         .collect();
@@ -211,6 +251,15 @@ fn join(truth: &[SimTruth], tel: &[Telemetry]) -> Vec<Cycle> {
 }
 
 impl Trace {
+    /// Joins recordings of hal-sim's `SimTruth` and frictiond's `Telemetry` of a run of `config`.
+    pub fn from_recordings(truth: &[SimTruth], tel: &[Telemetry], config: Config) -> Self {
+        Self {
+            cycles: join(truth, tel),
+            config,
+            fault_cycles: tel.iter().filter(|t| t.state == STATE_FAULT).count(),
+        }
+    }
+
     /// The cycles from `t0` [s] on.
     pub fn after(&self, t0: f64) -> &[Cycle] {
         let i = self.cycles.partition_point(|c| c.t < t0);
@@ -268,25 +317,65 @@ impl Trace {
         out
     }
 
-    /// Over the last `window_s` [s] of every dwell: the worst |mean(q_d - q)| [rad] and the
-    /// worst peak-to-peak motor position [rad] (a limit cycle), per joint.
-    pub fn end_points(&self, window_s: f64) -> (J7, J7) {
+    /// Over the last `window_s` [s] of every dwell that starts after `after_s` [s] (the first
+    /// one is the start-up hold): the worst |mean(q_d - q)| [rad] and the
+    /// worst oscillation of the motor position [rad], per joint: peak-to-peak of theta_m about
+    /// its least-squares line, so that a motor still creeping to rest is not taken for a limit
+    /// cycle.
+    pub fn end_points(&self, window_s: f64, after_s: f64) -> (J7, J7) {
         let mut err = [0.0f64; MAX_JOINTS];
         let mut p2p = [0.0f64; MAX_JOINTS];
         for d in self.dwells(window_s * 2.0) {
             let span = &self.cycles[d];
+            if span[0].t < after_s {
+                continue;
+            }
             let t_end = span[span.len() - 1].t;
             let w: Vec<&Cycle> = span.iter().filter(|c| c.t > t_end - window_s).collect();
             for i in 0..MAX_JOINTS {
-                let mean = w.iter().map(|c| c.q_d[i] - c.q[i]).sum::<f64>() / w.len() as f64;
+                let n = w.len() as f64;
+                let mean = w.iter().map(|c| c.q_d[i] - c.q[i]).sum::<f64>() / n;
+                let (tm, xm) = (
+                    w.iter().map(|c| c.t).sum::<f64>() / n,
+                    w.iter().map(|c| c.theta_m[i]).sum::<f64>() / n,
+                );
+                let sxy: f64 = w.iter().map(|c| (c.t - tm) * (c.theta_m[i] - xm)).sum();
+                let sxx: f64 = w.iter().map(|c| (c.t - tm).powi(2)).sum();
+                let slope = sxy / sxx.max(f64::MIN_POSITIVE);
                 let (lo, hi) = w.iter().fold((f64::MAX, f64::MIN), |(lo, hi), c| {
-                    (lo.min(c.theta_m[i]), hi.max(c.theta_m[i]))
+                    let r = c.theta_m[i] - xm - slope * (c.t - tm);
+                    (lo.min(r), hi.max(r))
                 });
                 err[i] = err[i].max(mean.abs());
                 p2p[i] = p2p[i].max(hi - lo);
             }
         }
         (err, p2p)
+    }
+
+    /// Slips per joint in the dwells that start after `after_s` [s], their first `settle_s` [s]
+    /// left out: episodes in which the motor moves faster than `speed` [rad/s] (the true
+    /// motor position's difference quotient) after standing still.
+    pub fn slips(&self, after_s: f64, settle_s: f64, speed: f64) -> [usize; MAX_JOINTS] {
+        let rate = self.config.timing.rate_hz;
+        let mut slips = [0; MAX_JOINTS];
+        for d in self.dwells(2.0 * settle_s) {
+            let span = &self.cycles[d];
+            if span[0].t < after_s {
+                continue;
+            }
+            let t0 = span[0].t + settle_s;
+            let w: Vec<&Cycle> = span.iter().filter(|c| c.t > t0).collect();
+            for (i, n) in slips.iter_mut().enumerate() {
+                let mut moving = false;
+                for p in w.windows(2) {
+                    let now = ((p[1].theta_m[i] - p[0].theta_m[i]) * rate).abs() > speed;
+                    *n += usize::from(now && !moving);
+                    moving = now;
+                }
+            }
+        }
+        slips
     }
 
     /// What the observer should output for the recorded true friction: tau_f through the
@@ -301,14 +390,11 @@ impl Trace {
         let c1 = 1.0 - (1.0 - phi) / (l * dt);
         let c0 = 1.0 - phi - c1;
         let (mut y1, mut y1_prev, mut y2) = (0.0, 0.0, 0.0);
-        let mut prev = None;
         self.cycles
             .iter()
             .map(|c| {
-                let x = c.tau_f[joint];
-                let mean = prev.map_or(x, |p: f64| 0.5 * (p + x));
-                prev = Some(x);
-                y1 = a * y1 + (1.0 - a) * mean;
+                // SimTruth's tau_f is already the mean over the interval the sample closes.
+                y1 = a * y1 + (1.0 - a) * c.tau_f[joint];
                 y2 = phi * y2 + c0 * y1_prev + c1 * y1;
                 y1_prev = y1;
                 y2

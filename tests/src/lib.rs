@@ -27,7 +27,7 @@ pub mod report;
 pub fn bin(name: &str) -> PathBuf {
     let exe = std::env::current_exe().expect("test executable path");
     let parent = exe.parent().expect("target/<profile>");
-    let dir = if parent.ends_with("deps") {
+    let dir = if parent.ends_with("deps") || parent.ends_with("examples") {
         parent.parent().expect("target/<profile>")
     } else {
         parent

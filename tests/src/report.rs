@@ -19,6 +19,12 @@ pub const E1_SKIP_S: f64 = 2.0;
 /// E1 length [s].
 pub const E1_SECONDS: f64 = 12.0;
 
+/// The shipped 3 kHz configuration.
+fn shipped_config() -> frictiond_shared::config::Config {
+    frictiond_shared::config::read(&crate::config("dlr-medical.toml"))
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
 fn progress(what: &str) {
     eprintln!("experiments: {what}");
 }
@@ -68,7 +74,7 @@ fn e1(out: &mut String, dir: &Path, rt: bool) -> Vec<(J7, J7)> {
         })
         .collect();
     let stats: Vec<(J7, J7)> = traces.iter().map(|t| t.tracking(E1_SKIP_S)).collect();
-    header(out, "|q_d - q| [mdeg]");
+    header(out, "error [mdeg]");
     for (m, (max, rms)) in MODES.iter().zip(&stats) {
         row(out, &format!("{} max", m.name()), max, |x| {
             format!("{:.2}", deg(x) * 1e3)
@@ -173,24 +179,551 @@ fn fig8(out: &mut String, dir: &Path, t: &Trace) {
     );
     let r: J7 = std::array::from_fn(|i| t.estimate_residual(i, E1_SKIP_S));
     header(out, "residual");
-    row(out, "RMS / max |tau_f|", &r, |x| {
+    row(out, "RMS / max abs(tau_f)", &r, |x| {
         format!("{:.1} %", x * 100.0)
     });
     let _ = writeln!(out, "\n![fig8](fig8-friction.svg)\n");
+}
+
+/// E2 length [s]: three moves with their dwells.
+pub const E2_SECONDS: f64 = 14.0;
+/// E2: the end-point figures are taken over the last part of each dwell [s].
+pub const E2_WINDOW_S: f64 = 0.5;
+/// E2: dwells that start before this [s] (the start-up hold) are not end points of a move.
+pub const E2_AFTER_S: f64 = 1.0;
+/// E3: the stick-slip condition (stiction ratio, Stribeck velocity [rad/s]) of the comparison.
+pub const E3_CONDITION: (f64, f64) = (2.0, 0.005);
+/// E3 comparison length [s]: five moves with their dwells.
+pub const E3_SECONDS: f64 = 22.0;
+/// E3: a slip is motion faster than this [rad/s] in a dwell after its first E3_SETTLE_S [s].
+pub const E3_SLIP_SPEED: f64 = 2e-3;
+/// E3: the start of a dwell, where the motor still comes to rest, is not counted [s].
+pub const E3_SETTLE_S: f64 = 0.3;
+
+/// E2: (steady-state error [rad], limit-cycle peak-to-peak [encoder counts]) per mode.
+fn e2(out: &mut String, dir: &Path) -> Vec<(J7, J7)> {
+    let traces: Vec<Trace> = MODES
+        .iter()
+        .map(|&m| {
+            run(&Scenario::new(
+                &format!("e2-{}", m.name()),
+                m,
+                E2_SECONDS,
+                experiment::e2,
+            ))
+        })
+        .collect();
+    let res = traces[0].config.plant.encoder_resolution;
+    let stats: Vec<(J7, J7)> = traces
+        .iter()
+        .map(|t| {
+            let (e, p) = t.end_points(E2_WINDOW_S, E2_AFTER_S);
+            (e, p.map(|x| x / res))
+        })
+        .collect();
+    let _ = writeln!(
+        out,
+        "Over the last {E2_WINDOW_S} s of every dwell after a move: the worst mean error (steady \
+         state) and the worst oscillation of the motor position (peak-to-peak about its trend, so \
+         that creeping to rest does not count), in encoder counts of {res:e} rad. Plant: LuGre \
+         friction at Table I (pre-sliding and Stribeck effect), so the model-based compensation's \
+         values are right.\n"
+    );
+    header(out, "end point");
+    for (m, (e, p)) in MODES.iter().zip(&stats) {
+        row(out, &format!("{} error [mdeg]", m.name()), e, |x| {
+            format!("{:.3}", deg(x) * 1e3)
+        });
+        row(
+            out,
+            &format!("{} peak-to-peak [counts]", m.name()),
+            p,
+            |x| format!("{x:.1}"),
+        );
+    }
+    let joint = 1;
+    let series: Vec<Series> = MODES
+        .iter()
+        .zip(&traces)
+        .map(|(m, t)| Series {
+            label: m.name(),
+            points: t
+                .after(1.0)
+                .iter()
+                .map(|c| (c.t, deg(c.q_d[joint] - c.q[joint]) * 1e3))
+                .collect(),
+        })
+        .collect();
+    plot::lines(
+        &dir.join("e2-error.svg"),
+        &format!("E2 point to point: position error, joint {}", joint + 1),
+        "time [s]",
+        "q_d - q [mdeg]",
+        &series,
+    )
+    .unwrap();
+    let _ = writeln!(out, "\n![e2](e2-error.svg)\n");
+    stats
+}
+
+/// Real-time repetitions of each benign run.
+pub const BENIGN_REAL_TIME_RUNS: usize = 3;
+/// Margin of the energy threshold over the benign floor: real-time runs with the monitor
+/// active have shown up to 1.7x the floor of passive ones on a joint.
+pub const THRESHOLD_MARGIN: f64 = 2.0;
+
+/// The largest E_fric per joint [J] in motions that generate no energy in theory, lockstep and
+/// real time, and the threshold derived from it.
+fn benign(out: &mut String) -> J7 {
+    let passive = |name: &str, seconds: f64, edit: fn(&mut frictiond_shared::config::Config)| {
+        Scenario::new(name, CompensationMode::Observer, seconds, move |c| {
+            edit(c);
+            experiment::monitor_passive(c);
+        })
+    };
+    let cv = |c: &mut frictiond_shared::config::Config| {
+        experiment::e2(c);
+        c.plant.friction = frictiond_shared::config::FrictionModel::CoulombViscous;
+    };
+    let stribeck = |c: &mut frictiond_shared::config::Config| experiment::e3(1.5, 0.02)(c);
+    // Real-time runs differ from run to run (a late command acts a period later still, and the
+    // stick-slip at a reversal varies), so they are repeated.
+    let mut cases: Vec<(String, Scenario)> = vec![
+        (
+            "E1, Stribeck x 1.3, lockstep".into(),
+            passive("benign-e1", E1_SECONDS, experiment::e1),
+        ),
+        (
+            "E2, Coulomb-viscous, lockstep".into(),
+            passive("benign-cv", E2_SECONDS, cv),
+        ),
+        (
+            "E2, LuGre, lockstep".into(),
+            passive("benign-lugre", E2_SECONDS, experiment::e2),
+        ),
+        (
+            "E2, shipped Stribeck (1.5, 0.02 rad/s), lockstep".into(),
+            passive("benign-stribeck", E2_SECONDS, stribeck),
+        ),
+    ];
+    for k in 1..=BENIGN_REAL_TIME_RUNS {
+        cases.push((
+            format!("E1, Stribeck x 1.3, real time, run {k}"),
+            passive("benign-e1-rt", E1_SECONDS, experiment::e1).real_time(),
+        ));
+        cases.push((
+            format!("E2, LuGre, real time, run {k}"),
+            passive("benign-lugre-rt", E2_SECONDS, experiment::e2).real_time(),
+        ));
+    }
+    let _ = writeln!(
+        out,
+        "Largest E_fric [mJ] after t = {E1_SKIP_S} s, the monitor measuring but not acting, in \
+         motions without a limit cycle (for Coulomb-viscous friction eqs. (15)-(18) say the ideal \
+         observer generates nothing; what remains is the discrete filters, the model's f_v \
+         against the plant's, and, in real time, the loop's extra period of delay at each \
+         stick-slip of a velocity reversal):\n"
+    );
+    header(out, "benign E_fric [mJ]");
+    let mut worst = [0.0f64; 7];
+    for (label, s) in cases {
+        let t = run(&s);
+        let (e, _) = t.energy(E1_SKIP_S);
+        row(out, &label, &e, |x| format!("{:.3}", x * 1e3));
+        for i in 0..7 {
+            worst[i] = worst[i].max(e[i]);
+        }
+    }
+    row(out, "worst", &worst, |x| format!("{:.3}", x * 1e3));
+    let derived: J7 = worst.map(|w| THRESHOLD_MARGIN * w);
+    row(out, &format!("{THRESHOLD_MARGIN} x worst"), &derived, |x| {
+        format!("{:.3}", x * 1e3)
+    });
+    let shipped = shipped_config().energy.threshold_j.0;
+    row(out, "shipped threshold", &shipped, |x| {
+        format!("{:.3}", x * 1e3)
+    });
+    let margin: J7 = std::array::from_fn(|i| shipped[i] / worst[i].max(f64::MIN_POSITIVE));
+    row(out, "shipped / worst", &margin, |x| format!("{x:.2}x"));
+    let _ = writeln!(
+        out,
+        "\nThe rule for `energy.threshold_j`: {THRESHOLD_MARGIN} x the worst benign E_fric of each \
+         joint, rounded up. From this run:\n\n```toml\nthreshold_j = [{}]\n```\n",
+        derived.iter().map(|x| format!("{:.2e}", x)).collect::<Vec<_>>().join(", ")
+    );
+    worst
+}
+
+/// E3: the sweep for a limit cycle of the observer alone, then alone against the monitor.
+fn e3(out: &mut String, dir: &Path) -> (J7, J7) {
+    let _ = writeln!(
+        out,
+        "Point to point on Stribeck friction (Table I f_c and f_v), observer alone (the monitor \
+         measuring, never acting). Limit cycle: the worst oscillation over the last \
+         {E2_WINDOW_S} s of the dwells after a move [encoder counts], over all joints; E_fric \
+         / f_c the largest over the run and the joints [1e-4 rad].\n"
+    );
+    let _ = writeln!(out, "| friction | stiction ratio | v_s [rad/s] | observer L | sensor delay [samples] | limit cycle [counts] | E_fric / f_c [1e-4 rad] | end-point error [mdeg] |");
+    let _ = writeln!(out, "|---|---|---|---|---|---|---|---|");
+    let res = frictiond_shared::config::PlantConfig::default().encoder_resolution;
+    let mut sweep = |ratio: f64, v_s: f64, l_scale: f64, delay: u32, lugre: bool| {
+        let name = format!("e3-sweep-{ratio}-{v_s}-{l_scale}-{delay}-{lugre}");
+        let t = run(&Scenario::new(
+            &name,
+            CompensationMode::Observer,
+            E2_SECONDS,
+            move |c| {
+                experiment::e3(ratio, v_s)(c);
+                if lugre {
+                    c.plant.friction = frictiond_shared::config::FrictionModel::Lugre;
+                }
+                c.plant.delay_samples = delay;
+                c.observer.l.0.iter_mut().for_each(|l| *l *= l_scale);
+                experiment::monitor_passive(c);
+            },
+        ));
+        let (err, p2p) = t.end_points(E2_WINDOW_S, E2_AFTER_S);
+        let (e, _) = t.energy(E1_SKIP_S);
+        let fc = t.config.robot.f_c.0;
+        let e_rel = (0..7).map(|i| e[i] / fc[i]).fold(f64::MIN, f64::max);
+        let _ = writeln!(
+            out,
+            "| {} | {ratio} | {v_s} | {} | {delay} | {:.0} | {:.2} | {:.2} |",
+            if lugre { "LuGre" } else { "Stribeck" },
+            if l_scale == 1.0 {
+                "Table I".to_string()
+            } else {
+                format!("{l_scale} x Table I")
+            },
+            p2p.iter().fold(0.0f64, |a, b| a.max(*b)) / res,
+            e_rel * 1e4,
+            err.iter().fold(0.0f64, |a, b| a.max(*b)).to_degrees() * 1e3,
+        );
+    };
+    for ratio in [1.5, 2.0, 3.0] {
+        for v_s in [0.1, 0.02, 0.005] {
+            sweep(ratio, v_s, 1.0, 0, false);
+        }
+    }
+    sweep(2.0, 0.02, 1.0, 3, false);
+    sweep(2.0, 0.02, 0.5, 0, false);
+    sweep(3.0, 0.005, 1.0, 0, true);
+    let (ratio, v_s) = E3_CONDITION;
+    let _ = writeln!(
+        out,
+        "\nThe stick-slip limit cycle: while a motor sticks, the estimate follows the static \
+         friction, which the compensation itself drives, so it ramps like an integrator until \
+         breakaway; the friction then drops from f_s to f_c faster than the estimate (Fig. 5) and \
+         the motor slips past the end point, sticks, and the ramp starts again in the other \
+         direction. It needs a sharp Stribeck drop (v_s = 0.005 rad/s on the link side, 0.8 \
+         rad/s at the motor shaft): with v_s >= 0.02 rad/s the motor creeps to rest.\n"
+    );
+    let (alone, with, lc) = compare(out, false);
+    compare(out, true);
+    let _ = writeln!(
+        out,
+        "\nWhat E3 shows: with the shipped thresholds ({THRESHOLD_MARGIN} x the benign floor) the \
+         monitor trips where the limit cycle's energy crosses the threshold, switches the \
+         compensation off and holds E_fric at the threshold. It cuts the number of slips on the \
+         joints where the threshold is crossed clearly, but the slips that remain are as large \
+         as without it: once released, the compensation returns at the stuck end point and the \
+         stick-slip starts again. One slip generates a few tenths of a millijoule, within a \
+         factor of 2 - 6 of what normal motion generates at a stick-slip in real time (the \
+         benign floor), so a threshold low enough to catch the cycle on every joint also \
+         switches the compensation off in normal real-time operation: an energy threshold alone \
+         does not tell this limit cycle from a stick-slip at a velocity reversal.\n"
+    );
+    let thr = with.config.energy.threshold_j.0;
+    let res = with.config.plant.encoder_resolution;
+    let joint = 5;
+    let counts = |t: &Trace| -> Vec<(f64, f64)> {
+        let base = t.cycles[0].theta_m[joint];
+        t.after(E2_AFTER_S)
+            .iter()
+            .map(|c| (c.t, (c.theta_m[joint] - base) / res))
+            .collect()
+    };
+    plot::lines(
+        &dir.join("e3-motor.svg"),
+        &format!(
+            "E3: motor {} position, stiction ratio {ratio}, v_s {v_s} rad/s",
+            joint + 1
+        ),
+        "time [s]",
+        "theta_m - theta_m(0) [encoder counts]",
+        &[
+            Series {
+                label: "observer alone",
+                points: counts(&alone),
+            },
+            Series {
+                label: "observer with monitor",
+                points: counts(&with),
+            },
+        ],
+    )
+    .unwrap();
+    let energy: Vec<(f64, f64)> = with
+        .after(E2_AFTER_S)
+        .iter()
+        .map(|c| (c.t, c.e_fric[joint] * 1e3))
+        .collect();
+    let rho: Vec<(f64, f64)> = with
+        .after(E2_AFTER_S)
+        .iter()
+        .map(|c| (c.t, c.rho[joint]))
+        .collect();
+    let line: Vec<(f64, f64)> = energy.iter().map(|p| (p.0, thr[joint] * 1e3)).collect();
+    let alone_e: Vec<(f64, f64)> = alone
+        .after(E2_AFTER_S)
+        .iter()
+        .map(|c| (c.t, c.e_fric[joint] * 1e3))
+        .collect();
+    plot::lines(
+        &dir.join("e3-energy.svg"),
+        &format!(
+            "E3: E_fric of motor {} against the threshold, and rho",
+            joint + 1
+        ),
+        "time [s]",
+        "E_fric [mJ], rho [-]",
+        &[
+            Series {
+                label: "E_fric, observer alone",
+                points: alone_e,
+            },
+            Series {
+                label: "E_fric, with monitor",
+                points: energy,
+            },
+            Series {
+                label: "threshold",
+                points: line,
+            },
+            Series {
+                label: "rho, with monitor",
+                points: rho,
+            },
+        ],
+    )
+    .unwrap();
+    let _ = writeln!(
+        out,
+        "\n![e3-motor](e3-motor.svg)\n\n![e3-energy](e3-energy.svg)\n"
+    );
+    lc
+}
+
+/// E3 at the stick-slip condition: observer alone against observer with the shipped monitor.
+fn compare(out: &mut String, rt: bool) -> (Trace, Trace, (J7, J7)) {
+    let (ratio, v_s) = E3_CONDITION;
+    let clocking = if rt { "real time" } else { "lockstep" };
+    let _ = writeln!(
+        out,
+        "\nObserver alone against observer with the shipped monitor (config/dlr-medical.toml \
+         `[energy]`), stiction ratio {ratio}, v_s {v_s} rad/s, {E3_SECONDS} s, {clocking}:\n"
+    );
+    let tag = if rt { "-rt" } else { "" };
+    let alone = Scenario::new(
+        &format!("e3-alone{tag}"),
+        CompensationMode::Observer,
+        E3_SECONDS,
+        move |c| {
+            experiment::e3(ratio, v_s)(c);
+            experiment::monitor_passive(c);
+        },
+    );
+    let with = Scenario::new(
+        &format!("e3-monitor{tag}"),
+        CompensationMode::Observer,
+        E3_SECONDS,
+        experiment::e3(ratio, v_s),
+    );
+    let (alone, with) = if rt {
+        (run(&alone.real_time()), run(&with.real_time()))
+    } else {
+        (run(&alone), run(&with))
+    };
+    let res = with.config.plant.encoder_resolution;
+    let (err_a, lc_a) = alone.end_points(E2_WINDOW_S, E2_AFTER_S);
+    let (err_m, lc_m) = with.end_points(E2_WINDOW_S, E2_AFTER_S);
+    let (e_a, _) = alone.energy(E1_SKIP_S);
+    let (e_m, rho_m) = with.energy(E1_SKIP_S);
+    let thr = with.config.energy.threshold_j.0;
+    header(out, &format!("E3, {clocking}"));
+    row(out, "limit cycle alone [counts]", &lc_a, |x| {
+        format!("{:.0}", x / res)
+    });
+    row(out, "limit cycle with monitor [counts]", &lc_m, |x| {
+        format!("{:.0}", x / res)
+    });
+    let ratio_lc: J7 = std::array::from_fn(|i| lc_a[i] / lc_m[i].max(res));
+    row(out, "alone / with monitor", &ratio_lc, |x| {
+        format!("{x:.1}x")
+    });
+    row(out, "E_fric max alone [mJ]", &e_a, |x| {
+        format!("{:.2}", x * 1e3)
+    });
+    row(out, "threshold [mJ]", &thr, |x| format!("{:.2}", x * 1e3));
+    row(out, "E_fric max with monitor [mJ]", &e_m, |x| {
+        format!("{:.2}", x * 1e3)
+    });
+    row(out, "rho min with monitor", &rho_m, |x| format!("{x:.2}"));
+    row(out, "end-point error alone [mdeg]", &err_a, |x| {
+        format!("{:.2}", deg(x) * 1e3)
+    });
+    row(out, "end-point error with monitor [mdeg]", &err_m, |x| {
+        format!("{:.2}", deg(x) * 1e3)
+    });
+    (alone, with, (lc_a, lc_m))
+}
+
+/// Runs what `only` selects (everything for `None`) and returns the report.
+/// The issue's targets against this run, one row each.
+struct Targets(Vec<(String, String, bool)>);
+
+impl Targets {
+    fn add(&mut self, target: &str, result: String, met: bool) {
+        self.0.push((target.into(), result, met));
+    }
+
+    fn table(&self) -> String {
+        let mut t = String::from("| target | this run | met |\n|---|---|---|\n");
+        for (target, result, met) in &self.0 {
+            let _ = writeln!(
+                t,
+                "| {target} | {result} | {} |",
+                if *met { "yes" } else { "no" }
+            );
+        }
+        t
+    }
+}
+
+fn worst(v: &J7) -> f64 {
+    v.iter().fold(f64::MIN, |a, b| a.max(*b))
+}
+
+fn least(v: &J7) -> f64 {
+    v.iter().fold(f64::MAX, |a, b| a.min(*b))
+}
+
+fn ratios(a: &J7, b: &J7) -> J7 {
+    std::array::from_fn(|i| a[i] / b[i])
 }
 
 /// Runs what `only` selects (everything for `None`) and returns the report.
 pub fn generate(dir: &Path, only: Option<&[String]>) -> String {
     let on = |k: &str| only.is_none_or(|o| o.iter().any(|x| x == k));
     let mut out = String::new();
-    let _ = writeln!(out, "# frictiond: the paper's experiments, reproduced\n");
+    let mut targets = Targets(Vec::new());
+    let mut e1_lockstep = None;
     if on("e1") {
         let _ = writeln!(out, "## E1: periodic trajectory, lockstep\n");
-        e1(&mut out, dir, false);
+        let s = e1(&mut out, dir, false);
+        let (obs, none, model) = (s[2], s[0], s[1]);
+        targets.add(
+            "E1 observer max error <= 10 mdeg on every joint",
+            format!(
+                "{:.1} - {:.1} mdeg",
+                deg(least(&obs.0)) * 1e3,
+                deg(worst(&obs.0)) * 1e3
+            ),
+            worst(&obs.0) <= 0.01f64.to_radians(),
+        );
+        targets.add(
+            "E1 observer RMS error <= 3 mdeg on every joint",
+            format!(
+                "{:.2} - {:.2} mdeg",
+                deg(least(&obs.1)) * 1e3,
+                deg(worst(&obs.1)) * 1e3
+            ),
+            worst(&obs.1) <= 0.003f64.to_radians(),
+        );
+        let (rn, rm) = (ratios(&none.0, &obs.0), ratios(&model.0, &obs.0));
+        targets.add(
+            "E1 observer >= 10x better than none (max) on every joint",
+            format!("{:.1}x at least", least(&rn)),
+            least(&rn) >= 10.0,
+        );
+        targets.add(
+            "E1 observer >= 3x better than model (max) on every joint",
+            format!("{:.1}x at least", least(&rm)),
+            least(&rm) >= 3.0,
+        );
+        e1_lockstep = Some(obs);
     }
     if on("e1rt") {
         let _ = writeln!(out, "## E1: periodic trajectory, real time\n");
-        e1(&mut out, dir, true);
+        let s = e1(&mut out, dir, true);
+        if let Some(ls) = e1_lockstep {
+            let r = ratios(&s[2].0, &ls.0);
+            targets.add(
+                "E1 real time within 1.5x of lockstep (observer, max, shipped monitor)",
+                format!("{:.2}x at most", worst(&r)),
+                worst(&r) <= 1.5,
+            );
+        }
     }
-    out
+    if on("e2") {
+        let _ = writeln!(
+            out,
+            "## E2: point to point, end-point accuracy and limit cycles\n"
+        );
+        let s = e2(&mut out, dir);
+        let (model, obs) = (s[1], s[2]);
+        targets.add(
+            "E2 observer end-point error <= 1 mdeg on every joint",
+            format!("{:.3} mdeg at most", deg(worst(&obs.0)) * 1e3),
+            worst(&obs.0) <= 0.001f64.to_radians(),
+        );
+        targets.add(
+            "E2 observer: no limit cycle (peak-to-peak < 10 encoder counts)",
+            format!(
+                "{:.0} - {:.0} counts; without compensation {:.0} - {:.0} (sensor noise through \
+                 LuGre's pre-sliding)",
+                least(&obs.1),
+                worst(&obs.1),
+                least(&s[0].1),
+                worst(&s[0].1)
+            ),
+            worst(&obs.1) < 10.0,
+        );
+        targets.add(
+            "E2 model-based compensation shows an end-point limit cycle",
+            format!("{:.0} - {:.0} counts", least(&model.1), worst(&model.1)),
+            least(&model.1) > 10.0 * worst(&obs.1),
+        );
+    }
+    if on("benign") {
+        let _ = writeln!(out, "## The energy monitor's threshold: the benign floor\n");
+        benign(&mut out);
+    }
+    if on("e3") {
+        let _ = writeln!(
+            out,
+            "## E3: Stribeck overcompensation and the energy monitor (Sec. II.C, Fig. 5)\n"
+        );
+        let (alone, with) = e3(&mut out, dir);
+        let res = frictiond_shared::config::PlantConfig::default().encoder_resolution;
+        let r: Vec<f64> = (0..7)
+            .filter(|&i| alone[i] > 3000.0 * res)
+            .map(|i| alone[i] / with[i].max(res))
+            .collect();
+        let least_r = r.iter().fold(f64::MAX, |a, b| a.min(*b));
+        targets.add("E3 limit-cycle amplitude >= 5x smaller with the monitor (lockstep, joints with a limit cycle)", format!("{least_r:.1}x at least"), least_r >= 5.0);
+    }
+    let mut report = String::from("# frictiond: the paper's experiments, reproduced\n\n");
+    let _ = writeln!(
+        report,
+        "Generated by `scripts/experiments.sh` from real hal-sim and frictiond processes over \
+         shared memory, on the shipped 3 kHz configuration with the edits each section names. \
+         Lockstep runs are deterministic; real-time runs (SCHED_FIFO when run as root) vary \
+         from run to run. `tests/tests/experiments.rs` asserts the paper's claims on the same \
+         code in CI.\n"
+    );
+    if !targets.0.is_empty() {
+        let _ = writeln!(report, "## Targets\n\n{}", targets.table());
+    }
+    report + &out
 }

@@ -178,7 +178,7 @@ pub(super) const TELEMETRY_FIELDS: &[Field] = &[
     f(
         "e_fric",
         Kind::F64s(J),
-        "Friction energy over the monitor window, per motor [J] (eq. (19)).",
+        "Friction energy per motor [J] (eq. (19)): generated over the worst interval ending now within the monitor window, >= 0.",
     ),
     f(
         "rho",
@@ -354,7 +354,7 @@ pub(super) const TRUTH_FIELDS: &[Field] = &[
     f(
         "tau_f",
         Kind::F64s(J),
-        "True motor friction, motor coordinates [Nm].",
+        "True motor friction, motor coordinates, mean over the period that ended at this sample [Nm].",
     ),
     f(
         "friction_state",

@@ -231,9 +231,10 @@ impl Default for EnergyConfig {
     fn default() -> Self {
         Self {
             enabled: true,
-            window_s: 0.2,
-            threshold_j: Joints::splat(0.01),
-            reaction: Reaction::ScaleDown,
+            window_s: 2.0,
+            // The shipped robot's (the rule: config/dlr-medical.toml).
+            threshold_j: Joints([5.3e-4, 4.6e-4, 3.3e-3, 5.3e-3, 1.1e-3, 4.6e-4, 1.4e-3]),
+            reaction: Reaction::SwitchOff,
             hysteresis: 0.5,
             fall_rate: 50.0,
             recovery_rate: 2.0,

@@ -2,7 +2,7 @@
 //! with the real hal-sim and frictiond (see `frictiond_tests::experiment`). Run it through
 //! `scripts/experiments.sh`, which builds the binaries first. Progress goes to stderr.
 //!
-//! Usage: experiments [--out DIR] [--only e1,e1rt,fig8,e2,e3]
+//! Usage: experiments [--out DIR] [--only e1,e1rt,e2,benign,e3]
 #![allow(clippy::unwrap_used)] // a report generator: a panic is the error report
 
 fn main() {
@@ -22,12 +22,13 @@ fn main() {
                 )
             }
             _ => {
-                eprintln!("usage: experiments [--out DIR] [--only e1,e1rt,fig8,e2,e3]");
+                eprintln!("usage: experiments [--out DIR] [--only e1,e1rt,e2,benign,e3]");
                 std::process::exit(2);
             }
         }
     }
     std::fs::create_dir_all(&out).unwrap();
+    let out = out.canonicalize().unwrap();
     let report = frictiond_tests::report::generate(&out, only.as_deref());
     std::fs::write(out.join("RESULTS.md"), report).unwrap();
     eprintln!("experiments: wrote {}", out.join("RESULTS.md").display());

@@ -1,0 +1,385 @@
+//! The paper's claims at system level, hal-sim and frictiond over shared memory
+//! (`frictiond_tests::experiment`; the same runs, longer, make docs/results/RESULTS.md). Lockstep
+//! runs are deterministic (seeded sensor noise, simulated time), so the margins below hold on any
+//! machine; the real-time runs are serialised so they do not compete for the two CPUs.
+//!
+//! - E1 (Figs. 7-9): the observer beats none and model in max and RMS error on every joint, and
+//!   the shipped energy monitor stays passive.
+//! - Fig. 8: tau_f_hat is the true friction through 1/(s/L + 1) and the velocity filter.
+//! - E1 in real time (a command acts one period late, `applied_seq`) is within 1.5x of lockstep.
+//! - A 20 Nm torque step in real time produces no false friction estimate.
+//! - E2 (Figs. 10-12): model-based compensation limit-cycles at the end points, the observer not.
+//! - E3 (Fig. 5): the monitor bounds the energy of the observer's stick-slip limit cycle at its
+//!   threshold and cuts the number of slips where the threshold is crossed clearly.
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
+
+use std::sync::{OnceLock, RwLock, RwLockReadGuard, RwLockWriteGuard};
+use std::time::Duration;
+
+use frictiond_shared::config::{CompensationMode, TrajectoryKind};
+use frictiond_shared::contract::{Setpoint, SimTruth, Telemetry, MAX_JOINTS, STATE_ACTIVE};
+use frictiond_shared::services::{create_writer, open_publish_subscribe};
+use frictiond_tests::experiment::{self, Scenario, Trace, J7};
+use frictiond_tests::report::{
+    E1_SECONDS, E1_SKIP_S, E2_AFTER_S, E2_SECONDS, E2_WINDOW_S, E3_CONDITION, E3_SECONDS,
+    E3_SETTLE_S, E3_SLIP_SPEED,
+};
+use frictiond_tests::{
+    drain, node, poll_until, subscribe, unique_robot, Proc, Recorder, TempConfig,
+};
+
+/// Lockstep runs share the machine (read), a real-time run has it to itself (write): two
+/// lockstep pairs load both CPUs, and a late real-time cycle is a FAULT.
+static MACHINE: RwLock<()> = RwLock::new(());
+
+fn shared() -> RwLockReadGuard<'static, ()> {
+    MACHINE.read().unwrap_or_else(|e| e.into_inner())
+}
+
+fn exclusive() -> RwLockWriteGuard<'static, ()> {
+    MACHINE.write().unwrap_or_else(|e| e.into_inner())
+}
+
+fn run(s: &Scenario) -> Trace {
+    let _machine = (s.clocking == experiment::Clocking::Lockstep).then(shared);
+    experiment::run(s).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn e1(mode: CompensationMode) -> &'static Trace {
+    static RUNS: [OnceLock<Trace>; 3] = [OnceLock::new(), OnceLock::new(), OnceLock::new()];
+    RUNS[mode.code() as usize].get_or_init(|| {
+        run(&Scenario::new(
+            mode.name(),
+            mode,
+            E1_SECONDS,
+            experiment::e1,
+        ))
+    })
+}
+
+fn mdeg(v: &J7) -> String {
+    format!("{:.2?}", v.map(|x| x.to_degrees() * 1e3))
+}
+
+#[test]
+fn e1_observer_beats_none_and_model_in_max_and_rms_on_every_joint() {
+    let [none, model, observer] = [
+        CompensationMode::None,
+        CompensationMode::Model,
+        CompensationMode::Observer,
+    ]
+    .map(|m| e1(m).tracking(E1_SKIP_S));
+    println!(
+        "max [mdeg]: none {} model {} observer {}",
+        mdeg(&none.0),
+        mdeg(&model.0),
+        mdeg(&observer.0)
+    );
+    println!(
+        "RMS [mdeg]: none {} model {} observer {}",
+        mdeg(&none.1),
+        mdeg(&model.1),
+        mdeg(&observer.1)
+    );
+    for i in 0..MAX_JOINTS {
+        let j = i + 1;
+        // Measured: max none/observer >= 7.8x, model/observer >= 6.1x; RMS >= 46x and >= 15x.
+        assert!(observer.0[i] * 5.0 <= none.0[i], "joint {j}: max vs none");
+        assert!(observer.0[i] * 3.0 <= model.0[i], "joint {j}: max vs model");
+        assert!(observer.1[i] * 20.0 <= none.1[i], "joint {j}: RMS vs none");
+        assert!(observer.1[i] * 8.0 <= model.1[i], "joint {j}: RMS vs model");
+        // Measured: RMS <= 2.8 mdeg, max <= 20.7 mdeg.
+        assert!(
+            observer.1[i].to_degrees() <= 0.0035,
+            "joint {j}: RMS {}",
+            mdeg(&observer.1)
+        );
+        assert!(
+            observer.0[i].to_degrees() <= 0.025,
+            "joint {j}: max {}",
+            mdeg(&observer.0)
+        );
+    }
+    let (_, rho) = e1(CompensationMode::Observer).energy(E1_SKIP_S);
+    assert_eq!(
+        rho, [1.0; MAX_JOINTS],
+        "the shipped monitor never acts in E1"
+    );
+}
+
+#[test]
+fn fig8_estimate_is_the_true_friction_through_the_expected_low_pass() {
+    let t = e1(CompensationMode::Observer);
+    for i in 0..MAX_JOINTS {
+        let r = t.estimate_residual(i, E1_SKIP_S);
+        println!(
+            "joint {}: residual {:.2} % of the friction amplitude",
+            i + 1,
+            r * 100.0
+        );
+        // Measured: 0.1 - 0.7 %.
+        assert!(r <= 0.05, "joint {}: {:.1} %", i + 1, r * 100.0);
+    }
+}
+
+#[test]
+fn e1_in_real_time_is_within_1_5x_of_lockstep() {
+    // The lockstep reference first: it may not run beside the real-time run. Its monitor never
+    // acts (asserted above); the real-time run's is passive too, so that this compares timing
+    // and actuation alone (with the shipped monitor: docs/results/RESULTS.md).
+    let (ls_max, ls_rms) = e1(CompensationMode::Observer).tracking(E1_SKIP_S);
+    let _machine = exclusive();
+    let rt = run(
+        &Scenario::new("e1-rt", CompensationMode::Observer, E1_SECONDS, |c| {
+            experiment::e1(c);
+            experiment::monitor_passive(c);
+        })
+        .real_time(),
+    );
+    let (rt_max, rt_rms) = rt.tracking(E1_SKIP_S);
+    println!("real time: max {} RMS {}", mdeg(&rt_max), mdeg(&rt_rms));
+    // Period timing reads the newest sample on its own grid, which slips against hal-sim's
+    // (issue 12): some samples are skipped. Measured: 94 %.
+    assert!(
+        rt.cycles.len() as f64 >= 0.85 * E1_SECONDS * 3000.0,
+        "{} cycles",
+        rt.cycles.len()
+    );
+    for i in 0..MAX_JOINTS {
+        // Measured: 1.05 - 1.15x.
+        assert!(
+            rt_max[i] <= 1.5 * ls_max[i],
+            "joint {}: max {} vs {}",
+            i + 1,
+            rt_max[i],
+            ls_max[i]
+        );
+        assert!(
+            rt_rms[i] <= 1.5 * ls_rms[i],
+            "joint {}: RMS {} vs {}",
+            i + 1,
+            rt_rms[i],
+            ls_rms[i]
+        );
+    }
+}
+
+#[test]
+fn a_torque_step_in_real_time_gives_no_false_friction() {
+    let _machine = exclusive();
+    let robot = unique_robot("step");
+    let cfg = TempConfig::new("dlr-medical.toml", |c| {
+        c.trajectory.kind = TrajectoryKind::Setpoint;
+    });
+    let config = frictiond_shared::config::read(std::path::Path::new(cfg.path())).unwrap();
+    let truth_rec = Recorder::<SimTruth>::start(&robot);
+    let tel_rec = Recorder::<Telemetry>::start(&robot);
+    let root = rustix::process::geteuid().is_root();
+    let spawn = |prio: u8, program: &str, args: &[&str]| {
+        if root {
+            Proc::spawn_fifo(program, prio, args)
+        } else {
+            Proc::spawn(program, args)
+        }
+    };
+    let mut daemon = spawn(
+        80,
+        "frictiond",
+        &["run", "--config", cfg.path(), "--robot", &robot],
+    );
+    let mut sim = spawn(
+        70,
+        "hal-sim",
+        &["--config", cfg.path(), "--robot", &robot, "--duration", "4"],
+    );
+    let n = node();
+    let service = open_publish_subscribe::<Setpoint>(&n, &robot).unwrap();
+    let planner = create_writer(&n, &service).unwrap();
+
+    // Once ACTIVE, the setpoint reference holds the measured pose: send it as the first
+    // setpoint, then step joint 1 by 20 Nm / K_P (5 mrad), so that u_m steps by 20 Nm.
+    let tel = subscribe::<Telemetry>(&n, &robot);
+    let mut seen = Vec::new();
+    let active = poll_until(Duration::from_secs(10), || {
+        drain(&tel, &mut seen);
+        seen.iter()
+            .filter(|t| t.state == STATE_ACTIVE)
+            .nth(1500)
+            .copied()
+    })
+    .unwrap_or_else(|| panic!("ACTIVE:\n{}\n{}", daemon.log(), sim.log()));
+    let dq = 20.0 / config.controller.k_p.0[0];
+    let mut sp = Setpoint::zeroed();
+    sp.n_joints = MAX_JOINTS as u32;
+    sp.valid_for_ns = 3_600_000_000_000;
+    for (seq, offset) in [(1, 0.0), (2, dq)] {
+        sp.seq = seq;
+        sp.stamp_ns = frictiond_shared::clock::now_ns();
+        sp.q_d = active.q_d;
+        sp.q_d[0] += offset;
+        planner.send_copy(sp).unwrap();
+        std::thread::sleep(Duration::from_millis(800));
+    }
+    let st = sim.expect_exit(Duration::from_secs(20));
+    assert!(st.success(), "hal-sim: {st}\n{}", sim.log());
+    daemon.signal("INT");
+    assert!(
+        daemon.expect_exit(Duration::from_secs(10)).success(),
+        "{}",
+        daemon.log()
+    );
+    let t = Trace::from_recordings(&truth_rec.finish(), &tel_rec.finish(), config);
+
+    // The step: the command cycle where u_m on motor 1 jumps most.
+    let c = &t.cycles;
+    let k = (1..c.len())
+        .max_by(|&a, &b| {
+            (c[a].u_m[0] - c[a - 1].u_m[0])
+                .abs()
+                .total_cmp(&(c[b].u_m[0] - c[b - 1].u_m[0]).abs())
+        })
+        .unwrap();
+    let jump = c[k].u_m[0] - c[k - 1].u_m[0];
+    assert!(
+        jump.abs() >= 15.0,
+        "a torque step of {jump} Nm at t = {}",
+        c[k].t
+    );
+    let expected = t.expected_estimate(0);
+    let f_c = t.config.robot.f_c.0[0] * t.config.plant.drift_factor.0[0];
+    let window = k.saturating_sub(300)..(k + 900).min(c.len());
+    let false_friction = window
+        .clone()
+        .map(|i| (c[i].tau_f_hat[0] - expected[i]).abs())
+        .fold(0.0f64, f64::max);
+    println!(
+        "torque step {jump:.1} Nm at t = {:.3} s: false friction {false_friction:.3} Nm (f_c {f_c})",
+        c[k].t
+    );
+    assert!(
+        false_friction < 0.1 * f_c,
+        "false friction {false_friction} Nm against 0.1 f_c = {}",
+        0.1 * f_c
+    );
+}
+
+#[test]
+fn e2_model_based_compensation_limit_cycles_at_the_end_points_the_observer_not() {
+    let res = frictiond_shared::config::PlantConfig::default().encoder_resolution;
+    let [model, observer] = [CompensationMode::Model, CompensationMode::Observer].map(|m| {
+        run(&Scenario::new(m.name(), m, E2_SECONDS, experiment::e2))
+            .end_points(E2_WINDOW_S, E2_AFTER_S)
+    });
+    println!(
+        "limit cycle [counts]: model {:.0?} observer {:.0?}",
+        model.1.map(|x| x / res),
+        observer.1.map(|x| x / res)
+    );
+    println!(
+        "end-point error [mdeg]: model {} observer {}",
+        mdeg(&model.0),
+        mdeg(&observer.0)
+    );
+    for i in 0..MAX_JOINTS {
+        let j = i + 1;
+        // Measured: model 32 000 - 74 000 counts, observer 170 - 650 (the floor that sensor
+        // noise gives through LuGre's pre-sliding; no compensation gives 90 - 360).
+        assert!(
+            model.1[i] >= 10_000.0 * res,
+            "joint {j}: the model-based limit cycle"
+        );
+        assert!(
+            model.1[i] >= 20.0 * observer.1[i],
+            "joint {j}: model vs observer"
+        );
+        // Measured: <= 0.09 mdeg.
+        assert!(
+            observer.0[i].to_degrees() <= 0.0005,
+            "joint {j}: end-point error {}",
+            mdeg(&observer.0)
+        );
+    }
+}
+
+#[test]
+fn e3_the_monitor_bounds_the_energy_of_the_stick_slip_limit_cycle_and_cuts_its_slips() {
+    let (ratio, v_s) = E3_CONDITION;
+    let alone = run(&Scenario::new(
+        "e3-alone",
+        CompensationMode::Observer,
+        E3_SECONDS,
+        move |c| {
+            experiment::e3(ratio, v_s)(c);
+            experiment::monitor_passive(c);
+        },
+    ));
+    let with = run(&Scenario::new(
+        "e3-monitor",
+        CompensationMode::Observer,
+        E3_SECONDS,
+        experiment::e3(ratio, v_s),
+    ));
+    let res = with.config.plant.encoder_resolution;
+    let thr = with.config.energy.threshold_j.0;
+    let (_, lc_alone) = alone.end_points(E2_WINDOW_S, E2_AFTER_S);
+    let (e_alone, _) = alone.energy(E1_SKIP_S);
+    let (e_with, rho) = with.energy(E1_SKIP_S);
+    let slips_alone = alone.slips(E2_AFTER_S, E3_SETTLE_S, E3_SLIP_SPEED);
+    let slips_with = with.slips(E2_AFTER_S, E3_SETTLE_S, E3_SLIP_SPEED);
+    println!(
+        "limit cycle alone [counts] {:.0?}",
+        lc_alone.map(|x| x / res)
+    );
+    println!("slips: alone {slips_alone:?} with monitor {slips_with:?}");
+    println!(
+        "E_fric / threshold: alone {:.2?} with monitor {:.2?}; rho min {rho:.2?}",
+        std::array::from_fn::<f64, 7, _>(|i| e_alone[i] / thr[i]),
+        std::array::from_fn::<f64, 7, _>(|i| e_with[i] / thr[i])
+    );
+    // The observer alone limit-cycles (measured 4 000 - 12 000 counts on joints 2-7).
+    assert!(
+        lc_alone.iter().filter(|&&p| p > 3000.0 * res).count() >= 5,
+        "a limit cycle to act on"
+    );
+    // Where its energy clearly crosses the threshold (measured: joints 2 and 6, 1.7x and 3.1x),
+    // the monitor switches the compensation off, holds E_fric at the threshold (measured
+    // <= 1.11x) and cuts the slips (measured 10 -> 5 and 42 -> 11). The amplitude of the slips
+    // that remain is unchanged (RESULTS.md, E3).
+    let mut acted = 0;
+    for i in (0..MAX_JOINTS).filter(|&i| e_alone[i] >= 1.5 * thr[i]) {
+        acted += 1;
+        let j = i + 1;
+        assert!(rho[i] <= 0.05, "joint {j}: rho min {}", rho[i]);
+        assert!(
+            e_with[i] <= 1.3 * thr[i],
+            "joint {j}: E_fric {} against {}",
+            e_with[i],
+            thr[i]
+        );
+        assert!(
+            slips_with[i] * 3 <= slips_alone[i] * 2,
+            "joint {j}: slips {} vs {}",
+            slips_with[i],
+            slips_alone[i]
+        );
+    }
+    assert!(
+        acted >= 2,
+        "the limit cycle crosses 1.5 x the threshold on {acted} joints"
+    );
+}
+
+#[test]
+fn the_shipped_monitor_stays_passive_in_benign_point_to_point_motion() {
+    // Stribeck friction as shipped (ratio 1.5, v_s 0.02 rad/s): no limit cycle, E_fric at most
+    // 1 / 1.5 of the threshold (the rule of config/dlr-medical.toml).
+    let t = run(&Scenario::new(
+        "benign",
+        CompensationMode::Observer,
+        E2_SECONDS,
+        experiment::e3(1.5, 0.02),
+    ));
+    let (e, rho) = t.energy(E1_SKIP_S);
+    println!("E_fric max {e:.2?}");
+    assert_eq!(rho, [1.0; MAX_JOINTS]);
+}
