@@ -7,7 +7,10 @@
 //! command from its next cycle on, one period later, and pairing the interval with the newest
 //! command would turn every torque step into a false friction spike of about
 //! (1 - e^{-L T}) x the step. The bridge names the command it applied, and the history of the
-//! last [`DEPTH`] commands answers with exactly the torque sent.
+//! last [`DEPTH`] commands answers with exactly the torque sent. When frictiond did not see the
+//! samples before (a period-mode grid that skipped one), the sample closes several intervals;
+//! each earlier one gets the command that was newest then, at the bridge's lag
+//! ([`CommandHistory::acting_over`]).
 //!
 //! ```
 //! use frictiond::actuation::{Acted, CommandHistory};
@@ -96,6 +99,48 @@ impl CommandHistory {
         }
     }
 
+    /// The mean torque over the `n` sample intervals the sample `seq` closes (`n` > 1 when
+    /// frictiond did not see the samples in between), when the bridge reports `applied_seq` for
+    /// the last of them. Before that the bridge applied, with the same lag seq - applied_seq,
+    /// the newest command frictiond had sent by then.
+    pub fn acting_over(&mut self, seq: u64, applied_seq: u64, n: u64) -> Acted {
+        if n <= 1 || applied_seq == APPLIED_NONE {
+            return self.acting(applied_seq);
+        }
+        let mut sum = self.acting(applied_seq);
+        let lag = seq.saturating_sub(applied_seq);
+        for j in 1..n {
+            let a = self.newest_up_to((seq - j.min(seq)).saturating_sub(lag));
+            sum.u_m += a.u_m;
+            sum.compensation += a.compensation;
+        }
+        Acted {
+            u_m: sum.u_m / n as f64,
+            compensation: sum.compensation / n as f64,
+        }
+    }
+
+    /// The newest command sent for a seq <= `seq`: the rest torque before the first command,
+    /// the oldest remembered when `seq` is older than them all.
+    fn newest_up_to(&self, seq: u64) -> Acted {
+        let remembered = || {
+            self.seqs
+                .iter()
+                .enumerate()
+                .filter(|(_, &s)| s != APPLIED_NONE)
+        };
+        match remembered()
+            .filter(|(_, &s)| s <= seq)
+            .max_by_key(|(_, &s)| s)
+        {
+            Some((i, _)) => self.acted[i],
+            None if remembered().count() < DEPTH => self.rest,
+            None => remembered()
+                .min_by_key(|(_, &s)| s)
+                .map_or(self.rest, |(i, _)| self.acted[i]),
+        }
+    }
+
     /// Reported `applied_seq`s that named no remembered command, since start.
     pub fn unmatched(&self) -> u64 {
         self.unmatched
@@ -131,5 +176,27 @@ mod tests {
         h.reset(rest);
         assert_eq!(h.acting(APPLIED_NONE), rest);
         assert_eq!(h.acting(20), rest, "forgotten after a reset");
+    }
+
+    /// frictiond saw samples 10, 11 and 13 (not 12) of a bridge that applies each command two
+    /// samples after the one it answers: sample 13 closes (11, 12] under command 10 (the newest
+    /// sent by then: 12 - 2) and (12, 13] under command 11, which it reports.
+    #[test]
+    fn over_unseen_samples_each_interval_gets_the_command_newest_then() {
+        let rest = Acted {
+            u_m: torque(0.0),
+            compensation: torque(0.0),
+        };
+        let mut h = CommandHistory::new(rest);
+        h.record(10, &torque(10.0), &torque(1.0));
+        h.record(11, &torque(20.0), &torque(3.0));
+        h.record(13, &torque(40.0), &torque(5.0));
+        let a = h.acting_over(13, 11, 2);
+        assert_eq!(a.u_m, torque(15.0));
+        assert_eq!(a.compensation, torque(2.0));
+        assert_eq!(h.acting_over(14, 13, 1).u_m, torque(40.0), "no gap");
+        // Before the first command: the rest torque.
+        assert_eq!(h.acting_over(11, 10, 3).u_m, torque(10.0 / 3.0));
+        assert_eq!(h.unmatched(), 0);
     }
 }

@@ -330,7 +330,10 @@ impl Controller {
         // torque and the encoder difference describe the same interval, and the same low-pass
         // keeps them consistent, so acceleration is not mistaken for friction (the estimate is
         // tau_fm / (s/L + 1) through the velocity filter).
-        let acted = self.history.acting(sample.applied_seq);
+        let intervals = (dt / self.dt).round().max(1.0) as u64;
+        let acted = self
+            .history
+            .acting_over(sample.seq, sample.applied_seq, intervals);
         let net = self
             .net_torque
             .update(&(acted.u_m - (self.tau_am_prev + tau_am) * 0.5), dt);

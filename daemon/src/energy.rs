@@ -50,7 +50,7 @@
 //!     m.update(&theta, &V7::repeat(1.0), &V7::repeat(-5.0), &V7::zeros(), dt);
 //! }
 //! assert!(m.e_fric()[0] > 0.01);
-//! assert!(m.rho()[0] < 1.0 && m.rho()[0] > 0.9); // falling at 50 /s, never a step
+//! assert!(m.rho()[0] < 1.0 && m.rho()[0] >= 1.0 - 50.0 * 50.0 * dt); // falls at 50 /s at most
 //! ```
 
 use frictiond_shared::config::Reaction;

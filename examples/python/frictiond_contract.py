@@ -90,7 +90,7 @@ for _t, (_size, _offsets) in _LAYOUT.items():
     for _field, _offset in _offsets.items():
         _actual = getattr(_t, _field).offset
         assert _actual == _offset, f"{_t.__name__}.{_field} at {_actual}, not {_offset}"
-assert SensorSample.theta_m.offset == 24 and TorqueCommand.u_m.offset == 24
+assert SensorSample.theta_m.offset == 32 and TorqueCommand.u_m.offset == 24
 
 # Services (frictiond.h trailer; shared/src/services.rs).
 EVENT_NEW_SAMPLE = 1  # event id notified after each sample and after each command

@@ -199,7 +199,8 @@ typedef struct frictiond_Telemetry {
   double tau_f_hat[FRICTIOND_MAX_JOINTS];
   // Model friction f_c sgn(theta_m') + f_v theta_m', motor coordinates [Nm], eq. (4).
   double tau_f_model[FRICTIOND_MAX_JOINTS];
-  // Friction energy over the monitor window, per motor [J], eq. (19).
+  // Friction energy per motor [J], eq. (19): what friction and compensation generated over the
+  // worst interval ending now within the monitor window, >= 0 (daemon/src/energy.rs).
   double e_fric[FRICTIOND_MAX_JOINTS];
   // Compensation scale rho in [0, 1], per motor.
   double rho[FRICTIOND_MAX_JOINTS];
@@ -328,7 +329,8 @@ typedef struct frictiond_SimTruth {
   double theta_m_dot[FRICTIOND_MAX_JOINTS];
   // True elastic joint torque tau, link coordinates [Nm] (before sensor noise).
   double tau[FRICTIOND_MAX_JOINTS];
-  // True motor friction tau_fm, motor coordinates [Nm].
+  // True motor friction tau_fm, motor coordinates, the mean over the period that ended at this
+  // sample [Nm].
   double tau_f[FRICTIOND_MAX_JOINTS];
   // Friction model state: LuGre bristle deflection z [rad], 0 for the static models.
   double friction_state[FRICTIOND_MAX_JOINTS];

@@ -106,6 +106,8 @@ pub fn monitor_passive(c: &mut Config) {
 /// One control cycle as seen from outside.
 #[derive(Debug, Clone, Copy)]
 pub struct Cycle {
+    /// The sample's seq.
+    pub seq: u64,
     /// Simulated time of the sample [s].
     pub t: f64,
     /// Desired link position [rad].
@@ -137,6 +139,8 @@ pub struct Trace {
     pub config: Config,
     /// Cycles frictiond spent in FAULT (a real-time run that missed its deadlines).
     pub fault_cycles: usize,
+    /// The true friction of every sample by seq, also of those frictiond did not see [Nm].
+    pub truth_tau_f: HashMap<u64, J7>,
 }
 
 fn spawn(real_time: bool, priority: u8, program: &str, args: &[&str]) -> Proc {
@@ -233,6 +237,7 @@ fn join(truth: &[SimTruth], tel: &[Telemetry]) -> Vec<Cycle> {
         .iter()
         .filter_map(|s| {
             by_seq.get(&s.seq).map(|t| Cycle {
+                seq: s.seq,
                 t: s.stamp_ns as f64 * 1e-9,
                 q_d: t.q_d,
                 q: s.q,
@@ -257,6 +262,7 @@ impl Trace {
             cycles: join(truth, tel),
             config,
             fault_cycles: tel.iter().filter(|t| t.state == STATE_FAULT).count(),
+            truth_tau_f: truth.iter().map(|s| (s.seq, s.tau_f)).collect(),
         }
     }
 
@@ -382,19 +388,34 @@ impl Trace {
     /// velocity filter (the observer's net torque is filtered like the velocity) and the
     /// observer's own low-pass 1 / (s/L + 1) (eq. (7)), discretised as the daemon does.
     pub fn expected_estimate(&self, joint: usize) -> Vec<f64> {
-        let dt = self.dt();
+        let period = self.dt();
         let l = self.config.observer.l.0[joint];
-        let fc = self.config.observer.velocity_cutoff_hz;
-        let a = (-2.0 * std::f64::consts::PI * fc * dt).exp();
-        let phi = (-l * dt).exp();
-        let c1 = 1.0 - (1.0 - phi) / (l * dt);
-        let c0 = 1.0 - phi - c1;
+        let w = 2.0 * std::f64::consts::PI * self.config.observer.velocity_cutoff_hz;
         let (mut y1, mut y1_prev, mut y2) = (0.0, 0.0, 0.0);
+        let mut prev_seq: Option<u64> = None;
         self.cycles
             .iter()
             .map(|c| {
-                // SimTruth's tau_f is already the mean over the interval the sample closes.
-                y1 = a * y1 + (1.0 - a) * c.tau_f[joint];
+                // After samples frictiond did not see, its filters take one step over the whole
+                // gap, on the mean friction of the intervals in it (SimTruth's tau_f is already
+                // the mean over the interval its sample closes).
+                let seqs = prev_seq.map_or(c.seq..=c.seq, |p| p + 1..=c.seq);
+                prev_seq = Some(c.seq);
+                let n = seqs.clone().count().max(1);
+                let x = seqs
+                    .map(|q| {
+                        self.truth_tau_f
+                            .get(&q)
+                            .map_or(c.tau_f[joint], |f| f[joint])
+                    })
+                    .sum::<f64>()
+                    / n as f64;
+                let dt = n as f64 * period;
+                let a = (-w * dt).exp();
+                let phi = (-l * dt).exp();
+                let c1 = 1.0 - (1.0 - phi) / (l * dt);
+                let c0 = 1.0 - phi - c1;
+                y1 = a * y1 + (1.0 - a) * x;
                 y2 = phi * y2 + c0 * y1_prev + c1 * y1;
                 y1_prev = y1;
                 y2

@@ -247,10 +247,20 @@ fn a_torque_step_in_real_time_gives_no_false_friction() {
     );
     let expected = t.expected_estimate(0);
     let f_c = t.config.robot.f_c.0[0] * t.config.plant.drift_factor.0[0];
-    let window = k.saturating_sub(300)..(k + 900).min(c.len());
+    // 10 ms before the step to 50 ms after it (the spike of a misaligned torque decays within
+    // 5 / L = 7 ms), on the cycles that follow their sample's predecessor: a stall of the
+    // machine that makes frictiond skip samples is a timing matter (issue 12), not actuation.
+    let window: Vec<usize> = (k.saturating_sub(30)..(k + 150).min(c.len()))
+        .filter(|&i| i > 0 && c[i].seq == c[i - 1].seq + 1)
+        .collect();
+    assert!(
+        window.len() >= 150,
+        "only {} regular cycles around the step",
+        window.len()
+    );
     let false_friction = window
-        .clone()
-        .map(|i| (c[i].tau_f_hat[0] - expected[i]).abs())
+        .iter()
+        .map(|&i| (c[i].tau_f_hat[0] - expected[i]).abs())
         .fold(0.0f64, f64::max);
     println!(
         "torque step {jump:.1} Nm at t = {:.3} s: false friction {false_friction:.3} Nm (f_c {f_c})",

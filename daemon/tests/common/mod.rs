@@ -7,7 +7,7 @@
 
 use frictiond::controller::{Controller, Step, StepInput};
 use frictiond_shared::config::{Config, ValidConfig};
-use frictiond_shared::contract::{SensorSample, TorqueCommand};
+use frictiond_shared::contract::{SensorSample, TorqueCommand, APPLIED_NONE, MODE_ACTIVE};
 use frictiond_shared::dynamics::V7;
 pub use hal_sim::friction::Friction;
 
@@ -125,9 +125,12 @@ pub fn run_closed_loop(
     let s = plant.sample();
     ctl.reset(&s, 0.0);
     let mut u = V7::zeros();
+    // The command acting over the next interval, which the sample closing it names (lockstep).
+    let mut acting = APPLIED_NONE;
     for k in 1..=(seconds / dt).round() as usize {
         plant.step(&u, dt, 20);
-        let s = plant.sample();
+        let mut s = plant.sample();
+        s.applied_seq = acting;
         let t = k as f64 * dt;
         let Step {
             command: cmd,
@@ -135,6 +138,11 @@ pub fn run_closed_loop(
             ..
         } = ctl.step(&s, &StepInput::nominal(dt, t));
         u = V7::from_column_slice(&cmd.u_m);
+        acting = if cmd.mode == MODE_ACTIVE {
+            cmd.seq
+        } else {
+            APPLIED_NONE
+        };
         each(t, &cmd, &tel);
     }
 }
