@@ -561,6 +561,14 @@ fn compare(out: &mut String, rt: bool) -> (Trace, Trace, (J7, J7)) {
     row(out, "alone / with monitor", &ratio_lc, |x| {
         format!("{x:.1}x")
     });
+    let slips = |t: &Trace| {
+        t.slips(E2_AFTER_S, E3_SETTLE_S, E3_SLIP_SPEED)
+            .map(|n| n as f64)
+    };
+    row(out, "slips alone", &slips(&alone), |x| format!("{x:.0}"));
+    row(out, "slips with monitor", &slips(&with), |x| {
+        format!("{x:.0}")
+    });
     row(out, "E_fric max alone [mJ]", &e_a, |x| {
         format!("{:.2}", x * 1e3)
     });

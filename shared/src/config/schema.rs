@@ -233,7 +233,7 @@ impl Default for EnergyConfig {
             enabled: true,
             window_s: 2.0,
             // The shipped robot's (the rule: config/dlr-medical.toml).
-            threshold_j: Joints([5.3e-4, 4.6e-4, 3.3e-3, 5.3e-3, 1.1e-3, 4.6e-4, 1.4e-3]),
+            threshold_j: Joints([5.8e-4, 4.6e-4, 3.3e-3, 8.9e-3, 1.1e-3, 5.6e-4, 1.6e-3]),
             reaction: Reaction::SwitchOff,
             hysteresis: 0.5,
             fall_rate: 50.0,
