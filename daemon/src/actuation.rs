@@ -31,6 +31,9 @@ use frictiond_shared::dynamics::V7;
 /// answered.
 pub const DEPTH: usize = 8;
 
+/// Sample intervals one sample may close for [`CommandHistory::acting_over`].
+pub const MAX_GAP: u64 = 64;
+
 /// The torque of one command.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Acted {
@@ -107,6 +110,8 @@ impl CommandHistory {
         if n <= 1 || applied_seq == APPLIED_NONE {
             return self.acting(applied_seq);
         }
+        // Longer gaps end in a stale FAULT; the cap bounds the cycle's work on any input.
+        let n = n.min(MAX_GAP);
         let mut sum = self.acting(applied_seq);
         let lag = seq.saturating_sub(applied_seq);
         for j in 1..n {

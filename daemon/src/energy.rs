@@ -99,6 +99,8 @@ pub struct EnergyMonitor {
     in_block: usize,
     /// Smallest `total` of the current block.
     current_min: V7,
+    /// Smallest of `block_min`.
+    blocks_lowest: V7,
     e_fric: V7,
     nu: V7,
     s_prev: V7,
@@ -124,6 +126,7 @@ impl EnergyMonitor {
             block_len: p.window.max(1).div_ceil(BLOCKS),
             in_block: 0,
             current_min: V7::zeros(),
+            blocks_lowest: V7::zeros(),
             e_fric: V7::zeros(),
             nu: V7::zeros(),
             s_prev: V7::zeros(),
@@ -145,6 +148,7 @@ impl EnergyMonitor {
         self.head = 0;
         self.in_block = 0;
         self.current_min = V7::zeros();
+        self.blocks_lowest = V7::zeros();
         self.e_fric = V7::zeros();
         self.nu = *v;
         self.s_prev = self.storage(v, &self.nu.clone());
@@ -177,15 +181,16 @@ impl EnergyMonitor {
         let work = (theta_m - self.theta_prev).component_mul(&(u_cm - tau_mean));
         self.total += s - self.s_prev - work;
         self.current_min = self.current_min.inf(&self.total);
-        let lowest = self
-            .block_min
-            .iter()
-            .fold(self.current_min, |m, b| m.inf(b));
-        self.e_fric = self.total - lowest;
+        self.e_fric = self.total - self.current_min.inf(&self.blocks_lowest);
         self.in_block += 1;
         if self.in_block == self.block_len {
             self.block_min[self.head] = self.current_min;
             self.head = (self.head + 1) % BLOCKS;
+            // Once per block, not per cycle.
+            self.blocks_lowest = self
+                .block_min
+                .iter()
+                .fold(V7::repeat(f64::INFINITY), |m, b| m.inf(b));
             self.current_min = self.total;
             self.in_block = 0;
         }
