@@ -419,11 +419,6 @@ impl Controller {
         }
     }
 
-    /// Reported `applied_seq`s that named no command among the last ones sent, since start.
-    pub fn unmatched_applied(&self) -> u64 {
-        self.history.unmatched()
-    }
-
     /// Whether a non-finite value was seen since the last successful `reset`.
     pub fn is_poisoned(&self) -> bool {
         self.poisoned

@@ -9,7 +9,7 @@ use std::collections::HashMap;
 use std::time::Duration;
 
 use frictiond_shared::config::{CompensationMode, Config, FrictionModel, TrajectoryKind};
-use frictiond_shared::contract::{SimTruth, Telemetry, MAX_JOINTS, STATE_ACTIVE, STATE_FAULT};
+use frictiond_shared::contract::{SimTruth, Telemetry, MAX_JOINTS, STATE_ACTIVE};
 
 use crate::{Proc, Recorder, TempConfig};
 
@@ -137,8 +137,6 @@ pub struct Trace {
     pub cycles: Vec<Cycle>,
     /// The configuration that ran.
     pub config: Config,
-    /// Cycles frictiond spent in FAULT (a real-time run that missed its deadlines).
-    pub fault_cycles: usize,
     /// The true friction of every sample by seq, also of those frictiond did not see [Nm].
     pub truth_tau_f: HashMap<u64, J7>,
 }
@@ -261,7 +259,6 @@ impl Trace {
         Self {
             cycles: join(truth, tel),
             config,
-            fault_cycles: tel.iter().filter(|t| t.state == STATE_FAULT).count(),
             truth_tau_f: truth.iter().map(|s| (s.seq, s.tau_f)).collect(),
         }
     }
