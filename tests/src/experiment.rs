@@ -142,8 +142,8 @@ pub struct Trace {
 }
 
 fn spawn(real_time: bool, priority: u8, program: &str, args: &[&str]) -> Proc {
-    if real_time && rustix::process::geteuid().is_root() {
-        Proc::spawn_fifo(program, priority, args)
+    if real_time {
+        Proc::spawn_real_time(program, priority, args)
     } else {
         Proc::spawn(program, args)
     }

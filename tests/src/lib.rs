@@ -77,6 +77,16 @@ impl Proc {
         Self::start(program, Command::new("chrt"), &all)
     }
 
+    /// [`Proc::spawn_fifo`] when the rights allow it (root), else [`Proc::spawn`]: a real-time
+    /// run that still runs, degraded, without them.
+    pub fn spawn_real_time(program: &str, priority: u8, args: &[&str]) -> Proc {
+        if rustix::process::geteuid().is_root() {
+            Self::spawn_fifo(program, priority, args)
+        } else {
+            Self::spawn(program, args)
+        }
+    }
+
     /// Starts `program args`, stdout and stderr to a log file read by [`Proc::log`].
     pub fn spawn(program: &str, args: &[&str]) -> Proc {
         Self::start(program, Command::new(bin(program)), args)

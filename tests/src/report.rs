@@ -616,6 +616,15 @@ fn least(v: &J7) -> f64 {
     v.iter().fold(f64::MAX, |a, b| a.min(*b))
 }
 
+/// "least - worst mdeg" of per-joint angles [rad], `digits` after the point.
+fn mdeg_range(v: &J7, digits: usize) -> String {
+    format!(
+        "{:.digits$} - {:.digits$} mdeg",
+        deg(least(v)) * 1e3,
+        deg(worst(v)) * 1e3
+    )
+}
+
 fn ratios(a: &J7, b: &J7) -> J7 {
     std::array::from_fn(|i| a[i] / b[i])
 }
@@ -632,20 +641,12 @@ pub fn generate(dir: &Path, only: Option<&[String]>) -> String {
         let (obs, none, model) = (s[2], s[0], s[1]);
         targets.add(
             "E1 observer max error <= 10 mdeg on every joint",
-            format!(
-                "{:.1} - {:.1} mdeg",
-                deg(least(&obs.0)) * 1e3,
-                deg(worst(&obs.0)) * 1e3
-            ),
+            mdeg_range(&obs.0, 1),
             worst(&obs.0) <= 0.01f64.to_radians(),
         );
         targets.add(
             "E1 observer RMS error <= 3 mdeg on every joint",
-            format!(
-                "{:.2} - {:.2} mdeg",
-                deg(least(&obs.1)) * 1e3,
-                deg(worst(&obs.1)) * 1e3
-            ),
+            mdeg_range(&obs.1, 2),
             worst(&obs.1) <= 0.003f64.to_radians(),
         );
         let (rn, rm) = (ratios(&none.0, &obs.0), ratios(&model.0, &obs.0));

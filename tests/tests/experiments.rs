@@ -174,22 +174,14 @@ fn a_torque_step_in_real_time_gives_no_false_friction() {
     let config = frictiond_shared::config::read(std::path::Path::new(cfg.path())).unwrap();
     let truth_rec = Recorder::<SimTruth>::start(&robot);
     let tel_rec = Recorder::<Telemetry>::start(&robot);
-    let root = rustix::process::geteuid().is_root();
-    let spawn = |prio: u8, program: &str, args: &[&str]| {
-        if root {
-            Proc::spawn_fifo(program, prio, args)
-        } else {
-            Proc::spawn(program, args)
-        }
-    };
-    let mut daemon = spawn(
-        80,
+    let mut daemon = Proc::spawn_real_time(
         "frictiond",
+        80,
         &["run", "--config", cfg.path(), "--robot", &robot],
     );
-    let mut sim = spawn(
-        70,
+    let mut sim = Proc::spawn_real_time(
         "hal-sim",
+        70,
         &["--config", cfg.path(), "--robot", &robot, "--duration", "4"],
     );
     let n = node();
