@@ -49,6 +49,10 @@ pub struct Wake {
     pub at_ns: u64,
     /// How late the wake was against its target [ns] (0 in lockstep).
     pub latency_ns: i64,
+    /// `PACING_*` of the cycle ([`crate::pacer::PhaseLock`]).
+    pub pacing: u32,
+    /// Wake minus the phase lock's aim, wrapped into +-T/2 [ns] (period mode; 0 otherwise).
+    pub phase_error_ns: i32,
 }
 
 /// What one cycle brought.
@@ -304,6 +308,9 @@ impl Cycle {
         tel.stamp_ns = now_ns;
         tel.cycle = self.stats.cycles;
         tel.wake_latency_ns = decision.wake.latency_ns;
+        tel.pacing = decision.wake.pacing;
+        tel.phase_error_ns = decision.wake.phase_error_ns;
+        self.stats.pacing = decision.wake.pacing;
         self.stats.cycles += 1;
         self.stats.state = self.supervisor.state().code();
         tel
@@ -359,7 +366,7 @@ mod tests {
     ) -> Option<TorqueCommand> {
         let wake = Wake {
             at_ns: s.map_or(0, |s| s.stamp_ns),
-            latency_ns: 0,
+            ..Wake::default()
         };
         let input = CycleInput {
             sample: s.map(|s| (s, pub_id)),

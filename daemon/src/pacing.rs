@@ -1,7 +1,8 @@
 //! The three timing modes, one cycle each: how the cycle waits and what it takes, over the
 //! pure pacers of [`frictiond::pacer`]; [`Daemon::serve`] does the rest.
 //!
-//! - period: sleep to the next slot of a fixed grid, take the newest sample if any;
+//! - period: sleep to the next slot of a fixed grid, take the newest sample if any; with
+//!   `timing.phase_lock` the grid is steered onto the sample stamps ([`PhaseLock`]);
 //! - sample: wait for the sensor event (or, with `timing.spin_us`, poll around the expected
 //!   sample), then serve it at once;
 //! - lockstep: wait for the next sample without a clock; time comes from the sample stamps
@@ -11,19 +12,38 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use frictiond::cycle::{signed_gap, Wake};
-use frictiond::pacer::{Pacer, SpinWindow};
+use frictiond::pacer::{Pacer, PhaseLock, SpinWindow};
 
 use crate::run::Daemon;
 use frictiond_shared::clock::{now_ns, sleep_until_ns};
+
+/// Period mode, phase locked: a sample not there at the wake is polled for up to
+/// 1 / this of a period.
+const LOCK_GRACE_DIV: u64 = 8;
 
 /// Longest single blocking wait in lockstep, so a shutdown request is seen quickly.
 const LOCKSTEP_WAIT_SLICE: Duration = Duration::from_millis(10);
 
 /// Period mode: one slot of the grid.
-pub fn period_cycle(d: &mut Daemon, grid: &mut Pacer, scale: f64) {
+pub fn period_cycle(d: &mut Daemon, grid: &mut Pacer, lock: Option<&mut PhaseLock>, scale: f64) {
     sleep_until_ns(grid.target_ns(), None);
-    let wake = grid.wake(now_ns());
-    let sample = d.ports.newest_sample();
+    let mut wake = grid.wake(now_ns());
+    let mut sample = d.ports.newest_sample();
+    if sample.is_none() && lock.as_ref().is_some_and(|l| l.locked()) {
+        // Locked, so the sample is due: one that is a little late (the bridge's jitter) is
+        // polled for up to an eighth of a period, not left to the next cycle.
+        let until = wake.at_ns + d.cycle.period_ns() / LOCK_GRACE_DIV;
+        while sample.is_none() && now_ns() < until {
+            core::hint::spin_loop();
+            sample = d.ports.newest_sample();
+        }
+    }
+    if let Some(lock) = lock {
+        let steer = lock.observe(wake.at_ns, sample.as_ref().map(|(s, _)| s.stamp_ns));
+        wake.pacing = steer.pacing;
+        wake.phase_error_ns = steer.phase_error_ns;
+        grid.shift(steer.correction_ns);
+    }
     d.serve(sample.as_ref(), wake, scale);
     if grid.advance(now_ns()) {
         d.cycle.count_overrun();
@@ -53,6 +73,7 @@ pub fn sample_cycle(d: &mut Daemon, spin: &mut SpinWindow, scale: f64) {
     let wake = Wake {
         at_ns: at,
         latency_ns: got.map_or(0, |(s, _)| signed_gap(at, s.stamp_ns)),
+        ..Wake::default()
     };
     spin.taken(got.map(|_| at));
     d.serve(got.as_ref(), wake, scale);
@@ -79,7 +100,7 @@ pub fn lockstep_cycle(d: &mut Daemon, timeout: Duration, shutdown: &AtomicBool, 
     }
     let wake = Wake {
         at_ns: now_ns(),
-        latency_ns: 0,
+        ..Wake::default()
     };
     d.serve(got.as_ref(), wake, scale);
 }

@@ -181,6 +181,10 @@ fn telemetry_of(v: &Value) -> Result<Telemetry, String> {
         compensation: u32_of(v, "compensation")?,
         fault: u32_of(v, "fault")?,
         mode: u32_of(v, "mode")?,
+        pacing: u32_of(v, "pacing")?,
+        phase_error_ns: i64_of("phase_error_ns")?
+            .try_into()
+            .map_err(|_| "phase_error_ns: out of range".to_string())?,
         q_d: joints_of(v, "q_d")?,
         q_err: joints_of(v, "q_err")?,
         tau_f_hat: joints_of(v, "tau_f_hat")?,
@@ -330,6 +334,8 @@ pub fn replay(valid: &ValidConfig, rec: &Recording) -> Result<Outcome, ReplayErr
         let wake = Wake {
             at_ns: sample.map_or(t.stamp_ns, |(s, _)| s.stamp_ns),
             latency_ns: 0,
+            pacing: t.pacing,
+            phase_error_ns: t.phase_error_ns,
         };
         let input = CycleInput {
             sample: sample.map(|(s, p)| (s, *p)),
@@ -406,7 +412,7 @@ mod tests {
                 sample: Some((&s, 1)),
                 ..CycleInput::idle(Wake {
                     at_ns: s.stamp_ns,
-                    latency_ns: 0,
+                    ..Wake::default()
                 })
             };
             let mut d = cycle.decide(&input);
@@ -477,7 +483,7 @@ mod tests {
         let mut feed = |s: Option<(SensorSample, u128)>, rec: &mut Recording| {
             let wake = Wake {
                 at_ns: s.map_or(0, |(s, _)| s.stamp_ns),
-                latency_ns: 0,
+                ..Wake::default()
             };
             if let Some((s, _)) = s {
                 rec.sensor.push(s);

@@ -1,18 +1,31 @@
-//! Real-time setup of the loop thread: mlockall, CPU pinning, SCHED_FIFO, and
-//! the environment report printed at start. Without the rights it still runs, flagged degraded.
+//! Real-time setup of the loop thread: mlockall, CPU pinning, SCHED_FIFO, the PM QoS CPU
+//! latency target, timer slack, and the environment report printed at start. Without the
+//! rights it still runs, flagged degraded.
 
 use frictiond_shared::clock::{available_cpus, pin_to_cpu};
 use frictiond_shared::config::TimingConfig;
+use std::fs::File;
+use std::io::Write;
+use std::num::NonZeroU64;
+
 use frictiond_shared::contract::{
-    DEGRADED_NO_FIFO, DEGRADED_NO_MLOCK, DEGRADED_NO_PIN, POLICY_FIFO, POLICY_OTHER,
+    DEGRADED_NO_FIFO, DEGRADED_NO_MLOCK, DEGRADED_NO_PIN, DMA_LATENCY_NOT_HELD, POLICY_FIFO,
+    POLICY_OTHER,
 };
 use thread_priority::{
     set_thread_priority_and_policy, thread_native_id, thread_schedule_policy_param,
     RealtimeThreadSchedulePolicy, ThreadPriority, ThreadSchedulePolicy,
 };
 
+/// The PM QoS file: writing a latency in us and keeping it open holds that target for every
+/// CPU; closing it (at exit, however the process ends) releases it.
+const CPU_DMA_LATENCY: &str = "/dev/cpu_dma_latency";
+/// The target held [us]: 0 keeps the CPUs out of idle states that take time to leave, the
+/// largest part of a wake-up's latency on an idle CPU (cyclictest does the same).
+const DMA_LATENCY_TARGET_US: i32 = 0;
+
 /// What the real-time setup obtained.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct RtStatus {
     /// CPU the thread is pinned to.
     pub cpu: Option<usize>,
@@ -24,8 +37,29 @@ pub struct RtStatus {
     pub memory_locked: bool,
     /// `DEGRADED_*` bits.
     pub degraded: u32,
+    /// The PM QoS latency target held [us], or `DMA_LATENCY_NOT_HELD`.
+    pub dma_latency_us: i32,
+    /// Why the PM QoS target is not held (not a degradation of the loop itself: the CPU may
+    /// just wake more slowly).
+    pub dma_latency_failure: Option<String>,
+    /// The open PM QoS file; the target holds while it is open.
+    _pm_qos: Option<File>,
+    /// Timer slack of the loop thread [ns] (ignored by the kernel for SCHED_FIFO threads; set
+    /// to 1 for a degraded run without it).
+    pub timer_slack_ns: Option<u64>,
     /// One line per failed step, naming the reason.
     pub failures: Vec<String>,
+}
+
+/// Opens /dev/cpu_dma_latency and writes the target; the request lasts while the file is open.
+fn hold_dma_latency(target_us: i32) -> Result<File, String> {
+    let mut f = std::fs::OpenOptions::new()
+        .write(true)
+        .open(CPU_DMA_LATENCY)
+        .map_err(|e| format!("cannot open {CPU_DMA_LATENCY}: {e}"))?;
+    f.write_all(&target_us.to_ne_bytes())
+        .map_err(|e| format!("cannot write {CPU_DMA_LATENCY}: {e}"))?;
+    Ok(f)
 }
 
 impl RtStatus {
@@ -44,8 +78,23 @@ pub fn setup(timing: &TimingConfig) -> RtStatus {
         priority: 0,
         memory_locked: false,
         degraded: 0,
+        dma_latency_us: DMA_LATENCY_NOT_HELD,
+        dma_latency_failure: None,
+        _pm_qos: None,
+        timer_slack_ns: None,
         failures: Vec::new(),
     };
+    match hold_dma_latency(DMA_LATENCY_TARGET_US) {
+        Ok(f) => {
+            st._pm_qos = Some(f);
+            st.dma_latency_us = DMA_LATENCY_TARGET_US;
+        }
+        Err(e) => st.dma_latency_failure = Some(e),
+    }
+    use rustix::thread::{current_timer_slack, set_current_timer_slack};
+    // Best effort: a failure only leaves the default 50 us slack of a non-real-time thread.
+    let _ = set_current_timer_slack(NonZeroU64::new(1));
+    st.timer_slack_ns = current_timer_slack().ok();
     use rustix::mm::{mlockall, MlockAllFlags};
     match mlockall(MlockAllFlags::CURRENT | MlockAllFlags::FUTURE) {
         Ok(()) => st.memory_locked = true,
@@ -120,6 +169,15 @@ pub fn report(st: &RtStatus) -> Vec<String> {
             format!(" -- DEGRADED: {}", st.failure_summary())
         }
     )];
+    lines.push(match (&st.dma_latency_failure, st.dma_latency_us) {
+        (None, us) => format!("rt: cpu_dma_latency {us} us held (PM QoS, while frictiond runs)"),
+        (Some(why), _) => format!("rt: cpu_dma_latency not held, CPUs may wake slowly: {why}"),
+    });
+    lines.push(format!(
+        "rt: timer slack {}",
+        st.timer_slack_ns
+            .map_or("unknown".into(), |ns| format!("{ns} ns"))
+    ));
     let memlock = rustix::process::getrlimit(rustix::process::Resource::Memlock);
     let fmt = |v: Option<u64>| v.map_or("unlimited".into(), |b| format!("{} KiB", b / 1024));
     lines.push(format!(

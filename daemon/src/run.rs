@@ -9,7 +9,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use frictiond::cycle::{Cycle, CycleInput, Published, Wake};
-use frictiond::pacer::{Pacer, SpinWindow};
+use frictiond::pacer::{Pacer, PhaseLock, SpinWindow};
 use frictiond::shutdown::ShutdownRamp;
 use frictiond_shared::config::{TimingMode, ValidConfig};
 use frictiond_shared::contract::{LoopStats, SensorSample};
@@ -119,6 +119,7 @@ impl Daemon {
         stats.rt_priority = self.rt.priority;
         stats.rt_memory_locked = self.rt.memory_locked as u32;
         stats.rt_degraded = self.rt.degraded;
+        stats.rt_dma_latency_us = self.rt.dma_latency_us;
         stats.start_ns = self.start_ns;
         stats.stamp_ns = now_ns();
         stats.seq = self.last_stats.seq + 1;
@@ -249,6 +250,13 @@ fn run_loop(d: &mut Daemon, valid: &ValidConfig, shutdown: &AtomicBool, options:
     let period = d.cycle.period_ns();
     d.start_ns = now_ns();
     let mut grid = Pacer::new(d.start_ns, period);
+    let mut lock = c.timing.phase_lock.then(|| {
+        PhaseLock::new(
+            period,
+            (c.timing.phase_lead_us * 1e3) as u64,
+            (c.timing.phase_slew_us * 1e3) as u64,
+        )
+    });
     let mut spin = SpinWindow::new(period, u64::from(c.timing.spin_us) * 1000);
     let lockstep_timeout = Duration::from_secs_f64(c.timing.lockstep_timeout_s);
     loop {
@@ -264,7 +272,7 @@ fn run_loop(d: &mut Daemon, valid: &ValidConfig, shutdown: &AtomicBool, options:
         }
         d.ports.update_connections();
         match c.timing.mode {
-            TimingMode::Period => pacing::period_cycle(d, &mut grid, scale),
+            TimingMode::Period => pacing::period_cycle(d, &mut grid, lock.as_mut(), scale),
             TimingMode::Sample => pacing::sample_cycle(d, &mut spin, scale),
             TimingMode::Lockstep => pacing::lockstep_cycle(d, lockstep_timeout, shutdown, scale),
         }

@@ -15,8 +15,9 @@ use std::borrow::Cow;
 use frictiond_shared::contract::{
     COMPENSATION_MODEL, COMPENSATION_NONE, COMPENSATION_OBSERVER, DEGRADED_NO_FIFO,
     DEGRADED_NO_MLOCK, DEGRADED_NO_PIN, FAULT_DRIVE, FAULT_ESTOP, FAULT_NON_FINITE,
-    FAULT_REJECT_LIMIT, FAULT_STALE, MODE_ACTIVE, MODE_FAULT, MODE_HOLD, POLICY_FIFO, POLICY_OTHER,
-    STATE_ACTIVE, STATE_FAULT, STATE_INIT, TIMING_LOCKSTEP, TIMING_PERIOD, TIMING_SAMPLE,
+    FAULT_REJECT_LIMIT, FAULT_STALE, MODE_ACTIVE, MODE_FAULT, MODE_HOLD, PACING_FREE,
+    PACING_LOCKED, POLICY_FIFO, POLICY_OTHER, STATE_ACTIVE, STATE_FAULT, STATE_INIT,
+    TIMING_LOCKSTEP, TIMING_PERIOD, TIMING_SAMPLE,
 };
 
 fn unknown(code: u32) -> Cow<'static, str> {
@@ -49,6 +50,15 @@ pub fn timing_name(code: u32) -> Cow<'static, str> {
         TIMING_PERIOD => "period".into(),
         TIMING_SAMPLE => "sample".into(),
         TIMING_LOCKSTEP => "lockstep".into(),
+        c => unknown(c),
+    }
+}
+
+/// Pacing (`PACING_*`).
+pub fn pacing_name(code: u32) -> Cow<'static, str> {
+    match code {
+        PACING_FREE => "free".into(),
+        PACING_LOCKED => "locked".into(),
         c => unknown(c),
     }
 }

@@ -31,8 +31,8 @@ use serde::Serialize;
 
 use crate::model::{window_between, Dist, Window};
 use crate::names::{
-    compensation_name, degraded_reasons, fmt_opt_ns, fmt_uptime, policy_name, state_name,
-    timing_name,
+    compensation_name, degraded_reasons, fmt_opt_ns, fmt_uptime, pacing_name, policy_name,
+    state_name, timing_name,
 };
 
 /// Schema identifier of the JSON output.
@@ -93,6 +93,8 @@ pub struct DaemonInfo {
     pub compensation: String,
     /// `period`, `sample`, `lockstep`.
     pub timing: String,
+    /// `free` or `locked` (period mode's phase lock) at the last snapshot.
+    pub pacing: String,
     /// Control period [ns].
     pub period_ns: u64,
     /// `1e9 / period_ns` [Hz], null when the period is 0.
@@ -118,6 +120,8 @@ pub struct RtInfo {
     pub priority: i32,
     /// mlockall succeeded.
     pub memory_locked: bool,
+    /// PM QoS CPU latency target held on /dev/cpu_dma_latency [us], null when not held.
+    pub dma_latency_us: Option<i32>,
     /// True when any degraded bit is set.
     pub degraded: bool,
     /// The raw `rt_degraded` bits.
@@ -255,6 +259,7 @@ pub fn summarize(
             state: state_name(last.state).into_owned(),
             compensation: compensation_name(last.compensation).into_owned(),
             timing: timing_name(last.timing).into_owned(),
+            pacing: pacing_name(last.pacing).into_owned(),
             period_ns: last.period_ns,
             rate_hz_nominal: (last.period_ns > 0).then(|| 1e9 / last.period_ns as f64),
             rate_hz_measured: w.rate_hz(),
@@ -267,6 +272,7 @@ pub fn summarize(
             policy: policy_name(last.rt_policy).into_owned(),
             priority: last.rt_priority,
             memory_locked: last.rt_memory_locked == 1,
+            dma_latency_us: (last.rt_dma_latency_us >= 0).then_some(last.rt_dma_latency_us),
             degraded: last.rt_degraded != 0,
             degraded_bits: last.rt_degraded,
             degraded_reasons: degraded_reasons(last.rt_degraded)
@@ -329,7 +335,7 @@ pub fn to_text(s: &Summary) -> String {
     let rt = &s.rt;
     let _ = writeln!(
         o,
-        "rt: cpu {}, {} priority {}, memory {}{}",
+        "rt: cpu {}, {} priority {}, memory {}, cpu_dma_latency {}{}",
         rt.cpu.map_or("not pinned".into(), |c| c.to_string()),
         rt.policy,
         rt.priority,
@@ -338,6 +344,8 @@ pub fn to_text(s: &Summary) -> String {
         } else {
             "not locked"
         },
+        rt.dma_latency_us
+            .map_or("not held".into(), |us| format!("{us} us")),
         if rt.degraded {
             format!(" -- DEGRADED: {}", rt.degraded_reasons.join(", "))
         } else {

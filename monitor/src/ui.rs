@@ -29,6 +29,7 @@ use crate::names::{
     compensation_name, degraded_reasons, fault_names, fmt_ns, fmt_ns_ascii, fmt_opt_ns, fmt_uptime,
     policy_name, state_name, timing_name,
 };
+use frictiond_shared::contract::PACING_LOCKED;
 
 /// What the user chose: the selected joint and whether the display is frozen.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -204,7 +205,11 @@ fn draw_header(frame: &mut Frame, area: Rect, m: &Model, w: Option<&Window>, roo
         Span::raw(format!(
             "{}{}",
             label("timing "),
-            s.map_or("-".into(), |s| timing_name(s.timing))
+            s.map_or("-".into(), |s| if s.pacing == PACING_LOCKED {
+                format!("{} (phase locked)", timing_name(s.timing))
+            } else {
+                timing_name(s.timing).into_owned()
+            })
         )),
         sep(),
         Span::raw(format!(

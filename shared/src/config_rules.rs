@@ -547,6 +547,23 @@ fn check_timing(r: &mut Rules, c: &Config) {
     }
     r.positive("timing.lockstep_timeout_s", t.lockstep_timeout_s, " [s]");
     if rate_ok {
+        let period_us = 1e6 / t.rate_hz;
+        r.range(
+            "timing.phase_lead_us",
+            t.phase_lead_us,
+            0.0,
+            true,
+            period_us / 2.0,
+            " [us] (at most half the period)",
+        );
+        r.range(
+            "timing.phase_slew_us",
+            t.phase_slew_us,
+            0.0,
+            false,
+            period_us / 8.0,
+            " [us] (above 0, at most an eighth of the period)",
+        );
         r.range(
             "timing.stats_hz",
             t.stats_hz,

@@ -1,4 +1,4 @@
-//! The contract between processes, ABI v3 (`docs/CONTRACT.md`).
+//! The contract between processes, ABI v4 (`docs/CONTRACT.md`).
 //!
 //! Every payload is `#[repr(C)]`, fixed-size, pointer-free and `ZeroCopySend`, with the iceoryx2
 //! type name a C, C++ or Python bridge must declare. Field order is layout order. Units are SI
@@ -17,7 +17,7 @@
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Contract version carried in every payload's `abi_version`.
-pub const ABI_VERSION: u32 = 3;
+pub const ABI_VERSION: u32 = 4;
 /// Capacity of every per-joint array.
 pub const MAX_JOINTS: usize = 7;
 /// Number of reject reasons counted in `LoopStats::rejected` (room for future reasons).
@@ -76,6 +76,15 @@ pub const TIMING_PERIOD: u32 = 0;
 pub const TIMING_SAMPLE: u32 = 1;
 /// Timing mode code: one command per sample, time from sample stamps (simulation).
 pub const TIMING_LOCKSTEP: u32 = 2;
+
+/// `Telemetry::pacing` / `LoopStats::pacing`: the cycle is not phase locked (a free-running
+/// period grid, or the sample and lockstep modes, where the sample itself paces the cycle).
+pub const PACING_FREE: u32 = 0;
+/// Pacing: period mode's grid is phase locked to the bridge's sample stamps.
+pub const PACING_LOCKED: u32 = 1;
+
+/// `LoopStats::rt_dma_latency_us` when the PM QoS latency target is not held.
+pub const DMA_LATENCY_NOT_HELD: i32 = -1;
 
 /// `LoopStats::rt_policy`: SCHED_OTHER (no real-time priority).
 pub const POLICY_OTHER: u32 = 0;
@@ -174,6 +183,12 @@ pub struct Telemetry {
     pub fault: u32,
     /// `MODE_*` of the command.
     pub mode: u32,
+    /// `PACING_*` of this cycle.
+    pub pacing: u32,
+    /// Period mode: this wake minus where the phase lock aims it (the newest sample's stamp plus
+    /// `timing.phase_lead_us`), wrapped into half a period either side [ns]; 0 in the other modes
+    /// and before the first sample.
+    pub phase_error_ns: i32,
     /// Desired link position q_d, link coordinates [rad].
     pub q_d: [f64; MAX_JOINTS],
     /// Position error q_d - q, link coordinates [rad], q = theta - K^-1 tau.
@@ -270,6 +285,11 @@ pub struct LoopStats {
     pub compensation: u32,
     /// `TIMING_*`.
     pub timing: u32,
+    /// PM QoS CPU latency target held open on /dev/cpu_dma_latency for the daemon's lifetime
+    /// [us]; `DMA_LATENCY_NOT_HELD` (-1) when it could not be opened.
+    pub rt_dma_latency_us: i32,
+    /// `PACING_*` at publish time.
+    pub pacing: u32,
     /// Energy monitor threshold per motor [J].
     pub e_fric_threshold: [f64; MAX_JOINTS],
     /// Wake latency: actual minus scheduled wake time.
@@ -382,13 +402,13 @@ impl Default for Histogram {
     }
 }
 
-/// Size and alignment of every payload, fixed by ABI v3; also written into the C header.
+/// Size and alignment of every payload, fixed by ABI v4; also written into the C header.
 pub const LAYOUT: [(&str, usize, usize); 7] = [
     ("SensorSample", 152, 8),
     ("TorqueCommand", 88, 8),
-    ("Telemetry", 464, 8),
+    ("Telemetry", 472, 8),
     ("Histogram", 32 + 8 * HIST_BUCKETS, 8),
-    ("LoopStats", 280 + 3 * (32 + 8 * HIST_BUCKETS), 8),
+    ("LoopStats", 288 + 3 * (32 + 8 * HIST_BUCKETS), 8),
     ("Setpoint", 144, 8),
     ("SimTruth", 424, 8),
 ];
@@ -423,8 +443,8 @@ macro_rules! assert_layout {
     ($($t:ident),*) => {$(
         const _: () = {
             let (size, align) = layout_of(stringify!($t));
-            assert!(core::mem::size_of::<$t>() == size, concat!("ABI v3 size of ", stringify!($t)));
-            assert!(core::mem::align_of::<$t>() == align, concat!("ABI v3 alignment of ", stringify!($t)));
+            assert!(core::mem::size_of::<$t>() == size, concat!("ABI v4 size of ", stringify!($t)));
+            assert!(core::mem::align_of::<$t>() == align, concat!("ABI v4 alignment of ", stringify!($t)));
         };
     )*};
 }

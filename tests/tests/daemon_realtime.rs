@@ -7,10 +7,11 @@ use std::sync::Mutex;
 use std::time::Duration;
 
 use frictiond_shared::contract::{
-    LoopStats, SensorSample, SimTruth, TorqueCommand, FAULT_STALE, MODE_ACTIVE, MODE_FAULT,
-    SIM_BRAKED, SIM_WATCHDOG, STATE_ACTIVE, STATE_FAULT,
+    LoopStats, SensorSample, SimTruth, Telemetry, TorqueCommand, DMA_LATENCY_NOT_HELD, FAULT_STALE,
+    MODE_ACTIVE, MODE_FAULT, PACING_FREE, PACING_LOCKED, SIM_BRAKED, SIM_WATCHDOG, STATE_ACTIVE,
+    STATE_FAULT,
 };
-use frictiond_tests::{config, unique_robot, Proc, Recorder};
+use frictiond_tests::{config, rest_sample, unique_robot, Bridge, Proc, Recorder};
 
 static SERIAL: Mutex<()> = Mutex::new(());
 
@@ -76,6 +77,21 @@ fn ten_seconds_at_1_khz_without_fault_or_allocation() {
     assert_eq!(last.faults, 0, "no FAULT; daemon log:\n{}", d.log());
     assert!(stats.iter().all(|s| s.state != STATE_FAULT));
     assert_eq!(last.allocations, 0, "no allocation in the loop");
+    // The PM QoS target is held whenever this process could have held it too (root).
+    let may_hold = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/cpu_dma_latency")
+        .is_ok();
+    let held = if may_hold { 0 } else { DMA_LATENCY_NOT_HELD };
+    assert!(
+        stats.iter().all(|s| s.rt_dma_latency_us == held),
+        "rt_dma_latency_us {held}"
+    );
+    assert!(
+        d.log().contains("cpu_dma_latency"),
+        "reported at start:\n{}",
+        d.log()
+    );
     // Controlling all along; on a loaded machine some samples come late or not at all.
     let active = commands.iter().filter(|c| c.mode == MODE_ACTIVE).count();
     assert!(active >= 5_000, "{active} ACTIVE commands");
@@ -219,4 +235,90 @@ fn sample_timing_answers_the_bridge_with_and_without_spinning() {
         );
         assert_eq!(last.allocations, 0);
     }
+}
+
+/// Percentile `q` of `v` (sorted here).
+fn percentile(v: &mut [i64], q: f64) -> i64 {
+    v.sort_unstable();
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+#[test]
+fn period_timing_locks_its_grid_to_the_bridge_and_runs_free_on_an_irregular_stream() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    // hal-sim at 1 kHz: after the lock, each cycle wakes 10 us after a sample.
+    let robot = unique_robot("lock");
+    let telemetry = Recorder::<Telemetry>::start(&robot);
+    let stats = Recorder::<LoopStats>::start(&robot);
+    let mut sim = sim(&robot);
+    let mut d = daemon(&robot);
+    std::thread::sleep(Duration::from_secs(4));
+    stop(&mut d);
+    stop(&mut sim);
+    let (tel, stats) = (telemetry.finish(), stats.finish());
+    let last_cycle = tel.last().expect("telemetry").cycle;
+    // The last 2 s; the lock takes 16 samples and then at most 500 us / 2 us per cycle.
+    let settled: Vec<&Telemetry> = tel
+        .iter()
+        .filter(|t| t.cycle + 2_000 > last_cycle)
+        .collect();
+    let locked = settled.iter().filter(|t| t.pacing == PACING_LOCKED).count();
+    let mut ages: Vec<i64> = settled
+        .iter()
+        .filter(|t| t.pacing == PACING_LOCKED && t.sample_age_ns > 0)
+        .map(|t| t.sample_age_ns)
+        .collect();
+    let n = ages.len();
+    let (p50, p99) = (percentile(&mut ages, 0.5), percentile(&mut ages, 0.99));
+    println!(
+        "phase lock at 1 kHz: {locked} of {} cycles locked, {n} with a sample, sample age p50 {:.1} us, p99 {:.1} us",
+        settled.len(), p50 as f64 * 1e-3, p99 as f64 * 1e-3
+    );
+    assert!(
+        locked * 100 >= settled.len() * 95,
+        "{locked} of {} locked; log:\n{}",
+        settled.len(),
+        d.log()
+    );
+    assert!(
+        n * 100 >= settled.len() * 90,
+        "{n} of {} cycles took a sample",
+        settled.len()
+    );
+    // Free running, the age is uniform over the 1 ms period (median 500 us).
+    assert!(p50 < 100_000, "sample age p50 {p50} ns");
+    let phase: Vec<i64> = settled
+        .iter()
+        .map(|t| i64::from(t.phase_error_ns).abs())
+        .collect();
+    assert!(
+        phase.iter().filter(|e| **e < 100_000).count() * 100 >= phase.len() * 90,
+        "phase error within 100 us"
+    );
+    assert!(
+        stats.iter().any(|s| s.pacing == PACING_LOCKED),
+        "LoopStats report the lock"
+    );
+
+    // A bridge at 2/3 of the rate: the grid runs free and says so.
+    let robot = unique_robot("unlock");
+    let telemetry = Recorder::<Telemetry>::start(&robot);
+    let mut d = daemon(&robot);
+    let bridge = Bridge::open(&robot);
+    let start = frictiond_shared::clock::now_ns();
+    for seq in 1..=2_000u64 {
+        let t = start + seq * PERIOD_NS * 3 / 2;
+        frictiond_shared::clock::sleep_until_ns(t, None);
+        bridge.send(&rest_sample(seq, frictiond_shared::clock::now_ns()));
+    }
+    stop(&mut d);
+    let tel = telemetry.finish();
+    assert!(tel.len() >= 2_000, "{} telemetry", tel.len());
+    let after: Vec<&Telemetry> = tel.iter().skip(200).collect();
+    assert!(
+        after.iter().all(|t| t.pacing == PACING_FREE),
+        "{} of {} cycles locked on a 667 Hz stream",
+        after.iter().filter(|t| t.pacing != PACING_FREE).count(),
+        after.len()
+    );
 }

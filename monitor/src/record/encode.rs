@@ -160,6 +160,8 @@ pub fn encode_telemetry(out: &mut String, t: &Telemetry) {
     o.u64("compensation", t.compensation.into());
     o.u64("fault", t.fault.into());
     o.u64("mode", t.mode.into());
+    o.u64("pacing", t.pacing.into());
+    o.i64("phase_error_ns", t.phase_error_ns.into());
     o.f64s("q_d", &t.q_d);
     o.f64s("q_err", &t.q_err);
     o.f64s("tau_f_hat", &t.tau_f_hat);
@@ -230,6 +232,8 @@ pub fn encode_stats(out: &mut String, s: &LoopStats, prev: Option<&LoopStats>) {
     o.u64("state", s.state.into());
     o.u64("compensation", s.compensation.into());
     o.u64("timing", s.timing.into());
+    o.i64("rt_dma_latency_us", s.rt_dma_latency_us.into());
+    o.u64("pacing", s.pacing.into());
     o.str("state_name", &state_name(s.state));
     o.str("compensation_name", &compensation_name(s.compensation));
     o.str("timing_name", &timing_name(s.timing));

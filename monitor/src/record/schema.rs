@@ -159,6 +159,16 @@ pub(super) const TELEMETRY_FIELDS: &[Field] = &[
         Kind::U32,
         "Mode of the command: 0 HOLD, 1 ACTIVE, 2 FAULT.",
     ),
+    f(
+        "pacing",
+        Kind::U32,
+        "0 free (free-running period grid, or sample / lockstep mode), 1 phase locked to the sample stamps.",
+    ),
+    f(
+        "phase_error_ns",
+        Kind::I32,
+        "Period mode: wake minus the phase lock's aim (newest sample stamp + timing.phase_lead_us), wrapped into +-T/2 [ns].",
+    ),
     f("q_d", Kind::F64s(J), "Desired link position q_d [rad]."),
     f(
         "q_err",
@@ -311,6 +321,8 @@ pub(super) const STATS_FIELDS: &[Field] = &[
     f("state", Kind::U32, "Daemon state: 0 INIT, 1 ACTIVE, 2 FAULT."),
     f("compensation", Kind::U32, "0 none, 1 model, 2 observer."),
     f("timing", Kind::U32, "0 period, 1 sample, 2 lockstep."),
+    f("rt_dma_latency_us", Kind::I32, "PM QoS CPU latency target held on /dev/cpu_dma_latency [us]; -1 not held."),
+    f("pacing", Kind::U32, "0 free, 1 period grid phase locked to the sample stamps."),
     f("state_name", Kind::Str, "Derived: INIT, ACTIVE or FAULT."),
     f("compensation_name", Kind::Str, "Derived: none, model or observer."),
     f("timing_name", Kind::Str, "Derived: period, sample or lockstep."),

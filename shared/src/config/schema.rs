@@ -451,6 +451,14 @@ pub struct TimingConfig {
     pub require_rt: bool,
     /// `sample` mode: poll this long before the expected sample instead of waiting [us]; 0: off.
     pub spin_us: u32,
+    /// `period` mode: lock the grid's phase to the bridge's sample stamps (falls back to a
+    /// free-running grid while the stream is irregular).
+    pub phase_lock: bool,
+    /// `period` mode with `phase_lock`: wake this long after the sample's stamp, so the sample
+    /// has been published [us].
+    pub phase_lead_us: f64,
+    /// `period` mode with `phase_lock`: the most the grid moves per cycle [us].
+    pub phase_slew_us: f64,
     /// `lockstep` mode: a bridge silent this long is dead [s].
     pub lockstep_timeout_s: f64,
     /// LoopStats publish rate [Hz], at least 10.
@@ -466,6 +474,9 @@ impl Default for TimingConfig {
             priority: 80,
             require_rt: false,
             spin_us: 0,
+            phase_lock: true,
+            phase_lead_us: 10.0,
+            phase_slew_us: 2.0,
             lockstep_timeout_s: 1.0,
             stats_hz: 20.0,
         }

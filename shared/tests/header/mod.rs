@@ -149,7 +149,7 @@ contract_structs! {
     }
     Telemetry {
         abi_version, n_joints, seq, stamp_ns, cycle, wake_latency_ns, compute_ns, sample_age_ns,
-        state, compensation, fault, mode, q_d, q_err, tau_f_hat, tau_f_model, e_fric, rho, u_m,
+        state, compensation, fault, mode, pacing, phase_error_ns, q_d, q_err, tau_f_hat, tau_f_model, e_fric, rho, u_m,
     }
     Histogram {
         count, min_ns, max_ns, sum_ns, buckets,
@@ -159,6 +159,7 @@ contract_structs! {
         missed_samples, stale_episodes, faults, allocations, port_allocations, streams,
         receive_errors, send_errors, connect_errors, rejected, rt_cpu, rt_policy,
         rt_priority, rt_memory_locked, rt_degraded, state, compensation, timing,
+        rt_dma_latency_us, pacing,
         e_fric_threshold, wake_latency, compute, sample_age,
     }
     Setpoint {
@@ -207,6 +208,9 @@ contract_constants!(
     TIMING_PERIOD,
     TIMING_SAMPLE,
     TIMING_LOCKSTEP,
+    PACING_FREE,
+    PACING_LOCKED,
+    DMA_LATENCY_NOT_HELD,
     POLICY_OTHER,
     POLICY_FIFO,
     DEGRADED_NO_MLOCK,
