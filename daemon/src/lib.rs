@@ -12,7 +12,8 @@
 //! | [`controller`] | MIMO flexible-joint controller and compensation | eqs. (8), (25), (35) |
 //! | [`supervisor`] | INIT / ACTIVE / FAULT state machine | |
 //! | [`stream`] | which sensor samples form one stream, validated within it | |
-//! | [`pacer`] | the grid of period mode, the spin window of sample mode | |
+//! | [`pacer`] | the grid of period mode, its phase lock, the spin window of sample mode | |
+//! | [`step_bench`] | the step the benchmarks time | |
 //! | [`shutdown`] | the compensation ramp after a stop request | |
 //! | [`replay`] | a recording fed through [`cycle`], compared field by field | |
 //! | [`cycle`] | one cycle's decisions: stream, supervisor, step, what to publish, counters | |
@@ -28,5 +29,6 @@ pub mod pacer;
 pub mod reference;
 pub mod replay;
 pub mod shutdown;
+pub mod step_bench;
 pub mod stream;
 pub mod supervisor;

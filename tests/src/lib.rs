@@ -19,6 +19,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 
 pub mod experiment;
+pub mod perf;
 pub mod plot;
 pub mod report;
 
