@@ -223,6 +223,11 @@ impl SpinWindow {
         }
     }
 
+    /// How long to poll before waiting on the event [ns] (also lockstep's poll).
+    pub fn spin_ns(&self) -> u64 {
+        self.spin_ns
+    }
+
     /// (start, deadline) of the poll for the next sample [ns]: from `spin_ns` before it is
     /// expected to half a period after. None: wait for the event (no spin configured, or the
     /// last cycle had no sample, so the stream is irregular).

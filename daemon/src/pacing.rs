@@ -5,8 +5,13 @@
 //!   `timing.phase_lock` the grid is steered onto the sample stamps ([`PhaseLock`]);
 //! - sample: wait for the sensor event (or, with `timing.spin_us`, poll around the expected
 //!   sample), then serve it at once;
-//! - lockstep: wait for the next sample without a clock; time comes from the sample stamps
-//!   and wall time only bounds the wait (`timing.lockstep_timeout_s`).
+//! - lockstep: wait for the next sample without a clock (with `timing.spin_us`, poll for it
+//!   first); time comes from the sample stamps and wall time only bounds the wait
+//!   (`timing.lockstep_timeout_s`).
+//!
+//! A poll leaves the sensor event pending: iceoryx2 raises an event only when its listener has
+//! taken the last one, so while frictiond polls, the bridge's notify costs no system call.
+//! Sample mode takes the pending event after serving, outside the turnaround.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -16,6 +21,7 @@ use frictiond::pacer::{Pacer, PhaseLock, SpinWindow};
 
 use crate::run::Daemon;
 use frictiond_shared::clock::{now_ns, sleep_until_ns};
+use frictiond_shared::contract::SensorSample;
 
 /// Period mode, phase locked: a sample not there at the wake is polled for up to
 /// 1 / this of a period.
@@ -32,11 +38,7 @@ pub fn period_cycle(d: &mut Daemon, grid: &mut Pacer, lock: Option<&mut PhaseLoc
     if sample.is_none() && lock.as_ref().is_some_and(|l| l.locked()) {
         // Locked, so the sample is due: one that is a little late (the bridge's jitter) is
         // polled for up to an eighth of a period, not left to the next cycle.
-        let until = wake.at_ns + d.cycle.period_ns() / LOCK_GRACE_DIV;
-        while sample.is_none() && now_ns() < until {
-            core::hint::spin_loop();
-            sample = d.ports.newest_sample();
-        }
+        sample = poll_sample(d, wake.at_ns + d.cycle.period_ns() / LOCK_GRACE_DIV);
     }
     if let Some(lock) = lock {
         let steer = lock.observe(wake.at_ns, sample.as_ref().map(|(s, _)| s.stamp_ns));
@@ -53,16 +55,10 @@ pub fn period_cycle(d: &mut Daemon, grid: &mut Pacer, lock: Option<&mut PhaseLoc
 /// Sample mode: the next sample, polled in its spin window or waited for by event.
 pub fn sample_cycle(d: &mut Daemon, spin: &mut SpinWindow, scale: f64) {
     let mut got = None;
-    if let Some((start, deadline)) = spin.window() {
+    let polled = spin.window();
+    if let Some((start, deadline)) = polled {
         sleep_until_ns(start, None);
-        while now_ns() < deadline {
-            got = d.ports.newest_sample();
-            if got.is_some() {
-                break;
-            }
-            core::hint::spin_loop();
-        }
-        d.ports.clear_sensor_events();
+        got = poll_sample(d, deadline);
     }
     if got.is_none() {
         d.ports
@@ -77,16 +73,36 @@ pub fn sample_cycle(d: &mut Daemon, spin: &mut SpinWindow, scale: f64) {
     };
     spin.taken(got.map(|_| at));
     d.serve(got.as_ref(), wake, scale);
+    if polled.is_some() {
+        d.ports.clear_sensor_events();
+    }
     if spin.overran(at, now_ns()) {
         d.cycle.count_overrun();
     }
 }
 
-/// Lockstep: the next sample, or none after `timeout` (the stream is lost); nothing while a
-/// shutdown is pending and no sample came.
-pub fn lockstep_cycle(d: &mut Daemon, timeout: Duration, shutdown: &AtomicBool, scale: f64) {
+/// Polls for a new sample until `deadline` [ns].
+fn poll_sample(d: &Daemon, deadline: u64) -> Option<(SensorSample, u128)> {
+    loop {
+        let got = d.ports.newest_sample();
+        if got.is_some() || now_ns() >= deadline {
+            return got;
+        }
+        core::hint::spin_loop();
+    }
+}
+
+/// Lockstep: the next sample (polled for `spin_ns` first), or none after `timeout` (the stream
+/// is lost); nothing while a shutdown is pending and no sample came.
+pub fn lockstep_cycle(
+    d: &mut Daemon,
+    timeout: Duration,
+    spin_ns: u64,
+    shutdown: &AtomicBool,
+    scale: f64,
+) {
     let started = now_ns();
-    let mut got = d.ports.newest_sample();
+    let mut got = poll_sample(d, started + spin_ns);
     while got.is_none()
         && now_ns() - started < timeout.as_nanos() as u64
         && !shutdown.load(Ordering::Relaxed)

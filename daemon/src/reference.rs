@@ -45,6 +45,8 @@ pub struct Reference {
     amplitude: V7,
     omega: V7,
     phase: V7,
+    /// sin(phase), constant.
+    sin_phase: V7,
     ramp_s: f64,
     p2p: PointToPoint,
     q0: V7,
@@ -136,6 +138,7 @@ impl Reference {
             amplitude: v7(&t.periodic.amplitude),
             omega: period.map(|p| 2.0 * core::f64::consts::PI / p),
             phase: v7(&t.periodic.phase),
+            sin_phase: v7(&t.periodic.phase).map(f64::sin),
             ramp_s: t.periodic.ramp_s,
             p2p: PointToPoint {
                 waypoints,
@@ -253,15 +256,14 @@ impl Reference {
             (1.0, 0.0, 0.0)
         };
         let arg = self.omega * tau + self.phase;
+        let (mut sin, mut cos) = (V7::zeros(), V7::zeros());
+        for i in 0..7 {
+            (sin[i], cos[i]) = arg[i].sin_cos();
+        }
         let a = &self.amplitude;
-        let wave = a.component_mul(&(arg.map(f64::sin) - self.phase.map(f64::sin)));
-        let wave_d = a.component_mul(&self.omega.component_mul(&arg.map(f64::cos)));
-        let wave_dd = -a.component_mul(
-            &self
-                .omega
-                .component_mul(&self.omega)
-                .component_mul(&arg.map(f64::sin)),
-        );
+        let wave = a.component_mul(&(sin - self.sin_phase));
+        let wave_d = a.component_mul(&self.omega.component_mul(&cos));
+        let wave_dd = -a.component_mul(&self.omega.component_mul(&self.omega).component_mul(&sin));
         Desired {
             q_d: self.q0 + wave * r,
             q_d_dot: wave * dr + wave_d * r,

@@ -274,7 +274,9 @@ fn run_loop(d: &mut Daemon, valid: &ValidConfig, shutdown: &AtomicBool, options:
         match c.timing.mode {
             TimingMode::Period => pacing::period_cycle(d, &mut grid, lock.as_mut(), scale),
             TimingMode::Sample => pacing::sample_cycle(d, &mut spin, scale),
-            TimingMode::Lockstep => pacing::lockstep_cycle(d, lockstep_timeout, shutdown, scale),
+            TimingMode::Lockstep => {
+                pacing::lockstep_cycle(d, lockstep_timeout, spin.spin_ns(), shutdown, scale)
+            }
         }
     }
 }

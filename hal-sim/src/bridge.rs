@@ -8,7 +8,9 @@
 //! - Lockstep ([`run_lockstep`]): each cycle publishes its sample(s), then blocks on the command
 //!   event (no busy-wait) until the command whose seq is that of the newest published sample
 //!   arrives, or a HOLD or FAULT of any seq (they only take torque away: a daemon's last HOLD),
-//!   then steps. ACTIVE commands for other seqs are counted late and skipped. Simulated time
+//!   then steps (with `timing.spin_us`, it polls for the command that long first: with the
+//!   controller on another CPU, no wake-up). ACTIVE commands for other seqs are counted late and
+//!   skipped. Simulated time
 //!   stamps the samples, so a run is deterministic and as fast as the controller. Until the first
 //!   command arrives hal-sim waits without limit (a controller may start later); after that a
 //!   command that does not arrive within `timing.lockstep_timeout_s` is counted missing and the
@@ -200,7 +202,7 @@ pub fn run_lockstep(
     sim: &mut Simulator,
     ports: &Ports,
     cycles: Option<u64>,
-    timeout: Duration,
+    wait: LockstepWait,
     stop: &AtomicBool,
 ) -> Result<(), BridgeError> {
     let mut controller_seen = false;
@@ -210,8 +212,10 @@ pub fn run_lockstep(
         ports.publish(samples, truth)?;
         let cmd = match sim.newest_seq() {
             Some(target) if published => {
-                let limit = controller_seen.then(|| Instant::now() + timeout);
-                let cmd = await_command(sim, ports, target, limit, controller_seen, stop)?;
+                let limit = controller_seen.then(|| Instant::now() + wait.timeout);
+                let spin_until = Instant::now() + wait.spin;
+                let cmd =
+                    await_command(sim, ports, target, limit, spin_until, controller_seen, stop)?;
                 if stop.load(Ordering::Relaxed) {
                     break;
                 }
@@ -225,14 +229,25 @@ pub fn run_lockstep(
     Ok(())
 }
 
-/// Waits for the command with seq `target` until `limit` (none: until `stop`). A HOLD or FAULT
-/// of another seq counts once the controller has answered this run (before that, it is the last
-/// word of an earlier controller, delivered as history).
+/// How lockstep waits for a command.
+#[derive(Debug, Clone, Copy)]
+pub struct LockstepWait {
+    /// A command later than this is missing (`timing.lockstep_timeout_s`).
+    pub timeout: Duration,
+    /// Poll this long before blocking on the command event (`timing.spin_us`).
+    pub spin: Duration,
+}
+
+/// Waits for the command with seq `target` until `limit` (none: until `stop`), polling until
+/// `spin_until` before it blocks on the event. A HOLD or FAULT of another seq counts once the
+/// controller has answered this run (before that, it is the last word of an earlier controller,
+/// delivered as history).
 fn await_command(
     sim: &mut Simulator,
     ports: &Ports,
     target: u64,
     limit: Option<Instant>,
+    spin_until: Instant,
     controller_seen: bool,
     stop: &AtomicBool,
 ) -> Result<Option<TorqueCommand>, BridgeError> {
@@ -247,6 +262,10 @@ fn await_command(
         }
         if stop.load(Ordering::Relaxed) {
             return Ok(None);
+        }
+        if Instant::now() < spin_until {
+            core::hint::spin_loop();
+            continue;
         }
         let slice = match limit {
             Some(l) => match l.checked_duration_since(Instant::now()) {
@@ -325,7 +344,11 @@ pub fn run(setup: &Setup, stop: &AtomicBool) -> Result<(), BridgeError> {
     let rate = setup.config.config.timing.rate_hz;
     let started = Instant::now();
     let result = if setup.lockstep {
-        run_lockstep(&mut sim, &ports, setup.cycles, setup.lockstep_timeout, stop)
+        let wait = LockstepWait {
+            timeout: setup.lockstep_timeout,
+            spin: Duration::from_micros(setup.config.config.timing.spin_us.into()),
+        };
+        run_lockstep(&mut sim, &ports, setup.cycles, wait, stop)
     } else {
         run_realtime(&mut sim, &ports, setup.cycles, rate, stop)
     };

@@ -249,8 +249,7 @@ impl Plant {
         // steps (taken at t - h/2 and t - 3h/2) to t + h/4, so that v_h is second order.
         let q_h = s.q + s.q_dot * (0.5 * h);
         let v_h = s.q_dot + (s.q_ddot * 1.75 - s.q_ddot_prev * 0.75) * (0.5 * h);
-        let m = self.arm.mass_matrix(&q_h);
-        let n = self.arm.rnea(&q_h, &v_h, &V7::zeros());
+        let (m, n) = self.arm.mass_matrix_and_rnea(&q_h, &v_h, &V7::zeros());
         let spring = self.t * s.theta_m - s.q;
         let spring_rate = self.t * s.theta_m_dot - s.q_dot;
         let k_spring = self.k * spring;

@@ -79,10 +79,13 @@ impl Link {
         Matrix3::new(ixx, ixy, ixz, ixy, iyy, iyz, ixz, iyz, izz)
     }
 
-    /// Rotation (frame i axes in frame i-1) and origin of frame i in frame i-1 for joint angle q.
-    fn transform(&self, q: f64) -> (Matrix3<f64>, Vector3<f64>) {
-        let (st, ct) = (q + self.theta_offset).sin_cos();
-        let (sa, ca) = self.alpha.sin_cos();
+    /// Rotation (frame i axes in frame i-1) and origin of frame i in frame i-1, from
+    /// `(st, ct)`, the sine and cosine of theta = q + theta_offset, and `(sa, ca)`, those of alpha.
+    fn transform(
+        &self,
+        (st, ct): (f64, f64),
+        (sa, ca): (f64, f64),
+    ) -> (Matrix3<f64>, Vector3<f64>) {
         let r = Matrix3::new(ct, -st * ca, st * sa, st, ct * ca, -ct * sa, 0.0, sa, ca);
         (r, Vector3::new(self.a * ct, self.a * st, self.d))
     }
@@ -107,11 +110,40 @@ fn cylinder_inertia(m: f64, r: f64, l: f64, axis: usize) -> [f64; 6] {
     i
 }
 
+/// sin and cos of each joint's theta = q + theta_offset.
+type Angles = [(f64, f64); N];
+
+/// What the recursions need of a link that does not depend on q, computed once.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct LinkKinematics {
+    /// sin and cos of the twist alpha.
+    sa: f64,
+    ca: f64,
+    /// Centre of mass in frame i [m].
+    com: Vector3<f64>,
+    /// Inertia tensor about the centre of mass, frame i axes [kg m^2].
+    inertia: Matrix3<f64>,
+}
+
+impl LinkKinematics {
+    fn of(l: &Link) -> Self {
+        let (sa, ca) = l.alpha.sin_cos();
+        Self {
+            sa,
+            ca,
+            com: l.com_vec(),
+            inertia: l.inertia_tensor(),
+        }
+    }
+}
+
 /// A 7-joint serial arm with revolute joints: kinematics, inertial parameters and gravity.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ArmModel {
     links: [Link; 7],
     gravity: Vector3<f64>,
+    /// What RNEA needs of each link that does not depend on q.
+    kinematics: [LinkKinematics; 7],
 }
 
 /// Spatial motion vector in base coordinates: angular velocity and the velocity of the body point
@@ -202,6 +234,7 @@ impl ArmModel {
     /// A model from its links and the gravity acceleration in base coordinates [m/s^2].
     pub fn new(links: [Link; 7], gravity: [f64; 3]) -> Self {
         Self {
+            kinematics: links.map(|l| LinkKinematics::of(&l)),
             links,
             gravity: Vector3::new(gravity[0], gravity[1], gravity[2]),
         }
@@ -312,7 +345,26 @@ impl ArmModel {
     /// M_ij = s_i . (I^c_j s_j) for i <= j, with s_i the spatial axis of joint i and I^c_j the
     /// spatial inertia of links j..7, all in base coordinates.
     pub fn mass_matrix(&self, q: &V7) -> M7 {
-        let fr = self.forward(q);
+        self.mass_matrix_at(&self.angles(q))
+    }
+
+    /// [`ArmModel::mass_matrix`] and [`ArmModel::rnea`] at the same `q`, which share the sines
+    /// and cosines of the joint angles (the plant needs both every substep).
+    pub fn mass_matrix_and_rnea(&self, q: &V7, qd: &V7, qdd: &V7) -> (M7, V7) {
+        let a = self.angles(q);
+        (
+            self.mass_matrix_at(&a),
+            self.rnea_at(&a, qd, qdd, &-self.gravity),
+        )
+    }
+
+    /// sin and cos of theta_i = q_i + theta_offset_i.
+    fn angles(&self, q: &V7) -> Angles {
+        core::array::from_fn(|i| (q[i] + self.links[i].theta_offset).sin_cos())
+    }
+
+    fn mass_matrix_at(&self, a: &Angles) -> M7 {
+        let fr = self.forward_at(a);
         let s = Self::joint_axes(&fr);
         let ic = self.composite_inertias(&fr);
         let mut m = M7::zeros();
@@ -446,6 +498,15 @@ impl ArmModel {
     /// RNEA with the base accelerating at `base_accel` (= -g0 to include gravity), computed in link
     /// frames.
     fn rnea_with(&self, q: &V7, qd: &V7, qdd: &V7, base_accel: &Vector3<f64>) -> V7 {
+        self.rnea_at(&self.angles(q), qd, qdd, base_accel)
+    }
+
+    /// [`ArmModel::rnea_with`] at the joint angles' sines and cosines. What does not depend on q
+    /// (alpha's sine and cosine, the centres of mass, the inertia tensors) comes from
+    /// [`ArmModel::new`]; the arithmetic is that of the textbook recursion, operation for
+    /// operation, so the results do not change by a bit (the plant's stick-slip, E3, is chaotic
+    /// and would).
+    fn rnea_at(&self, sc: &Angles, qd: &V7, qdd: &V7, base_accel: &Vector3<f64>) -> V7 {
         let z = Vector3::z();
         let mut rot = [Matrix3::identity(); N];
         let mut pstar = [Vector3::zeros(); N];
@@ -457,19 +518,18 @@ impl ArmModel {
         let mut wd = Vector3::zeros();
         let mut vd = *base_accel;
         for i in 0..N {
-            let l = &self.links[i];
-            let (r, p) = l.transform(q[i]);
+            let (l, k) = (&self.links[i], &self.kinematics[i]);
+            let (r, p) = l.transform(sc[i], (k.sa, k.ca));
             let rt = r.transpose();
             let ps = rt * p;
             let w_prev = w;
             w = rt * (w_prev + z * qd[i]);
             wd = rt * (wd + z * qdd[i] + w_prev.cross(&(z * qd[i])));
             vd = wd.cross(&ps) + w.cross(&w.cross(&ps)) + rt * vd;
-            let c = l.com_vec();
-            let vc = wd.cross(&c) + w.cross(&w.cross(&c)) + vd;
-            let inertia = l.inertia_tensor();
+            let c = &k.com;
+            let vc = wd.cross(c) + w.cross(&w.cross(c)) + vd;
             force[i] = l.mass * vc;
-            moment[i] = inertia * wd + w.cross(&(inertia * w));
+            moment[i] = k.inertia * wd + w.cross(&(k.inertia * w));
             rot[i] = r;
             pstar[i] = ps;
         }
@@ -484,7 +544,7 @@ impl ArmModel {
                 (Vector3::zeros(), Vector3::zeros())
             };
             let ps = pstar[i];
-            let c = self.links[i].com_vec();
+            let c = self.kinematics[i].com;
             f = force[i] + f_out;
             n = moment[i] + (ps + c).cross(&force[i]) + n_out + ps.cross(&f_out);
             // z_i expressed in frame i+1 is the third row of rot[i].
@@ -494,10 +554,15 @@ impl ArmModel {
     }
 
     fn forward(&self, q: &V7) -> Frames {
+        self.forward_at(&self.angles(q))
+    }
+
+    fn forward_at(&self, a: &Angles) -> Frames {
         let mut rot = [Matrix3::identity(); N + 1];
         let mut org = [Vector3::zeros(); N + 1];
         for i in 0..N {
-            let (r, p) = self.links[i].transform(q[i]);
+            let k = &self.kinematics[i];
+            let (r, p) = self.links[i].transform(a[i], (k.sa, k.ca));
             org[i + 1] = org[i] + rot[i] * p;
             rot[i + 1] = rot[i] * r;
         }

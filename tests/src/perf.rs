@@ -497,12 +497,18 @@ fn iceoryx2_round_trips(poll: bool, seconds: f64) -> Dist {
     )
 }
 
+/// `timing.spin_us` of the two-CPU lockstep run: each side polls this long for the other.
+const LOCKSTEP_SPIN_US: u32 = 50;
+
 /// Lockstep speed: simulated seconds per wall second of hal-sim's run (its own summary), with
-/// hal-sim and frictiond on two CPUs or on one.
+/// hal-sim and frictiond on two CPUs, polling for each other, or on one, on events.
 fn lockstep_speed(sim_seconds: f64, one_cpu: bool) -> Result<f64, String> {
     let (bridge_cpu, cpu) = cpus();
     let robot = unique_robot("perf-ls");
-    let cfg = TempConfig::new("dlr-medical.toml", |c| c.timing.mode = TimingMode::Lockstep);
+    let cfg = TempConfig::new("dlr-medical.toml", |c| {
+        c.timing.mode = TimingMode::Lockstep;
+        c.timing.spin_us = if one_cpu { 0 } else { LOCKSTEP_SPIN_US };
+    });
     let mut daemon = Proc::spawn(
         "frictiond",
         &["run", "--config", cfg.path(), "--robot", &robot],
@@ -792,8 +798,8 @@ pub fn report(o: &Options, m: &Measured, commit: &str) -> String {
     );
     let _ = writeln!(
         r,
-        "| lockstep simulation speed (7 DOF, 3 kHz, hal-sim + frictiond) | two CPUs: {}; one \
-         CPU: {} | goal 50x | |",
+        "| lockstep simulation speed (7 DOF, 3 kHz, hal-sim + frictiond) | two CPUs, \
+         spin_us {LOCKSTEP_SPIN_US}: {}; one CPU, events: {} | goal 50x | |",
         cell(&m.lockstep[0], |x| format!("{x:.1}x real time")),
         cell(&m.lockstep[1], |x| format!("{x:.1}x real time")),
     );

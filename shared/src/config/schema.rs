@@ -449,7 +449,9 @@ pub struct TimingConfig {
     pub priority: u8,
     /// Refuse to run without SCHED_FIFO, mlockall and pinning.
     pub require_rt: bool,
-    /// `sample` mode: poll this long before the expected sample instead of waiting [us]; 0: off.
+    /// `sample` mode: poll this long before the expected sample instead of waiting; `lockstep`:
+    /// frictiond and hal-sim each poll this long for the other's message before waiting on the
+    /// event (on two CPUs; on one, a poll only delays the other) [us]; 0: off.
     pub spin_us: u32,
     /// `period` mode: lock the grid's phase to the bridge's sample stamps (falls back to a
     /// free-running grid while the stream is irregular).
