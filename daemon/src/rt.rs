@@ -141,6 +141,18 @@ pub fn setup(timing: &TimingConfig) -> RtStatus {
     st
 }
 
+/// Stack the loop may use, touched once before it starts [bytes].
+const STACK_PREFAULT: usize = 256 * 1024;
+
+/// Touches [`STACK_PREFAULT`] bytes of the calling thread's stack, so the loop never takes a
+/// page fault growing it (with mlockall the pages then stay resident).
+#[inline(never)]
+pub fn prefault_stack() {
+    let mut stack = [0u8; STACK_PREFAULT];
+    // Through black_box, so the writes are not optimised away.
+    std::hint::black_box(&mut stack);
+}
+
 fn read_trimmed(path: &str) -> Option<String> {
     std::fs::read_to_string(path)
         .ok()

@@ -245,6 +245,7 @@ pub fn run(
 fn run_loop(d: &mut Daemon, valid: &ValidConfig, shutdown: &AtomicBool, options: RunOptions) {
     let c = &valid.config;
     let mut ramp = ShutdownRamp::new((c.safety.shutdown_ramp_s * 1e9) as u64);
+    rt::prefault_stack();
     loop_alloc::start_loop_thread();
     d.alloc_base = loop_alloc::counts();
     let period = d.cycle.period_ns();

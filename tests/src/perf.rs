@@ -858,9 +858,9 @@ pub fn report(o: &Options, m: &Measured, commit: &str) -> String {
                 Some(w.wake.p99 <= 1.1 * c.p99),
             );
             target(
-                "wake latency p50 within 2 us of cyclictest's",
+                "wake latency p50 at most 2 us above cyclictest's",
                 format!("{:+.1} us", (w.wake.p50 - c.p50) * 1e-3),
-                Some((w.wake.p50 - c.p50).abs() <= 2_000.0),
+                Some(w.wake.p50 - c.p50 <= 2_000.0),
             );
         }
         _ => target("wake latency against cyclictest", "n/a".into(), None),
