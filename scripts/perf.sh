@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # Writes docs/results/performance.md: frictiond's wake latency, turnaround and sample age beside
 # cyclictest, a UDP echo and a raw iceoryx2 ping-pong on the same CPUs and priorities, lockstep
-# speed, step time and scaling over 1, 2 and 4 robots (about 4 minutes on 2 cores). Progress goes
+# speed, step time and scaling over 1 to 8 robots (about 4 minutes on 2 cores). Progress goes
 # to stderr. Arguments go to the benchmark:
 #   --seconds S     length of each window (default 10)
-#   --robots LIST   robot counts of the scaling phase (default 1,2,4)
+#   --robots LIST   robot counts of the scaling phase (default 1,2,4,8)
 #   --out DIR       write somewhere else than docs/results
 # Run as root for SCHED_FIFO and the PM QoS target; cyclictest comes from rt-tests, installed
 # here when missing and apt-get is available.

@@ -22,32 +22,12 @@ use std::time::{Duration, Instant};
 
 use common::{active, counter, unique_robot, Controller, HalSim, CONFIG, RATE_HZ};
 use frictiond_shared::config;
-use frictiond_shared::contract::{TorqueCommand, MODE_ACTIVE};
+
 use frictiond_shared::dynamics::V7;
-use hal_sim::sim::Simulator;
 
 fn plant_only(valid: &config::ValidConfig, seconds: f64) -> f64 {
-    let mut sim = Simulator::new(valid, &[]).unwrap();
-    let hold = valid.model.coupling.torque_to_motor(
-        &valid
-            .model
-            .arm
-            .gravity(&V7::from_column_slice(&valid.config.plant.initial_q.0)),
-    );
-    let mut cmd = TorqueCommand {
-        n_joints: 7,
-        mode: MODE_ACTIVE,
-        ..TorqueCommand::zeroed()
-    };
-    cmd.u_m.copy_from_slice(hold.as_slice());
     let cycles = (seconds * RATE_HZ) as u64;
-    let start = Instant::now();
-    for _ in 0..cycles {
-        let (samples, _truth) = sim.acquire(sim.sim_time_ns());
-        cmd.seq = samples[0].seq;
-        sim.advance(Some(&cmd)).unwrap();
-    }
-    let wall = start.elapsed().as_secs_f64();
+    let wall = hal_sim::plant_bench::run_periods(valid, cycles).as_secs_f64();
     println!(
         "plant only:           {:7.1} simulated s per wall s ({:.2} us per 3 kHz period, {} periods)",
         seconds / wall,

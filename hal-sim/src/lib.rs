@@ -14,6 +14,7 @@
 //! | [`watchdog`] | command checks, saturation, HOLD / FAULT / timeout brakes |
 //! | [`faults`] | scenario and `--inject` parsing, injection as a transform of the stream |
 //! | [`sim`] | one hardware cycle: all of the above and the exit counters |
+//! | [`plant_bench`] | the cycle the throughput benchmarks time |
 //!
 //! Imperative shell: [`bridge`] (iceoryx2 ports, lockstep and real-time loops), [`cli`]
 //! (arguments, overrides, validation), [`report`] (startup line, exit summary), `main.rs`.
@@ -43,6 +44,7 @@ pub mod cli;
 pub mod faults;
 pub mod friction;
 pub mod plant;
+pub mod plant_bench;
 pub mod report;
 pub mod sensors;
 pub mod sim;

@@ -549,6 +549,17 @@ fn lockstep_speed(sim_seconds: f64, one_cpu: bool) -> Result<f64, String> {
         .ok_or_else(|| format!("no summary in hal-sim's log: {log}"))
 }
 
+/// hal-sim's cycle without I/O (acquire + 4 substeps): the lockstep ceiling [x real time].
+fn plant_speed(seconds: f64) -> f64 {
+    let text = std::fs::read_to_string(crate::config("dlr-medical.toml")).unwrap_or_default();
+    let Ok(valid) = frictiond_shared::config::parse(&text) else {
+        return 0.0;
+    };
+    let periods = (seconds * RATE_HZ * 20.0) as u64;
+    let wall = hal_sim::plant_bench::run_periods(&valid, periods).as_secs_f64();
+    periods as f64 / RATE_HZ / wall.max(1e-9)
+}
+
 /// Median time of one 7-DOF step [ns] over batches of 1000 steps for `seconds`.
 fn step_median(seconds: f64) -> f64 {
     let mut bench = frictiond::step_bench::StepBench::shipped();
@@ -628,6 +639,8 @@ pub struct Measured {
     pub iox_poll: Dist,
     /// Lockstep speed, two CPUs and one [x real time].
     pub lockstep: [Phase<f64>; 2],
+    /// hal-sim's cycle alone, no I/O [x real time].
+    pub plant_speed: f64,
     /// Median 7-DOF step [ns].
     pub step_ns: f64,
     /// Scaling at 1 kHz: robot count and one window per robot.
@@ -671,6 +684,8 @@ pub fn measure(o: &Options) -> Measured {
     let two = lockstep_speed(sim_s, false);
     phase("lockstep, one CPU");
     let one = lockstep_speed(sim_s, true);
+    phase("plant alone");
+    let plant_speed = plant_speed(s.min(3.0));
     phase("7-DOF step");
     let step_ns = step_median(s.min(3.0));
     let mut scaling = Vec::new();
@@ -689,6 +704,7 @@ pub fn measure(o: &Options) -> Measured {
         iox_event,
         iox_poll,
         lockstep: [two, one],
+        plant_speed,
         step_ns,
         scaling,
     }
@@ -741,6 +757,15 @@ pub fn report(o: &Options, m: &Measured, commit: &str) -> String {
                 ratio(w.wake.p99, c.p99),
                 (w.wake.p50 - c.p50) * 1e-3
             ),
+            _ => "-".into(),
+        }
+    );
+    let _ = writeln!(
+        r,
+        "| wake latency p50 / p99 (period, free-running grid) | {} | the same cyclictest | p99 {} |",
+        cell(&m.period_free, wake),
+        match (&m.period_free, &m.cyclictest) {
+            (Ok(w), Ok(c)) => ratio(w.wake.p99, c.p99),
             _ => "-".into(),
         }
     );
@@ -799,9 +824,12 @@ pub fn report(o: &Options, m: &Measured, commit: &str) -> String {
     let _ = writeln!(
         r,
         "| lockstep simulation speed (7 DOF, 3 kHz, hal-sim + frictiond) | two CPUs, \
-         spin_us {LOCKSTEP_SPIN_US}: {}; one CPU, events: {} | goal 50x | |",
+         spin_us {LOCKSTEP_SPIN_US}: {}; one CPU, events: {} | goal 50x; hal-sim's cycle alone \
+         (4 substeps, no I/O, no controller): {:.1}x | {} of the plant alone |",
         cell(&m.lockstep[0], |x| format!("{x:.1}x real time")),
         cell(&m.lockstep[1], |x| format!("{x:.1}x real time")),
+        m.plant_speed,
+        cell(&m.lockstep[0], |x| ratio(*x, m.plant_speed)),
     );
     let _ = writeln!(
         r,
@@ -919,18 +947,21 @@ pub fn report(o: &Options, m: &Measured, commit: &str) -> String {
     let _ = writeln!(
         r,
         "| robots | frictiond CPU per robot | hal-sim CPU per robot | wake p99 per robot [us] | \
-         sample age p99 per robot [us] | overruns | missed samples | cycles per robot |"
+         sample age p99 per robot [us] | overruns | missed samples per 1000 cycles | cycles per \
+         robot |"
     );
     let _ = writeln!(r, "|---|---|---|---|---|---|---|---|");
     let mut per_robot_cpu = 0.0f64;
     for (n, runs) in &m.scaling {
         let ok: Vec<&LoopWindow> = runs.iter().flatten().collect();
+        let missed_per_1000 = 1000.0 * ok.iter().map(|w| w.missed).sum::<u64>() as f64
+            / ok.iter().map(|w| w.cycles).sum::<u64>().max(1) as f64;
         let list = |f: &dyn Fn(&LoopWindow) -> String| {
             ok.iter().map(|w| f(w)).collect::<Vec<_>>().join(", ")
         };
         let _ = writeln!(
             r,
-            "| {n}{} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {n}{} | {} | {} | {} | {} | {} | {:.1} | {} |",
             if ok.len() < *n {
                 format!(" ({} without statistics)", n - ok.len())
             } else {
@@ -941,7 +972,7 @@ pub fn report(o: &Options, m: &Measured, commit: &str) -> String {
             list(&|w| us(w.wake.p99)),
             list(&|w| us(w.age.p99)),
             ok.iter().map(|w| w.overruns).sum::<u64>(),
-            ok.iter().map(|w| w.missed).sum::<u64>(),
+            missed_per_1000,
             list(&|w| w.cycles.to_string()),
         );
         per_robot_cpu = per_robot_cpu.max(

@@ -3,7 +3,7 @@
 //! `frictiond_tests::perf`). Run it through `scripts/perf.sh`, which builds the binaries first.
 //! Progress goes to stderr; the report also goes to stdout.
 //!
-//! Usage: perf [--seconds S] [--robots 1,2,4] [--out DIR]
+//! Usage: perf [--seconds S] [--robots 1,2,4,8] [--out DIR]
 
 use frictiond_tests::perf::{run, Options};
 
@@ -16,7 +16,7 @@ fn main() {
     let mut out = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/results"));
     let mut o = Options {
         seconds: 10.0,
-        robots: vec![1, 2, 4],
+        robots: vec![1, 2, 4, 8],
     };
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
