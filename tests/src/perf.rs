@@ -951,7 +951,8 @@ pub fn report(o: &Options, m: &Measured, commit: &str) -> String {
          robot |"
     );
     let _ = writeln!(r, "|---|---|---|---|---|---|---|---|");
-    let mut per_robot_cpu = 0.0f64;
+    // The largest robot count: total CPU of each side, and how robots fare there.
+    let mut busiest: Option<(usize, f64, f64, f64)> = None;
     for (n, runs) in &m.scaling {
         let ok: Vec<&LoopWindow> = runs.iter().flatten().collect();
         let missed_per_1000 = 1000.0 * ok.iter().map(|w| w.missed).sum::<u64>() as f64
@@ -975,27 +976,42 @@ pub fn report(o: &Options, m: &Measured, commit: &str) -> String {
             missed_per_1000,
             list(&|w| w.cycles.to_string()),
         );
-        per_robot_cpu = per_robot_cpu.max(
-            ok.iter()
-                .map(|w| w.daemon_cpu.max(w.sim_cpu))
-                .fold(0.0, f64::max),
-        );
+        if !ok.is_empty() {
+            let wake_p99 = ok.iter().map(|w| w.wake.p99).fold(0.0, f64::max);
+            busiest = Some((
+                ok.len(),
+                ok.iter().map(|w| w.daemon_cpu).sum(),
+                ok.iter().map(|w| w.sim_cpu).sum(),
+                wake_p99,
+            ));
+        }
     }
-    if per_robot_cpu > 0.0 {
+    if let Some((n, daemons, sims, wake_p99)) = busiest {
+        let fits = |total: f64| {
+            if total > 0.0 {
+                format!("{:.0}", (n as f64 / total).floor())
+            } else {
+                "-".into()
+            }
+        };
         let _ = writeln!(
             r,
-            "\nWhere the machine runs out: the busier side of a robot takes up to {:.3} of a \
-             CPU at 1 kHz, so one CPU per side holds at most about {} robots before its \
-             cycles no longer fit (CPU time alone; the wake latency p99 above grows before \
-             that, as the robots' cycles queue behind each other on the shared CPU).",
-            per_robot_cpu,
-            (1.0 / per_robot_cpu).floor()
+            "\nWhere the machine runs out: with {n} robots the frictionds take {daemons:.2} of \
+             their CPU and the hal-sims {sims:.2} of theirs, and the worst wake latency p99 is \
+             {} us. At that cost per robot the hal-sims' CPU is full at about {} robots and the \
+             frictionds' at about {} (CPU time alone). The cost per robot grows with the count \
+             (cache and context switches, see the table), and the wake latency p99 grows as \
+             the robots' cycles queue on the shared CPU, so the usable limit is below that: \
+             past the largest count measured here, measure it.",
+            us(wake_p99),
+            fits(sims),
+            fits(daemons)
         );
     }
     let _ = writeln!(
         r,
         "\nRerun: `./scripts/perf.sh` (about {:.0} minutes; `--seconds S` per window, \
-         `--robots 1,2,4`). CI runs it for 1 s per window to prove it works \
+         `--robots 1,2,4,8`). CI runs it for 1 s per window to prove it works \
          (`tests/tests/perf.rs`).",
         (o.seconds + WARM_UP_S) * (9.0 + o.robots.len() as f64) / 60.0 + 0.5
     );
