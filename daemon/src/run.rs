@@ -172,7 +172,7 @@ pub fn run(
     }
     if leftovers > 0 {
         removed.push(format!(
-            "{leftovers} leftover file(s) of killed processes removed"
+            "{leftovers} leftover file(s) of killed processes removed or repaired"
         ));
     }
     eprintln!(

@@ -118,7 +118,7 @@ impl Ports {
         set_log_level_from_env_or(LogLevel::Error);
         let leftovers = leftovers::sweep(leftovers::STALE_AGE).len();
         if leftovers > 0 {
-            eprintln!("hal-sim: {leftovers} leftover file(s) of killed iceoryx2 processes removed");
+            eprintln!("hal-sim: {leftovers} leftover file(s) of killed iceoryx2 processes removed or repaired");
         }
         let _guard = StartupGuard::arm("hal-sim", STARTUP_LIMIT);
         let node = create_node("hal-sim")?;

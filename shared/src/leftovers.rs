@@ -28,11 +28,18 @@
 //!
 //! Every shared memory object of iceoryx2 is created write-only and made readable once it is
 //! initialised, and every static config is created 0600 and made read-only once written, within
-//! microseconds to milliseconds. What we do: [`sweep`] removes connection files with an
+//! microseconds to milliseconds. A process SIGKILLed while it cleans up a dead node can leave
+//! that node's monitor without its context or its state file: iceoryx2 then sees no node, or
+//! one forever "cleaning up", and never frees its ports, so the robot's one writer slots stay
+//! taken (`iceoryx2-bb-posix-0.10.0/src/process_state.rs`, `ProcessMonitor::state`).
+//!
+//! What we do: [`sweep`] removes connection files with an
 //! impossible port id at once, and the write-only shared memory objects, locked static configs
 //! and locked files in node directories once older than [`STALE_AGE`] and open or mapped by no
 //! process (their creator died or gave up half-way: a slow or stopped creator still holds its
-//! file), and node directories left empty without a monitor, before our node is created and
+//! file), and node directories left empty without a monitor; it completes broken monitors as a
+//! dead process leaves them, so iceoryx2's own cleanup then removes the node and frees its
+//! ports. It runs before our node is created and
 //! then every
 //! [`SWEEP_PERIOD`] from a janitor thread ([`start_janitor`]), so a thread of ours stuck in that
 //! loop is released within about a second. [`StartupGuard`] ends a startup that still cannot
@@ -177,9 +184,103 @@ fn orphan_node_dirs(
         .collect()
 }
 
+/// The monitor files of a node (`<prefix><id>.node_monitor`, `..._context`, `..._owner_lock`).
+const MONITOR_SUFFIXES: [&str; 3] = [
+    ".node_monitor",
+    ".node_monitor_context",
+    ".node_monitor_owner_lock",
+];
+
+/// A node monitor that lost some of its files, all of them at least `min_age` old: the
+/// monitor's path (`<prefix><id>.node_monitor`, its state file) and the files it has.
+struct BrokenMonitor {
+    state: PathBuf,
+    files: Vec<PathBuf>,
+}
+
+/// Node monitors without their state file, owner lock or context. A cleanup of a dead node that
+/// was killed half-way leaves them (seen after kill -9 during startup: the context alone, or
+/// the state file and owner lock without the context). iceoryx2 then sees the node as not
+/// existing or forever "cleaning up" (`iceoryx2-bb-posix-0.10.0/src/process_state.rs`,
+/// `ProcessMonitor::state`), so it never cleans it, and the node's ports keep their slots in
+/// the services: a robot's one writer slot stays taken for good. [`sweep`] repairs them.
+fn broken_monitors(
+    node_dir: &Path,
+    prefix: &str,
+    min_age: Duration,
+    now: SystemTime,
+) -> Vec<BrokenMonitor> {
+    let mut groups: std::collections::BTreeMap<String, Vec<PathBuf>> = Default::default();
+    for p in entries(node_dir) {
+        let Some(rest) = p
+            .file_name()
+            .and_then(|n| n.to_str())
+            .and_then(|n| n.strip_prefix(prefix))
+        else {
+            continue;
+        };
+        if let Some(id) = MONITOR_SUFFIXES.iter().find_map(|s| rest.strip_suffix(s)) {
+            groups.entry(id.to_string()).or_default().push(p.clone());
+        }
+    }
+    let ours_and_old = |p: &Path| {
+        std::fs::symlink_metadata(p).is_ok_and(|m| {
+            m.file_type().is_file()
+                && m.uid() == rustix::process::geteuid().as_raw()
+                && m.modified()
+                    .ok()
+                    .and_then(|t| now.duration_since(t).ok())
+                    .is_some_and(|age| age >= min_age)
+        })
+    };
+    groups
+        .into_iter()
+        .filter(|(_, files)| {
+            files.len() < MONITOR_SUFFIXES.len() && files.iter().all(|f| ours_and_old(f))
+        })
+        .map(|(id, files)| BrokenMonitor {
+            state: node_dir.join(format!("{prefix}{id}{}", MONITOR_SUFFIXES[0])),
+            files,
+        })
+        .collect()
+}
+
+/// Completes a broken monitor as a dead process's: state file and owner lock empty and
+/// unlocked (0600), context with a process id that is no one's (0400, as iceoryx2 leaves it
+/// once initialised). iceoryx2 then sees the node dead and its own cleanup removes the node,
+/// its ports' slots and the monitor (the reaper thread retries it every second).
+fn repair_monitor(m: &BrokenMonitor) -> Vec<PathBuf> {
+    use std::io::Write;
+    use std::os::unix::fs::OpenOptionsExt;
+    let mut created = Vec::new();
+    for (suffix, mode, content) in [
+        (MONITOR_SUFFIXES[0], 0o600, &[][..]),
+        (MONITOR_SUFFIXES[2], 0o600, &[][..]),
+        (MONITOR_SUFFIXES[1], 0o400, &[0u8; 16][..]),
+    ] {
+        let mut path = m.state.clone().into_os_string();
+        path.push(&suffix[MONITOR_SUFFIXES[0].len()..]);
+        let path = PathBuf::from(path);
+        if m.files.contains(&path) {
+            continue;
+        }
+        let made = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .mode(mode)
+            .open(&path)
+            .and_then(|mut f| f.write_all(content));
+        if made.is_ok() {
+            created.push(path);
+        }
+    }
+    created
+}
+
 /// The leftovers (ours, named with iceoryx2's prefix): in [`SHM_DIR`] connection files with an
 /// impossible port id, and write-only objects at least `min_age` old; in iceoryx2's service
-/// directory, static configs still locked at least `min_age` after their creation.
+/// directory, static configs still locked at least `min_age` after their creation; in its node
+/// directory, write-only monitors and locked files in node directories.
 pub fn find(min_age: Duration) -> Vec<PathBuf> {
     let prefix = prefix();
     let now = SystemTime::now();
@@ -226,10 +327,18 @@ fn files_in_use() -> std::collections::HashSet<PathBuf> {
 
 /// Removes the leftovers at least `min_age` old that no process has open or mapped (those with
 /// an impossible port id whatever), then the node directories that were left empty and
-/// unmonitored; returns what was removed.
+/// unmonitored, and repairs broken node monitors no process holds ([`broken_monitors`]);
+/// returns what was removed or created.
 pub fn sweep(min_age: Duration) -> Vec<PathBuf> {
     let candidates = find(min_age);
-    let in_use = if candidates.is_empty() {
+    let nodes = PathBuf::from(
+        iceoryx2::config::Config::global_config()
+            .global
+            .node_dir()
+            .to_string(),
+    );
+    let broken = broken_monitors(&nodes, &prefix(), min_age, SystemTime::now());
+    let in_use = if candidates.is_empty() && broken.is_empty() {
         Default::default()
     } else {
         files_in_use()
@@ -245,12 +354,11 @@ pub fn sweep(min_age: Duration) -> Vec<PathBuf> {
         })
         .filter(|p| std::fs::remove_file(p).is_ok())
         .collect();
-    let nodes = PathBuf::from(
-        iceoryx2::config::Config::global_config()
-            .global
-            .node_dir()
-            .to_string(),
-    );
+    for m in &broken {
+        if m.files.iter().all(|f| !in_use.contains(f)) {
+            removed.extend(repair_monitor(m));
+        }
+    }
     let details = format!("{}{NODE_DETAILS}", prefix());
     removed.extend(
         orphan_node_dirs(&nodes, &prefix(), min_age, SystemTime::now())
@@ -424,6 +532,56 @@ mod tests {
             .unwrap();
         f.set_len(len).unwrap();
         p
+    }
+
+    #[test]
+    fn broken_monitors_are_completed_as_a_dead_process_would_leave_them() {
+        let dir = std::env::temp_dir().join(format!("monitors-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let pre = prefix();
+        let touch = |id: &str, suffix: &str| {
+            let p = dir.join(format!("{pre}{id}{suffix}"));
+            std::fs::write(&p, b"").unwrap();
+            p
+        };
+        // Complete (a dead node iceoryx2 can clean, or a live one): left alone.
+        for s in MONITOR_SUFFIXES {
+            touch("111", s);
+        }
+        // The context alone; state file and owner lock without the context.
+        touch("222", ".node_monitor_context");
+        touch("333", ".node_monitor");
+        touch("333", ".node_monitor_owner_lock");
+        let now = SystemTime::now();
+        assert!(
+            broken_monitors(&dir, &pre, STALE_AGE, now).is_empty(),
+            "too young"
+        );
+        let broken = broken_monitors(&dir, &pre, STALE_AGE, now + Duration::from_secs(2));
+        let ids: Vec<String> = broken
+            .iter()
+            .map(|m| m.state.display().to_string())
+            .collect();
+        assert_eq!(broken.len(), 2, "{ids:?}");
+        for m in &broken {
+            repair_monitor(m);
+        }
+        for id in ["222", "333"] {
+            for s in MONITOR_SUFFIXES {
+                let p = dir.join(format!("{pre}{id}{s}"));
+                assert!(p.exists(), "{} created", p.display());
+            }
+        }
+        let context =
+            std::fs::metadata(dir.join(format!("{pre}333.node_monitor_context"))).unwrap();
+        assert_eq!(context.len(), 16, "a process id no one has");
+        assert_eq!(context.permissions().mode() & 0o777, 0o400, "initialised");
+        let later = now + Duration::from_secs(2);
+        assert!(
+            broken_monitors(&dir, &pre, STALE_AGE, later).is_empty(),
+            "complete now"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

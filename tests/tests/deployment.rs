@@ -313,6 +313,52 @@ fn a_leftover_of_a_killed_process_does_not_hang_any_of_our_processes() {
     assert!(stop(&mut d).success());
 }
 
+/// The monitor files of the iceoryx2 node of process `pid` (the ones it holds open).
+fn node_monitor_files(pid: u32) -> Vec<std::path::PathBuf> {
+    std::fs::read_dir(format!("/proc/{pid}/fd"))
+        .into_iter()
+        .flatten()
+        .filter_map(|e| std::fs::read_link(e.ok()?.path()).ok())
+        .filter(|p| p.to_string_lossy().contains(".node_monitor"))
+        .collect()
+}
+
+#[test]
+fn a_dead_node_whose_cleanup_was_killed_half_way_is_repaired_and_its_robot_restarts() {
+    let robot = unique_robot("monitor");
+    let mut d = daemon(&robot, &[]);
+    wait_started(&d);
+    let monitor = node_monitor_files(d.pid());
+    assert_eq!(
+        monitor.len(),
+        3,
+        "state, context and owner lock: {monitor:?}"
+    );
+    d.signal("KILL");
+    assert!(d.wait_timeout(Duration::from_secs(5)).is_some());
+    frictiond_tests::forget_killed_daemon(&robot);
+    // What a process cleaning this dead node leaves when it is killed after removing the
+    // context: iceoryx2 then sees no node and never frees its ports' writer slots.
+    let context = monitor
+        .iter()
+        .find(|p| p.to_string_lossy().ends_with("_context"))
+        .unwrap();
+    std::fs::remove_file(context).unwrap();
+    let started = Instant::now();
+    let mut d = daemon(&robot, &[]);
+    wait_started(&d);
+    println!(
+        "restarted beside the broken monitor in {:?}: {}",
+        started.elapsed(),
+        d.log().lines().next().unwrap_or_default()
+    );
+    assert!(stop(&mut d).success(), "{}", d.log());
+    assert!(
+        monitor.iter().all(|p| !p.exists()),
+        "the dead node was cleaned up: {monitor:?}"
+    );
+}
+
 #[test]
 fn a_service_pre_created_without_safe_overflow_is_refused_at_start() {
     let robot = unique_robot("blocking");
