@@ -117,6 +117,15 @@ enum Dir {
     Monitors,
 }
 
+/// Whether `m` is this user's and was last modified at least `min_age` before `now`.
+fn ours_and_old(m: &std::fs::Metadata, min_age: Duration, now: SystemTime) -> bool {
+    m.uid() == rustix::process::geteuid().as_raw()
+        && m.modified()
+            .ok()
+            .and_then(|t| now.duration_since(t).ok())
+            .is_some_and(|age| age >= min_age)
+}
+
 fn is_leftover(path: &Path, dir: Dir, prefix: &str, min_age: Duration, now: SystemTime) -> bool {
     let Some(name) = path.file_name().and_then(|n| n.to_str()) else {
         return false;
@@ -130,17 +139,13 @@ fn is_leftover(path: &Path, dir: Dir, prefix: &str, min_age: Duration, now: Syst
     {
         return false;
     }
-    let age = m
-        .modified()
-        .ok()
-        .and_then(|t| now.duration_since(t).ok())
-        .unwrap_or_default();
+    let old = ours_and_old(&m, min_age, now);
     let mode = m.permissions().mode() & 0o777;
     match dir {
-        Dir::Shm => names_impossible_port(name) || (mode & 0o444 == 0 && age >= min_age),
-        Dir::Services => name.ends_with(SERVICE_SUFFIX) && mode == 0o600 && age >= min_age,
-        Dir::Node => mode == 0o600 && age >= min_age,
-        Dir::Monitors => name.contains(".node_monitor") && mode & 0o444 == 0 && age >= min_age,
+        Dir::Shm => names_impossible_port(name) || (mode & 0o444 == 0 && old),
+        Dir::Services => name.ends_with(SERVICE_SUFFIX) && mode == 0o600 && old,
+        Dir::Node => mode == 0o600 && old,
+        Dir::Monitors => name.contains(".node_monitor") && mode & 0o444 == 0 && old,
     }
 }
 
@@ -171,14 +176,9 @@ fn orphan_node_dirs(
                 return false;
             };
             let monitor = node_dir.join(format!("{prefix}{id}.node_monitor"));
-            std::fs::symlink_metadata(d).is_ok_and(|m| {
-                m.file_type().is_dir()
-                    && m.uid() == rustix::process::geteuid().as_raw()
-                    && m.modified()
-                        .ok()
-                        .and_then(|t| now.duration_since(t).ok())
-                        .is_some_and(|age| age >= min_age)
-            }) && entries(d).all(|f| f.file_name().is_some_and(|n| *n == *details))
+            std::fs::symlink_metadata(d)
+                .is_ok_and(|m| m.file_type().is_dir() && ours_and_old(&m, min_age, now))
+                && entries(d).all(|f| f.file_name().is_some_and(|n| *n == *details))
                 && !monitor.exists()
         })
         .collect()
@@ -223,20 +223,14 @@ fn broken_monitors(
             groups.entry(id.to_string()).or_default().push(p.clone());
         }
     }
-    let ours_and_old = |p: &Path| {
-        std::fs::symlink_metadata(p).is_ok_and(|m| {
-            m.file_type().is_file()
-                && m.uid() == rustix::process::geteuid().as_raw()
-                && m.modified()
-                    .ok()
-                    .and_then(|t| now.duration_since(t).ok())
-                    .is_some_and(|age| age >= min_age)
-        })
+    let old_file = |p: &Path| {
+        std::fs::symlink_metadata(p)
+            .is_ok_and(|m| m.file_type().is_file() && ours_and_old(&m, min_age, now))
     };
     groups
         .into_iter()
         .filter(|(_, files)| {
-            files.len() < MONITOR_SUFFIXES.len() && files.iter().all(|f| ours_and_old(f))
+            files.len() < MONITOR_SUFFIXES.len() && files.iter().all(|f| old_file(f))
         })
         .map(|(id, files)| BrokenMonitor {
             state: node_dir.join(format!("{prefix}{id}{}", MONITOR_SUFFIXES[0])),

@@ -798,24 +798,21 @@ pub fn report(o: &Options, m: &Measured, commit: &str) -> String {
             cell(w, |w| ratio(w.age.p50, iox.p50)),
         );
     }
+    let age = |w: &LoopWindow| {
+        format!(
+            "{} / {} us, missed {} of {} cycles",
+            us(w.age.p50),
+            us(w.age.p99),
+            w.missed,
+            w.cycles
+        )
+    };
     let _ = writeln!(
         r,
         "| sample age p50 / p99 (period mode) | phase locked: {} | free-running grid: {} | \
          p50 {} |",
-        cell(&m.period_locked, |w| format!(
-            "{} / {} us, missed {} of {} cycles",
-            us(w.age.p50),
-            us(w.age.p99),
-            w.missed,
-            w.cycles
-        )),
-        cell(&m.period_free, |w| format!(
-            "{} / {} us, missed {} of {} cycles",
-            us(w.age.p50),
-            us(w.age.p99),
-            w.missed,
-            w.cycles
-        )),
+        cell(&m.period_locked, age),
+        cell(&m.period_free, age),
         match (&m.period_locked, &m.period_free) {
             (Ok(a), Ok(b)) => ratio(a.age.p50, b.age.p50),
             _ => "-".into(),
