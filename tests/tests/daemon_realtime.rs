@@ -237,12 +237,6 @@ fn sample_timing_answers_the_bridge_with_and_without_spinning() {
     }
 }
 
-/// Percentile `q` of `v` (sorted here).
-fn percentile(v: &mut [i64], q: f64) -> i64 {
-    v.sort_unstable();
-    v[((v.len() - 1) as f64 * q).round() as usize]
-}
-
 #[test]
 fn period_timing_locks_its_grid_to_the_bridge_and_runs_free_on_an_irregular_stream() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
@@ -263,16 +257,17 @@ fn period_timing_locks_its_grid_to_the_bridge_and_runs_free_on_an_irregular_stre
         .filter(|t| t.cycle + 2_000 > last_cycle)
         .collect();
     let locked = settled.iter().filter(|t| t.pacing == PACING_LOCKED).count();
-    let mut ages: Vec<i64> = settled
-        .iter()
-        .filter(|t| t.pacing == PACING_LOCKED && t.sample_age_ns > 0)
-        .map(|t| t.sample_age_ns)
-        .collect();
-    let n = ages.len();
-    let (p50, p99) = (percentile(&mut ages, 0.5), percentile(&mut ages, 0.99));
+    let ages = frictiond_tests::perf::Dist::of_values(
+        settled
+            .iter()
+            .filter(|t| t.pacing == PACING_LOCKED && t.sample_age_ns > 0)
+            .map(|t| t.sample_age_ns as u64)
+            .collect(),
+    );
+    let (n, p50, p99) = (ages.count as usize, ages.p50, ages.p99);
     println!(
         "phase lock at 1 kHz: {locked} of {} cycles locked, {n} with a sample, sample age p50 {:.1} us, p99 {:.1} us",
-        settled.len(), p50 as f64 * 1e-3, p99 as f64 * 1e-3
+        settled.len(), p50 * 1e-3, p99 * 1e-3
     );
     assert!(
         locked * 100 >= settled.len() * 95,
@@ -286,7 +281,7 @@ fn period_timing_locks_its_grid_to_the_bridge_and_runs_free_on_an_irregular_stre
         settled.len()
     );
     // Free running, the age is uniform over the 1 ms period (median 500 us).
-    assert!(p50 < 100_000, "sample age p50 {p50} ns");
+    assert!(p50 < 100_000.0, "sample age p50 {p50} ns");
     let phase: Vec<i64> = settled
         .iter()
         .map(|t| i64::from(t.phase_error_ns).abs())
