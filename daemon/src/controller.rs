@@ -45,7 +45,7 @@ use frictiond_shared::contract::{
     SensorSample, Setpoint, Telemetry, TorqueCommand, FAULT_NON_FINITE, MAX_JOINTS, MODE_ACTIVE,
     MODE_FAULT, STATE_ACTIVE, STATE_FAULT,
 };
-use frictiond_shared::coupling::Coupling;
+use frictiond_shared::coupling::{Coupling, Paired};
 use frictiond_shared::dynamics::{ArmModel, M7, V7};
 
 use crate::actuation::{Acted, CommandHistory};
@@ -108,11 +108,11 @@ impl StepInput<'_> {
 #[derive(Debug, Clone)]
 struct Law {
     coupling: Coupling,
-    k_inv: M7,
+    k_inv: Paired,
     /// D K^-1, for tau_a = tau + D K^-1 tau' (eq. (22)).
-    d_k_inv: M7,
+    d_k_inv: Paired,
     /// K_S K^-1.
-    k_s_k_inv: M7,
+    k_s_k_inv: Paired,
     k_p: V7,
     k_d: V7,
     beta: f64,
@@ -122,7 +122,7 @@ struct Law {
     tau_max: V7,
     deadband: f64,
     /// Motor inertia in link coordinates, for the `dynamics` feedforward [kg m^2].
-    j: M7,
+    j: Paired,
     feedforward: Feedforward,
 }
 
@@ -176,12 +176,18 @@ impl Controller {
             fall_rate: c.energy.fall_rate,
             recovery_rate: c.energy.recovery_rate,
         };
+        // Products of the coupling's forms keep its pattern exactly (coupling.rs).
+        let paired = |x: M7| {
+            m.coupling
+                .paired(&x)
+                .expect("the link-coordinate forms have the pattern of T (eq. (26))")
+        };
         Self {
             law: Law {
                 coupling: m.coupling,
-                k_inv: m.k_inv,
-                d_k_inv: m.d * m.k_inv,
-                k_s_k_inv: k_s * m.k_inv,
+                k_inv: paired(m.k_inv),
+                d_k_inv: paired(m.d * m.k_inv),
+                k_s_k_inv: paired(k_s * m.k_inv),
                 k_p: v7(&c.controller.k_p.0),
                 k_d: v7(&c.controller.k_d.0),
                 beta: valid.beta,
@@ -190,7 +196,7 @@ impl Controller {
                 f_v: m.f_v,
                 tau_max: m.tau_max,
                 deadband: c.compensation.model_deadband,
-                j: m.j,
+                j: paired(m.j),
                 feedforward: c.controller.feedforward,
             },
             mode: c.compensation.mode,
@@ -235,7 +241,7 @@ impl Controller {
             return false;
         }
         let c = &self.law.coupling;
-        let q0 = c.theta_from_motor(&theta_m) - self.law.k_inv * tau;
+        let q0 = c.theta_from_motor(&theta_m) - self.law.k_inv.mul(&tau);
         let tau_am = c.torque_to_motor(&tau);
         self.velocity.reset(&theta_m);
         self.net_torque.reset(&V7::zeros());
@@ -296,7 +302,7 @@ impl Controller {
         let theta_dot = c.theta_from_motor(&v);
 
         // tau_a = tau + D K^-1 tau' (eq. (22)), in motor coordinates (eq. (25)).
-        let tau_am = c.torque_to_motor(&(tau + law.d_k_inv * tau_dot));
+        let tau_am = c.torque_to_motor(&(tau + law.d_k_inv.mul(&tau_dot)));
 
         // Reference (step 4): theta_d = q_d + K^-1 tau_d, with tau_d = g(q_d) (eq. (35)), or with
         // `dynamics` feedforward the whole link torque of the reference,
@@ -306,21 +312,21 @@ impl Controller {
             Feedforward::Gravity => (law.arm.gravity(&d.q_d), V7::zeros()),
             Feedforward::Dynamics => (
                 law.arm.rnea(&d.q_d, &d.q_d_dot, &d.q_d_ddot),
-                law.j * d.q_d_ddot,
+                law.j.mul(&d.q_d_ddot),
             ),
         };
         let tau_d_dot = self
             .tau_d_prev
             .map_or(V7::zeros(), |prev| (tau_d - prev) / dt);
         let q_d = d.q_d;
-        let theta_d = q_d + law.k_inv * tau_d;
-        let theta_d_dot = d.q_d_dot + law.k_inv * tau_d_dot;
+        let theta_d = q_d + law.k_inv.mul(&tau_d);
+        let theta_d_dot = d.q_d_dot + law.k_inv.mul(&tau_d_dot);
 
         // Eq. (35) with K_T K^-1 = beta I and (K + K_T) K^-1 = (1 + beta) I.
         let u_c = law.k_p.component_mul(&(theta_d - theta))
             + law.k_d.component_mul(&(theta_d_dot - theta_dot))
             - tau * law.beta
-            - law.k_s_k_inv * tau_dot
+            - law.k_s_k_inv.mul(&tau_dot)
             + tau_d * (1.0 + law.beta)
             + motor_ff;
         let u_cm = c.torque_to_motor(&u_c);
@@ -362,7 +368,7 @@ impl Controller {
         };
         let u_m = (u_cm + compensation).zip_map(&law.tau_max, |u, max| u.clamp(-max, max));
 
-        let q = theta - law.k_inv * tau;
+        let q = theta - law.k_inv.mul(&tau);
         tel.q_d.copy_from_slice(q_d.as_slice());
         tel.q_err.copy_from_slice((q_d - q).as_slice());
         tel.tau_f_hat.copy_from_slice(tau_f_hat.as_slice());

@@ -22,6 +22,7 @@
 use frictiond_shared::config::{Joints, TrajectoryConfig, TrajectoryKind};
 use frictiond_shared::contract::{Setpoint, ABI_VERSION, MAX_JOINTS};
 use frictiond_shared::dynamics::V7;
+use frictiond_shared::trig;
 
 pub use frictiond_shared::config::MAX_WAYPOINTS;
 /// Peak link speed of the blend back onto a resumed trajectory [rad/s]: slow enough for a
@@ -256,10 +257,7 @@ impl Reference {
             (1.0, 0.0, 0.0)
         };
         let arg = self.omega * tau + self.phase;
-        let (mut sin, mut cos) = (V7::zeros(), V7::zeros());
-        for i in 0..7 {
-            (sin[i], cos[i]) = arg[i].sin_cos();
-        }
+        let (sin, cos) = trig::sin_cos(&arg);
         let a = &self.amplitude;
         let wave = a.component_mul(&(sin - self.sin_phase));
         let wave_d = a.component_mul(&self.omega.component_mul(&cos));

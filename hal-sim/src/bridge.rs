@@ -210,6 +210,8 @@ pub fn run_lockstep(
         let (samples, truth) = sim.acquire(sim.sim_time_ns());
         let published = !samples.is_empty();
         ports.publish(samples, truth)?;
+        // While the controller computes.
+        sim.prepare()?;
         let cmd = match sim.newest_seq() {
             Some(target) if published => {
                 let limit = controller_seen.then(|| Instant::now() + wait.timeout);

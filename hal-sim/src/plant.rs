@@ -24,6 +24,10 @@
 //!    7 x 7 Cholesky solves (the link block, then its Schur complement on the motors);
 //! 3. q += h (q' + dv / 2), theta_m += h (theta_m' + dw / 2), then the velocities.
 //!
+//! Steps 1 and the link half of 2 do not need the motor torque: [`Plant::prepare`] computes them
+//! on their own, so that lockstep does the first substep's share while the controller computes
+//! (the result is the same to the bit).
+//!
 //! With constant M this is the implicit midpoint rule, which conserves the quadratic energy of the
 //! undamped springs exactly and is A-stable for any stiffness and damping; M and the Coriolis,
 //! centrifugal and gravity terms at the predicted midpoint keep it second order. Without
@@ -57,6 +61,7 @@
 //! ```
 
 use frictiond_shared::config::FrictionModel;
+use frictiond_shared::coupling::{Coupling, OffPattern, Paired};
 use frictiond_shared::dynamics::{ArmModel, M7, N, V7};
 use frictiond_shared::robot::RobotModel;
 
@@ -82,6 +87,9 @@ pub enum PlantError {
     /// The substep count is 0 or the period is not positive.
     #[error("plant needs a positive period and at least one substep")]
     BadStep,
+    /// A link-coordinate matrix of the model does not have the coupling's pattern.
+    #[error("plant model: {0}")]
+    Pattern(#[from] OffPattern),
 }
 
 /// The simulated state.
@@ -133,9 +141,8 @@ impl Energy {
 #[derive(Debug, Clone)]
 pub struct Plant {
     arm: ArmModel,
-    t: M7,
-    t_inv: M7,
-    k: M7,
+    coupling: Coupling,
+    k: Paired,
     k_inv: M7,
     j_m: V7,
     friction: Friction,
@@ -143,7 +150,7 @@ pub struct Plant {
     /// Substep h \[s\].
     h: f64,
     /// h/2 K + D: maps s' to the midpoint tau_a at fixed velocity.
-    e: M7,
+    e: Paired,
     /// B = h/2 D + h^2/4 K: h tau_a,mid grows by B (T dw - dv) with the velocity increments.
     b: M7,
     /// B T.
@@ -152,6 +159,23 @@ pub struct Plant {
     motor_block: M7,
     /// J_m + T^T B T + h/2 diag(f_v): the same with the midpoint viscous friction.
     motor_block_viscous: M7,
+}
+
+/// The part of a substep that does not depend on the motor torque ([`Plant::prepare`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Prepared {
+    /// The Cholesky factor L of M_h + B (upper triangle unused).
+    l: M7,
+    /// Z = L^-1 B T.
+    z: M7,
+    /// r = L^-1 h (tau_star - n_h).
+    r: V7,
+    /// Z^T Z.
+    coupling: M7,
+    /// The motors' right-hand side without the torque: Z^T r - h T^T tau_star.
+    b0_free: V7,
+    /// The spring torque on the motors, T^T K s [Nm].
+    load: V7,
 }
 
 /// What the motor solve of one step returns.
@@ -174,18 +198,17 @@ impl Plant {
             return Err(PlantError::BadStep);
         }
         let h = dt_control / f64::from(substeps);
-        let t = *model.coupling.t();
+        let c = model.coupling;
         let b = model.d * (0.5 * h) + model.k * (0.25 * h * h);
-        let bt = b * t;
-        let motor_block = M7::from_diagonal(&model.j_m) + t.transpose() * bt;
+        let bt = b * c.t();
+        let motor_block = M7::from_diagonal(&model.j_m) + c.t().transpose() * bt;
         Ok(Self {
             arm: model.arm,
-            t,
-            t_inv: *model.coupling.t_inv(),
-            k: model.k,
+            coupling: c,
+            k: c.paired(&model.k)?,
             k_inv: model.k_inv,
             j_m: model.j_m,
-            e: model.k * (0.5 * h) + model.d,
+            e: c.paired(&(model.k * (0.5 * h) + model.d))?,
             motor_block,
             motor_block_viscous: motor_block + M7::from_diagonal(&(friction.f_v * (0.5 * h))),
             b,
@@ -200,7 +223,7 @@ impl Plant {
     /// every motor sticking.
     pub fn rest_state(&self, q0: &V7) -> PlantState {
         let theta = q0 + self.k_inv * self.arm.gravity(q0);
-        let theta_m = self.t_inv * theta;
+        let theta_m = self.coupling.motor_from_theta(&theta);
         PlantState {
             q: *q0,
             q_dot: V7::zeros(),
@@ -216,16 +239,17 @@ impl Plant {
 
     /// Elastic joint torque tau = K (T theta_m - q) \[Nm\], eq. (23).
     pub fn tau(&self, s: &PlantState) -> V7 {
-        self.k * (self.t * s.theta_m - s.q)
+        self.k
+            .mul(&(self.coupling.theta_from_motor(&s.theta_m) - s.q))
     }
 
     /// Mechanical energy of links, motors, springs and gravity.
     pub fn energy(&self, s: &PlantState) -> Energy {
-        let spring = self.t * s.theta_m - s.q;
+        let spring = self.coupling.theta_from_motor(&s.theta_m) - s.q;
         Energy {
             links: self.arm.kinetic_energy(&s.q, &s.q_dot),
             motors: 0.5 * s.theta_m_dot.dot(&s.theta_m_dot.component_mul(&self.j_m)),
-            springs: 0.5 * spring.dot(&(self.k * spring)),
+            springs: 0.5 * spring.dot(&self.k.mul(&spring)),
             gravity: self.arm.potential_energy(&s.q),
         }
     }
@@ -234,35 +258,80 @@ impl Plant {
     /// \[Nm\]) held, or with every motor locked when `brakes` is set. The period is fixed at
     /// construction, because the matrices of the implicit spring-damper step depend on it.
     pub fn step(&self, s: &mut PlantState, u_m: &V7, brakes: bool) -> Result<(), PlantError> {
-        let mut impulse = V7::zeros();
-        for _ in 0..self.substeps {
-            self.substep_once(s, u_m, brakes)?;
+        let first = self.prepare(s)?;
+        self.step_prepared(s, &first, u_m, brakes)
+    }
+
+    /// [`Plant::step`] with its first substep's [`Prepared`] part already computed from `s`
+    /// (by [`Plant::prepare`], for instance while the controller computes `u_m`): the same
+    /// result, bit for bit.
+    pub fn step_prepared(
+        &self,
+        s: &mut PlantState,
+        first: &Prepared,
+        u_m: &V7,
+        brakes: bool,
+    ) -> Result<(), PlantError> {
+        self.complete(s, first, u_m, brakes)?;
+        let mut impulse = s.tau_f;
+        for _ in 1..self.substeps {
+            let p = self.prepare(s)?;
+            self.complete(s, &p, u_m, brakes)?;
             impulse += s.tau_f;
         }
         s.tau_f = impulse / self.substeps as f64;
         Ok(())
     }
 
-    fn substep_once(&self, s: &mut PlantState, u_m: &V7, brakes: bool) -> Result<(), PlantError> {
+    /// What a substep from state `s` computes before it needs the motor torque: the midpoint
+    /// M_h and n_h, the link block's factor and its elimination onto the motors.
+    pub fn prepare(&self, s: &PlantState) -> Result<Prepared, PlantError> {
         let h = self.h;
         // Midpoint predictor; the velocity extrapolates the link acceleration of the last two
         // steps (taken at t - h/2 and t - 3h/2) to t + h/4, so that v_h is second order.
         let q_h = s.q + s.q_dot * (0.5 * h);
         let v_h = s.q_dot + (s.q_ddot * 1.75 - s.q_ddot_prev * 0.75) * (0.5 * h);
         let (m, n) = self.arm.mass_matrix_and_rnea(&q_h, &v_h, &V7::zeros());
-        let spring = self.t * s.theta_m - s.q;
-        let spring_rate = self.t * s.theta_m_dot - s.q_dot;
-        let k_spring = self.k * spring;
+        let c = &self.coupling;
+        let spring = c.theta_from_motor(&s.theta_m) - s.q;
+        let spring_rate = c.theta_from_motor(&s.theta_m_dot) - s.q_dot;
+        let k_spring = self.k.mul(&spring);
         // h tau_a,mid = h tau_star + B (T dw - dv).
-        let tau_star = k_spring + self.e * spring_rate;
-        let chol = (m + self.b).cholesky().ok_or(PlantError::NotFinite)?;
-        let x = chol.solve(&self.bt);
-        let y = chol.solve(&((tau_star - n) * h));
-        let coupling = self.bt.tr_mul(&x);
-        let b0 = (u_m - self.t.tr_mul(&tau_star)) * h + self.bt.tr_mul(&y);
-        let load = self.t.tr_mul(&k_spring);
-        let motors = self.solve_motors(&coupling, &b0, s, &load, brakes)?;
-        let dv = y + x * motors.dw;
+        let tau_star = k_spring + self.e.mul(&spring_rate);
+        // With M_h + B = L L^T, Z = L^-1 B T and r = L^-1 h (tau_star - n_h): the link block
+        // eliminated leaves the motors B T^T (M_h + B)^-1 B T = Z^T Z and (B T)^T dv_0 = Z^T r,
+        // and then dv = (M_h + B)^-1 (h (tau_star - n_h) + B T dw) = L^-T (r + Z dw).
+        let l = (m + self.b)
+            .cholesky()
+            .ok_or(PlantError::NotFinite)?
+            .unpack_dirty();
+        let mut z = self.bt;
+        l.solve_lower_triangular_unchecked_mut(&mut z);
+        let mut r = (tau_star - n) * h;
+        l.solve_lower_triangular_unchecked_mut(&mut r);
+        Ok(Prepared {
+            coupling: z.tr_mul(&z),
+            b0_free: z.tr_mul(&r) - c.torque_to_motor(&tau_star) * h,
+            load: c.torque_to_motor(&k_spring),
+            l,
+            z,
+            r,
+        })
+    }
+
+    /// The substep from `s` with its prepared part `p` and motor torque `u_m`.
+    fn complete(
+        &self,
+        s: &mut PlantState,
+        p: &Prepared,
+        u_m: &V7,
+        brakes: bool,
+    ) -> Result<(), PlantError> {
+        let h = self.h;
+        let b0 = u_m * h + p.b0_free;
+        let motors = self.solve_motors(&p.coupling, &b0, s, &p.load, brakes)?;
+        let mut dv = p.r + p.z * motors.dw;
+        p.l.ad_solve_lower_triangular_unchecked_mut(&mut dv);
         s.q += (s.q_dot + dv * 0.5) * h;
         s.theta_m += (s.theta_m_dot + motors.dw * 0.5) * h;
         s.q_dot += dv;

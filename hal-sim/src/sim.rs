@@ -35,7 +35,7 @@ use frictiond_shared::dynamics::V7;
 
 use crate::faults::{Fault, Injector};
 use crate::friction::Friction;
-use crate::plant::{Plant, PlantError, PlantState};
+use crate::plant::{Plant, PlantError, PlantState, Prepared};
 use crate::sensors::{DelayLine, Sensors};
 use crate::watchdog::Watchdog;
 
@@ -72,6 +72,8 @@ pub struct Counters {
 pub struct Simulator {
     plant: Plant,
     state: PlantState,
+    /// The first substep's command-free part for `state`, when computed ahead (`prepare`).
+    prepared: Option<Prepared>,
     sensors: Sensors,
     delay: DelayLine<SensorSample>,
     injector: Injector,
@@ -130,7 +132,16 @@ impl Simulator {
             counters: Counters::default(),
             plant,
             state,
+            prepared: None,
         })
+    }
+
+    /// Computes what the next [`Simulator::advance`] can before it has the command (the first
+    /// substep's dynamics and factorisation), so that lockstep does it while the controller
+    /// computes. The period's result does not change by a bit.
+    pub fn prepare(&mut self) -> Result<(), PlantError> {
+        self.prepared = Some(self.plant.prepare(&self.state)?);
+        Ok(())
     }
 
     /// The current state.
@@ -252,7 +263,13 @@ impl Simulator {
         self.counters.commands_applied += u64::from(out.applied);
         self.brake_status = out.status;
         self.acting_seq = out.acting_seq;
-        self.plant.step(&mut self.state, &out.u_m, out.brakes)?;
+        match self.prepared.take() {
+            Some(first) => {
+                self.plant
+                    .step_prepared(&mut self.state, &first, &out.u_m, out.brakes)?
+            }
+            None => self.plant.step(&mut self.state, &out.u_m, out.brakes)?,
+        }
         self.cycle += 1;
         Ok(())
     }

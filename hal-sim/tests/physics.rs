@@ -443,12 +443,19 @@ fn the_core_is_deterministic_to_the_bit() {
         SHIPPED_SUBSTEPS,
     )
     .unwrap();
-    let run = || {
+    // Prepared ahead (as lockstep does while the controller computes) or not: the same bits.
+    let run = |ahead: bool| {
         let mut s = plant.rest_state(&initial_q());
         let mut trace = Vec::new();
         for k in 0..600 {
             let u = V7::from_fn(|i, _| 8.0 * ((k as f64) * 0.01 + i as f64).sin());
-            plant.step(&mut s, &u, k % 200 > 180).unwrap();
+            let brakes = k % 200 > 180;
+            if ahead {
+                let first = plant.prepare(&s).unwrap();
+                plant.step_prepared(&mut s, &first, &u, brakes).unwrap();
+            } else {
+                plant.step(&mut s, &u, brakes).unwrap();
+            }
             trace.extend(
                 s.q.iter()
                     .chain(s.theta_m.iter())
@@ -458,5 +465,7 @@ fn the_core_is_deterministic_to_the_bit() {
         }
         trace
     };
-    assert_eq!(run(), run());
+    let once = run(false);
+    assert_eq!(once, run(false));
+    assert_eq!(once, run(true));
 }

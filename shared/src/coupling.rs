@@ -36,6 +36,62 @@ pub enum CouplingError {
 pub struct Coupling {
     t: M7,
     t_inv: M7,
+    /// T, T^T, T^-1 and T^-T with their sparsity.
+    t_p: Paired,
+    t_tr_p: Paired,
+    t_inv_p: Paired,
+    t_inv_tr_p: Paired,
+}
+
+/// A joint-space matrix with the sparsity of T (eq. (26)): row i holds entries at column i and
+/// at its partner's (the other joint of its pair; itself when uncoupled). K, K^-1, D, J in link
+/// coordinates, and their products with each other and with diagonal matrices, all have it, so a
+/// product with a vector takes 14 multiplications instead of 49. With at most two nonzero terms
+/// per row, the product equals the dense one bit for bit (addition commutes).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Paired {
+    diag: V7,
+    off: V7,
+    partner: [usize; N],
+}
+
+impl Paired {
+    /// The entries of `m` on the pattern of `partner`.
+    fn of(m: &M7, partner: [usize; N]) -> Self {
+        Self {
+            diag: m.diagonal(),
+            off: V7::from_fn(|i, _| m[(i, partner[i])] * f64::from(u8::from(partner[i] != i))),
+            partner,
+        }
+    }
+
+    /// M x.
+    #[inline]
+    pub fn mul(&self, x: &V7) -> V7 {
+        let swapped = V7::from_fn(|i, _| x[self.partner[i]]);
+        self.diag.component_mul(x) + self.off.component_mul(&swapped)
+    }
+
+    /// The dense matrix.
+    pub fn dense(&self) -> M7 {
+        let mut m = M7::from_diagonal(&self.diag);
+        for i in 0..N {
+            if self.partner[i] != i {
+                m[(i, self.partner[i])] = self.off[i];
+            }
+        }
+        m
+    }
+}
+
+/// A matrix given to [`Coupling::paired`] has an entry outside the coupling's pattern.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("entry ({row}, {col}) (0-based) is outside the pattern of the coupled pairs")]
+pub struct OffPattern {
+    /// Row of the first such entry.
+    pub row: usize,
+    /// Its column.
+    pub col: usize,
 }
 
 impl Coupling {
@@ -67,15 +123,38 @@ impl Coupling {
             t_inv[(b, a)] = 1.0;
             t_inv[(b, b)] = 1.0;
         }
-        Ok(Self { t, t_inv })
+        Ok(Self::from_matrices(t, t_inv))
+    }
+
+    fn from_matrices(t: M7, t_inv: M7) -> Self {
+        let partner =
+            core::array::from_fn(|i| (0..N).find(|&j| j != i && t[(i, j)] != 0.0).unwrap_or(i));
+        Self {
+            t_p: Paired::of(&t, partner),
+            t_tr_p: Paired::of(&t.transpose(), partner),
+            t_inv_p: Paired::of(&t_inv, partner),
+            t_inv_tr_p: Paired::of(&t_inv.transpose(), partner),
+            t,
+            t_inv,
+        }
     }
 
     /// No coupling: T = I.
     pub fn identity() -> Self {
-        Self {
-            t: M7::identity(),
-            t_inv: M7::identity(),
+        Self::from_matrices(M7::identity(), M7::identity())
+    }
+
+    /// `m` in the sparse form of [`Paired`], or where it leaves the pattern of T.
+    pub fn paired(&self, m: &M7) -> Result<Paired, OffPattern> {
+        let partner = self.t_p.partner;
+        for row in 0..N {
+            for col in 0..N {
+                if col != row && col != partner[row] && m[(row, col)] != 0.0 {
+                    return Err(OffPattern { row, col });
+                }
+            }
         }
+        Ok(Paired::of(m, partner))
     }
 
     /// T of eq. (26).
@@ -90,22 +169,22 @@ impl Coupling {
 
     /// Link-side motor position theta = T theta_m [rad], eq. (25).
     pub fn theta_from_motor(&self, theta_m: &V7) -> V7 {
-        self.t * theta_m
+        self.t_p.mul(theta_m)
     }
 
     /// Motor position theta_m = T^-1 theta [rad].
     pub fn motor_from_theta(&self, theta: &V7) -> V7 {
-        self.t_inv * theta
+        self.t_inv_p.mul(theta)
     }
 
     /// A link-coordinate torque in motor coordinates, tau_m = T^T tau [Nm], eq. (25).
     pub fn torque_to_motor(&self, tau: &V7) -> V7 {
-        self.t.tr_mul(tau)
+        self.t_tr_p.mul(tau)
     }
 
     /// A motor-coordinate torque in link coordinates, u = T^-T u_m [Nm], eq. (29).
     pub fn torque_to_link(&self, u_m: &V7) -> V7 {
-        self.t_inv.tr_mul(u_m)
+        self.t_inv_tr_p.mul(u_m)
     }
 
     /// A motor-coordinate quadratic form (inertia, stiffness, damping) in link coordinates,
@@ -181,7 +260,51 @@ mod tests {
         );
     }
 
+    /// 0-based disjoint pairs from a shuffle of the joints.
+    fn pairs() -> impl Strategy<Value = Vec<(usize, usize)>> {
+        (Just((0..N).collect::<Vec<_>>()).prop_shuffle(), 0..=3usize)
+            .prop_map(|(j, n)| (0..n).map(|k| (j[2 * k], j[2 * k + 1])).collect())
+    }
+
+    #[test]
+    fn an_entry_off_the_pattern_is_named() {
+        let c = dlr();
+        let mut m = c.quadratic_to_link(&M7::from_diagonal(&V7::repeat(2.0)));
+        assert!(c.paired(&m).is_ok());
+        m[(1, 3)] = 1e-300;
+        assert_eq!(c.paired(&m), Err(OffPattern { row: 1, col: 3 }));
+        assert_eq!(
+            Coupling::identity().paired(
+                &c.quadratic_to_link(&M7::from_diagonal(&V7::from_fn(|i, _| 1.0 + i as f64)))
+            ),
+            Err(OffPattern { row: 1, col: 2 })
+        );
+    }
+
     proptest! {
+        #[test]
+        fn paired_products_equal_the_dense_ones_bit_for_bit(
+            pairs in pairs(),
+            p in prop::array::uniform7(0.01f64..100.0),
+            q in prop::array::uniform7(0.01f64..100.0),
+            x in v7(),
+        ) {
+            // The forms of eq. (29), their inverses and products keep the pattern exactly.
+            let c = Coupling::new(&pairs).unwrap();
+            let a = c.quadratic_to_link(&M7::from_diagonal(&V7::from_column_slice(&p)));
+            let b = c.quadratic_to_link(&M7::from_diagonal(&V7::from_column_slice(&q)));
+            let a_inv = a.cholesky().unwrap().inverse();
+            for m in [a, a_inv, b * a_inv, M7::from_diagonal(&V7::from_column_slice(&q)) * a_inv, *c.t(), *c.t_inv()] {
+                let sparse = c.paired(&m).unwrap();
+                prop_assert_eq!(sparse.dense(), m);
+                prop_assert_eq!(sparse.mul(&x), m * x);
+            }
+            prop_assert_eq!(c.theta_from_motor(&x), c.t() * x);
+            prop_assert_eq!(c.motor_from_theta(&x), c.t_inv() * x);
+            prop_assert_eq!(c.torque_to_motor(&x), c.t().tr_mul(&x));
+            prop_assert_eq!(c.torque_to_link(&x), c.t_inv().tr_mul(&x));
+        }
+
         #[test]
         fn power_is_invariant(u in v7(), theta_m_dot in v7()) {
             // u_m = T^T u and theta' = T theta_m' give u^T theta' = u_m^T theta_m'.

@@ -36,6 +36,8 @@ use core::f64::consts::FRAC_PI_2;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 use serde::{Deserialize, Serialize};
 
+use crate::trig;
+
 /// Number of joints.
 pub const N: usize = 7;
 /// A joint-space vector (q \[rad\], q' [rad/s], q'' [rad/s^2], tau \[Nm\]).
@@ -119,6 +121,11 @@ struct LinkKinematics {
     /// sin and cos of the twist alpha.
     sa: f64,
     ca: f64,
+    /// The origin of frame i seen from that of frame i-1, in frame i: (a, d sin alpha,
+    /// d cos alpha) [m].
+    p_star: Vector3<f64>,
+    /// p_star plus the centre of mass: the COM seen from the origin of frame i-1 [m].
+    p_star_com: Vector3<f64>,
     /// Centre of mass in frame i [m].
     com: Vector3<f64>,
     /// Inertia tensor about the centre of mass, frame i axes [kg m^2].
@@ -131,9 +138,26 @@ impl LinkKinematics {
         Self {
             sa,
             ca,
+            p_star: Vector3::new(l.a, l.d * sa, l.d * ca),
+            p_star_com: Vector3::new(l.a, l.d * sa, l.d * ca) + l.com_vec(),
             com: l.com_vec(),
             inertia: l.inertia_tensor(),
         }
+    }
+
+    /// R^T v: a vector of frame i-1 in frame i, with R = Rot_z(theta) Rot_x(alpha) and
+    /// `(st, ct)` the sine and cosine of theta.
+    #[inline(always)]
+    fn child_from_parent(&self, (st, ct): (f64, f64), v: &Vector3<f64>) -> Vector3<f64> {
+        let (x, y) = (ct * v.x + st * v.y, ct * v.y - st * v.x);
+        Vector3::new(x, self.ca * y + self.sa * v.z, self.ca * v.z - self.sa * y)
+    }
+
+    /// R v: a vector of frame i in frame i-1.
+    #[inline(always)]
+    fn parent_from_child(&self, (st, ct): (f64, f64), v: &Vector3<f64>) -> Vector3<f64> {
+        let (y, z) = (self.ca * v.y - self.sa * v.z, self.sa * v.y + self.ca * v.z);
+        Vector3::new(ct * v.x - st * y, st * v.x + ct * y, z)
     }
 }
 
@@ -360,7 +384,8 @@ impl ArmModel {
 
     /// sin and cos of theta_i = q_i + theta_offset_i.
     fn angles(&self, q: &V7) -> Angles {
-        core::array::from_fn(|i| (q[i] + self.links[i].theta_offset).sin_cos())
+        let (s, c) = trig::sin_cos(&V7::from_fn(|i, _| q[i] + self.links[i].theta_offset));
+        core::array::from_fn(|i| (s[i], c[i]))
     }
 
     fn mass_matrix_at(&self, a: &Angles) -> M7 {
@@ -501,15 +526,11 @@ impl ArmModel {
         self.rnea_at(&self.angles(q), qd, qdd, base_accel)
     }
 
-    /// [`ArmModel::rnea_with`] at the joint angles' sines and cosines. What does not depend on q
-    /// (alpha's sine and cosine, the centres of mass, the inertia tensors) comes from
-    /// [`ArmModel::new`]; the arithmetic is that of the textbook recursion, operation for
-    /// operation, so the results do not change by a bit (the plant's stick-slip, E3, is chaotic
-    /// and would).
+    /// [`ArmModel::rnea_with`] at the joint angles' sines and cosines, in link frames. The rotation
+    /// of joint i is R_i = Rot_z(theta_i) Rot_x(alpha_i), applied factor by factor (8 products
+    /// instead of a matrix's 9 and no matrix to build), and the origin of frame i seen from frame
+    /// i-1, in frame i, is the constant R_i^T p_i = (a, d sin alpha, d cos alpha).
     fn rnea_at(&self, sc: &Angles, qd: &V7, qdd: &V7, base_accel: &Vector3<f64>) -> V7 {
-        let z = Vector3::z();
-        let mut rot = [Matrix3::identity(); N];
-        let mut pstar = [Vector3::zeros(); N];
         let mut force = [Vector3::zeros(); N];
         let mut moment = [Vector3::zeros(); N];
         // Angular velocity and acceleration of link i and linear acceleration of the origin of
@@ -519,36 +540,37 @@ impl ArmModel {
         let mut vd = *base_accel;
         for i in 0..N {
             let (l, k) = (&self.links[i], &self.kinematics[i]);
-            let (r, p) = l.transform(sc[i], (k.sa, k.ca));
-            let rt = r.transpose();
-            let ps = rt * p;
-            let w_prev = w;
-            w = rt * (w_prev + z * qd[i]);
-            wd = rt * (wd + z * qdd[i] + w_prev.cross(&(z * qd[i])));
-            vd = wd.cross(&ps) + w.cross(&w.cross(&ps)) + rt * vd;
+            let ps = &k.p_star;
+            // w_prev + z q'_i and w_prev x z q'_i, with z the joint axis in frame i-1.
+            let w_in = Vector3::new(w.x, w.y, w.z + qd[i]);
+            let wd_in = Vector3::new(wd.x + w.y * qd[i], wd.y - w.x * qd[i], wd.z + qdd[i]);
+            w = k.child_from_parent(sc[i], &w_in);
+            wd = k.child_from_parent(sc[i], &wd_in);
+            vd = wd.cross(ps) + w.cross(&w.cross(ps)) + k.child_from_parent(sc[i], &vd);
             let c = &k.com;
             let vc = wd.cross(c) + w.cross(&w.cross(c)) + vd;
             force[i] = l.mass * vc;
             moment[i] = k.inertia * wd + w.cross(&(k.inertia * w));
-            rot[i] = r;
-            pstar[i] = ps;
         }
         // f, n: force on link i from link i-1 and its moment about o_i (joint i), in frame i+1.
         let mut f = Vector3::zeros();
         let mut n = Vector3::zeros();
         let mut tau = V7::zeros();
         for i in (0..N).rev() {
+            let k = &self.kinematics[i];
             let (f_out, n_out) = if i + 1 < N {
-                (rot[i + 1] * f, rot[i + 1] * n)
+                let next = &self.kinematics[i + 1];
+                (
+                    next.parent_from_child(sc[i + 1], &f),
+                    next.parent_from_child(sc[i + 1], &n),
+                )
             } else {
                 (Vector3::zeros(), Vector3::zeros())
             };
-            let ps = pstar[i];
-            let c = self.kinematics[i].com;
             f = force[i] + f_out;
-            n = moment[i] + (ps + c).cross(&force[i]) + n_out + ps.cross(&f_out);
-            // z_i expressed in frame i+1 is the third row of rot[i].
-            tau[i] = rot[i].row(2).transpose().dot(&n);
+            n = moment[i] + k.p_star_com.cross(&force[i]) + n_out + k.p_star.cross(&f_out);
+            // z_i expressed in frame i+1 is R_i^T z = (0, sin alpha, cos alpha).
+            tau[i] = k.sa * n.y + k.ca * n.z;
         }
         tau
     }
