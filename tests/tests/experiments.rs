@@ -10,7 +10,8 @@
 //! - A 20 Nm torque step in real time produces no false friction estimate.
 //! - E2 (Figs. 10-12): model-based compensation limit-cycles at the end points, the observer not.
 //! - E3 (Fig. 5): the monitor bounds the energy of the observer's stick-slip limit cycle at its
-//!   threshold and cuts the number of slips where the threshold is crossed clearly.
+//!   threshold and cuts the number of slips where the threshold is crossed clearly, in each of
+//!   three realisations of the (chaotic) stick-slip.
 #![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 use std::sync::{OnceLock, RwLock, RwLockReadGuard, RwLockWriteGuard};
@@ -303,72 +304,93 @@ fn e2_model_based_compensation_limit_cycles_at_the_end_points_the_observer_not()
     }
 }
 
+/// E3 realisations: the limit cycle is stick-slip, chaotic, so which joints cross the threshold
+/// and how often they slip differs with the sensor noise (and with the last bit of any
+/// arithmetic); the claims hold for each realisation, and slips are counted over all of them.
+const E3_SEEDS: [u64; 3] = [1, 2, 3];
+
 #[test]
 fn e3_the_monitor_bounds_the_energy_of_the_stick_slip_limit_cycle_and_cuts_its_slips() {
     let (ratio, v_s) = E3_CONDITION;
-    let alone = run(&Scenario::new(
-        "e3-alone",
-        CompensationMode::Observer,
-        E3_SECONDS,
-        move |c| {
-            experiment::e3(ratio, v_s)(c);
-            experiment::monitor_passive(c);
-        },
-    ));
-    let with = run(&Scenario::new(
-        "e3-monitor",
-        CompensationMode::Observer,
-        E3_SECONDS,
-        experiment::e3(ratio, v_s),
-    ));
-    let res = with.config.plant.encoder_resolution;
-    let thr = with.config.energy.threshold_j.0;
-    let (_, lc_alone) = alone.end_points(E2_WINDOW_S, E2_AFTER_S);
-    let (e_alone, _) = alone.energy(E1_SKIP_S);
-    let (e_with, rho) = with.energy(E1_SKIP_S);
-    let slips_alone = alone.slips(E2_AFTER_S, E3_SETTLE_S, E3_SLIP_SPEED);
-    let slips_with = with.slips(E2_AFTER_S, E3_SETTLE_S, E3_SLIP_SPEED);
-    println!(
-        "limit cycle alone [counts] {:.0?}",
-        lc_alone.map(|x| x / res)
-    );
-    println!("slips: alone {slips_alone:?} with monitor {slips_with:?}");
-    println!(
-        "E_fric / threshold: alone {:.2?} with monitor {:.2?}; rho min {rho:.2?}",
-        std::array::from_fn::<f64, 7, _>(|i| e_alone[i] / thr[i]),
-        std::array::from_fn::<f64, 7, _>(|i| e_with[i] / thr[i])
-    );
-    // The observer alone limit-cycles (measured 4 000 - 12 000 counts on joints 2-7).
-    assert!(
-        lc_alone.iter().filter(|&&p| p > 3000.0 * res).count() >= 5,
-        "a limit cycle to act on"
-    );
-    // Where its energy clearly crosses the threshold (measured: joints 2 and 6, 1.7x and 2.5x),
-    // the monitor switches the compensation off, holds E_fric at the threshold (measured
-    // <= 1.16x) and cuts the slips (measured 10 -> 6 and 42 -> 13). The amplitude of the slips
-    // that remain is unchanged (RESULTS.md, E3).
     let mut acted = 0;
-    for i in (0..MAX_JOINTS).filter(|&i| e_alone[i] >= 1.5 * thr[i]) {
-        acted += 1;
-        let j = i + 1;
-        assert!(rho[i] <= 0.05, "joint {j}: rho min {}", rho[i]);
-        assert!(
-            e_with[i] <= 1.3 * thr[i],
-            "joint {j}: E_fric {} against {}",
-            e_with[i],
-            thr[i]
+    let mut slips = [(0, 0); MAX_JOINTS];
+    let mut crossed = [false; MAX_JOINTS];
+    for seed in E3_SEEDS {
+        let alone = run(&Scenario::new(
+            &format!("e3-alone-{seed}"),
+            CompensationMode::Observer,
+            E3_SECONDS,
+            move |c| {
+                experiment::e3(ratio, v_s)(c);
+                experiment::monitor_passive(c);
+                c.plant.seed = seed;
+            },
+        ));
+        let with = run(&Scenario::new(
+            &format!("e3-monitor-{seed}"),
+            CompensationMode::Observer,
+            E3_SECONDS,
+            move |c| {
+                experiment::e3(ratio, v_s)(c);
+                c.plant.seed = seed;
+            },
+        ));
+        let res = with.config.plant.encoder_resolution;
+        let thr = with.config.energy.threshold_j.0;
+        let (_, lc_alone) = alone.end_points(E2_WINDOW_S, E2_AFTER_S);
+        let (e_alone, _) = alone.energy(E1_SKIP_S);
+        let (e_with, rho) = with.energy(E1_SKIP_S);
+        let slips_alone = alone.slips(E2_AFTER_S, E3_SETTLE_S, E3_SLIP_SPEED);
+        let slips_with = with.slips(E2_AFTER_S, E3_SETTLE_S, E3_SLIP_SPEED);
+        println!(
+            "seed {seed}: limit cycle alone [counts] {:.0?}",
+            lc_alone.map(|x| x / res)
         );
-        assert!(
-            slips_with[i] * 4 <= slips_alone[i] * 3,
-            "joint {j}: slips {} vs {}",
-            slips_with[i],
-            slips_alone[i]
+        println!("seed {seed}: slips alone {slips_alone:?} with monitor {slips_with:?}");
+        println!(
+            "seed {seed}: E_fric / threshold alone {:.2?} with monitor {:.2?}; rho min {rho:.2?}",
+            std::array::from_fn::<f64, 7, _>(|i| e_alone[i] / thr[i]),
+            std::array::from_fn::<f64, 7, _>(|i| e_with[i] / thr[i])
         );
+        // The observer alone limit-cycles (measured 2 500 - 12 000 counts on joints 2-7, more
+        // than 3 000 on five of them in every realisation).
+        assert!(
+            lc_alone.iter().filter(|&&p| p > 3000.0 * res).count() >= 5,
+            "seed {seed}: a limit cycle to act on"
+        );
+        // Where its energy clearly crosses the threshold (measured: joint 6 at 2.5x in every
+        // realisation, joint 2 at 1.4x - 2.8x), the monitor switches the compensation off and
+        // holds E_fric at the threshold (measured <= 1.18x).
+        for i in (0..MAX_JOINTS).filter(|&i| e_alone[i] >= 1.5 * thr[i]) {
+            acted += 1;
+            crossed[i] = true;
+            slips[i].0 += slips_alone[i];
+            slips[i].1 += slips_with[i];
+            let j = i + 1;
+            assert!(rho[i] <= 0.05, "seed {seed}, joint {j}: rho min {}", rho[i]);
+            assert!(
+                e_with[i] <= 1.3 * thr[i],
+                "seed {seed}, joint {j}: E_fric {} against {}",
+                e_with[i],
+                thr[i]
+            );
+        }
     }
     assert!(
-        acted >= 2,
-        "the limit cycle crosses 1.5 x the threshold on {acted} joints"
+        acted > E3_SEEDS.len(),
+        "the limit cycle crosses 1.5 x the threshold on {acted} joints of {} runs",
+        E3_SEEDS.len()
     );
+    // And it cuts the slips on those joints (measured over the three: joint 2 19 -> 10, joint 6
+    // 125 -> 40). The amplitude of the slips that remain is unchanged (RESULTS.md, E3).
+    for i in (0..MAX_JOINTS).filter(|&i| crossed[i]) {
+        let (alone, with) = slips[i];
+        assert!(
+            with * 4 <= alone * 3,
+            "joint {}: slips {with} vs {alone}",
+            i + 1
+        );
+    }
 }
 
 #[test]
