@@ -309,8 +309,17 @@ impl Plant {
         l.solve_lower_triangular_unchecked_mut(&mut z);
         let mut r = (tau_star - n) * h;
         l.solve_lower_triangular_unchecked_mut(&mut r);
+        // Z^T Z is symmetric: half the dot products.
+        let mut coupling = M7::zeros();
+        for j in 0..N {
+            for i in 0..=j {
+                let v = z.column(i).dot(&z.column(j));
+                coupling[(i, j)] = v;
+                coupling[(j, i)] = v;
+            }
+        }
         Ok(Prepared {
-            coupling: z.tr_mul(&z),
+            coupling,
             b0_free: z.tr_mul(&r) - c.torque_to_motor(&tau_star) * h,
             load: c.torque_to_motor(&k_spring),
             l,
