@@ -60,7 +60,13 @@ impl Paired {
     fn of(m: &M7, partner: [usize; N]) -> Self {
         Self {
             diag: m.diagonal(),
-            off: V7::from_fn(|i, _| m[(i, partner[i])] * f64::from(u8::from(partner[i] != i))),
+            off: V7::from_fn(|i, _| {
+                if partner[i] == i {
+                    0.0
+                } else {
+                    m[(i, partner[i])]
+                }
+            }),
             partner,
         }
     }
