@@ -382,7 +382,7 @@ fn e3_the_monitor_bounds_the_energy_of_the_stick_slip_limit_cycle_and_cuts_its_s
         E3_SEEDS.len()
     );
     // And it cuts the slips on those joints (measured over the three: joint 2 19 -> 10, joint 6
-    // 125 -> 40). The amplitude of the slips that remain is unchanged (RESULTS.md, E3).
+    // 127 -> 40). The amplitude of the slips that remain is unchanged (RESULTS.md, E3).
     for i in (0..MAX_JOINTS).filter(|&i| crossed[i]) {
         let (alone, with) = slips[i];
         assert!(
