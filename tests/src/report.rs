@@ -199,6 +199,32 @@ pub const E3_SECONDS: f64 = 22.0;
 pub const E3_SLIP_SPEED: f64 = 2e-3;
 /// E3: the start of a dwell, where the motor still comes to rest, is not counted [s].
 pub const E3_SETTLE_S: f64 = 0.3;
+/// E3 realisations (sensor-noise seeds; the first is the shipped one, which the report uses).
+/// The limit cycle is stick-slip, chaotic: which joints cross the threshold and how often they
+/// slip differs with the noise and with the last bit of any arithmetic.
+pub const E3_SEEDS: [u64; 3] = [1, 2, 3];
+
+/// E3 at the stick-slip condition with sensor-noise seed `seed`: the observer alone (the monitor
+/// measuring, never acting) and the observer with the shipped monitor, named `e3-alone{tag}` and
+/// `e3-monitor{tag}`.
+pub fn e3_pair(tag: &str, seed: u64) -> (Scenario, Scenario) {
+    let (ratio, v_s) = E3_CONDITION;
+    let scenario = |name: &str, passive: bool| {
+        Scenario::new(
+            &format!("{name}{tag}"),
+            CompensationMode::Observer,
+            E3_SECONDS,
+            move |c| {
+                experiment::e3(ratio, v_s)(c);
+                if passive {
+                    experiment::monitor_passive(c);
+                }
+                c.plant.seed = seed;
+            },
+        )
+    };
+    (scenario("e3-alone", true), scenario("e3-monitor", false))
+}
 
 /// E2: (steady-state error [rad], limit-cycle peak-to-peak [encoder counts]) per mode.
 fn e2(out: &mut String, dir: &Path) -> Vec<(J7, J7)> {
@@ -523,22 +549,7 @@ fn compare(out: &mut String, rt: bool) -> (Trace, Trace, (J7, J7)) {
         "\nObserver alone against observer with the shipped monitor (config/dlr-medical.toml \
          `[energy]`), stiction ratio {ratio}, v_s {v_s} rad/s, {E3_SECONDS} s, {clocking}:\n"
     );
-    let tag = if rt { "-rt" } else { "" };
-    let alone = Scenario::new(
-        &format!("e3-alone{tag}"),
-        CompensationMode::Observer,
-        E3_SECONDS,
-        move |c| {
-            experiment::e3(ratio, v_s)(c);
-            experiment::monitor_passive(c);
-        },
-    );
-    let with = Scenario::new(
-        &format!("e3-monitor{tag}"),
-        CompensationMode::Observer,
-        E3_SECONDS,
-        experiment::e3(ratio, v_s),
-    );
+    let (alone, with) = e3_pair(if rt { "-rt" } else { "" }, E3_SEEDS[0]);
     let (alone, with) = if rt {
         (run(&alone.real_time()), run(&with.real_time()))
     } else {

@@ -22,8 +22,8 @@ use frictiond_shared::contract::{Setpoint, SimTruth, Telemetry, MAX_JOINTS, STAT
 use frictiond_shared::services::{create_writer, open_publish_subscribe};
 use frictiond_tests::experiment::{self, Scenario, Trace, J7};
 use frictiond_tests::report::{
-    E1_SECONDS, E1_SKIP_S, E2_AFTER_S, E2_SECONDS, E2_WINDOW_S, E3_CONDITION, E3_SECONDS,
-    E3_SETTLE_S, E3_SLIP_SPEED,
+    self, E1_SECONDS, E1_SKIP_S, E2_AFTER_S, E2_SECONDS, E2_WINDOW_S, E3_SEEDS, E3_SETTLE_S,
+    E3_SLIP_SPEED,
 };
 use frictiond_tests::{
     drain, node, poll_until, subscribe, unique_robot, Proc, Recorder, TempConfig,
@@ -304,37 +304,14 @@ fn e2_model_based_compensation_limit_cycles_at_the_end_points_the_observer_not()
     }
 }
 
-/// E3 realisations: the limit cycle is stick-slip, chaotic, so which joints cross the threshold
-/// and how often they slip differs with the sensor noise (and with the last bit of any
-/// arithmetic); the claims hold for each realisation, and slips are counted over all of them.
-const E3_SEEDS: [u64; 3] = [1, 2, 3];
-
 #[test]
 fn e3_the_monitor_bounds_the_energy_of_the_stick_slip_limit_cycle_and_cuts_its_slips() {
-    let (ratio, v_s) = E3_CONDITION;
     let mut acted = 0;
     let mut slips = [(0, 0); MAX_JOINTS];
     let mut crossed = [false; MAX_JOINTS];
     for seed in E3_SEEDS {
-        let alone = run(&Scenario::new(
-            &format!("e3-alone-{seed}"),
-            CompensationMode::Observer,
-            E3_SECONDS,
-            move |c| {
-                experiment::e3(ratio, v_s)(c);
-                experiment::monitor_passive(c);
-                c.plant.seed = seed;
-            },
-        ));
-        let with = run(&Scenario::new(
-            &format!("e3-monitor-{seed}"),
-            CompensationMode::Observer,
-            E3_SECONDS,
-            move |c| {
-                experiment::e3(ratio, v_s)(c);
-                c.plant.seed = seed;
-            },
-        ));
+        let (alone, with) = report::e3_pair(&format!("-{seed}"), seed);
+        let (alone, with) = (run(&alone), run(&with));
         let res = with.config.plant.encoder_resolution;
         let thr = with.config.energy.threshold_j.0;
         let (_, lc_alone) = alone.end_points(E2_WINDOW_S, E2_AFTER_S);
