@@ -33,7 +33,7 @@
 use frictiond_shared::config::{TimingMode, ValidConfig};
 use frictiond_shared::contract::{
     LoopStats, SensorSample, Setpoint, Telemetry, TorqueCommand, FAULT_PUBLISH, MAX_JOINTS,
-    MODE_HOLD, TIMING_LOCKSTEP, TIMING_PERIOD, TIMING_SAMPLE,
+    MODE_HOLD, TELEMETRY_NO_STEP, TIMING_LOCKSTEP, TIMING_PERIOD, TIMING_SAMPLE,
 };
 use frictiond_shared::histogram::record;
 use frictiond_shared::validate::SampleLimits;
@@ -114,6 +114,8 @@ pub struct Cycle {
     last_published_seq: u64,
     publish_fail_limit: u32,
     publish_fail_run: u32,
+    /// Telemetry of the last cycle that ran the controller, repeated by ACTIVE cycles that do not.
+    last_step: Telemetry,
 }
 
 impl Cycle {
@@ -148,6 +150,7 @@ impl Cycle {
             last_published_seq: 0,
             publish_fail_limit: c.safety.publish_fail_limit,
             publish_fail_run: 0,
+            last_step: Telemetry::zeroed(),
         }
     }
 
@@ -228,6 +231,9 @@ impl Cycle {
                         let out = self.controller.step(s, &step);
                         (cmd, tel) = (out.command, out.telemetry);
                         stepped = out.outcome == StepOutcome::Active;
+                        if stepped {
+                            self.last_step = tel;
+                        }
                         if !stepped {
                             let tr = self.supervisor.controller_fault();
                             self.count_transition(tr);
@@ -252,6 +258,8 @@ impl Cycle {
             self.count_transition(tr);
         }
         let state = self.supervisor.state();
+        let announce = state != state_before && self.mode != TimingMode::Lockstep;
+        let answered = input.sample.is_some() || announce;
         if !stepped {
             cmd.mode = state.idle_mode();
             cmd.fault = self.supervisor.fault_bits();
@@ -261,11 +269,19 @@ impl Cycle {
             tel.compensation = self.controller.mode().code();
             tel.mode = cmd.mode;
             tel.fault = cmd.fault;
+            tel.flags = TELEMETRY_NO_STEP;
+            if state == DaemonState::Active {
+                // The estimates stand until the controller runs again; so does the torque,
+                // unless this cycle answered with another command.
+                let l = &self.last_step;
+                (tel.q_d, tel.q_err, tel.tau_f_hat) = (l.q_d, l.q_err, l.tau_f_hat);
+                (tel.tau_f_model, tel.e_fric, tel.rho) = (l.tau_f_model, l.e_fric, l.rho);
+                tel.u_m = if answered { cmd.u_m } else { l.u_m };
+            }
         }
         tel.state = state.code();
-        let announce = state != state_before && self.mode != TimingMode::Lockstep;
         Decision {
-            command: (input.sample.is_some() || announce).then_some(cmd),
+            command: answered.then_some(cmd),
             telemetry: tel,
             sampled_stamp_ns: input.sample.map(|(s, _)| s.stamp_ns),
             wake: input.wake,
@@ -494,6 +510,74 @@ mod tests {
         s.status = STATUS_ESTOP;
         let cmd = run(&mut c, Some(&s), 8, true).unwrap();
         assert_eq!(cmd.mode, MODE_FAULT);
+    }
+
+    /// One cycle on `s`, publish ok: the command and the telemetry.
+    fn cycle_tel(c: &mut Cycle, s: Option<&SensorSample>) -> (Option<TorqueCommand>, Telemetry) {
+        let wake = Wake {
+            at_ns: s.map_or(0, |s| s.stamp_ns),
+            ..Wake::default()
+        };
+        let d = c.decide(&CycleInput {
+            sample: s.map(|s| (s, 7)),
+            ..CycleInput::idle(wake)
+        });
+        let cmd = d.command;
+        let published = cmd.map(|_| Published {
+            at_ns: wake.at_ns,
+            ok: true,
+        });
+        (cmd, c.finish(d, published, wake.at_ns))
+    }
+
+    #[test]
+    fn a_cycle_without_a_step_says_so_and_while_active_repeats_the_last_estimates() {
+        let (mut c, cfg) = cycle(TimingMode::Period, |_| {});
+        // A pose away from zero, so that the estimates and the torque are not zero.
+        let posed = |seq| {
+            let mut s = sample(seq);
+            s.theta_m = [0.1, 0.5, 0.4, -0.9, -1.1, 0.4, 0.6];
+            s.tau = [0.5, -30.0, 2.0, 10.0, 1.0, -0.2, 0.1];
+            s
+        };
+        let (_, init) = cycle_tel(&mut c, Some(&posed(1)));
+        assert_eq!((init.state, init.flags), (STATE_INIT, TELEMETRY_NO_STEP));
+        let n = u64::from(cfg.safety.init_cycles);
+        for seq in 2..=n + 5 {
+            cycle_tel(&mut c, Some(&posed(seq)));
+        }
+        let (_, stepped) = cycle_tel(&mut c, Some(&posed(n + 6)));
+        assert_eq!((stepped.state, stepped.flags), (STATE_ACTIVE, 0));
+        assert!(stepped.rho.iter().all(|&r| r == 1.0), "compensation on");
+        assert!(stepped.u_m.iter().any(|&u| u != 0.0));
+        let estimates = |t: &Telemetry| {
+            (
+                t.q_d,
+                t.q_err,
+                t.tau_f_hat,
+                t.tau_f_model,
+                t.e_fric,
+                t.rho,
+                t.u_m,
+            )
+        };
+        for _ in 0..3 {
+            let (cmd, held) = cycle_tel(&mut c, None);
+            assert!(cmd.is_none());
+            assert_eq!((held.state, held.flags), (STATE_ACTIVE, TELEMETRY_NO_STEP));
+            assert_eq!(held.seq, stepped.seq);
+            assert_eq!(estimates(&held), estimates(&stepped));
+        }
+        // An E-stop: FAULT, no compensation acts, and the telemetry says so.
+        let mut s = posed(n + 7);
+        s.status = STATUS_ESTOP;
+        let (cmd, fault) = cycle_tel(&mut c, Some(&s));
+        assert_eq!(cmd.map(|c| c.mode), Some(MODE_FAULT));
+        assert_eq!((fault.state, fault.flags), (STATE_FAULT, TELEMETRY_NO_STEP));
+        assert_eq!(
+            (fault.rho, fault.u_m),
+            ([0.0; MAX_JOINTS], [0.0; MAX_JOINTS])
+        );
     }
 
     #[test]

@@ -185,6 +185,8 @@ fn telemetry_of(v: &Value) -> Result<Telemetry, String> {
         phase_error_ns: i64_of("phase_error_ns")?
             .try_into()
             .map_err(|_| "phase_error_ns: out of range".to_string())?,
+        flags: u32_of(v, "flags")?,
+        reserved: 0,
         q_d: joints_of(v, "q_d")?,
         q_err: joints_of(v, "q_err")?,
         tau_f_hat: joints_of(v, "tau_f_hat")?,
@@ -269,6 +271,7 @@ fn compare_telemetry(r: &Telemetry, p: &Telemetry) -> Option<(String, String, St
         .or_else(|| compare_u64("telemetry.state", r.state.into(), p.state.into()))
         .or_else(|| compare_u64("telemetry.mode", r.mode.into(), p.mode.into()))
         .or_else(|| compare_u64("telemetry.fault", r.fault.into(), p.fault.into()))
+        .or_else(|| compare_u64("telemetry.flags", r.flags.into(), p.flags.into()))
         .or_else(|| {
             compare_u64(
                 "telemetry.compensation",

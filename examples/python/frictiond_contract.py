@@ -1,4 +1,4 @@
-"""The frictiond contract, ABI v4, for Python bridges: payloads, codes, service names, QoS.
+"""The frictiond contract, ABI v5, for Python bridges: payloads, codes, service names, QoS.
 
 Mirrors docs/CONTRACT.md and shared/include/frictiond.h (generated from shared/src/contract.rs
 and shared/src/services.rs, the source of truth). Only ctypes, no iceoryx2: importing this
@@ -11,7 +11,7 @@ alignment are identical; the type name is what `type_name()` returns.
 import ctypes
 
 # Codes (frictiond.h: FRICTIOND_<NAME>).
-ABI_VERSION = 4
+ABI_VERSION = 5
 APPLIED_NONE = 0  # SensorSample.applied_seq: no ACTIVE command acted (brakes, zero torque)
 MAX_JOINTS = 7
 

@@ -8,8 +8,10 @@
 //!   and the newest snapshot at least `window_ns` older (or since the loop started while the
 //!   monitor has seen less than that), with percentiles from the difference of the histograms.
 //! - Telemetry bins ([`Bin`], [`BIN_NS`] wide, by telemetry stamp): per joint the largest
-//!   friction energy and position error, and the largest wake latency, compute time and sample
-//!   age; they feed the sparklines and the exact windowed maxima.
+//!   friction energy and position error and the smallest rho of the cycles that ran the
+//!   controller (a cycle flagged `TELEMETRY_NO_STEP` only repeats them), and the largest wake
+//!   latency, compute time and sample age; they feed the sparklines, the joint table's window
+//!   extremes and the exact windowed maxima.
 //! - A daemon restart (new `start_ns`, or `seq` going back) resets the window.
 //!
 //! ```
@@ -35,7 +37,7 @@
 use std::collections::VecDeque;
 
 use frictiond_shared::contract::{
-    Histogram, LoopStats, Telemetry, HIST_BUCKETS, MAX_JOINTS, REJECT_REASONS,
+    Histogram, LoopStats, Telemetry, HIST_BUCKETS, MAX_JOINTS, REJECT_REASONS, TELEMETRY_NO_STEP,
 };
 use frictiond_shared::histogram::{
     bucket_lower_ns, bucket_upper_ns, difference, mean_ns, percentile_ns,
@@ -232,8 +234,13 @@ pub struct Bin {
     pub index: u64,
     /// Telemetry messages in the bin.
     pub count: u32,
+    /// Of them, cycles that ran the controller (no `TELEMETRY_NO_STEP`); the estimate extremes
+    /// below are over these only.
+    pub steps: u32,
     /// Largest friction energy per motor [J].
     pub e_fric_max_j: [f64; MAX_JOINTS],
+    /// Smallest compensation scale rho per motor (infinite without a step).
+    pub rho_min: [f64; MAX_JOINTS],
     /// Largest |q_d - q| per joint [rad].
     pub err_abs_max_rad: [f64; MAX_JOINTS],
     /// Largest wake latency [ns].
@@ -249,7 +256,9 @@ impl Bin {
         Self {
             index,
             count: 0,
+            steps: 0,
             e_fric_max_j: [0.0; MAX_JOINTS],
+            rho_min: [f64::INFINITY; MAX_JOINTS],
             err_abs_max_rad: [0.0; MAX_JOINTS],
             wake_max_ns: 0,
             compute_max_ns: 0,
@@ -264,10 +273,14 @@ impl Bin {
             self.age_max_ns = t.sample_age_ns;
         }
         self.count = self.count.saturating_add(1);
-        for i in 0..MAX_JOINTS {
-            // f64::max ignores a NaN from the wire.
-            self.e_fric_max_j[i] = self.e_fric_max_j[i].max(t.e_fric[i]);
-            self.err_abs_max_rad[i] = self.err_abs_max_rad[i].max(t.q_err[i].abs());
+        if t.flags & TELEMETRY_NO_STEP == 0 {
+            self.steps = self.steps.saturating_add(1);
+            for i in 0..MAX_JOINTS {
+                // f64::max and min ignore a NaN from the wire.
+                self.e_fric_max_j[i] = self.e_fric_max_j[i].max(t.e_fric[i]);
+                self.rho_min[i] = self.rho_min[i].min(t.rho[i]);
+                self.err_abs_max_rad[i] = self.err_abs_max_rad[i].max(t.q_err[i].abs());
+            }
         }
         self.wake_max_ns = self.wake_max_ns.max(t.wake_latency_ns);
         self.compute_max_ns = self.compute_max_ns.max(t.compute_ns);
@@ -275,20 +288,21 @@ impl Bin {
     }
 }
 
-/// One joint's newest values.
+/// One joint: the newest friction values, and the extremes over the statistics window of the
+/// cycles that ran the controller (the newest values when none did in the window).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointRow {
     /// Observer friction estimate, motor coordinates [Nm].
     pub tau_f_hat_nm: f64,
     /// Model friction, motor coordinates [Nm].
     pub tau_f_model_nm: f64,
-    /// Friction energy over the monitor window [J].
+    /// Largest friction energy E_fric over the window [J].
     pub e_fric_j: f64,
     /// Energy threshold [J], from `LoopStats`.
     pub threshold_j: Option<f64>,
-    /// Compensation scale, 0..1.
+    /// Smallest compensation scale rho over the window, 0..1.
     pub rho: f64,
-    /// Position error q_d - q [mdeg].
+    /// Largest |q_d - q| over the window [mdeg].
     pub err_mdeg: f64,
 }
 
@@ -549,21 +563,46 @@ impl Model {
             .map_or(0, |n| (n as usize).min(MAX_JOINTS))
     }
 
-    /// Per joint newest values.
+    /// Per joint rows (see [`JointRow`]).
     pub fn joints(&self) -> Vec<JointRow> {
         let Some(t) = &self.telemetry else {
             return Vec::new();
         };
+        let newest = (t.e_fric, t.rho, t.q_err.map(f64::abs));
+        let (e_fric, rho, err) = self.step_extremes().unwrap_or(newest);
         (0..self.n_joints())
             .map(|i| JointRow {
                 tau_f_hat_nm: t.tau_f_hat[i],
                 tau_f_model_nm: t.tau_f_model[i],
-                e_fric_j: t.e_fric[i],
+                e_fric_j: e_fric[i],
                 threshold_j: self.stats.as_ref().map(|s| s.e_fric_threshold[i]),
-                rho: t.rho[i],
-                err_mdeg: t.q_err[i] * MDEG_PER_RAD,
+                rho: rho[i],
+                err_mdeg: err[i] * MDEG_PER_RAD,
             })
             .collect()
+    }
+
+    /// Per joint (largest E_fric, smallest rho, largest |q_err|) over the bins of the statistics
+    /// window, cycles that ran the controller only; `None` when none did.
+    fn step_extremes(&self) -> Option<([f64; MAX_JOINTS], [f64; MAX_JOINTS], [f64; MAX_JOINTS])> {
+        let last = self.bins.back()?.index;
+        let first = last.saturating_sub(self.window_ns / BIN_NS);
+        let zip = |a: [f64; MAX_JOINTS], b: [f64; MAX_JOINTS], f: fn(f64, f64) -> f64| {
+            core::array::from_fn(|i| f(a[i], b[i]))
+        };
+        self.bins
+            .iter()
+            .rev()
+            .take_while(|b| b.index >= first)
+            .filter(|b| b.steps > 0)
+            .map(|b| (b.e_fric_max_j, b.rho_min, b.err_abs_max_rad))
+            .reduce(|a, b| {
+                (
+                    zip(a.0, b.0, f64::max),
+                    zip(a.1, b.1, f64::min),
+                    zip(a.2, b.2, f64::max),
+                )
+            })
     }
 
     /// Largest friction energy per bin of joint `j` [J], the last `n` bins, oldest first.
@@ -755,6 +794,33 @@ mod tests {
             MAX_JOINTS,
             "n_joints from the wire is clamped"
         );
+    }
+
+    #[test]
+    fn joints_show_window_extremes_of_the_cycles_that_ran_the_controller() {
+        let mut m = Model::new("r");
+        let mut stepped = tel(10 * S, 0.004, 2e-5, 0);
+        stepped.rho = [1.0; 7];
+        stepped.rho[3] = 0.25;
+        m.on_telemetry(&stepped);
+        let mut later = tel(11 * S, 0.001, -1e-5, 0);
+        later.rho = [1.0; 7];
+        m.on_telemetry(&later);
+        // Cycles without a step: zeros (outside ACTIVE) or repeats must not read as "rho 0".
+        let mut idle = tel(12 * S, 0.0, 0.0, 0);
+        idle.flags = TELEMETRY_NO_STEP;
+        m.on_telemetry(&idle);
+        let j = m.joints();
+        assert_eq!(j[0].e_fric_j, 0.004, "largest in the window");
+        assert_eq!(j[3].rho, 0.25, "smallest in the window");
+        assert_eq!(j[0].rho, 1.0, "the unstepped cycle's 0 does not count");
+        assert!((j[0].err_mdeg - 2e-5 * MDEG_PER_RAD).abs() < 1e-12);
+        // Past the window only unstepped cycles remain: the newest values show.
+        let mut idle = tel(31 * S, 0.0, 0.0, 0);
+        idle.flags = TELEMETRY_NO_STEP;
+        idle.rho[3] = 0.75;
+        m.on_telemetry(&idle);
+        assert_eq!(m.joints()[3].rho, 0.75);
     }
 
     #[test]

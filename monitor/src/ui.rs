@@ -4,8 +4,9 @@
 //! Screen (from the top): header (robot, daemon state, compensation, measured and nominal rate,
 //! timing mode, uptime, the degraded flag in white on red), loop timing over the window (wake
 //! latency, compute time and sample age p50 / p99 / p99.9 / max; overruns, missed, rejected,
-//! allocations) beside the wake-latency histogram, the joint table (tau_f_hat, model friction,
-//! E_fric against its threshold, rho, position error in mdeg), sparklines of friction energy and
+//! allocations) beside the wake-latency histogram, the joint table (tau_f_hat, model friction;
+//! over the window of cycles that ran the controller the largest E_fric against its threshold,
+//! the smallest rho, the largest position error in mdeg), sparklines of friction energy and
 //! tracking error of the selected joint, and the key line. Below 34 rows the same content is
 //! packed tighter (the histogram becomes one line of bars); below 60 x 16 a notice asks for a
 //! larger terminal. Without a running daemon the waiting screen replaces all of it.
@@ -552,17 +553,17 @@ fn draw_joints(frame: &mut Frame, area: Rect, m: &Model, ui: &UiState, roomy: bo
     let borders = if roomy { Borders::ALL } else { Borders::TOP };
     let block = Block::default()
         .borders(borders)
-        .title(" joints · j/k select ");
+        .title(" joints · E, rho, error: extremes over the window · j/k select ");
     let header = Row::new(
         [
             "joint",
             "tau_f_hat Nm",
             "model Nm",
-            "E_fric J",
+            "E max J",
             "threshold J",
             "E/thr",
-            "rho",
-            "error mdeg",
+            "rho min",
+            "err mdeg",
         ]
         .map(|h| {
             Cell::from(
@@ -606,7 +607,7 @@ fn draw_joints(frame: &mut Frame, area: Rect, m: &Model, ui: &UiState, roomy: bo
                     ratio_style,
                 ),
                 right(fmt_f(j.rho, 2, false), rho_style),
-                right(fmt_f(j.err_mdeg, 2, true), Style::new()),
+                right(fmt_f(j.err_mdeg, 2, false), Style::new()),
             ]);
             if i == ui.selected {
                 row.style(Style::new().add_modifier(Modifier::REVERSED))
@@ -622,8 +623,8 @@ fn draw_joints(frame: &mut Frame, area: Rect, m: &Model, ui: &UiState, roomy: bo
         Constraint::Length(10),
         Constraint::Length(11),
         Constraint::Length(6),
-        Constraint::Length(5),
-        Constraint::Length(11),
+        Constraint::Length(7),
+        Constraint::Length(10),
     ];
     frame.render_widget(Table::new(rows, widths).header(header).block(block), area);
 }

@@ -220,10 +220,12 @@ fn live_screen_120x40() {
     }
     assert!(row(&t, "compute").contains("5.00 µs"));
     assert!(row(&t, "sample age").contains("30.0 µs"));
-    // Joints: tau_f_hat, model friction, E_fric against the threshold, rho, error in mdeg.
+    // Joints: the newest tau_f_hat and model friction; over the window, the largest E_fric
+    // against the threshold (the peak of its 4 s wave), the smallest rho and the largest |error|
+    // in mdeg (the peak of its 3 s wave).
     let j2 = row(&t, "│  2 ");
     for v in [
-        "+1.500", "-1.250", "0.00120", "0.01000", "12%", "1.00", "-0.02",
+        "+1.500", "-1.250", "0.00240", "0.01000", "24%", "1.00", "0.02",
     ] {
         assert!(j2.contains(v), "{v:?} missing: {j2}");
     }

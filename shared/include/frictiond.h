@@ -1,5 +1,5 @@
 /*
- * frictiond contract, ABI v4: payloads, constants, iceoryx2 type names, service names
+ * frictiond contract, ABI v5: payloads, constants, iceoryx2 type names, service names
  * and QoS, for bridges written in C or C++ (the static assertions need C11 or C++11).
  *
  * GENERATED FILE, DO NOT EDIT. cbindgen generates the structs and constants from
@@ -20,7 +20,7 @@
 #include <stdint.h>
 
 // Contract version carried in every payload's `abi_version`.
-#define FRICTIOND_ABI_VERSION 4
+#define FRICTIOND_ABI_VERSION 5
 
 // Capacity of every per-joint array.
 #define FRICTIOND_MAX_JOINTS 7
@@ -104,6 +104,12 @@
 
 // Pacing: period mode's grid is phase locked to the bridge's sample stamps.
 #define FRICTIOND_PACING_LOCKED 1
+
+// `Telemetry::flags` bit: the controller did not run on a new sample this cycle (none arrived,
+// or it was rejected, or the daemon is not ACTIVE). While ACTIVE, q_d, q_err, tau_f_hat,
+// tau_f_model, e_fric, rho and u_m then repeat those of the last cycle that ran it (u_m is what
+// still acts); outside ACTIVE they are 0, as no compensation acts.
+#define FRICTIOND_TELEMETRY_NO_STEP (1 << 0)
 
 // `LoopStats::rt_dma_latency_us` when the PM QoS latency target is not held.
 #define FRICTIOND_DMA_LATENCY_NOT_HELD -1
@@ -207,6 +213,10 @@ typedef struct frictiond_Telemetry {
   // `timing.phase_lead_us`), wrapped into half a period either side [ns]; 0 in the other modes
   // and before the first sample.
   int32_t phase_error_ns;
+  // `TELEMETRY_*` bits.
+  uint32_t flags;
+  // Always 0.
+  uint32_t reserved;
   // Desired link position q_d, link coordinates [rad].
   double q_d[FRICTIOND_MAX_JOINTS];
   // Position error q_d - q, link coordinates [rad], q = theta - K^-1 tau.
@@ -390,12 +400,12 @@ typedef struct frictiond_SimTruth {
 #define FRICTIOND_SETPOINT_TYPE_NAME "frictiond::Setpoint"
 #define FRICTIOND_SIM_TRUTH_TYPE_NAME "frictiond::SimTruth"
 
-/* Size and alignment of each struct [bytes], ABI v4. */
+/* Size and alignment of each struct [bytes], ABI v5. */
 #define FRICTIOND_SENSOR_SAMPLE_SIZE 152
 #define FRICTIOND_SENSOR_SAMPLE_ALIGN 8
 #define FRICTIOND_TORQUE_COMMAND_SIZE 88
 #define FRICTIOND_TORQUE_COMMAND_ALIGN 8
-#define FRICTIOND_TELEMETRY_SIZE 472
+#define FRICTIOND_TELEMETRY_SIZE 480
 #define FRICTIOND_TELEMETRY_ALIGN 8
 #define FRICTIOND_HISTOGRAM_SIZE 2720
 #define FRICTIOND_HISTOGRAM_ALIGN 8
@@ -406,20 +416,20 @@ typedef struct frictiond_SimTruth {
 #define FRICTIOND_SIM_TRUTH_SIZE 424
 #define FRICTIOND_SIM_TRUTH_ALIGN 8
 
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_SensorSample) == FRICTIOND_SENSOR_SAMPLE_SIZE, "size of frictiond_SensorSample differs from ABI v4");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SensorSample) == FRICTIOND_SENSOR_SAMPLE_ALIGN, "alignment of frictiond_SensorSample differs from ABI v4");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_TorqueCommand) == FRICTIOND_TORQUE_COMMAND_SIZE, "size of frictiond_TorqueCommand differs from ABI v4");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_TorqueCommand) == FRICTIOND_TORQUE_COMMAND_ALIGN, "alignment of frictiond_TorqueCommand differs from ABI v4");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Telemetry) == FRICTIOND_TELEMETRY_SIZE, "size of frictiond_Telemetry differs from ABI v4");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Telemetry) == FRICTIOND_TELEMETRY_ALIGN, "alignment of frictiond_Telemetry differs from ABI v4");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Histogram) == FRICTIOND_HISTOGRAM_SIZE, "size of frictiond_Histogram differs from ABI v4");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Histogram) == FRICTIOND_HISTOGRAM_ALIGN, "alignment of frictiond_Histogram differs from ABI v4");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_LoopStats) == FRICTIOND_LOOP_STATS_SIZE, "size of frictiond_LoopStats differs from ABI v4");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_LoopStats) == FRICTIOND_LOOP_STATS_ALIGN, "alignment of frictiond_LoopStats differs from ABI v4");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Setpoint) == FRICTIOND_SETPOINT_SIZE, "size of frictiond_Setpoint differs from ABI v4");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Setpoint) == FRICTIOND_SETPOINT_ALIGN, "alignment of frictiond_Setpoint differs from ABI v4");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_SimTruth) == FRICTIOND_SIM_TRUTH_SIZE, "size of frictiond_SimTruth differs from ABI v4");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SimTruth) == FRICTIOND_SIM_TRUTH_ALIGN, "alignment of frictiond_SimTruth differs from ABI v4");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_SensorSample) == FRICTIOND_SENSOR_SAMPLE_SIZE, "size of frictiond_SensorSample differs from ABI v5");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SensorSample) == FRICTIOND_SENSOR_SAMPLE_ALIGN, "alignment of frictiond_SensorSample differs from ABI v5");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_TorqueCommand) == FRICTIOND_TORQUE_COMMAND_SIZE, "size of frictiond_TorqueCommand differs from ABI v5");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_TorqueCommand) == FRICTIOND_TORQUE_COMMAND_ALIGN, "alignment of frictiond_TorqueCommand differs from ABI v5");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Telemetry) == FRICTIOND_TELEMETRY_SIZE, "size of frictiond_Telemetry differs from ABI v5");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Telemetry) == FRICTIOND_TELEMETRY_ALIGN, "alignment of frictiond_Telemetry differs from ABI v5");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Histogram) == FRICTIOND_HISTOGRAM_SIZE, "size of frictiond_Histogram differs from ABI v5");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Histogram) == FRICTIOND_HISTOGRAM_ALIGN, "alignment of frictiond_Histogram differs from ABI v5");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_LoopStats) == FRICTIOND_LOOP_STATS_SIZE, "size of frictiond_LoopStats differs from ABI v5");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_LoopStats) == FRICTIOND_LOOP_STATS_ALIGN, "alignment of frictiond_LoopStats differs from ABI v5");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Setpoint) == FRICTIOND_SETPOINT_SIZE, "size of frictiond_Setpoint differs from ABI v5");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Setpoint) == FRICTIOND_SETPOINT_ALIGN, "alignment of frictiond_Setpoint differs from ABI v5");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_SimTruth) == FRICTIOND_SIM_TRUTH_SIZE, "size of frictiond_SimTruth differs from ABI v5");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SimTruth) == FRICTIOND_SIM_TRUTH_ALIGN, "alignment of frictiond_SimTruth differs from ABI v5");
 
 /* Service names: "frictiond/<robot>/<suffix>", e.g. "frictiond/sim/sensor".
  * FRICTIOND_SERVICE_NAME("sim", FRICTIOND_SENSOR_SERVICE_SUFFIX) builds one from string literals. */

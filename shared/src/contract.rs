@@ -1,4 +1,4 @@
-//! The contract between processes, ABI v4 (`docs/CONTRACT.md`).
+//! The contract between processes, ABI v5 (`docs/CONTRACT.md`).
 //!
 //! Every payload is `#[repr(C)]`, fixed-size, pointer-free and `ZeroCopySend`, with the iceoryx2
 //! type name a C, C++ or Python bridge must declare. Field order is layout order. Units are SI
@@ -17,7 +17,7 @@
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Contract version carried in every payload's `abi_version`.
-pub const ABI_VERSION: u32 = 4;
+pub const ABI_VERSION: u32 = 5;
 /// Capacity of every per-joint array.
 pub const MAX_JOINTS: usize = 7;
 /// Number of reject reasons counted in `LoopStats::rejected` (room for future reasons).
@@ -82,6 +82,12 @@ pub const TIMING_LOCKSTEP: u32 = 2;
 pub const PACING_FREE: u32 = 0;
 /// Pacing: period mode's grid is phase locked to the bridge's sample stamps.
 pub const PACING_LOCKED: u32 = 1;
+
+/// `Telemetry::flags` bit: the controller did not run on a new sample this cycle (none arrived,
+/// or it was rejected, or the daemon is not ACTIVE). While ACTIVE, q_d, q_err, tau_f_hat,
+/// tau_f_model, e_fric, rho and u_m then repeat those of the last cycle that ran it (u_m is what
+/// still acts); outside ACTIVE they are 0, as no compensation acts.
+pub const TELEMETRY_NO_STEP: u32 = 1 << 0;
 
 /// `LoopStats::rt_dma_latency_us` when the PM QoS latency target is not held.
 pub const DMA_LATENCY_NOT_HELD: i32 = -1;
@@ -189,6 +195,10 @@ pub struct Telemetry {
     /// `timing.phase_lead_us`), wrapped into half a period either side [ns]; 0 in the other modes
     /// and before the first sample.
     pub phase_error_ns: i32,
+    /// `TELEMETRY_*` bits.
+    pub flags: u32,
+    /// Always 0.
+    pub reserved: u32,
     /// Desired link position q_d, link coordinates [rad].
     pub q_d: [f64; MAX_JOINTS],
     /// Position error q_d - q, link coordinates [rad], q = theta - K^-1 tau.
@@ -402,11 +412,11 @@ impl Default for Histogram {
     }
 }
 
-/// Size and alignment of every payload, fixed by ABI v4; also written into the C header.
+/// Size and alignment of every payload, fixed by ABI v5; also written into the C header.
 pub const LAYOUT: [(&str, usize, usize); 7] = [
     ("SensorSample", 152, 8),
     ("TorqueCommand", 88, 8),
-    ("Telemetry", 472, 8),
+    ("Telemetry", 480, 8),
     ("Histogram", 32 + 8 * HIST_BUCKETS, 8),
     ("LoopStats", 288 + 3 * (32 + 8 * HIST_BUCKETS), 8),
     ("Setpoint", 144, 8),
@@ -443,8 +453,8 @@ macro_rules! assert_layout {
     ($($t:ident),*) => {$(
         const _: () = {
             let (size, align) = layout_of(stringify!($t));
-            assert!(core::mem::size_of::<$t>() == size, concat!("ABI v4 size of ", stringify!($t)));
-            assert!(core::mem::align_of::<$t>() == align, concat!("ABI v4 alignment of ", stringify!($t)));
+            assert!(core::mem::size_of::<$t>() == size, concat!("ABI v5 size of ", stringify!($t)));
+            assert!(core::mem::align_of::<$t>() == align, concat!("ABI v5 alignment of ", stringify!($t)));
         };
     )*};
 }

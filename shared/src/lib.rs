@@ -1,4 +1,4 @@
-//! frictiond's shared crate: the contract every process exchanges (ABI v4), the service names
+//! frictiond's shared crate: the contract every process exchanges (ABI v5), the service names
 //! and QoS, sample validation, the configuration and its validation, and the robot model
 //! (coupling transforms and rigid-body dynamics) that the controller and the simulator share,
 //! and the monotonic clock all of them stamp with.

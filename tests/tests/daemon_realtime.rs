@@ -1,6 +1,7 @@
 //! frictiond in real time (period timing, the shipped 1 kHz configuration) against hal-sim in
-//! real time, over real shared memory: a clean 10 s run, the loss and return of the bridge, and
-//! the loss of the daemon. These tests measure timing, so they run one at a time.
+//! real time, over real shared memory: a clean 10 s run, the loss and return of the bridge, the
+//! loss of the daemon, and truthful telemetry while the bridge drops samples. These tests
+//! measure timing, so they run one at a time.
 #![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 use std::sync::Mutex;
@@ -9,7 +10,7 @@ use std::time::Duration;
 use frictiond_shared::contract::{
     LoopStats, SensorSample, SimTruth, Telemetry, TorqueCommand, DMA_LATENCY_NOT_HELD, FAULT_STALE,
     MODE_ACTIVE, MODE_FAULT, PACING_FREE, PACING_LOCKED, SIM_BRAKED, SIM_WATCHDOG, STATE_ACTIVE,
-    STATE_FAULT,
+    STATE_FAULT, TELEMETRY_NO_STEP,
 };
 use frictiond_tests::{config, rest_sample, unique_robot, Bridge, Proc, Recorder};
 
@@ -27,27 +28,85 @@ fn daemon(robot: &str) -> Proc {
 }
 
 fn sim(robot: &str) -> Proc {
+    sim_with(robot, &[])
+}
+
+fn sim_with(robot: &str, extra: &[&str]) -> Proc {
     let cfg = config(CONFIG);
     // hal-sim on CPU 0 at a real-time priority below frictiond's; frictiond pins itself to the
     // last CPU.
-    Proc::spawn_fifo(
-        "hal-sim",
-        70,
-        &[
-            "--config",
-            cfg.to_str().unwrap(),
-            "--robot",
-            robot,
-            "--cpu",
-            "0",
-        ],
-    )
+    let mut args = vec![
+        "--config",
+        cfg.to_str().unwrap(),
+        "--robot",
+        robot,
+        "--cpu",
+        "0",
+    ];
+    args.extend_from_slice(extra);
+    Proc::spawn_fifo("hal-sim", 70, &args)
 }
 
 fn stop(p: &mut Proc) {
     p.signal("INT");
     let st = p.expect_exit(Duration::from_secs(5));
     assert!(st.success(), "exit status {st}; log:\n{}", p.log());
+}
+
+#[test]
+fn cycles_without_a_sample_say_so_and_repeat_the_last_estimates() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let robot = unique_robot("rtdrop");
+    let telemetry = Recorder::<Telemetry>::start(&robot);
+    // From 2 s to 5 s hal-sim loses a third of its samples: the daemon's period grid then wakes
+    // without a new one.
+    let mut sim = sim_with(&robot, &["--inject", "drop@2+3,fraction=0.33"]);
+    let mut d = daemon(&robot);
+    std::thread::sleep(Duration::from_secs(6));
+    stop(&mut d);
+    stop(&mut sim);
+    let tel = telemetry.finish();
+    let active: Vec<&Telemetry> = tel.iter().filter(|t| t.state == STATE_ACTIVE).collect();
+    let stepped: std::collections::HashMap<u64, &Telemetry> = active
+        .iter()
+        .filter(|t| t.flags & TELEMETRY_NO_STEP == 0)
+        .map(|t| (t.seq, *t))
+        .collect();
+    let held: Vec<&&Telemetry> = active
+        .iter()
+        .filter(|t| t.flags & TELEMETRY_NO_STEP != 0)
+        .collect();
+    // Held cycles repeat the cycle that ran the controller on the sample they name (`seq`).
+    let mut compared = 0;
+    for h in &held {
+        assert!(
+            h.rho.iter().any(|&r| r > 0.0) && h.u_m.iter().any(|&u| u != 0.0),
+            "cycle {}: zeros while ACTIVE",
+            h.cycle
+        );
+        if let Some(s) = stepped.get(&h.seq) {
+            compared += 1;
+            assert_eq!(
+                (h.q_d, h.q_err, h.tau_f_hat, h.e_fric, h.rho, h.u_m),
+                (s.q_d, s.q_err, s.tau_f_hat, s.e_fric, s.rho, s.u_m),
+                "cycle {} repeats seq {}",
+                h.cycle,
+                h.seq
+            );
+        }
+    }
+    println!(
+        "{} telemetry: {} ACTIVE, {} held, {compared} compared with their stepped cycle",
+        tel.len(),
+        active.len(),
+        held.len()
+    );
+    assert!(
+        held.len() >= 100,
+        "the drop leaves cycles without a sample: {}",
+        held.len()
+    );
+    assert!(compared >= held.len() / 2, "{compared} of {}", held.len());
 }
 
 #[test]

@@ -162,6 +162,7 @@ pub fn encode_telemetry(out: &mut String, t: &Telemetry) {
     o.u64("mode", t.mode.into());
     o.u64("pacing", t.pacing.into());
     o.i64("phase_error_ns", t.phase_error_ns.into());
+    o.u64("flags", t.flags.into());
     o.f64s("q_d", &t.q_d);
     o.f64s("q_err", &t.q_err);
     o.f64s("tau_f_hat", &t.tau_f_hat);

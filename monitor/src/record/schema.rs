@@ -169,6 +169,11 @@ pub(super) const TELEMETRY_FIELDS: &[Field] = &[
         Kind::I32,
         "Period mode: wake minus the phase lock's aim (newest sample stamp + timing.phase_lead_us), wrapped into +-T/2 [ns].",
     ),
+    f(
+        "flags",
+        Kind::U32,
+        "Bit 0: the controller did not run on a new sample this cycle; while ACTIVE the fields from q_d on repeat the last cycle that ran it.",
+    ),
     f("q_d", Kind::F64s(J), "Desired link position q_d [rad]."),
     f(
         "q_err",

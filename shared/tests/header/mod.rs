@@ -149,7 +149,7 @@ contract_structs! {
     }
     Telemetry {
         abi_version, n_joints, seq, stamp_ns, cycle, wake_latency_ns, compute_ns, sample_age_ns,
-        state, compensation, fault, mode, pacing, phase_error_ns, q_d, q_err, tau_f_hat, tau_f_model, e_fric, rho, u_m,
+        state, compensation, fault, mode, pacing, phase_error_ns, flags, reserved, q_d, q_err, tau_f_hat, tau_f_model, e_fric, rho, u_m,
     }
     Histogram {
         count, min_ns, max_ns, sum_ns, buckets,
@@ -210,6 +210,7 @@ contract_constants!(
     TIMING_LOCKSTEP,
     PACING_FREE,
     PACING_LOCKED,
+    TELEMETRY_NO_STEP,
     DMA_LATENCY_NOT_HELD,
     POLICY_OTHER,
     POLICY_FIFO,
