@@ -6,6 +6,8 @@
 #   --seconds S     length of each window (default 10)
 #   --robots LIST   robot counts of the scaling phase (default 1,2,4,8)
 #   --out DIR       write somewhere else than docs/results
+# and, taken here: --target-cpu CPU builds frictiond, hal-sim and the benchmark for that CPU
+# (e.g. x86-64-v3: AVX2 and FMA; the binaries then need such a CPU) in target/cpu-CPU.
 # Run as root for SCHED_FIFO and the PM QoS target; cyclictest comes from rt-tests, installed
 # here when missing and apt-get is available.
 set -euo pipefail
@@ -19,5 +21,17 @@ if ! command -v cyclictest >/dev/null 2>&1; then
     echo "perf: cyclictest missing (apt-get install rt-tests); its anchor is skipped" >&2
   fi
 fi
-cargo build --release -p frictiond -p hal-sim -p frictiond-tests --bins
-exec target/release/perf "$@"
+target=target
+args=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --target-cpu)
+      [ $# -ge 2 ] || { echo "perf: --target-cpu needs a CPU name, e.g. x86-64-v3" >&2; exit 2; }
+      export RUSTFLAGS="${RUSTFLAGS:-} -C target-cpu=$2"
+      target="target/cpu-$2"
+      shift 2 ;;
+    *) args+=("$1"); shift ;;
+  esac
+done
+CARGO_TARGET_DIR="$target" cargo build --release -p frictiond -p hal-sim -p frictiond-tests --bins
+exec "$target/release/perf" "${args[@]}"

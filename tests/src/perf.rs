@@ -585,8 +585,13 @@ fn machine() -> String {
         .map_or("unknown CPU".into(), |(_, m)| m.trim().to_string());
     let vm = cpuinfo.contains(" hypervisor");
     let kernel = rustix::system::uname();
+    let build = if cfg!(all(target_feature = "avx2", target_feature = "fma")) {
+        "built with AVX2 and FMA (x86-64-v3 or later)"
+    } else {
+        "built for the baseline of its target (x86-64: SSE2)"
+    };
     format!(
-        "{model}, {} CPUs available{}, Linux {} {}, {}",
+        "{model}, {} CPUs available{}, Linux {} {}, {}, {build}",
         available_cpus().len(),
         if vm { " (virtual machine)" } else { "" },
         kernel.release().to_string_lossy(),
