@@ -233,8 +233,7 @@ impl Cycle {
                         stepped = out.outcome == StepOutcome::Active;
                         if stepped {
                             self.last_step = tel;
-                        }
-                        if !stepped {
+                        } else {
                             let tr = self.supervisor.controller_fault();
                             self.count_transition(tr);
                         }
