@@ -528,14 +528,18 @@ impl Model {
             .filter(|b| b.stamp_ns < newest.stamp_ns)
     }
 
+    /// The bins of the last `span_ns` (by the newest bin), newest first.
+    fn recent_bins(&self, span_ns: u64) -> impl Iterator<Item = &Bin> {
+        let first = self
+            .bins
+            .back()
+            .map_or(0, |b| b.index.saturating_sub(span_ns / BIN_NS));
+        self.bins.iter().rev().take_while(move |b| b.index >= first)
+    }
+
     /// Largest (wake, compute, age) [ns] over the bins of the last `span_ns`, if any telemetry.
     fn telemetry_maxima(&self, span_ns: u64) -> Option<(i64, i64, i64)> {
-        let last = self.bins.back()?.index;
-        let first = last.saturating_sub(span_ns / BIN_NS);
-        self.bins
-            .iter()
-            .rev()
-            .take_while(|b| b.index >= first)
+        self.recent_bins(span_ns)
             .filter(|b| b.count > 0)
             .map(|b| (b.wake_max_ns, b.compute_max_ns, b.age_max_ns))
             .reduce(|a, b| (a.0.max(b.0), a.1.max(b.1), a.2.max(b.2)))
@@ -585,15 +589,10 @@ impl Model {
     /// Per joint (largest E_fric, smallest rho, largest |q_err|) over the bins of the statistics
     /// window, cycles that ran the controller only; `None` when none did.
     fn step_extremes(&self) -> Option<([f64; MAX_JOINTS], [f64; MAX_JOINTS], [f64; MAX_JOINTS])> {
-        let last = self.bins.back()?.index;
-        let first = last.saturating_sub(self.window_ns / BIN_NS);
         let zip = |a: [f64; MAX_JOINTS], b: [f64; MAX_JOINTS], f: fn(f64, f64) -> f64| {
             core::array::from_fn(|i| f(a[i], b[i]))
         };
-        self.bins
-            .iter()
-            .rev()
-            .take_while(|b| b.index >= first)
+        self.recent_bins(self.window_ns)
             .filter(|b| b.steps > 0)
             .map(|b| (b.e_fric_max_j, b.rho_min, b.err_abs_max_rad))
             .reduce(|a, b| {
