@@ -170,8 +170,8 @@ pub struct Prepared {
     z: M7,
     /// r = L^-1 h (tau_star - n_h).
     r: V7,
-    /// Z^T Z.
-    coupling: M7,
+    /// Z^T Z: how the motors are coupled through the link block.
+    through_links: M7,
     /// The motors' right-hand side without the torque: Z^T r - h T^T tau_star.
     b0_free: V7,
     /// The spring torque on the motors, T^T K s [Nm].
@@ -310,16 +310,16 @@ impl Plant {
         let mut r = (tau_star - n) * h;
         l.solve_lower_triangular_unchecked_mut(&mut r);
         // Z^T Z is symmetric: half the dot products.
-        let mut coupling = M7::zeros();
+        let mut through_links = M7::zeros();
         for j in 0..N {
             for i in 0..=j {
                 let v = z.column(i).dot(&z.column(j));
-                coupling[(i, j)] = v;
-                coupling[(j, i)] = v;
+                through_links[(i, j)] = v;
+                through_links[(j, i)] = v;
             }
         }
         Ok(Prepared {
-            coupling,
+            through_links,
             b0_free: z.tr_mul(&r) - c.torque_to_motor(&tau_star) * h,
             load: c.torque_to_motor(&k_spring),
             l,
@@ -338,7 +338,7 @@ impl Plant {
     ) -> Result<(), PlantError> {
         let h = self.h;
         let b0 = u_m * h + p.b0_free;
-        let motors = self.solve_motors(&p.coupling, &b0, s, &p.load, brakes)?;
+        let motors = self.solve_motors(&p.through_links, &b0, s, &p.load, brakes)?;
         let mut dv = p.r + p.z * motors.dw;
         p.l.ad_solve_lower_triangular_unchecked_mut(&mut dv);
         s.q += (s.q_dot + dv * 0.5) * h;
@@ -354,11 +354,11 @@ impl Plant {
     }
 
     /// Solves G dw = b - h tau_fm for the motor velocity increments, with the friction law and
-    /// the stick constraints. G = J_m + T^T B T - `coupling` and `b0` are the motor system
+    /// the stick constraints. G = J_m + T^T B T - `through_links` and `b0` are the motor system
     /// without friction (the link block eliminated).
     fn solve_motors(
         &self,
-        coupling: &M7,
+        through_links: &M7,
         b0: &V7,
         s: &PlantState,
         load: &V7,
@@ -367,9 +367,9 @@ impl Plant {
         let h = self.h;
         let f = &self.friction;
         let w = &s.theta_m_dot;
-        let g0 = &(self.motor_block - coupling);
+        let g0 = &(self.motor_block - through_links);
         // Viscous friction at the midpoint velocity: f_v (w + dw/2).
-        let g = self.motor_block_viscous - coupling;
+        let g = self.motor_block_viscous - through_links;
         let b_visc = b0 - f.f_v.component_mul(w) * h;
         if brakes {
             let dw = constrained_solve(&g, &b_visc, w, ALL_MOTORS)?;
