@@ -129,8 +129,22 @@ fn window_of(stats: &[LoopStats], from_ns: u64) -> Option<LoopWindow> {
     })
 }
 
-/// CPU time of a process so far [s] (utime + stime of /proc/PID/stat).
+/// CPU time of a process so far [s]: the nanosecond run time of its threads
+/// (/proc/PID/task/*/schedstat), else utime + stime of /proc/PID/stat. The latter counts in clock
+/// ticks (10 ms), too coarse for a daemon that computes a few ms per second.
 fn cpu_seconds(pid: u32) -> f64 {
+    let run_ns = std::fs::read_dir(format!("/proc/{pid}/task"))
+        .ok()
+        .map(|tasks| {
+            tasks
+                .flatten()
+                .filter_map(|t| std::fs::read_to_string(t.path().join("schedstat")).ok())
+                .filter_map(|s| s.split_whitespace().next()?.parse::<f64>().ok())
+                .sum::<f64>()
+        });
+    if let Some(ns) = run_ns.filter(|ns| *ns > 0.0) {
+        return ns * 1e-9;
+    }
     let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else {
         return 0.0;
     };
