@@ -161,7 +161,17 @@ impl Ports {
     }
 
     /// Publishes in place (loan, write, send); a refusal is counted and returns false.
+    /// Connects `port` to peers that appeared since the last update, with the allocations counted
+    /// apart. Sends and notifies connect new peers themselves: done first, they find nothing to do,
+    /// so a peer that appears between the cycle's update and its sends is no loop allocation.
+    fn connect(&self, port: &impl UpdateConnections) {
+        if loop_alloc::port_update(|| port.update_connections()).is_err() {
+            self.count(|e| e.connect += 1);
+        }
+    }
+
     fn publish<T: core::fmt::Debug + ZeroCopySend + Copy>(&self, p: &Pub<T>, value: &T) -> bool {
+        self.connect(p);
         let ok = match p.loan_uninit() {
             Ok(s) => s.write_payload(*value).send().is_ok(),
             Err(_) => false,
@@ -175,6 +185,7 @@ impl Ports {
     /// Publishes a command and raises its event; false if the command did not go out.
     pub fn publish_command(&self, cmd: &TorqueCommand) -> bool {
         let ok = self.publish(&self.command, cmd);
+        self.connect(&self.command_event);
         if self.command_event.notify().is_err() {
             self.count(|e| e.send += 1);
         }

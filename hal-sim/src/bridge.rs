@@ -1,6 +1,6 @@
 //! The imperative shell: iceoryx2 ports and the two clocking modes around [`Simulator`].
 //!
-//! Ports (docs/CONTRACT.md, opened through `frictiond_shared::services` so the QoS is the
+//! Ports (docs/CONTRACT.md, a bridge's [`BridgePorts`] plus the truth writer, so the QoS is the
 //! contract's): publisher of `SensorSample` plus a notifier of `EVENT_NEW_SAMPLE` on the sensor
 //! event after each sample, publisher of `SimTruth` (every cycle), subscriber of `TorqueCommand`
 //! plus a listener on the command event.
@@ -42,17 +42,17 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use frictiond_shared::bridge::{
+    port, BridgePortError, BridgePorts, WaitEnd, LOCKSTEP_COMMAND_BUFFER,
+};
 use frictiond_shared::clock::{now_ns, pin_to_cpu, sleep_until_ns, PinError};
 use frictiond_shared::contract::{SensorSample, SimTruth, TorqueCommand};
 use frictiond_shared::leftovers::{self, StartupGuard, STARTUP_LIMIT};
 use frictiond_shared::services::{
-    create_node, create_writer, open_event, open_publish_subscribe, OpenServiceError, Topic,
-    EVENT_NEW_SAMPLE, REALTIME_SUBSCRIBER_BUFFER,
+    create_node, create_writer, open_publish_subscribe, OpenServiceError,
+    REALTIME_SUBSCRIBER_BUFFER,
 };
-use iceoryx2::port::listener::{Listener, ListenerWaitError};
-use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 
@@ -61,27 +61,15 @@ use crate::plant::PlantError;
 use crate::report;
 use crate::sim::Simulator;
 
-/// Command buffer in lockstep: the controller answers every sample, so a short queue never
-/// overflows, and none is lost while hal-sim steps.
-const LOCKSTEP_COMMAND_BUFFER: usize = 16;
 /// Longest single wait, so that Ctrl-C is seen promptly.
 const WAIT_SLICE: Duration = Duration::from_millis(50);
 
 /// Why the bridge stopped with an error.
 #[derive(Debug, thiserror::Error)]
 pub enum BridgeError {
-    /// A service could not be opened.
+    /// A port of the contract could not be opened or used.
     #[error(transparent)]
-    Service(#[from] OpenServiceError),
-    /// A node or port could not be created, or a send or receive failed.
-    #[error("iceoryx2 {what}: {source}")]
-    Port {
-        /// What failed.
-        what: &'static str,
-        /// What iceoryx2 reported.
-        #[source]
-        source: Box<dyn std::error::Error + Send + Sync>,
-    },
+    Ports(#[from] BridgePortError),
     /// The plant could not be stepped.
     #[error(transparent)]
     Plant(#[from] PlantError),
@@ -90,24 +78,18 @@ pub enum BridgeError {
     Pin(#[from] PinError),
 }
 
-fn port<T, E>(what: &'static str, r: Result<T, E>) -> Result<T, BridgeError>
-where
-    E: std::error::Error + Send + Sync + 'static,
-{
-    r.map_err(|e| BridgeError::Port {
-        what,
-        source: Box::new(e),
-    })
+impl From<OpenServiceError> for BridgeError {
+    fn from(e: OpenServiceError) -> Self {
+        Self::Ports(e.into())
+    }
 }
 
-/// hal-sim's iceoryx2 node and ports.
+/// hal-sim's iceoryx2 node and ports: a bridge's, plus the `SimTruth` writer.
 pub struct Ports {
-    _node: Node<ipc::Service>,
-    sensor: Publisher<ipc::Service, SensorSample, ()>,
-    sensor_event: Notifier<ipc::Service>,
+    bridge: BridgePorts,
     truth: Publisher<ipc::Service, SimTruth, ()>,
-    command: Subscriber<ipc::Service, TorqueCommand, ()>,
-    command_event: Listener<ipc::Service>,
+    // Dropped last.
+    _node: Node<ipc::Service>,
 }
 
 impl Ports {
@@ -122,78 +104,46 @@ impl Ports {
         }
         let _guard = StartupGuard::arm("hal-sim", STARTUP_LIMIT);
         let node = create_node("hal-sim")?;
-        let sensor = open_publish_subscribe::<SensorSample>(&node, robot)?;
-        let truth = open_publish_subscribe::<SimTruth>(&node, robot)?;
-        let command = open_publish_subscribe::<TorqueCommand>(&node, robot)?;
-        let sensor_event = open_event(&node, robot, Topic::Sensor)?;
-        let command_event = open_event(&node, robot, Topic::Command)?;
         let buffer = if lockstep {
             LOCKSTEP_COMMAND_BUFFER
         } else {
             REALTIME_SUBSCRIBER_BUFFER
         };
+        let bridge = BridgePorts::open(&node, robot, buffer)?;
+        let truth = open_publish_subscribe::<SimTruth>(&node, robot)?;
         Ok(Self {
-            sensor: create_writer(&node, &sensor)?,
-            sensor_event: port(
-                "sensor notifier",
-                sensor_event
-                    .notifier_builder()
-                    .default_event_id(EVENT_NEW_SAMPLE)
-                    .create(),
-            )?,
+            bridge,
             truth: create_writer(&node, &truth)?,
-            command: port(
-                "command subscriber",
-                command.subscriber_builder().buffer_size(buffer).create(),
-            )?,
-            command_event: port(
-                "command listener",
-                command_event.listener_builder().create(),
-            )?,
             _node: node,
         })
     }
 
     fn publish(&self, samples: &[SensorSample], truth: SimTruth) -> Result<(), BridgeError> {
         for s in samples {
-            port("sensor send", self.sensor.send_copy(*s))?;
-            port(
-                "sensor notify",
-                self.sensor_event
-                    .notify_with_custom_event_id(EVENT_NEW_SAMPLE),
-            )?;
+            self.bridge.publish(s)?;
         }
         port("sim-truth send", self.truth.send_copy(truth))?;
         Ok(())
     }
 
-    /// The next queued command, copied out (every bit pattern is a valid `TorqueCommand`).
     fn next_command(&self) -> Result<Option<TorqueCommand>, BridgeError> {
-        Ok(port("command receive", self.command.receive())?.map(|s| *s.payload()))
+        Ok(self.bridge.next_command()?)
     }
 
     /// Delivers the history (the pending sample) to subscribers that joined while hal-sim waits,
     /// and with `renotify` raises the sensor event again for a controller that missed it.
     fn refresh(&self, renotify: bool) -> Result<(), BridgeError> {
-        port("sensor connections", self.sensor.update_connections())?;
+        self.bridge.update_connections()?;
         port("sim-truth connections", self.truth.update_connections())?;
         if renotify {
-            port(
-                "sensor notify",
-                self.sensor_event
-                    .notify_with_custom_event_id(EVENT_NEW_SAMPLE),
-            )?;
+            self.bridge.notify()?;
         }
         Ok(())
     }
 
     /// Blocks on the command event for at most `timeout`; true when woken by an event.
     fn wait_command(&self, timeout: Duration) -> Result<bool, BridgeError> {
-        match self.command_event.timed_wait(|_| {}, timeout) {
-            Ok(n) => Ok(n > 0),
-            Err(ListenerWaitError::InterruptSignal) => Ok(false),
-            Err(e) => port("command wait", Err(e)),
-        }
+        Ok(self.bridge.wait_command(timeout)? == WaitEnd::Event)
     }
 }
 

@@ -4,6 +4,7 @@
 //! and the monotonic clock all of them stamp with.
 
 pub mod alloc_counter;
+pub mod bridge;
 pub mod clock;
 pub mod config;
 pub mod config_rules;

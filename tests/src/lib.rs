@@ -8,13 +8,9 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 
+use frictiond_shared::bridge::{BridgePorts, LOCKSTEP_COMMAND_BUFFER};
 use frictiond_shared::contract::{SensorSample, TorqueCommand, MAX_JOINTS};
-use frictiond_shared::services::{
-    create_writer, open_event, open_publish_subscribe, Message, Topic, EVENT_NEW_SAMPLE,
-};
-use iceoryx2::port::listener::Listener;
-use iceoryx2::port::notifier::Notifier;
-use iceoryx2::port::publisher::Publisher;
+use frictiond_shared::services::{open_publish_subscribe, Message};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 
@@ -396,14 +392,10 @@ impl Drop for TempConfig {
     }
 }
 
-/// A bridge inside the test process, foreign to frictiond like a vendor's: the robot's one
-/// sensor writer with its event, and a command reader (buffer 16, so none is lost) with its
-/// event.
+/// A bridge inside the test process, foreign to frictiond like a vendor's: the robot's bridge
+/// ports, with a command buffer of 16, so none is lost.
 pub struct Bridge {
-    sensor: Publisher<ipc::Service, SensorSample, ()>,
-    sensor_event: Notifier<ipc::Service>,
-    command: Subscriber<ipc::Service, TorqueCommand, ()>,
-    command_event: Listener<ipc::Service>,
+    ports: BridgePorts,
     _node: Node<ipc::Service>,
 }
 
@@ -411,65 +403,60 @@ impl Bridge {
     /// Opens the bridge side of robot `robot`.
     pub fn open(robot: &str) -> Self {
         let node = node();
-        let sensor = open_publish_subscribe::<SensorSample>(&node, robot).expect("sensor");
-        let command = open_publish_subscribe::<TorqueCommand>(&node, robot).expect("command");
         Self {
-            sensor: create_writer(&node, &sensor).expect("the sensor writer"),
-            sensor_event: open_event(&node, robot, Topic::Sensor)
-                .expect("sensor event")
-                .notifier_builder()
-                .default_event_id(EVENT_NEW_SAMPLE)
-                .create()
-                .expect("notifier"),
-            command: command
-                .subscriber_builder()
-                .buffer_size(16)
-                .create()
-                .expect("command subscriber"),
-            command_event: open_event(&node, robot, Topic::Command)
-                .expect("command event")
-                .listener_builder()
-                .create()
-                .expect("listener"),
+            ports: BridgePorts::open(&node, robot, LOCKSTEP_COMMAND_BUFFER).expect("bridge ports"),
             _node: node,
         }
     }
 
     /// Publishes `s` and raises the sensor event.
     pub fn send(&self, s: &SensorSample) {
-        self.sensor.send_copy(*s).expect("send");
-        self.sensor_event.notify().expect("notify");
+        self.ports.publish(s).expect("publish");
     }
 
     /// The next command within `timeout`.
     pub fn next_command(&self, timeout: Duration) -> Option<TorqueCommand> {
-        let deadline = Instant::now() + timeout;
-        loop {
-            if let Ok(Some(c)) = self.command.receive() {
-                return Some(*c);
-            }
-            let left = deadline.checked_duration_since(Instant::now())?;
-            let _ = self
-                .command_event
-                .timed_wait(|_| {}, left.min(Duration::from_millis(10)));
-        }
+        self.first_command(timeout, |_| true)
     }
 
     /// The first command with seq `seq` within `timeout` (others are skipped).
     pub fn await_command(&self, seq: u64, timeout: Duration) -> Option<TorqueCommand> {
+        self.first_command(timeout, |c| c.seq == seq)
+    }
+
+    fn first_command(
+        &self,
+        timeout: Duration,
+        wanted: impl Fn(&TorqueCommand) -> bool,
+    ) -> Option<TorqueCommand> {
         let deadline = Instant::now() + timeout;
         loop {
-            while let Ok(Some(c)) = self.command.receive() {
-                if c.seq == seq {
-                    return Some(*c);
+            while let Ok(Some(c)) = self.ports.next_command() {
+                if wanted(&c) {
+                    return Some(c);
                 }
             }
             let left = deadline.checked_duration_since(Instant::now())?;
-            let _ = self
-                .command_event
-                .timed_wait(|_| {}, left.min(Duration::from_millis(10)));
+            let _ = self.ports.wait_command(left.min(Duration::from_millis(10)));
         }
     }
+}
+
+/// The summary line of the example bridges (examples/python, examples/c) as (key, value), e.g.
+/// ("answered", "3000") and ("last mode", "ACTIVE") from
+/// `bridge: samples 3000, commands 3000, answered 3000, ..., last mode ACTIVE`.
+pub fn bridge_summary(log: &str) -> std::collections::HashMap<String, String> {
+    let line = log
+        .lines()
+        .find_map(|l| {
+            l.strip_prefix("bridge: ")
+                .filter(|r| r.starts_with("samples "))
+        })
+        .unwrap_or_else(|| panic!("no summary line in the bridge's output:\n{log}"));
+    line.split(", ")
+        .filter_map(|kv| kv.rsplit_once(' '))
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect()
 }
 
 /// A valid sample of a robot at rest (7 joints), with `seq` and `stamp_ns`.

@@ -8,7 +8,6 @@
 //! and installs `iceoryx2==0.10.0` there from PyPI (once; later runs reuse it).
 #![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
-use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
@@ -18,7 +17,7 @@ use frictiond_shared::contract::{
     LoopStats, SensorSample, ABI_VERSION, APPLIED_NONE, MAX_JOINTS, REJECT_REASONS, TIMING_LOCKSTEP,
 };
 use frictiond_shared::validate::RejectReason;
-use frictiond_tests::{bin, config, unique_robot, Proc, Recorder};
+use frictiond_tests::{bin, bridge_summary as summary, config, unique_robot, Proc, Recorder};
 
 const CYCLES: u64 = 3000;
 const PACKAGE: &str = "iceoryx2==0.10.0";
@@ -89,22 +88,6 @@ fn bridge(args: &[&str]) -> Proc {
     let mut all = vec![script.to_str().expect("utf-8 path")];
     all.extend_from_slice(args);
     Proc::start("bridge.py", Command::new(python()), &all)
-}
-
-/// The bridge's summary line as (key, value), e.g. ("answered", "3000") and ("last mode",
-/// "ACTIVE") from `bridge: samples 3000, commands 3000, answered 3000, ..., last mode ACTIVE`.
-fn summary(log: &str) -> HashMap<String, String> {
-    let line = log
-        .lines()
-        .find_map(|l| {
-            l.strip_prefix("bridge: ")
-                .filter(|r| r.starts_with("samples "))
-        })
-        .unwrap_or_else(|| panic!("no summary line in the bridge's output:\n{log}"));
-    line.split(", ")
-        .filter_map(|kv| kv.rsplit_once(' '))
-        .map(|(k, v)| (k.to_string(), v.to_string()))
-        .collect()
 }
 
 #[test]

@@ -1,0 +1,281 @@
+//! The example C bridge (`examples/c/bridge.c`), built with the system compiler by its Makefile
+//! against the SDK this test was built with (the shared and the static library), runs against
+//! the real frictiond: in lockstep every sample is answered and nothing is rejected; in real
+//! time it is served at 3 kHz without a loop allocation; a second bridge of the same robot and
+//! bad arguments are refused with the SDK's status names.
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+use std::time::Duration;
+
+use frictiond_shared::contract::{
+    LoopStats, SensorSample, ABI_VERSION, APPLIED_NONE, MAX_JOINTS, REJECT_REASONS, STATE_ACTIVE,
+    TIMING_LOCKSTEP, TIMING_SAMPLE,
+};
+use frictiond_tests::{bridge_summary, config, unique_robot, Proc, Recorder};
+
+const CYCLES: u64 = 3000;
+
+/// The two example builds: (shared-library build, static build), made once per test binary.
+fn bridges() -> &'static (PathBuf, PathBuf) {
+    static BUILT: OnceLock<(PathBuf, PathBuf)> = OnceLock::new();
+    BUILT.get_or_init(|| {
+        // cargo builds this crate's cdylib and staticlib next to the test binary (deps/).
+        let exe = std::env::current_exe().unwrap();
+        let lib_dir = exe.parent().unwrap().to_path_buf();
+        for lib in ["libfrictiond_bridge.so", "libfrictiond_bridge.a"] {
+            assert!(
+                lib_dir.join(lib).exists(),
+                "{} missing: run with cargo test",
+                lib_dir.join(lib).display()
+            );
+        }
+        let out = lib_dir.join(format!("c-bridge-{}", std::process::id()));
+        std::fs::create_dir_all(&out).unwrap();
+        let examples = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/c");
+        let made = Command::new("make")
+            .arg("-C")
+            .arg(&examples)
+            .arg(format!("OUT={}", out.display()))
+            .arg(format!("LIBDIR={}", lib_dir.display()))
+            .output()
+            .unwrap_or_else(|e| panic!("`make` not found ({e}): CI installs make, gcc and g++"));
+        assert!(
+            made.status.success(),
+            "make -C examples/c failed:\n{}{}",
+            String::from_utf8_lossy(&made.stdout),
+            String::from_utf8_lossy(&made.stderr)
+        );
+        (out.join("bridge"), out.join("bridge-static"))
+    })
+}
+
+fn bridge(program: &Path, fifo: bool, args: &[&str]) -> Proc {
+    let path = program.to_str().unwrap();
+    if fifo {
+        // As a real bridge runs: a loaded test machine must not starve its 3 kHz tick.
+        let mut all = vec!["-f", "60", path];
+        all.extend_from_slice(args);
+        Proc::start("bridge", Command::new("chrt"), &all)
+    } else {
+        Proc::start("bridge", Command::new(path), args)
+    }
+}
+
+fn number(fields: &HashMap<String, String>, key: &str, log: &str) -> u64 {
+    fields
+        .get(key)
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no number `{key}` in the summary: {log}"))
+}
+
+fn assert_nothing_rejected(last: &LoopStats) {
+    assert_eq!(
+        last.rejected, [0; REJECT_REASONS],
+        "rejected {:?}",
+        last.rejected
+    );
+    assert_eq!(last.allocations, 0, "no allocation in the loop");
+}
+
+#[test]
+fn c_bridge_in_lockstep_gets_every_sample_answered() {
+    let (_, static_build) = bridges();
+    let cfg = config("dlr-medical.toml");
+    let shipped = frictiond_shared::config::read(&cfg).unwrap();
+    let rate = shipped.timing.rate_hz;
+    let period_ns = (1e9 / rate).round() as u64;
+    let robot = unique_robot("c-lock");
+    let samples = Recorder::<SensorSample>::start(&robot);
+    let stats = Recorder::<LoopStats>::start(&robot);
+    // The bridge first: it waits without limit for frictiond's first answer.
+    let (rate_arg, cycles_arg) = (rate.to_string(), CYCLES.to_string());
+    let mut b = bridge(
+        static_build,
+        false,
+        &[
+            "--robot",
+            &robot,
+            "--lockstep",
+            "--rate",
+            &rate_arg,
+            "--cycles",
+            &cycles_arg,
+        ],
+    );
+    let mut d = Proc::spawn(
+        "frictiond",
+        &[
+            "run",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--robot",
+            &robot,
+            "--timing",
+            "lockstep",
+        ],
+    );
+    let st = b.expect_exit(Duration::from_secs(120));
+    let log = b.log();
+    assert_eq!(st.code(), Some(0), "bridge: {log}\nfrictiond: {}", d.log());
+    assert!(d.interrupt(Duration::from_secs(5)).success(), "{}", d.log());
+    let (samples, stats) = (samples.finish(), stats.finish());
+
+    let f = bridge_summary(&log);
+    assert_eq!(number(&f, "samples", &log), CYCLES, "{log}");
+    assert_eq!(
+        number(&f, "answered", &log),
+        CYCLES,
+        "every sample got its command: {log}"
+    );
+    assert_eq!(number(&f, "unanswered", &log), 0, "{log}");
+    let init = u64::from(shipped.safety.init_cycles);
+    assert!(number(&f, "active", &log) + init >= CYCLES, "{log}");
+    assert_eq!(f["last mode"], "ACTIVE", "{log}");
+
+    // The samples as C wrote them, field by field where the contract puts them.
+    assert_eq!(samples.len() as u64, CYCLES, "every sample recorded");
+    for (i, s) in samples.iter().enumerate() {
+        let seq = i as u64 + 1;
+        assert_eq!(
+            (s.abi_version, s.n_joints, s.seq),
+            (ABI_VERSION, MAX_JOINTS as u32, seq)
+        );
+        assert_eq!(s.stamp_ns, (seq - 1) * period_ns, "simulated time from 0");
+        assert!(
+            s.applied_seq == APPLIED_NONE || s.applied_seq == seq - 1,
+            "{s:?}"
+        );
+    }
+    let moved = samples
+        .iter()
+        .flat_map(|s| s.theta_m)
+        .fold(0.0_f64, |m, t| m.max(t.abs()));
+    assert!(
+        moved > 0.01,
+        "the motors followed frictiond's torques: {moved} rad"
+    );
+
+    let last = stats.last().expect("LoopStats");
+    assert_nothing_rejected(last);
+    assert_eq!((last.timing, last.missed_samples), (TIMING_LOCKSTEP, 0));
+    assert!(last.cycles >= CYCLES, "cycles {}", last.cycles);
+    println!(
+        "C bridge, lockstep: {CYCLES} samples, all answered, rejected 0, cycles {}, max |theta_m| {moved:.3} rad",
+        last.cycles
+    );
+}
+
+#[test]
+fn c_bridge_in_real_time_is_served_without_a_loop_allocation() {
+    let (shared_build, _) = bridges();
+    let cfg = config("dlr-medical.toml");
+    let rate = frictiond_shared::config::read(&cfg).unwrap().timing.rate_hz;
+    let robot = unique_robot("c-rt");
+    let stats = Recorder::<LoopStats>::start(&robot);
+    // frictiond first, waiting on the sensor event: the bridge's ports appear while it waits,
+    // and its first command connects them (counted apart, never as a loop allocation).
+    let mut d = Proc::spawn(
+        "frictiond",
+        &[
+            "run",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--robot",
+            &robot,
+            "--timing",
+            "sample",
+        ],
+    );
+    assert!(
+        d.wait_for_log("frictiond: rt:", Duration::from_secs(10)),
+        "{}",
+        d.log()
+    );
+    let cycles = (2.0 * rate) as u64;
+    let (rate_arg, cycles_arg) = (rate.to_string(), cycles.to_string());
+    let mut b = bridge(
+        shared_build,
+        true,
+        &[
+            "--robot",
+            &robot,
+            "--rate",
+            &rate_arg,
+            "--cycles",
+            &cycles_arg,
+        ],
+    );
+    let st = b.expect_exit(Duration::from_secs(60));
+    let log = b.log();
+    assert_eq!(st.code(), Some(0), "bridge: {log}\nfrictiond: {}", d.log());
+    assert!(d.interrupt(Duration::from_secs(5)).success(), "{}", d.log());
+    let stats = stats.finish();
+
+    let f = bridge_summary(&log);
+    let answered = number(&f, "answered", &log);
+    assert_eq!(number(&f, "samples", &log), cycles, "{log}");
+    // A tick without a fresh answer happens on a loaded machine; most ticks have one.
+    assert!(
+        answered * 10 >= cycles * 9,
+        "{answered} of {cycles} answered: {log}"
+    );
+    assert_eq!(f["last mode"], "ACTIVE", "{log}");
+    assert!(
+        stats.iter().any(|s| s.state == STATE_ACTIVE),
+        "frictiond went ACTIVE"
+    );
+    let last = stats.last().expect("LoopStats");
+    assert_nothing_rejected(last);
+    assert_eq!(last.timing, TIMING_SAMPLE);
+    assert!(
+        last.port_allocations > 0,
+        "the bridge's ports were connected in the loop"
+    );
+    println!(
+        "C bridge, real time: {cycles} samples at {rate} Hz, {answered} answered; frictiond: \
+         cycles {}, rejected 0, loop allocations 0 (+{} connecting ports)",
+        last.cycles, last.port_allocations
+    );
+}
+
+#[test]
+fn a_second_c_bridge_and_bad_arguments_are_refused_by_name() {
+    let (shared_build, _) = bridges();
+    let robot = unique_robot("c-two");
+    // Waits for a frictiond that never comes: it holds the robot's sensor writer.
+    let mut first = bridge(shared_build, false, &["--robot", &robot, "--lockstep"]);
+    assert!(
+        first.wait_for_log("bridge: robot", Duration::from_secs(10)),
+        "{}",
+        first.log()
+    );
+    let mut second = bridge(shared_build, false, &["--robot", &robot, "--lockstep"]);
+    let st = second.expect_exit(Duration::from_secs(30));
+    assert_eq!(st.code(), Some(1), "{}", second.log());
+    assert!(
+        second.log().contains("FRICTIOND_BRIDGE_ERR_WRITER_TAKEN"),
+        "{}",
+        second.log()
+    );
+
+    let mut bad = bridge(shared_build, false, &["--robot", "no spaces"]);
+    assert_eq!(bad.expect_exit(Duration::from_secs(10)).code(), Some(2));
+    assert!(
+        bad.log().contains("FRICTIOND_BRIDGE_ERR_INVALID_ARGUMENT"),
+        "{}",
+        bad.log()
+    );
+
+    // SIGINT ends the first one's wait: exit 0 with its summary.
+    assert!(
+        first.interrupt(Duration::from_secs(5)).success(),
+        "{}",
+        first.log()
+    );
+    let f = bridge_summary(&first.log());
+    assert_eq!(f["answered"], "0");
+}
