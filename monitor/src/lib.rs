@@ -8,12 +8,14 @@
 //!   plain one-line status used when stdout is not a terminal.
 //! - [`stats`]: the headless summary and its stable JSON (schema in `monitor/README.md`).
 //! - [`record`]: JSON encoding of every payload, the JSON schemas, the MCAP writer.
+//! - [`plot`]: a recording read back and drawn as SVG plots; the workspace's plotting helper.
 //! - [`names`]: contract codes to names, duration formatting.
 //! - [`source`] and [`app`]: the shell: iceoryx2 ports, terminal, signals, files.
 
 pub mod app;
 pub mod model;
 pub mod names;
+pub mod plot;
 pub mod record;
 pub mod source;
 pub mod stats;

@@ -1,5 +1,5 @@
 //! `frictionmon`: live loop jitter, friction estimates and friction energy of frictiond;
-//! headless stats; MCAP recording. Exit codes: 0 success, 2 bad usage,
+//! headless stats; MCAP recording; SVG plots of a recording. Exit codes: 0 success, 2 bad usage,
 //! 1 other failures (such as no daemon running), each with one line on stderr.
 
 use std::path::PathBuf;
@@ -15,7 +15,7 @@ use frictionmon::app;
 #[command(
     name = "frictionmon",
     version,
-    about = "Monitor of frictiond: live loop jitter and friction energy, headless stats, MCAP recording"
+    about = "Monitor of frictiond: live loop jitter and friction energy, headless stats, MCAP recording, plots"
 )]
 struct Cli {
     #[command(subcommand)]
@@ -60,6 +60,16 @@ enum Command {
         /// How long to wait for a running daemon before giving up [s].
         #[arg(long, value_name = "SECONDS", default_value = "2", value_parser = parse_seconds)]
         wait: Duration,
+    },
+    /// SVG plots of a recording: tracking error, friction estimate against model and truth,
+    /// E_fric and rho per joint, wake-latency histogram (file names in monitor/README.md).
+    Plot {
+        /// An MCAP file of `frictionmon record`.
+        file: PathBuf,
+        /// Output directory, created if missing [default: beside FILE, named after it:
+        /// run.mcap -> run-plots/].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
     },
 }
 
@@ -106,6 +116,7 @@ fn main() -> ExitCode {
             duration,
             wait,
         } => app::record(&file, &robot, duration, wait, &stop),
+        Command::Plot { file, out } => app::plot(&file, out.as_deref()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

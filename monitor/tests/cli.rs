@@ -58,6 +58,8 @@ fn bad_usage_exits_2() {
         vec!["live", "--robot", "no/slash"],
         vec!["live", "--robot", ""],
         vec!["record"],
+        vec!["plot"],
+        vec!["plot", "a.mcap", "--out"],
         vec!["frobnicate"],
     ] {
         let (code, log) = run(&args);

@@ -1,6 +1,8 @@
 //! The paper's experiments with the real processes: hal-sim and frictiond over shared memory,
-//! recorded from the outside (frictiond's `Telemetry` joined with hal-sim's `SimTruth` by seq),
-//! and the figures of merit computed from the recording. Used by the CI tests
+//! recorded from the outside (frictiond's `Telemetry` and `LoopStats`, hal-sim's `SimTruth`:
+//! a [`Recording`], which is what `frictionmon record` would write, and which
+//! [`Recording::plot_run`] hands to `frictionmon plot`'s renderer), and the figures of merit
+//! computed from it (a [`Trace`]: `Telemetry` joined with `SimTruth` by seq). Used by the CI tests
 //! (`tests/tests/experiments.rs`) and by the report generator (`src/bin/experiments.rs`,
 //! `scripts/experiments.sh`), so the committed figures and the asserted ones come from the same
 //! code.
@@ -9,7 +11,7 @@ use std::collections::HashMap;
 use std::time::Duration;
 
 use frictiond_shared::config::{CompensationMode, Config, FrictionModel, TrajectoryKind};
-use frictiond_shared::contract::{SimTruth, Telemetry, MAX_JOINTS, STATE_ACTIVE};
+use frictiond_shared::contract::{LoopStats, SimTruth, Telemetry, MAX_JOINTS, STATE_ACTIVE};
 
 use crate::{Proc, Recorder, TempConfig};
 
@@ -149,8 +151,51 @@ fn spawn(real_time: bool, priority: u8, program: &str, args: &[&str]) -> Proc {
     }
 }
 
+/// Everything one run published that the experiments use, as received.
+#[derive(Debug, Clone)]
+pub struct Recording {
+    /// The scenario's name.
+    pub name: String,
+    /// The robot name it ran under.
+    pub robot: String,
+    /// The configuration that ran.
+    pub config: Config,
+    /// frictiond's `Telemetry`, every cycle.
+    pub telemetry: Vec<Telemetry>,
+    /// hal-sim's `SimTruth`, every sample.
+    pub truth: Vec<SimTruth>,
+    /// frictiond's `LoopStats`.
+    pub stats: Vec<LoopStats>,
+}
+
+impl Recording {
+    /// The cycles in ACTIVE joined with the truth ([`Trace::from_recordings`]).
+    pub fn trace(&self) -> Trace {
+        Trace::from_recordings(&self.truth, &self.telemetry, self.config.clone())
+    }
+
+    /// The run as `frictionmon plot` reads it from an MCAP file, titled with the scenario's
+    /// name, for [`frictionmon::plot::render`].
+    pub fn plot_run(&self) -> frictionmon::plot::Run {
+        frictionmon::plot::Run {
+            source: self.name.clone(),
+            robot: self.robot.clone(),
+            telemetry: self.telemetry.clone(),
+            truth: self.truth.clone(),
+            stats: self.stats.last().map(|s| Box::new(*s)),
+            config_rate_hz: Some(self.config.timing.rate_hz),
+        }
+    }
+}
+
 /// Runs `s` to its end; an error names what went wrong, with both logs.
 pub fn run(s: &Scenario) -> Result<Trace, String> {
+    record(s).map(|r| r.trace())
+}
+
+/// Runs `s` to its end and returns what it published; an error names what went wrong, with
+/// both logs.
+pub fn record(s: &Scenario) -> Result<Recording, String> {
     // A robot name: letters, digits, '-' and '_', at most 64 characters.
     let tag: String = s
         .name
@@ -173,6 +218,7 @@ pub fn run(s: &Scenario) -> Result<Trace, String> {
         .map_err(|e| format!("{}: {e}", s.name))?;
     let truth_rec = Recorder::<SimTruth>::start(&robot);
     let tel_rec = Recorder::<Telemetry>::start(&robot);
+    let stats_rec = Recorder::<LoopStats>::start(&robot);
     let real_time = s.clocking == Clocking::RealTime;
     let timing = if real_time { "period" } else { "lockstep" };
     let mut daemon = spawn(
@@ -212,7 +258,7 @@ pub fn run(s: &Scenario) -> Result<Trace, String> {
         .ok_or_else(|| format!("{}: hal-sim did not end within {limit:?}", s.name))?;
     daemon.signal("INT");
     let dst = daemon.wait_timeout(Duration::from_secs(10));
-    let (truth, tel) = (truth_rec.finish(), tel_rec.finish());
+    let (truth, telemetry, stats) = (truth_rec.finish(), tel_rec.finish(), stats_rec.finish());
     if !st.success() || dst.is_none_or(|d| !d.success()) {
         return Err(format!(
             "{}: hal-sim {st}, frictiond {dst:?}\nfrictiond:\n{}\nhal-sim:\n{}",
@@ -221,7 +267,14 @@ pub fn run(s: &Scenario) -> Result<Trace, String> {
             sim.log()
         ));
     }
-    Ok(Trace::from_recordings(&truth, &tel, config))
+    Ok(Recording {
+        name: s.name.clone(),
+        robot,
+        config,
+        telemetry,
+        truth,
+        stats,
+    })
 }
 
 /// The first ACTIVE telemetry of each seq (the cycle that ran on that sample) with the truth of

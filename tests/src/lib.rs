@@ -16,7 +16,6 @@ use iceoryx2::prelude::*;
 
 pub mod experiment;
 pub mod perf;
-pub mod plot;
 pub mod report;
 
 /// A binary of the workspace (built by `cargo test --workspace`, next to the test's own deps, or

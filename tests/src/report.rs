@@ -7,7 +7,7 @@ use std::path::Path;
 use frictiond_shared::config::CompensationMode;
 
 use crate::experiment::{self, Scenario, Trace, J7};
-use crate::plot::{self, Series};
+use frictionmon::plot::{self, Series};
 
 const MODES: [CompensationMode; 3] = [
     CompensationMode::None,
@@ -30,15 +30,20 @@ fn progress(what: &str) {
 }
 
 fn run(s: &Scenario) -> Trace {
+    record(s).trace()
+}
+
+/// Runs `s` with progress lines and returns what it published.
+fn record(s: &Scenario) -> experiment::Recording {
     progress(&format!("running {} ({:.0} s)", s.name, s.seconds));
     let started = std::time::Instant::now();
-    let t = experiment::run(s).unwrap_or_else(|e| panic!("{e}"));
+    let r = experiment::record(s).unwrap_or_else(|e| panic!("{e}"));
     progress(&format!(
         "  {} cycles in {:.1} s",
-        t.cycles.len(),
+        r.telemetry.len(),
         started.elapsed().as_secs_f64()
     ));
-    t
+    r
 }
 
 fn deg(x: f64) -> f64 {
@@ -61,18 +66,24 @@ fn header(out: &mut String, first: &str) {
 /// E1 in one clocking: (max, rms) per mode.
 fn e1(out: &mut String, dir: &Path, rt: bool) -> Vec<(J7, J7)> {
     let tag = if rt { "e1-realtime" } else { "e1" };
-    let traces: Vec<Trace> = MODES
-        .iter()
-        .map(|&m| {
-            let s = Scenario::new(
-                &format!("{tag}-{}", m.name()),
-                m,
-                E1_SECONDS,
-                experiment::e1,
-            );
-            run(&if rt { s.real_time() } else { s })
-        })
-        .collect();
+    let mut traces: Vec<Trace> = Vec::new();
+    let mut per_run = String::new();
+    for &m in &MODES {
+        let s = Scenario::new(
+            &format!("{tag}-{}", m.name()),
+            m,
+            E1_SECONDS,
+            experiment::e1,
+        );
+        let s = if rt { s.real_time() } else { s };
+        if rt && m == CompensationMode::Observer {
+            let r = record(&s);
+            per_run = run_plots(dir, &r);
+            traces.push(r.trace());
+        } else {
+            traces.push(run(&s));
+        }
+    }
     let stats: Vec<(J7, J7)> = traces.iter().map(|t| t.tracking(E1_SKIP_S)).collect();
     header(out, "error [mdeg]");
     for (m, (max, rms)) in MODES.iter().zip(&stats) {
@@ -129,7 +140,39 @@ fn e1(out: &mut String, dir: &Path, rt: bool) -> Vec<(J7, J7)> {
     if !rt {
         fig8(out, dir, &traces[2]);
     }
+    out.push_str(&per_run);
     stats
+}
+
+/// The plots of `frictionmon plot` for one run, into `DIR/<name>-plots/`: drawn by
+/// [`frictionmon::plot::render`], the code `frictionmon plot FILE.mcap` runs on a recording,
+/// here on what the runner itself subscribed to (the same payloads `frictionmon record` would
+/// have written). Returns the report's section about them.
+fn run_plots(dir: &Path, r: &experiment::Recording) -> String {
+    let sub = format!("{}-plots", r.name);
+    let out = dir.join(&sub);
+    std::fs::create_dir_all(&out).unwrap_or_else(|e| panic!("{}: {e}", out.display()));
+    let rendered = frictionmon::plot::render(&r.plot_run(), &out).unwrap_or_else(|e| panic!("{e}"));
+    let mut md = format!(
+        "### One run as `frictionmon plot` draws it: {}\n\nTracking error, friction estimate \
+         against model and truth, E_fric and rho per joint, and the wake-latency histogram of \
+         the observer run above, drawn by `frictionmon::plot::render` (what `frictionmon plot \
+         FILE.mcap` runs) from the Telemetry, SimTruth and LoopStats this runner received. \
+         The tracking error, joint 1 and the histogram here; all {} files in [`{sub}/`]({sub}/).\n\n",
+        r.name,
+        rendered.files.len()
+    );
+    for f in [
+        "tracking_error.svg",
+        "friction_j1.svg",
+        "energy_rho_j1.svg",
+        "wake_latency.svg",
+    ] {
+        if out.join(f).exists() {
+            let _ = writeln!(md, "![{f}]({sub}/{f})\n");
+        }
+    }
+    md
 }
 
 /// Fig. 8 analogue: tau_f_hat, model friction and the true friction of one joint.

@@ -1,6 +1,6 @@
-//! The imperative shell of `live`, `stats` and `record`: ports, clocks, terminal, files and
-//! signals around the pure [`crate::model`], [`crate::ui`], [`crate::stats`] and
-//! [`crate::record`].
+//! The imperative shell of `live`, `stats`, `record` and `plot`: ports, clocks, terminal, files
+//! and signals around the pure [`crate::model`], [`crate::ui`], [`crate::stats`],
+//! [`crate::record`] and [`crate::plot`].
 
 use std::time::Duration;
 
@@ -9,10 +9,12 @@ use crate::now_ns;
 use crate::source::{drain, drain_opt, Source, SourceError};
 
 mod live;
+mod plot;
 mod record;
 mod stats;
 
 pub use live::*;
+pub use plot::*;
 pub use record::*;
 pub use stats::*;
 
@@ -60,6 +62,9 @@ pub enum AppError {
     /// The recorder's receiving thread failed.
     #[error("recorder: {0}")]
     Recorder(String),
+    /// `plot` failed.
+    #[error(transparent)]
+    Plot(#[from] crate::plot::PlotError),
 }
 
 /// Poll interval of every command's receive loop: 100 Hz, well within the 1024-sample buffers
