@@ -9,10 +9,13 @@
 //! - [`stats`]: the headless summary and its stable JSON (schema in `monitor/README.md`).
 //! - [`record`]: JSON encoding of every payload, the JSON schemas, the MCAP writer.
 //! - [`plot`]: a recording read back and drawn as SVG plots; the workspace's plotting helper.
+//! - [`layout`]: the Foxglove layout of a robot (docs/foxglove/).
 //! - [`names`]: contract codes to names, duration formatting.
-//! - [`source`] and [`app`]: the shell: iceoryx2 ports, terminal, signals, files.
+//! - [`source`] and [`app`]: the shell: iceoryx2 ports, terminal, signals, files, the Foxglove
+//!   WebSocket server.
 
 pub mod app;
+pub mod layout;
 pub mod model;
 pub mod names;
 pub mod plot;

@@ -1,5 +1,5 @@
 //! `frictionmon`: live loop jitter, friction estimates and friction energy of frictiond;
-//! headless stats; MCAP recording; SVG plots of a recording. Exit codes: 0 success, 2 bad usage,
+//! headless stats; MCAP recording; SVG plots of a recording; live to Foxglove. Exit codes: 0 success, 2 bad usage,
 //! 1 other failures (such as no daemon running), each with one line on stderr.
 
 use std::path::PathBuf;
@@ -15,7 +15,7 @@ use frictionmon::app;
 #[command(
     name = "frictionmon",
     version,
-    about = "Monitor of frictiond: live loop jitter and friction energy, headless stats, MCAP recording, plots"
+    about = "Monitor of frictiond: live loop jitter and friction energy, headless stats, MCAP recording, plots, Foxglove live"
 )]
 struct Cli {
     #[command(subcommand)]
@@ -71,6 +71,25 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
     },
+    /// Live to Foxglove: every stream over the Foxglove WebSocket protocol, with the
+    /// recording's JSON schemas, until Ctrl-C (layout: docs/foxglove/, or `layout`).
+    Serve {
+        /// Robot name (service names frictiond/NAME/*).
+        #[arg(long, default_value = "sim", value_parser = parse_robot)]
+        robot: String,
+        /// Address to listen on (0.0.0.0 for other hosts).
+        #[arg(long, default_value = "127.0.0.1")]
+        host: String,
+        /// Port to listen on (0: any free port, printed at start).
+        #[arg(long, default_value = "8765")]
+        port: u16,
+    },
+    /// Print the Foxglove layout for a robot (JSON; Foxglove: Layouts, Import from file).
+    Layout {
+        /// Robot name (service names frictiond/NAME/*).
+        #[arg(long, default_value = "sim", value_parser = parse_robot)]
+        robot: String,
+    },
 }
 
 /// 1 to 64 characters of `A-Z a-z 0-9 - _` (docs/CONTRACT.md).
@@ -117,6 +136,11 @@ fn main() -> ExitCode {
             wait,
         } => app::record(&file, &robot, duration, wait, &stop),
         Command::Plot { file, out } => app::plot(&file, out.as_deref()),
+        Command::Serve { robot, host, port } => app::serve(&robot, &host, port, &stop),
+        Command::Layout { robot } => {
+            println!("{:#}", frictionmon::layout::layout(&robot));
+            Ok(())
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

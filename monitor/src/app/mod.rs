@@ -11,11 +11,13 @@ use crate::source::{drain, drain_opt, Source, SourceError};
 mod live;
 mod plot;
 mod record;
+mod serve;
 mod stats;
 
 pub use live::*;
 pub use plot::*;
 pub use record::*;
+pub use serve::*;
 pub use stats::*;
 
 /// Why a command failed (exit code 1, this one line on stderr).
@@ -62,6 +64,9 @@ pub enum AppError {
     /// The recorder's receiving thread failed.
     #[error("recorder: {0}")]
     Recorder(String),
+    /// `serve` could not start its WebSocket server.
+    #[error("serve: {0}")]
+    Serve(String),
     /// `plot` failed.
     #[error(transparent)]
     Plot(#[from] crate::plot::PlotError),

@@ -280,3 +280,37 @@ pub fn encode_truth(out: &mut String, t: &SimTruth) {
     o.u64("status", t.status.into());
     o.end();
 }
+
+/// Encodes received payloads one after another, as a recording or a live stream carries them:
+/// `LoopStats` intervals are taken against the previous `LoopStats` of the same daemon run.
+#[derive(Default)]
+pub struct Encoder {
+    buf: String,
+    prev_stats: Option<Box<LoopStats>>,
+}
+
+impl Encoder {
+    /// The JSON text of `payload` (valid until the next call).
+    pub fn encode(&mut self, payload: &super::Payload) -> &str {
+        use super::Payload;
+        self.buf.clear();
+        match payload {
+            Payload::Sensor(p) => encode_sensor(&mut self.buf, p),
+            Payload::Command(p) => encode_command(&mut self.buf, p),
+            Payload::Telemetry(p) => encode_telemetry(&mut self.buf, p),
+            Payload::SimTruth(p) => encode_truth(&mut self.buf, p),
+            Payload::Stats(p) => {
+                let prev = self
+                    .prev_stats
+                    .as_deref()
+                    .filter(|prev| !crate::model::is_new_run(prev, p));
+                encode_stats(&mut self.buf, p, prev);
+                match &mut self.prev_stats {
+                    Some(b) => **b = **p,
+                    None => self.prev_stats = Some(p.clone()),
+                }
+            }
+        }
+        &self.buf
+    }
+}

@@ -37,7 +37,9 @@ mod encode;
 mod schema;
 mod writer;
 
-pub use encode::{encode_command, encode_sensor, encode_stats, encode_telemetry, encode_truth};
+pub use encode::{
+    encode_command, encode_sensor, encode_stats, encode_telemetry, encode_truth, Encoder,
+};
 pub use schema::{fields, schema, Field, Kind};
 use schema::{COMMAND_FIELDS, SENSOR_FIELDS, STATS_FIELDS, TELEMETRY_FIELDS, TRUTH_FIELDS};
 pub use writer::{counts_line, Counts, McapRecorder, RecordError};

@@ -3,11 +3,10 @@
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};
 
-use frictiond_shared::contract::{LoopStats, ABI_VERSION};
+use frictiond_shared::contract::ABI_VERSION;
 use frictiond_shared::services::service_name;
 
 use super::*;
-use crate::model::is_new_run;
 
 /// Why the file could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -29,8 +28,7 @@ pub struct McapRecorder<W: Write + Seek> {
     mcap: mcap::Writer<W>,
     channels: [u16; 5],
     counts: Counts,
-    buf: String,
-    prev_stats: Option<Box<LoopStats>>,
+    encoder: Encoder,
 }
 
 impl<W: Write + Seek> McapRecorder<W> {
@@ -86,31 +84,13 @@ impl<W: Write + Seek> McapRecorder<W> {
             mcap,
             channels,
             counts: [0; 5],
-            buf: String::with_capacity(16 * 1024),
-            prev_stats: None,
+            encoder: Encoder::default(),
         })
     }
 
     /// Writes one received message.
     pub fn write(&mut self, r: &Received) -> Result<(), RecordError> {
-        self.buf.clear();
-        match &r.payload {
-            Payload::Sensor(p) => encode_sensor(&mut self.buf, p),
-            Payload::Command(p) => encode_command(&mut self.buf, p),
-            Payload::Telemetry(p) => encode_telemetry(&mut self.buf, p),
-            Payload::SimTruth(p) => encode_truth(&mut self.buf, p),
-            Payload::Stats(p) => {
-                let prev = self
-                    .prev_stats
-                    .as_deref()
-                    .filter(|prev| !is_new_run(prev, p));
-                encode_stats(&mut self.buf, p, prev);
-                match &mut self.prev_stats {
-                    Some(b) => **b = **p,
-                    None => self.prev_stats = Some(p.clone()),
-                }
-            }
-        }
+        let text = self.encoder.encode(&r.payload);
         let stream = r.payload.stream() as usize;
         let stamp = r.payload.stamp_ns();
         let header = mcap::records::MessageHeader {
@@ -119,8 +99,7 @@ impl<W: Write + Seek> McapRecorder<W> {
             log_time: log_time(stamp, r.recv_ns),
             publish_time: stamp,
         };
-        self.mcap
-            .write_to_known_channel(&header, self.buf.as_bytes())?;
+        self.mcap.write_to_known_channel(&header, text.as_bytes())?;
         self.counts[stream] += 1;
         Ok(())
     }
