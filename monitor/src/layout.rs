@@ -3,12 +3,14 @@
 //!
 //! Left: tracking error q_d - q per joint, and wake latency (every cycle, and the p99 of each
 //! LoopStats interval). Right, one tab per joint: tau_f_hat vs the model vs the simulation's
-//! truth, E_fric vs its threshold, and rho.
+//! truth, E_fric vs its threshold, and rho. The estimates are drawn from the cycles that ran the
+//! controller only (message path filter `{flags==0}`: `TELEMETRY_NO_STEP` is the only flag of
+//! ABI v5), as the monitor's joint table shows them.
 //!
 //! ```
 //! let layout = frictionmon::layout::layout("sim");
 //! let paths = frictionmon::layout::paths(&layout);
-//! assert!(paths.contains(&"frictiond/sim/telemetry.q_err[0]".to_string()));
+//! assert!(paths.contains(&"frictiond/sim/telemetry{flags==0}.q_err[0]".to_string()));
 //! assert!(paths.iter().all(|p| frictionmon::layout::resolves(p, "sim")));
 //! ```
 
@@ -16,6 +18,9 @@ use frictiond_shared::contract::MAX_JOINTS;
 use serde_json::{json, Map, Value};
 
 use crate::record::{fields, Field, Kind, Stream};
+
+/// Foxglove's message path filter for the Telemetry of cycles that ran the controller.
+const STEPPED: &str = "{flags==0}";
 
 const COLOURS: [&str; 7] = [
     "#4e98e2", "#f5774d", "#a0d468", "#ed5565", "#ac92ec", "#ffce54", "#48cfad",
@@ -55,8 +60,9 @@ fn split(direction: &str, first: Value, second: Value, percent: u32) -> Value {
 /// (Layouts, Import from file).
 pub fn layout(robot: &str) -> Value {
     let topic = |s: Stream| format!("frictiond/{robot}/{}", s.name());
+    let tel_all = topic(Stream::Telemetry);
     let (tel, stats, truth) = (
-        topic(Stream::Telemetry),
+        format!("{tel_all}{STEPPED}"),
         topic(Stream::Stats),
         topic(Stream::SimTruth),
     );
@@ -81,7 +87,11 @@ pub fn layout(robot: &str) -> Value {
         plot(
             "Wake latency [ns]",
             vec![
-                series(format!("{tel}.wake_latency_ns"), "every cycle", COLOURS[0]),
+                series(
+                    format!("{tel_all}.wake_latency_ns"),
+                    "every cycle",
+                    COLOURS[0],
+                ),
                 series(
                     format!("{stats}.interval.wake_latency.p99_ns"),
                     "p99 per LoopStats",
@@ -170,17 +180,39 @@ pub fn paths(layout: &Value) -> Vec<String> {
         .collect()
 }
 
-/// Whether message path `path` (`<topic>.<field>[.<field>][[index]]`) names a number that
-/// robot `robot`'s streams carry.
+/// Whether message path `path` (`<topic>[{<field>==<integer>}].<field>[.<field>][[index]]`)
+/// names a number that robot `robot`'s streams carry.
 pub fn resolves(path: &str, robot: &str) -> bool {
-    let Some(stream) = Stream::ALL.iter().copied().find(|s| {
-        path.strip_prefix(&format!("frictiond/{robot}/{}.", s.name()))
-            .is_some()
+    let Some((stream, rest)) = Stream::ALL.iter().find_map(|&s| {
+        path.strip_prefix(&format!("frictiond/{robot}/{}", s.name()))
+            .map(|rest| (s, rest))
     }) else {
         return false;
     };
-    let rest = &path[format!("frictiond/{robot}/{}.", stream.name()).len()..];
-    let mut table: &[Field] = fields(stream);
+    let table: &[Field] = fields(stream);
+    let rest = match rest.strip_prefix('{') {
+        Some(filtered) => {
+            let Some((filter, rest)) = filtered.split_once('}') else {
+                return false;
+            };
+            let integer = filter.split_once("==").is_some_and(|(name, value)| {
+                value.parse::<u64>().is_ok()
+                    && table.iter().any(|f| {
+                        f.name == name
+                            && matches!(f.kind, Kind::U32 | Kind::U64 | Kind::I32 | Kind::I64)
+                    })
+            });
+            if !integer {
+                return false;
+            }
+            rest
+        }
+        None => rest,
+    };
+    let Some(rest) = rest.strip_prefix('.') else {
+        return false;
+    };
+    let mut table = table;
     let mut parts = rest.split('.').peekable();
     while let Some(part) = parts.next() {
         let (name, index) = match part.split_once('[') {

@@ -33,6 +33,15 @@ fn every_series_names_a_field_of_the_streams() {
     let all = paths(&l);
     // Per joint: q_err; tau_f_hat, model, truth; E_fric, threshold; rho. And two wake series.
     assert_eq!(all.len(), 7 * 7 + 2);
+    let stepped = all
+        .iter()
+        .filter(|p| p.contains("/telemetry{flags==0}."))
+        .count();
+    assert_eq!(
+        stepped,
+        7 * 5,
+        "the estimates of cycles that ran the controller"
+    );
     for p in &all {
         assert!(resolves(p, "arm-2"), "{p} names no field");
         assert!(!resolves(p, "sim"), "{p} is of robot arm-2");
@@ -44,6 +53,10 @@ fn every_series_names_a_field_of_the_streams() {
         "frictiond/arm-2/stats.interval.wake_latency",
         "frictiond/arm-2/stats.interval.wake_latency.p98_ns",
         "frictiond/arm-2/unknown.q_err[0]",
+        "frictiond/arm-2/telemetry{nothing==0}.q_err[0]",
+        "frictiond/arm-2/telemetry{flags==x}.q_err[0]",
+        "frictiond/arm-2/telemetry{flags==0.q_err[0]",
+        "frictiond/arm-2/telemetryq_err[0]",
     ] {
         assert!(!resolves(bad, "arm-2"), "{bad}");
     }
