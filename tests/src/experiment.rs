@@ -188,6 +188,49 @@ impl Recording {
     }
 }
 
+/// A wake this late [ns] of frictiond's loop (SCHED_FIFO 80, pinned) means the machine did not
+/// run it: the hypervisor took the vCPU, or RT throttling. 15 periods at 3 kHz: far beyond what
+/// the loop itself causes (tens of microseconds), and long enough to go stale and FAULT.
+pub const MACHINE_STALL_NS: i64 = 5_000_000;
+
+impl Recording {
+    /// frictiond's latest wake of the run [ns].
+    pub fn worst_wake_ns(&self) -> i64 {
+        self.telemetry
+            .iter()
+            .map(|t| t.wake_latency_ns)
+            .max()
+            .unwrap_or(0)
+    }
+}
+
+/// Runs the real-time scenario `s` up to `attempts` times, until one has no machine stall
+/// ([`MACHINE_STALL_NS`]), and returns it with a line per stalled attempt; an error when every
+/// attempt stalled (the machine cannot run real time) or a run failed.
+pub fn record_without_stall(
+    s: &Scenario,
+    attempts: usize,
+) -> Result<(Recording, Vec<String>), String> {
+    let mut stalls = Vec::new();
+    for attempt in 1..=attempts {
+        let r = record(s)?;
+        let worst = r.worst_wake_ns();
+        if worst <= MACHINE_STALL_NS {
+            return Ok((r, stalls));
+        }
+        stalls.push(format!(
+            "{} attempt {attempt}: frictiond woke {:.1} ms late once: the machine stalled, run discarded",
+            s.name,
+            worst as f64 * 1e-6
+        ));
+    }
+    Err(format!(
+        "{}: every one of {attempts} real-time runs stalled:\n{}",
+        s.name,
+        stalls.join("\n")
+    ))
+}
+
 /// Runs `s` to its end; an error names what went wrong, with both logs.
 pub fn run(s: &Scenario) -> Result<Trace, String> {
     record(s).map(|r| r.trace())

@@ -6,7 +6,8 @@
 //! - E1 (Figs. 7-9): the observer beats none and model in max and RMS error on every joint, and
 //!   the shipped energy monitor stays passive.
 //! - Fig. 8: tau_f_hat is the true friction through 1/(s/L + 1) and the velocity filter.
-//! - E1 in real time (a command acts one period late, `applied_seq`) is within 1.5x of lockstep.
+//! - E1 in real time (a command acts one period late, `applied_seq`) is within 1.5x of lockstep,
+//!   in a run the machine did not stall (up to 3 tries, `experiment::record_without_stall`).
 //! - A 20 Nm torque step in real time produces no false friction estimate.
 //! - E2 (Figs. 10-12): model-based compensation limit-cycles at the end points, the observer not.
 //! - E3 (Fig. 5): the monitor bounds the energy of the observer's stick-slip limit cycle at its
@@ -130,13 +131,18 @@ fn e1_in_real_time_is_within_1_5x_of_lockstep() {
     // and actuation alone (with the shipped monitor: docs/results/RESULTS.md).
     let (ls_max, ls_rms) = e1(CompensationMode::Observer).tracking(E1_SKIP_S);
     let _machine = exclusive();
-    let rt = run(
-        &Scenario::new("e1-rt", CompensationMode::Observer, E1_SECONDS, |c| {
-            experiment::e1(c);
-            experiment::monitor_passive(c);
-        })
-        .real_time(),
-    );
+    let scenario = Scenario::new("e1-rt", CompensationMode::Observer, E1_SECONDS, |c| {
+        experiment::e1(c);
+        experiment::monitor_passive(c);
+    })
+    .real_time();
+    // A vCPU taken by the hypervisor for 20 ms says nothing about the control law.
+    let (recording, stalls) =
+        experiment::record_without_stall(&scenario, 3).unwrap_or_else(|e| panic!("{e}"));
+    for s in &stalls {
+        println!("{s}");
+    }
+    let rt = recording.trace();
     let (rt_max, rt_rms) = rt.tracking(E1_SKIP_S);
     println!("real time: max {} RMS {}", mdeg(&rt_max), mdeg(&rt_rms));
     // Period timing reads the newest sample on its own grid, which slips against hal-sim's
