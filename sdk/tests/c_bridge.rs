@@ -33,10 +33,12 @@ fn bridges() -> &'static (PathBuf, PathBuf) {
                 lib_dir.join(lib).display()
             );
         }
-        let out = lib_dir.join(format!("c-bridge-{}", std::process::id()));
+        let out = lib_dir.join("examples-c");
         std::fs::create_dir_all(&out).unwrap();
         let examples = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/c");
+        // -B: always rebuilt, against this very library and headers.
         let made = Command::new("make")
+            .arg("-B")
             .arg("-C")
             .arg(&examples)
             .arg(format!("OUT={}", out.display()))

@@ -11,7 +11,9 @@ use std::collections::HashMap;
 use std::time::Duration;
 
 use frictiond_shared::config::{CompensationMode, Config, FrictionModel, TrajectoryKind};
-use frictiond_shared::contract::{LoopStats, SimTruth, Telemetry, MAX_JOINTS, STATE_ACTIVE};
+use frictiond_shared::contract::{
+    LoopStats, SimTruth, Telemetry, MAX_JOINTS, STATE_ACTIVE, TELEMETRY_NO_STEP,
+};
 
 use crate::{Proc, Recorder, TempConfig};
 
@@ -188,9 +190,10 @@ impl Recording {
     }
 }
 
-/// A wake this late [ns] of frictiond's loop (SCHED_FIFO 80, pinned) means the machine did not
-/// run it: the hypervisor took the vCPU, or RT throttling. 15 periods at 3 kHz: far beyond what
-/// the loop itself causes (tens of microseconds), and long enough to go stale and FAULT.
+/// A wake of frictiond's loop (SCHED_FIFO 80, pinned) this late [ns], or a gap this long between
+/// hal-sim's samples (SCHED_FIFO, a fixed grid), means the machine did not run them: the
+/// hypervisor took the vCPU, or RT throttling. 15 periods at 3 kHz: far beyond what either
+/// causes itself (tens of microseconds), and long enough to go stale and FAULT.
 pub const MACHINE_STALL_NS: i64 = 5_000_000;
 
 impl Recording {
@@ -201,6 +204,28 @@ impl Recording {
             .map(|t| t.wake_latency_ns)
             .max()
             .unwrap_or(0)
+    }
+
+    /// The longest time between the acquisitions of two samples that frictiond stepped on one
+    /// after the other [ns] (acquired = published minus the sample's age).
+    pub fn worst_sample_gap_ns(&self) -> i64 {
+        let acquired: Vec<i64> = self
+            .telemetry
+            .iter()
+            .filter(|t| t.flags & TELEMETRY_NO_STEP == 0)
+            .map(|t| t.stamp_ns as i64 - t.sample_age_ns)
+            .collect();
+        acquired.windows(2).map(|w| w[1] - w[0]).max().unwrap_or(0)
+    }
+
+    /// What the run's last LoopStats counted: `stale 1, faults 1, missed 20, overruns 2`.
+    pub fn counters(&self) -> String {
+        self.stats.last().map_or("no LoopStats".into(), |s| {
+            format!(
+                "stale {}, faults {}, missed {}, overruns {}",
+                s.stale_episodes, s.faults, s.missed_samples, s.overruns
+            )
+        })
     }
 }
 
@@ -214,14 +239,17 @@ pub fn record_without_stall(
     let mut stalls = Vec::new();
     for attempt in 1..=attempts {
         let r = record(s)?;
-        let worst = r.worst_wake_ns();
-        if worst <= MACHINE_STALL_NS {
+        let (wake, gap) = (r.worst_wake_ns(), r.worst_sample_gap_ns());
+        if wake.max(gap) <= MACHINE_STALL_NS {
             return Ok((r, stalls));
         }
         stalls.push(format!(
-            "{} attempt {attempt}: frictiond woke {:.1} ms late once: the machine stalled, run discarded",
+            "{} attempt {attempt}: frictiond woke up to {:.1} ms late, samples up to {:.1} ms apart \
+             ({}): the machine stalled, run discarded",
             s.name,
-            worst as f64 * 1e-6
+            wake as f64 * 1e-6,
+            gap as f64 * 1e-6,
+            r.counters()
         ));
     }
     Err(format!(

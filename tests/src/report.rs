@@ -37,7 +37,16 @@ fn run(s: &Scenario) -> Trace {
 fn record(s: &Scenario) -> experiment::Recording {
     progress(&format!("running {} ({:.0} s)", s.name, s.seconds));
     let started = std::time::Instant::now();
-    let r = experiment::record(s).unwrap_or_else(|e| panic!("{e}"));
+    // A real-time run the machine stalled says nothing about the controller: run it again.
+    let r = if s.clocking == experiment::Clocking::RealTime {
+        experiment::record_without_stall(s, 3).map(|(r, stalls)| {
+            stalls.iter().for_each(|l| progress(l));
+            r
+        })
+    } else {
+        experiment::record(s)
+    }
+    .unwrap_or_else(|e| panic!("{e}"));
     progress(&format!(
         "  {} cycles in {:.1} s",
         r.telemetry.len(),
