@@ -11,9 +11,7 @@ use std::collections::HashMap;
 use std::time::Duration;
 
 use frictiond_shared::config::{CompensationMode, Config, FrictionModel, TrajectoryKind};
-use frictiond_shared::contract::{
-    LoopStats, SimTruth, Telemetry, MAX_JOINTS, STATE_ACTIVE, TELEMETRY_NO_STEP,
-};
+use frictiond_shared::contract::{LoopStats, SimTruth, Telemetry, MAX_JOINTS, STATE_ACTIVE};
 
 use crate::{Proc, Recorder, TempConfig};
 
@@ -190,34 +188,7 @@ impl Recording {
     }
 }
 
-/// A wake of frictiond's loop (SCHED_FIFO 80, pinned) this late [ns], or a gap this long between
-/// hal-sim's samples (SCHED_FIFO, a fixed grid), means the machine did not run them: the
-/// hypervisor took the vCPU, or RT throttling. 15 periods at 3 kHz: far beyond what either
-/// causes itself (tens of microseconds), and long enough to go stale and FAULT.
-pub const MACHINE_STALL_NS: i64 = 5_000_000;
-
 impl Recording {
-    /// frictiond's latest wake of the run [ns].
-    pub fn worst_wake_ns(&self) -> i64 {
-        self.telemetry
-            .iter()
-            .map(|t| t.wake_latency_ns)
-            .max()
-            .unwrap_or(0)
-    }
-
-    /// The longest time between the acquisitions of two samples that frictiond stepped on one
-    /// after the other [ns] (acquired = published minus the sample's age).
-    pub fn worst_sample_gap_ns(&self) -> i64 {
-        let acquired: Vec<i64> = self
-            .telemetry
-            .iter()
-            .filter(|t| t.flags & TELEMETRY_NO_STEP == 0)
-            .map(|t| t.stamp_ns as i64 - t.sample_age_ns)
-            .collect();
-        acquired.windows(2).map(|w| w[1] - w[0]).max().unwrap_or(0)
-    }
-
     /// What the run's last LoopStats counted: `stale 1, faults 1, missed 20, overruns 2`.
     pub fn counters(&self) -> String {
         self.stats.last().map_or("no LoopStats".into(), |s| {
@@ -230,7 +201,7 @@ impl Recording {
 }
 
 /// Runs the real-time scenario `s` up to `attempts` times, until one has no machine stall
-/// ([`MACHINE_STALL_NS`]), and returns it with a line per stalled attempt; an error when every
+/// ([`crate::MACHINE_STALL_NS`]), and returns it with a line per stalled attempt; an error when every
 /// attempt stalled (the machine cannot run real time) or a run failed.
 pub fn record_without_stall(
     s: &Scenario,
@@ -239,8 +210,8 @@ pub fn record_without_stall(
     let mut stalls = Vec::new();
     for attempt in 1..=attempts {
         let r = record(s)?;
-        let (wake, gap) = (r.worst_wake_ns(), r.worst_sample_gap_ns());
-        if wake.max(gap) <= MACHINE_STALL_NS {
+        let (wake, gap) = crate::machine_stall_ns(&r.telemetry);
+        if wake.max(gap) <= crate::MACHINE_STALL_NS {
             return Ok((r, stalls));
         }
         stalls.push(format!(

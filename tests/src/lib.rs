@@ -9,7 +9,9 @@ use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 
 use frictiond_shared::bridge::{BridgePorts, LOCKSTEP_COMMAND_BUFFER};
-use frictiond_shared::contract::{SensorSample, TorqueCommand, MAX_JOINTS};
+use frictiond_shared::contract::{
+    SensorSample, Telemetry, TorqueCommand, MAX_JOINTS, TELEMETRY_NO_STEP,
+};
 use frictiond_shared::services::{open_publish_subscribe, Message};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
@@ -456,6 +458,30 @@ pub fn bridge_summary(log: &str) -> std::collections::HashMap<String, String> {
         .filter_map(|kv| kv.rsplit_once(' '))
         .map(|(k, v)| (k.to_string(), v.to_string()))
         .collect()
+}
+
+/// A wake of frictiond's loop (SCHED_FIFO 80, pinned) this late [ns], or a gap this long between
+/// the bridge's samples (SCHED_FIFO, a fixed grid), means the machine did not run them: the
+/// hypervisor took the vCPU, or RT throttling. 15 periods at 3 kHz: far beyond what either
+/// causes itself (tens of microseconds), and long enough to go stale and FAULT.
+pub const MACHINE_STALL_NS: i64 = 5_000_000;
+
+/// From frictiond's telemetry of a real-time run: its latest wake [ns], and the longest time
+/// between the acquisitions of two samples it stepped on one after the other [ns] (acquired =
+/// published minus the sample's age). Either above [`MACHINE_STALL_NS`] is a machine stall.
+pub fn machine_stall_ns(telemetry: &[Telemetry]) -> (i64, i64) {
+    let wake = telemetry
+        .iter()
+        .map(|t| t.wake_latency_ns)
+        .max()
+        .unwrap_or(0);
+    let acquired: Vec<i64> = telemetry
+        .iter()
+        .filter(|t| t.flags & TELEMETRY_NO_STEP == 0)
+        .map(|t| t.stamp_ns as i64 - t.sample_age_ns)
+        .collect();
+    let gap = acquired.windows(2).map(|w| w[1] - w[0]).max().unwrap_or(0);
+    (wake, gap)
 }
 
 /// A valid sample of a robot at rest (7 joints), with `seq` and `stamp_ns`.

@@ -12,7 +12,9 @@ use frictiond_shared::contract::{
     MODE_ACTIVE, MODE_FAULT, PACING_FREE, PACING_LOCKED, SIM_BRAKED, SIM_WATCHDOG, STATE_ACTIVE,
     STATE_FAULT, TELEMETRY_NO_STEP,
 };
-use frictiond_tests::{config, rest_sample, unique_robot, Bridge, Proc, Recorder};
+use frictiond_tests::{
+    config, machine_stall_ns, rest_sample, unique_robot, Bridge, Proc, Recorder, MACHINE_STALL_NS,
+};
 
 static SERIAL: Mutex<()> = Mutex::new(());
 
@@ -112,15 +114,33 @@ fn cycles_without_a_sample_say_so_and_repeat_the_last_estimates() {
 #[test]
 fn ten_seconds_at_1_khz_without_fault_or_allocation() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let robot = unique_robot("rt10");
-    let stats = Recorder::<LoopStats>::start(&robot);
-    let commands = Recorder::<TorqueCommand>::start(&robot);
-    let mut sim = sim(&robot);
-    let mut d = daemon(&robot);
-    std::thread::sleep(Duration::from_secs(10));
-    stop(&mut d);
-    stop(&mut sim);
-    let (stats, commands) = (stats.finish(), commands.finish());
+    // A run the machine stalled (the VM paused for tens of ms: a FAULT that says nothing about
+    // frictiond) is run again, up to 3 times.
+    let mut stalls = Vec::new();
+    let (stats, commands, d) = loop {
+        let robot = unique_robot("rt10");
+        let stats = Recorder::<LoopStats>::start(&robot);
+        let commands = Recorder::<TorqueCommand>::start(&robot);
+        let telemetry = Recorder::<Telemetry>::start(&robot);
+        let mut sim = sim(&robot);
+        let mut d = daemon(&robot);
+        std::thread::sleep(Duration::from_secs(10));
+        stop(&mut d);
+        stop(&mut sim);
+        let (stats, commands) = (stats.finish(), commands.finish());
+        let (wake, gap) = machine_stall_ns(&telemetry.finish());
+        if wake.max(gap) <= MACHINE_STALL_NS || stalls.len() == 2 {
+            break (stats, commands, d);
+        }
+        stalls.push(format!(
+            "attempt {}: frictiond woke up to {:.1} ms late, samples up to {:.1} ms apart: \
+             the machine stalled, run discarded",
+            stalls.len() + 1,
+            wake as f64 * 1e-6,
+            gap as f64 * 1e-6
+        ));
+        println!("{}", stalls[stalls.len() - 1]);
+    };
     let last = stats.last().expect("LoopStats published");
     println!(
         "10 s at 1 kHz: {} LoopStats, cycles {}, overruns {}, missed {}, faults {}, allocations {} (+{} by port connections), rt_degraded {:#x}",
@@ -133,7 +153,17 @@ fn ten_seconds_at_1_khz_without_fault_or_allocation() {
         stats.len()
     );
     assert!(last.cycles >= 9_000, "{} cycles", last.cycles);
-    assert_eq!(last.faults, 0, "no FAULT; daemon log:\n{}", d.log());
+    assert_eq!(
+        last.faults,
+        0,
+        "no FAULT; {}; daemon log:\n{}",
+        if stalls.is_empty() {
+            "no stall".to_string()
+        } else {
+            stalls.join("; ")
+        },
+        d.log()
+    );
     assert!(stats.iter().all(|s| s.state != STATE_FAULT));
     assert_eq!(last.allocations, 0, "no allocation in the loop");
     // The PM QoS target is held whenever this process could have held it too (root).

@@ -144,12 +144,13 @@ fn e1_in_real_time_is_within_1_5x_of_lockstep() {
     }
     let rt = recording.trace();
     let (rt_max, rt_rms) = rt.tracking(E1_SKIP_S);
+    let (wake, gap) = frictiond_tests::machine_stall_ns(&recording.telemetry);
     println!(
         "real time: max {} RMS {}; worst wake {:.2} ms, samples up to {:.2} ms apart, {}",
         mdeg(&rt_max),
         mdeg(&rt_rms),
-        recording.worst_wake_ns() as f64 * 1e-6,
-        recording.worst_sample_gap_ns() as f64 * 1e-6,
+        wake as f64 * 1e-6,
+        gap as f64 * 1e-6,
         recording.counters()
     );
     // Period timing reads the newest sample on its own grid, which slips against hal-sim's
