@@ -5,17 +5,16 @@
 //! bad arguments are refused with the SDK's status names.
 #![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
-use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
 use std::time::Duration;
 
 use frictiond_shared::contract::{
-    LoopStats, SensorSample, ABI_VERSION, APPLIED_NONE, MAX_JOINTS, REJECT_REASONS, STATE_ACTIVE,
-    TIMING_LOCKSTEP, TIMING_SAMPLE,
+    LoopStats, SensorSample, REJECT_REASONS, STATE_ACTIVE, TIMING_SAMPLE,
 };
-use frictiond_tests::{bridge_summary, config, unique_robot, Proc, Recorder};
+use frictiond_tests::example_bridge::{number, summary, LockstepRun};
+use frictiond_tests::{config, unique_robot, Proc, Recorder};
 
 const CYCLES: u64 = 3000;
 
@@ -65,13 +64,6 @@ fn bridge(program: &Path, fifo: bool, args: &[&str]) -> Proc {
     } else {
         Proc::start("bridge", Command::new(path), args)
     }
-}
-
-fn number(fields: &HashMap<String, String>, key: &str, log: &str) -> u64 {
-    fields
-        .get(key)
-        .and_then(|v| v.parse().ok())
-        .unwrap_or_else(|| panic!("no number `{key}` in the summary: {log}"))
 }
 
 fn assert_nothing_rejected(last: &LoopStats) {
@@ -125,49 +117,18 @@ fn c_bridge_in_lockstep_gets_every_sample_answered() {
     assert_eq!(st.code(), Some(0), "bridge: {log}\nfrictiond: {}", d.log());
     assert!(d.interrupt(Duration::from_secs(5)).success(), "{}", d.log());
     let (samples, stats) = (samples.finish(), stats.finish());
-
-    let f = bridge_summary(&log);
-    assert_eq!(number(&f, "samples", &log), CYCLES, "{log}");
-    assert_eq!(
-        number(&f, "answered", &log),
-        CYCLES,
-        "every sample got its command: {log}"
-    );
-    assert_eq!(number(&f, "unanswered", &log), 0, "{log}");
-    let init = u64::from(shipped.safety.init_cycles);
-    assert!(number(&f, "active", &log) + init >= CYCLES, "{log}");
-    assert_eq!(f["last mode"], "ACTIVE", "{log}");
-
     // The samples as C wrote them, field by field where the contract puts them.
-    assert_eq!(samples.len() as u64, CYCLES, "every sample recorded");
-    for (i, s) in samples.iter().enumerate() {
-        let seq = i as u64 + 1;
-        assert_eq!(
-            (s.abi_version, s.n_joints, s.seq),
-            (ABI_VERSION, MAX_JOINTS as u32, seq)
-        );
-        assert_eq!(s.stamp_ns, (seq - 1) * period_ns, "simulated time from 0");
-        assert!(
-            s.applied_seq == APPLIED_NONE || s.applied_seq == seq - 1,
-            "{s:?}"
-        );
+    let (moved, cycles) = LockstepRun {
+        log: &log,
+        samples: &samples,
+        stats: &stats,
+        cycles: CYCLES,
+        period_ns,
+        init: u64::from(shipped.safety.init_cycles),
     }
-    let moved = samples
-        .iter()
-        .flat_map(|s| s.theta_m)
-        .fold(0.0_f64, |m, t| m.max(t.abs()));
-    assert!(
-        moved > 0.01,
-        "the motors followed frictiond's torques: {moved} rad"
-    );
-
-    let last = stats.last().expect("LoopStats");
-    assert_nothing_rejected(last);
-    assert_eq!((last.timing, last.missed_samples), (TIMING_LOCKSTEP, 0));
-    assert!(last.cycles >= CYCLES, "cycles {}", last.cycles);
+    .check();
     println!(
-        "C bridge, lockstep: {CYCLES} samples, all answered, rejected 0, cycles {}, max |theta_m| {moved:.3} rad",
-        last.cycles
+        "C bridge, lockstep: {CYCLES} samples, all answered, rejected 0, cycles {cycles}, max |theta_m| {moved:.3} rad"
     );
 }
 
@@ -217,7 +178,7 @@ fn c_bridge_in_real_time_is_served_without_a_loop_allocation() {
     assert!(d.interrupt(Duration::from_secs(5)).success(), "{}", d.log());
     let stats = stats.finish();
 
-    let f = bridge_summary(&log);
+    let f = summary(&log);
     let answered = number(&f, "answered", &log);
     assert_eq!(number(&f, "samples", &log), cycles, "{log}");
     // A tick without a fresh answer happens on a loaded machine; most ticks have one.
@@ -278,6 +239,6 @@ fn a_second_c_bridge_and_bad_arguments_are_refused_by_name() {
         "{}",
         first.log()
     );
-    let f = bridge_summary(&first.log());
+    let f = summary(&first.log());
     assert_eq!(f["answered"], "0");
 }

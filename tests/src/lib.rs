@@ -16,6 +16,7 @@ use frictiond_shared::services::{open_publish_subscribe, Message};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 
+pub mod example_bridge;
 pub mod experiment;
 pub mod perf;
 pub mod report;
@@ -441,23 +442,6 @@ impl Bridge {
             let _ = self.ports.wait_command(left.min(Duration::from_millis(10)));
         }
     }
-}
-
-/// The summary line of the example bridges (examples/python, examples/c) as (key, value), e.g.
-/// ("answered", "3000") and ("last mode", "ACTIVE") from
-/// `bridge: samples 3000, commands 3000, answered 3000, ..., last mode ACTIVE`.
-pub fn bridge_summary(log: &str) -> std::collections::HashMap<String, String> {
-    let line = log
-        .lines()
-        .find_map(|l| {
-            l.strip_prefix("bridge: ")
-                .filter(|r| r.starts_with("samples "))
-        })
-        .unwrap_or_else(|| panic!("no summary line in the bridge's output:\n{log}"));
-    line.split(", ")
-        .filter_map(|kv| kv.rsplit_once(' '))
-        .map(|(k, v)| (k.to_string(), v.to_string()))
-        .collect()
 }
 
 /// A wake of frictiond's loop (SCHED_FIFO 80, pinned) this late [ns], or a gap this long between

@@ -13,11 +13,9 @@ use std::process::Command;
 use std::sync::OnceLock;
 use std::time::Duration;
 
-use frictiond_shared::contract::{
-    LoopStats, SensorSample, ABI_VERSION, APPLIED_NONE, MAX_JOINTS, REJECT_REASONS, TIMING_LOCKSTEP,
-};
-use frictiond_shared::validate::RejectReason;
-use frictiond_tests::{bin, bridge_summary as summary, config, unique_robot, Proc, Recorder};
+use frictiond_shared::contract::{LoopStats, SensorSample};
+use frictiond_tests::example_bridge::LockstepRun;
+use frictiond_tests::{bin, config, unique_robot, Proc, Recorder};
 
 const CYCLES: u64 = 3000;
 const PACKAGE: &str = "iceoryx2==0.10.0";
@@ -133,79 +131,18 @@ fn python_bridge_in_lockstep_gets_every_sample_answered() {
         d.log()
     );
     let (samples, stats) = (samples.finish(), stats.finish());
-
-    // The bridge's view: every sample answered by the command with its seq, control took over.
-    let fields = summary(&log);
-    let n = |key: &str| -> u64 {
-        fields
-            .get(key)
-            .and_then(|v| v.parse().ok())
-            .unwrap_or_else(|| panic!("no number `{key}` in the summary: {log}"))
-    };
-    assert_eq!(n("samples"), CYCLES, "{log}");
-    assert_eq!(n("answered"), CYCLES, "every sample got its command: {log}");
-    assert_eq!(n("unanswered"), 0, "{log}");
-    // INIT answers the first init_cycles - 1 samples with HOLD, the rest are ACTIVE.
-    let init = u64::from(shipped.safety.init_cycles);
-    assert!(n("active") + init >= CYCLES, "ACTIVE after INIT: {log}");
-    assert_eq!(fields["last mode"], "ACTIVE", "{log}");
-
-    // Rust's view of the Python layout: every field where the contract puts it.
-    assert_eq!(samples.len() as u64, CYCLES, "every sample recorded");
-    for (i, s) in samples.iter().enumerate() {
-        let seq = i as u64 + 1;
-        assert_eq!(
-            (s.abi_version, s.n_joints, s.seq, s.reserved),
-            (ABI_VERSION, MAX_JOINTS as u32, seq, 0),
-            "{s:?}"
-        );
-        assert_eq!(s.stamp_ns, (seq - 1) * period_ns, "simulated time from 0");
-        assert!(s.tau.iter().all(|&t| t == 0.0) && s.theta_m.iter().all(|t| t.is_finite()));
-        // Lockstep: command k acts from sample k to k + 1 (CONTRACT.md, "Actuation").
-        assert!(
-            s.applied_seq == APPLIED_NONE || s.applied_seq == seq - 1,
-            "sample {seq} names command {}",
-            s.applied_seq
-        );
+    // Rust's view of the Python layout too: every field where the contract puts it.
+    let (moved, cycles) = LockstepRun {
+        log: &log,
+        samples: &samples,
+        stats: &stats,
+        cycles: CYCLES,
+        period_ns,
+        init: u64::from(shipped.safety.init_cycles),
     }
-    let acted = samples
-        .iter()
-        .filter(|s| s.applied_seq != APPLIED_NONE)
-        .count() as u64;
-    assert!(
-        acted + init + 1 >= CYCLES,
-        "{acted} of {CYCLES} samples name the ACTIVE command that acted"
-    );
-    let moved = samples
-        .iter()
-        .flat_map(|s| s.theta_m)
-        .fold(0.0_f64, |m, t| m.max(t.abs()));
-    assert!(
-        moved > 0.01,
-        "the motors followed frictiond's torques: {moved} rad"
-    );
-
-    // frictiond's view: nothing rejected, nothing lost, a cycle per sample.
-    let last = stats.last().expect("LoopStats");
-    let rejected: Vec<String> = RejectReason::ALL
-        .iter()
-        .map(|r| format!("{} {}", r.name(), last.rejected[r.index()]))
-        .collect();
-    assert_eq!(
-        last.rejected,
-        [0; REJECT_REASONS],
-        "rejected: {}",
-        rejected.join(", ")
-    );
-    assert!(last.cycles >= CYCLES, "cycles {}", last.cycles);
-    assert_eq!(last.missed_samples, 0);
-    assert_eq!(last.timing, TIMING_LOCKSTEP);
+    .check();
     println!(
-        "python bridge: {} samples, {} answered, {} ACTIVE; frictiond: cycles {}, rejected 0, \
-         missed 0; max |theta_m| {moved:.3} rad",
-        n("samples"),
-        n("answered"),
-        n("active"),
-        last.cycles
+        "python bridge: {CYCLES} samples, all answered; frictiond: cycles {cycles}, rejected 0, \
+         missed 0, loop allocations 0; max |theta_m| {moved:.3} rad"
     );
 }
