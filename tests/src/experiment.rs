@@ -166,12 +166,39 @@ pub struct Recording {
     pub truth: Vec<SimTruth>,
     /// frictiond's `LoopStats`.
     pub stats: Vec<LoopStats>,
+    /// Whether it ran in real time.
+    pub real_time: bool,
 }
 
+/// What a machine stall spoils of a real-time run [s]: from just before it until the loop has
+/// recovered from the FAULT it causes (INIT, and the blend back onto the trajectory, >= 0.5 s).
+const STALL_SPOILS_S: (f64, f64) = (0.05, 2.0);
+
 impl Recording {
-    /// The cycles in ACTIVE joined with the truth ([`Trace::from_recordings`]).
-    pub fn trace(&self) -> Trace {
+    /// Every cycle in ACTIVE joined with the truth ([`Trace::from_recordings`]).
+    pub fn trace_all(&self) -> Trace {
         Trace::from_recordings(&self.truth, &self.telemetry, self.config.clone())
+    }
+
+    /// The cycles in ACTIVE joined with the truth ([`Trace::from_recordings`]); in real time
+    /// without those a machine stall spoiled ([`crate::machine_stalls`], [`STALL_SPOILS_S`]):
+    /// they say nothing about the controller.
+    pub fn trace(&self) -> Trace {
+        let mut trace = self.trace_all();
+        if self.real_time {
+            let rate = self.config.timing.rate_hz;
+            let stalled: Vec<f64> = crate::machine_stalls(&self.telemetry)
+                .iter()
+                .map(|&(seq, _)| seq.saturating_sub(1) as f64 / rate)
+                .collect();
+            let (before, after) = STALL_SPOILS_S;
+            trace.cycles.retain(|c| {
+                !stalled
+                    .iter()
+                    .any(|&t| c.t >= t - before && c.t <= t + after)
+            });
+        }
+        trace
     }
 
     /// The run as `frictionmon plot` reads it from an MCAP file, titled with the scenario's
@@ -200,33 +227,44 @@ impl Recording {
     }
 }
 
-/// Runs the real-time scenario `s` up to `attempts` times, until one has no machine stall
-/// ([`crate::MACHINE_STALL_NS`]), and returns it with a line per stalled attempt; an error when every
-/// attempt stalled (the machine cannot run real time) or a run failed.
+/// Runs the real-time scenario `s` up to `attempts` times, until machine stalls spoil less than
+/// half of a run ([`Recording::trace`] leaves them out), and returns it with a line per stalled
+/// attempt; an error when every attempt was spoiled (the machine cannot run real time) or a run
+/// failed.
 pub fn record_without_stall(
     s: &Scenario,
     attempts: usize,
 ) -> Result<(Recording, Vec<String>), String> {
-    let mut stalls = Vec::new();
+    let mut notes = Vec::new();
     for attempt in 1..=attempts {
         let r = record(s)?;
-        let (wake, gap) = crate::machine_stall_ns(&r.telemetry);
-        if wake.max(gap) <= crate::MACHINE_STALL_NS {
-            return Ok((r, stalls));
+        let stalls = crate::machine_stalls(&r.telemetry);
+        if stalls.is_empty() {
+            return Ok((r, notes));
         }
-        stalls.push(format!(
-            "{} attempt {attempt}: frictiond woke up to {:.1} ms late, samples up to {:.1} ms apart \
-             ({}): the machine stalled, run discarded",
+        let all = r.trace_all().cycles.len();
+        let kept = r.trace().cycles.len();
+        let longest = stalls.iter().map(|s| s.1).max().unwrap_or(0);
+        let usable = 2 * kept >= all;
+        notes.push(format!(
+            "{} attempt {attempt}: {} machine stall(s), the longest {:.1} ms ({}): {} of {} \
+             cycles left out{}",
             s.name,
-            wake as f64 * 1e-6,
-            gap as f64 * 1e-6,
-            r.counters()
+            stalls.len(),
+            longest as f64 * 1e-6,
+            r.counters(),
+            all - kept,
+            all,
+            if usable { "" } else { ", run discarded" }
         ));
+        if usable {
+            return Ok((r, notes));
+        }
     }
     Err(format!(
-        "{}: every one of {attempts} real-time runs stalled:\n{}",
+        "{}: machine stalls spoiled every one of {attempts} real-time runs:\n{}",
         s.name,
-        stalls.join("\n")
+        notes.join("\n")
     ))
 }
 
@@ -316,6 +354,7 @@ pub fn record(s: &Scenario) -> Result<Recording, String> {
         telemetry,
         truth,
         stats,
+        real_time,
     })
 }
 

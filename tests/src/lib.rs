@@ -468,6 +468,27 @@ pub fn machine_stall_ns(telemetry: &[Telemetry]) -> (i64, i64) {
     (wake, gap)
 }
 
+/// The samples (seq) of a real-time run at which the machine stalled, with how long [ns]: a wake
+/// or a gap between the acquisitions of two stepped samples above [`MACHINE_STALL_NS`].
+pub fn machine_stalls(telemetry: &[Telemetry]) -> Vec<(u64, i64)> {
+    let mut stalls = Vec::new();
+    let mut previous: Option<i64> = None;
+    for t in telemetry {
+        let mut worst = t.wake_latency_ns;
+        if t.flags & TELEMETRY_NO_STEP == 0 {
+            let acquired = t.stamp_ns as i64 - t.sample_age_ns;
+            if let Some(p) = previous {
+                worst = worst.max(acquired - p);
+            }
+            previous = Some(acquired);
+        }
+        if worst > MACHINE_STALL_NS {
+            stalls.push((t.seq, worst));
+        }
+    }
+    stalls
+}
+
 /// A valid sample of a robot at rest (7 joints), with `seq` and `stamp_ns`.
 pub fn rest_sample(seq: u64, stamp_ns: u64) -> SensorSample {
     let mut s = SensorSample::zeroed();

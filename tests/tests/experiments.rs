@@ -7,7 +7,7 @@
 //!   the shipped energy monitor stays passive.
 //! - Fig. 8: tau_f_hat is the true friction through 1/(s/L + 1) and the velocity filter.
 //! - E1 in real time (a command acts one period late, `applied_seq`) is within 1.5x of lockstep,
-//!   in a run the machine did not stall (up to 3 tries, `experiment::record_without_stall`).
+//!   leaving out what machine stalls spoil (up to 3 tries, `experiment::record_without_stall`).
 //! - A 20 Nm torque step in real time produces no false friction estimate.
 //! - E2 (Figs. 10-12): model-based compensation limit-cycles at the end points, the observer not.
 //! - E3 (Fig. 5): the monitor bounds the energy of the observer's stick-slip limit cycle at its
@@ -136,7 +136,8 @@ fn e1_in_real_time_is_within_1_5x_of_lockstep() {
         experiment::monitor_passive(c);
     })
     .real_time();
-    // A vCPU taken by the hypervisor for 20 ms says nothing about the control law.
+    // A vCPU taken by the hypervisor for 20 ms says nothing about the control law: the cycles
+    // such a stall spoils are left out (`Recording::trace`).
     let (recording, stalls) =
         experiment::record_without_stall(&scenario, 3).unwrap_or_else(|e| panic!("{e}"));
     for s in &stalls {
@@ -155,10 +156,10 @@ fn e1_in_real_time_is_within_1_5x_of_lockstep() {
     );
     // Period timing reads the newest sample on its own grid, which slips against hal-sim's
     // (issue 12): some samples are skipped. Measured: 94 %.
+    let active = recording.trace_all().cycles.len();
     assert!(
-        rt.cycles.len() as f64 >= 0.85 * E1_SECONDS * 3000.0,
-        "{} cycles",
-        rt.cycles.len()
+        active as f64 >= 0.85 * E1_SECONDS * 3000.0,
+        "{active} cycles"
     );
     for i in 0..MAX_JOINTS {
         // Measured: 1.05 - 1.15x.
