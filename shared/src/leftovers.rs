@@ -401,7 +401,18 @@ where
         set_thread_priority_and_policy, thread_native_id, NormalThreadSchedulePolicy,
         ThreadPriority, ThreadSchedulePolicy,
     };
-    std::thread::Builder::new()
+    // The thread blocks every signal (it inherits its creator's mask, set here around the
+    // spawn): a SIGINT for the process then reaches a thread of the application, such as a C
+    // bridge's that waits in `frictiond_bridge_wait_command`, not the janitor.
+    // SAFETY: sigfillset fills a local set; pthread_sigmask changes the calling thread's mask
+    // and is restored right after the spawn.
+    let mut all: libc::sigset_t = unsafe { std::mem::zeroed() };
+    let mut old: libc::sigset_t = unsafe { std::mem::zeroed() };
+    unsafe {
+        libc::sigfillset(&mut all);
+        libc::pthread_sigmask(libc::SIG_BLOCK, &all, &mut old);
+    }
+    let spawned = std::thread::Builder::new()
         .name(name.into())
         .spawn(move || {
             // Lowering one's own policy needs no privilege; should it fail anyway, the thread
@@ -412,7 +423,12 @@ where
                 ThreadSchedulePolicy::Normal(NormalThreadSchedulePolicy::Other),
             );
             body()
-        })
+        });
+    // SAFETY: restores the mask saved above on the same thread.
+    unsafe {
+        libc::pthread_sigmask(libc::SIG_SETMASK, &old, std::ptr::null_mut());
+    }
+    spawned
 }
 
 /// Removes what dead nodes left, as node creation does; returns how many were cleaned.
@@ -500,6 +516,41 @@ impl Drop for StartupGuard {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn background_threads_leave_signals_to_the_application() {
+        super::start_janitor();
+        let tasks = std::fs::read_dir("/proc/self/task").expect("/proc/self/task");
+        let blocked: Vec<(String, u64)> = tasks
+            .flatten()
+            .filter_map(|t| {
+                let comm = std::fs::read_to_string(t.path().join("comm")).ok()?;
+                let status = std::fs::read_to_string(t.path().join("status")).ok()?;
+                let mask = status.lines().find_map(|l| l.strip_prefix("SigBlk:"))?;
+                Some((
+                    comm.trim().to_string(),
+                    u64::from_str_radix(mask.trim(), 16).ok()?,
+                ))
+            })
+            .filter(|(comm, _)| comm.starts_with("iox2-"))
+            .collect();
+        assert!(!blocked.is_empty(), "no iox2-* background thread");
+        let (sigint, sigterm) = (1u64 << (libc::SIGINT - 1), 1u64 << (libc::SIGTERM - 1));
+        for (comm, mask) in &blocked {
+            assert_eq!(
+                mask & (sigint | sigterm),
+                sigint | sigterm,
+                "{comm}: {mask:#x}"
+            );
+        }
+        // The creator's own mask is restored.
+        let me = std::fs::read_to_string("/proc/thread-self/status").unwrap_or_default();
+        let mine = me
+            .lines()
+            .find_map(|l| l.strip_prefix("SigBlk:"))
+            .unwrap_or("0");
+        assert_eq!(u64::from_str_radix(mine.trim(), 16).ok(), Some(0));
+    }
+
     #[test]
     fn port_ids_with_pid_0_are_impossible() {
         let real = 396141138714016119109231576769u128; // seen in /dev/shm: pid in bits 64..96
