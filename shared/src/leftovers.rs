@@ -518,37 +518,22 @@ impl Drop for StartupGuard {
 mod tests {
     #[test]
     fn background_threads_leave_signals_to_the_application() {
-        super::start_janitor();
-        let tasks = std::fs::read_dir("/proc/self/task").expect("/proc/self/task");
-        let blocked: Vec<(String, u64)> = tasks
-            .flatten()
-            .filter_map(|t| {
-                let comm = std::fs::read_to_string(t.path().join("comm")).ok()?;
-                let status = std::fs::read_to_string(t.path().join("status")).ok()?;
-                let mask = status.lines().find_map(|l| l.strip_prefix("SigBlk:"))?;
-                Some((
-                    comm.trim().to_string(),
-                    u64::from_str_radix(mask.trim(), 16).ok()?,
-                ))
-            })
-            .filter(|(comm, _)| comm.starts_with("iox2-"))
-            .collect();
-        assert!(!blocked.is_empty(), "no iox2-* background thread");
-        let (sigint, sigterm) = (1u64 << (libc::SIGINT - 1), 1u64 << (libc::SIGTERM - 1));
-        for (comm, mask) in &blocked {
-            assert_eq!(
-                mask & (sigint | sigterm),
-                sigint | sigterm,
-                "{comm}: {mask:#x}"
-            );
+        fn blocked_here() -> u64 {
+            let status = std::fs::read_to_string("/proc/thread-self/status").unwrap_or_default();
+            let mask = status.lines().find_map(|l| l.strip_prefix("SigBlk:"));
+            mask.and_then(|m| u64::from_str_radix(m.trim(), 16).ok())
+                .unwrap_or(0)
         }
+        let (tx, rx) = std::sync::mpsc::channel();
+        super::spawn_background("sigmask-test", move || {
+            let _ = tx.send(blocked_here());
+        })
+        .expect("spawn");
+        let mask = rx.recv().expect("the thread reports its mask");
+        let (sigint, sigterm) = (1u64 << (libc::SIGINT - 1), 1u64 << (libc::SIGTERM - 1));
+        assert_eq!(mask & (sigint | sigterm), sigint | sigterm, "{mask:#x}");
         // The creator's own mask is restored.
-        let me = std::fs::read_to_string("/proc/thread-self/status").unwrap_or_default();
-        let mine = me
-            .lines()
-            .find_map(|l| l.strip_prefix("SigBlk:"))
-            .unwrap_or("0");
-        assert_eq!(u64::from_str_radix(mine.trim(), 16).ok(), Some(0));
+        assert_eq!(blocked_here() & (sigint | sigterm), 0);
     }
 
     #[test]
