@@ -46,6 +46,22 @@ fn null(what: &str) -> Failure {
     )
 }
 
+/// The handle behind `bridge`, when neither it nor `out` is NULL.
+///
+/// # Safety
+/// `bridge` is NULL or a handle from `frictiond_bridge_open` that is not closed.
+unsafe fn handle_with_out<'a>(
+    bridge: *mut FrictiondBridge,
+    out: *mut TorqueCommand,
+) -> Result<&'a mut FrictiondBridge, Failure> {
+    // SAFETY: NULL or valid, as the caller promises.
+    let b = unsafe { bridge.as_mut() }.ok_or_else(|| null("bridge"))?;
+    if out.is_null() {
+        return Err(null("out"));
+    }
+    Ok(b)
+}
+
 /// Opens the bridge ports of robot `robot` (service names `frictiond/<robot>/*`) in `mode`
 /// (`FRICTIOND_BRIDGE_LOCKSTEP` or `FRICTIOND_BRIDGE_REALTIME`) and stores the handle in `*out`.
 /// frictiond may start before or after. Fails with `FRICTIOND_BRIDGE_ERR_WRITER_TAKEN` while
@@ -137,12 +153,7 @@ pub unsafe extern "C" fn frictiond_bridge_wait_command(
 ) -> i32 {
     guarded(|| {
         // SAFETY: a valid handle or NULL, as the caller promises.
-        let Some(b) = (unsafe { bridge.as_mut() }) else {
-            return Err(null("bridge"));
-        };
-        if out.is_null() {
-            return Err(null("out"));
-        }
+        let b = unsafe { handle_with_out(bridge, out) }?;
         let timeout =
             (timeout_ns != FRICTIOND_BRIDGE_WAIT_FOREVER).then(|| Duration::from_nanos(timeout_ns));
         Ok(match b.0.wait_command(seq, timeout)? {
@@ -173,12 +184,7 @@ pub unsafe extern "C" fn frictiond_bridge_newest_command(
 ) -> i32 {
     guarded(|| {
         // SAFETY: a valid handle or NULL, as the caller promises.
-        let Some(b) = (unsafe { bridge.as_mut() }) else {
-            return Err(null("bridge"));
-        };
-        if out.is_null() {
-            return Err(null("out"));
-        }
+        let b = unsafe { handle_with_out(bridge, out) }?;
         let (status, command) = match b.0.newest_command()? {
             Newest::None => return Ok(FRICTIOND_BRIDGE_NO_COMMAND),
             Newest::Fresh(c) => (FRICTIOND_BRIDGE_OK, c),
