@@ -14,8 +14,8 @@
 //!
 //! ```
 //! use frictiond::actuation::{Acted, CommandHistory};
-//! use frictiond_shared::contract::APPLIED_NONE;
-//! use frictiond_shared::dynamics::V7;
+//! use frictiond_contract::APPLIED_NONE;
+//! use frictiond_model::dynamics::V7;
 //! let rest = Acted { u_m: V7::repeat(1.0), compensation: V7::zeros() };
 //! let mut h = CommandHistory::new(rest);
 //! h.record(7, &V7::repeat(20.0), &V7::repeat(0.5));
@@ -24,8 +24,8 @@
 //! assert_eq!(h.acting(APPLIED_NONE).u_m[0], 1.0); // braked: the rest torque
 //! ```
 
-use frictiond_shared::contract::APPLIED_NONE;
-use frictiond_shared::dynamics::V7;
+use frictiond_contract::APPLIED_NONE;
+use frictiond_model::dynamics::V7;
 
 /// Commands remembered: a bridge may apply a command up to this many samples after the one it
 /// answered.

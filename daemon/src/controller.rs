@@ -21,11 +21,11 @@
 //!
 //! ```
 //! use frictiond::controller::{Controller, StepInput, StepOutcome};
-//! use frictiond_shared::config::parse;
-//! use frictiond_shared::contract::{SensorSample, MODE_ACTIVE};
+//! use frictiond_model::config::parse;
+//! use frictiond_contract::{SensorSample, MODE_ACTIVE};
 //! let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../config/dlr-medical.toml")).unwrap();
 //! let valid = parse(&text).unwrap();
-//! let mut c = Controller::new(&valid);
+//! let mut c = Controller::of(&valid);
 //! let mut s = SensorSample::zeroed();
 //! s.n_joints = 7;
 //! s.seq = 1;
@@ -40,13 +40,14 @@
 //! assert_eq!(tel.seq, 2);
 //! ```
 
-use frictiond_shared::config::{CompensationMode, Feedforward, ValidConfig};
-use frictiond_shared::contract::{
+use frictiond_contract::{
     SensorSample, Setpoint, Telemetry, TorqueCommand, FAULT_NON_FINITE, MAX_JOINTS, MODE_ACTIVE,
     MODE_FAULT, STATE_ACTIVE, STATE_FAULT,
 };
-use frictiond_shared::coupling::{Coupling, Paired};
-use frictiond_shared::dynamics::{ArmModel, M7, V7};
+use frictiond_model::config::{CompensationMode, Feedforward, TrajectoryConfig, ValidConfig};
+use frictiond_model::coupling::{Coupling, Paired};
+use frictiond_model::dynamics::{ArmModel, M7, V7};
+use frictiond_model::robot::RobotModel;
 
 use crate::actuation::{Acted, CommandHistory};
 use crate::energy::{EnergyMonitor, EnergyParams};
@@ -100,6 +101,95 @@ impl StepInput<'_> {
             now_ns: 0,
             setpoint: None,
             compensation_scale: 1.0,
+        }
+    }
+}
+
+/// The control law's gains and model (eqs. (35), (45)).
+#[derive(Debug, Clone)]
+pub struct LawParams {
+    /// The robot: coupling, stiffness, damping, inertias, nominal friction, limits, links.
+    pub model: RobotModel,
+    /// K_P per joint [Nm/rad].
+    pub k_p: V7,
+    /// K_D per joint [Nm s/rad].
+    pub k_d: V7,
+    /// K_S per joint [1/s], for the torque-rate feedback K_S K^-1 tau'.
+    pub k_s: V7,
+    /// beta of K_T = beta K (eq. (45)).
+    pub beta: f64,
+    /// Gravity only, or the reference's whole dynamics.
+    pub feedforward: Feedforward,
+    /// Model compensation: no friction below this motor speed [rad/s].
+    pub deadband: f64,
+}
+
+/// Cut-offs of the signal conditioning [Hz].
+#[derive(Debug, Clone, Copy)]
+pub struct FilterParams {
+    /// Motor velocity (and the observer's net torque).
+    pub velocity_cutoff_hz: f64,
+    /// Joint torque derivative.
+    pub torque_derivative_cutoff_hz: f64,
+}
+
+/// Everything a [`Controller`] is built from, in narrow parts.
+#[derive(Debug, Clone)]
+pub struct ControllerParams {
+    /// Nominal cycle time [s].
+    pub dt: f64,
+    /// Friction compensation.
+    pub mode: CompensationMode,
+    /// Gains and model.
+    pub law: LawParams,
+    /// Signal conditioning.
+    pub filters: FilterParams,
+    /// Observer gains L per motor [1/s] (eq. (6)).
+    pub observer_l: V7,
+    /// The energy monitor's.
+    pub energy: EnergyParams,
+    /// Whether the energy monitor acts (rho = 1 otherwise).
+    pub energy_enabled: bool,
+    /// The reference.
+    pub trajectory: TrajectoryConfig,
+}
+
+impl ControllerParams {
+    /// The parameters of a validated configuration.
+    pub fn of(valid: &ValidConfig) -> Self {
+        let c = &valid.config;
+        let dt = 1.0 / c.timing.rate_hz;
+        let l = v7(&c.observer.l.0);
+        Self {
+            dt,
+            mode: c.compensation.mode,
+            law: LawParams {
+                model: valid.model.clone(),
+                k_p: v7(&c.controller.k_p.0),
+                k_d: v7(&c.controller.k_d.0),
+                k_s: v7(&c.controller.k_s.0),
+                beta: valid.beta,
+                feedforward: c.controller.feedforward,
+                deadband: c.compensation.model_deadband,
+            },
+            filters: FilterParams {
+                velocity_cutoff_hz: c.observer.velocity_cutoff_hz,
+                torque_derivative_cutoff_hz: c.observer.torque_derivative_cutoff_hz,
+            },
+            observer_l: l,
+            energy: EnergyParams {
+                j_m: valid.model.j_m,
+                f_v: valid.model.f_v,
+                l,
+                window: (c.energy.window_s / dt).round().max(1.0) as usize,
+                threshold: v7(&c.energy.threshold_j.0),
+                reaction: c.energy.reaction,
+                hysteresis: c.energy.hysteresis,
+                fall_rate: c.energy.fall_rate,
+                recovery_rate: c.energy.recovery_rate,
+            },
+            energy_enabled: c.energy.enabled,
+            trajectory: c.trajectory.clone(),
         }
     }
 }
@@ -158,24 +248,11 @@ fn v7(a: &[f64; MAX_JOINTS]) -> V7 {
 }
 
 impl Controller {
-    /// Builds the core; allocates the energy window, nothing allocates afterwards.
-    pub fn new(valid: &ValidConfig) -> Self {
-        let c = &valid.config;
-        let m = &valid.model;
-        let dt = 1.0 / c.timing.rate_hz;
-        let l = v7(&c.observer.l.0);
-        let k_s = M7::from_diagonal(&v7(&c.controller.k_s.0));
-        let energy = EnergyParams {
-            j_m: m.j_m,
-            f_v: m.f_v,
-            l,
-            window: (c.energy.window_s / dt).round().max(1.0) as usize,
-            threshold: v7(&c.energy.threshold_j.0),
-            reaction: c.energy.reaction,
-            hysteresis: c.energy.hysteresis,
-            fall_rate: c.energy.fall_rate,
-            recovery_rate: c.energy.recovery_rate,
-        };
+    /// Builds the core; nothing allocates afterwards.
+    pub fn new(p: &ControllerParams) -> Self {
+        let m = &p.law.model;
+        let dt = p.dt;
+        let k_s = M7::from_diagonal(&p.law.k_s);
         // Products of the coupling's forms keep its pattern exactly (coupling.rs).
         let paired = |x: M7| {
             m.coupling
@@ -188,26 +265,26 @@ impl Controller {
                 k_inv: paired(m.k_inv),
                 d_k_inv: paired(m.d * m.k_inv),
                 k_s_k_inv: paired(k_s * m.k_inv),
-                k_p: v7(&c.controller.k_p.0),
-                k_d: v7(&c.controller.k_d.0),
-                beta: valid.beta,
+                k_p: p.law.k_p,
+                k_d: p.law.k_d,
+                beta: p.law.beta,
                 arm: m.arm,
                 f_c: m.f_c,
                 f_v: m.f_v,
                 tau_max: m.tau_max,
-                deadband: c.compensation.model_deadband,
+                deadband: p.law.deadband,
                 j: paired(m.j),
-                feedforward: c.controller.feedforward,
+                feedforward: p.law.feedforward,
             },
-            mode: c.compensation.mode,
+            mode: p.mode,
             dt,
-            velocity: FilteredDerivative::new(c.observer.velocity_cutoff_hz, dt),
-            net_torque: LowPass::new(c.observer.velocity_cutoff_hz, dt),
-            torque_rate: FilteredDerivative::new(c.observer.torque_derivative_cutoff_hz, dt),
-            observer: FrictionObserver::new(&l, &m.j_m, dt),
-            energy: EnergyMonitor::new(&energy, dt),
-            energy_enabled: c.energy.enabled,
-            reference: Reference::new(&c.trajectory),
+            velocity: FilteredDerivative::new(p.filters.velocity_cutoff_hz, dt),
+            net_torque: LowPass::new(p.filters.velocity_cutoff_hz, dt),
+            torque_rate: FilteredDerivative::new(p.filters.torque_derivative_cutoff_hz, dt),
+            observer: FrictionObserver::new(&p.observer_l, &m.j_m, dt),
+            energy: EnergyMonitor::new(&p.energy, dt),
+            energy_enabled: p.energy_enabled,
+            reference: Reference::new(&p.trajectory),
             history: CommandHistory::new(Acted {
                 u_m: V7::zeros(),
                 compensation: V7::zeros(),
@@ -217,6 +294,11 @@ impl Controller {
             poisoned: false,
             t_last: None,
         }
+    }
+
+    /// The core of a validated configuration ([`ControllerParams::of`]).
+    pub fn of(valid: &ValidConfig) -> Self {
+        Self::new(&ControllerParams::of(valid))
     }
 
     /// The nominal cycle time [s].
@@ -335,7 +417,8 @@ impl Controller {
         // bridge names it, `applied_seq`), filtered like the velocity: the interval-mean net
         // torque and the encoder difference describe the same interval, and the same low-pass
         // keeps them consistent, so acceleration is not mistaken for friction (the estimate is
-        // tau_fm / (s/L + 1) through the velocity filter).
+        // tau_fm / (s/L + 1) through the velocity filter). All of it is the observer's linear
+        // part (first-order hold between the filtered interval means, observer.rs).
         let intervals = (dt / self.dt).round().max(1.0) as u64;
         let acted = self
             .history
@@ -343,7 +426,7 @@ impl Controller {
         let net = self
             .net_torque
             .update(&(acted.u_m - (self.tau_am_prev + tau_am) * 0.5), dt);
-        let tau_f_hat = self.observer.update(&V7::zeros(), &-net, &v, dt);
+        let tau_f_hat = self.observer.update(&V7::zeros(), &net, &v, dt);
         self.tau_am_prev = tau_am;
         // Energy monitor (step 8) on the same interval: the torque that acted minus the
         // compensation in it is the controller's part u_cm of eq. (19), saturation included, so

@@ -7,13 +7,14 @@
 //! (`frictiond replay`); nothing here allocates, reads a clock or touches shared memory.
 //!
 //! ```
-//! use frictiond::cycle::{Cycle, CycleInput, Published, Wake};
-//! use frictiond_shared::config::{from_toml, validate, TimingMode};
-//! use frictiond_shared::contract::{SensorSample, MODE_ACTIVE, MODE_HOLD};
+//! use frictiond::cycle::{Cycle, CycleInput, Published};
+//! use frictiond::timing::Wake;
+//! use frictiond_model::config::{from_toml, validate, TimingMode};
+//! use frictiond_contract::{SensorSample, MODE_ACTIVE, MODE_HOLD};
 //! let text = std::fs::read_to_string("../config/dlr-medical.toml").unwrap();
 //! let mut config = from_toml(&text).unwrap();
 //! config.timing.mode = TimingMode::Lockstep;
-//! let mut cycle = Cycle::new(&validate(config).unwrap());
+//! let mut cycle = Cycle::of(&validate(config).unwrap());
 //! let mut sample = SensorSample::zeroed();
 //! sample.n_joints = 7;
 //! let mut modes = Vec::new();
@@ -30,29 +31,60 @@
 //! assert_eq!(modes[11], MODE_ACTIVE);
 //! ```
 
-use frictiond_shared::config::{TimingMode, ValidConfig};
-use frictiond_shared::contract::{
+use frictiond_contract::histogram::record;
+use frictiond_contract::{
     LoopStats, SensorSample, Setpoint, Telemetry, TorqueCommand, FAULT_PUBLISH, MAX_JOINTS,
-    MODE_HOLD, TELEMETRY_NO_STEP, TIMING_LOCKSTEP, TIMING_PERIOD, TIMING_SAMPLE,
+    MODE_HOLD, TELEMETRY_NO_STEP,
 };
-use frictiond_shared::histogram::record;
-use frictiond_shared::validate::SampleLimits;
+use frictiond_model::config::ValidConfig;
 
-use crate::controller::{Controller, StepInput, StepOutcome};
+use crate::controller::{Controller, ControllerParams, StepInput, StepOutcome};
 use crate::stream::Stream;
 use crate::supervisor::{DaemonState, Observation, Supervisor, SupervisorConfig, Transition};
+use crate::timing::{rules_of, signed_gap, MissingSample, TimingRules, Wake};
+use crate::validate::SampleLimits;
 
-/// When a cycle woke, by the timing mode's clock.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct Wake {
-    /// Wake time, CLOCK_MONOTONIC [ns].
-    pub at_ns: u64,
-    /// How late the wake was against its target [ns] (0 in lockstep).
-    pub latency_ns: i64,
-    /// `PACING_*` of the cycle ([`crate::pacer::PhaseLock`]).
-    pub pacing: u32,
-    /// Wake minus the phase lock's aim, wrapped into +-T/2 [ns] (period mode; 0 otherwise).
-    pub phase_error_ns: i32,
+/// Everything a [`Cycle`] is built from, in narrow parts.
+#[derive(Debug, Clone)]
+pub struct CycleParams {
+    /// The controller's.
+    pub controller: ControllerParams,
+    /// The state machine's.
+    pub supervisor: SupervisorConfig,
+    /// What a sample must satisfy.
+    pub limits: SampleLimits,
+    /// What the timing mode means for a cycle.
+    pub rules: TimingRules,
+    /// Control period [ns].
+    pub period_ns: u64,
+    /// `LoopStats` are due every this many cycles.
+    pub stats_every: u64,
+    /// FAULT after this many failed command publishes in a row.
+    pub publish_fail_limit: u32,
+    /// Energy thresholds per motor, reported in `LoopStats` [J].
+    pub e_fric_threshold: [f64; MAX_JOINTS],
+}
+
+impl CycleParams {
+    /// The parameters of a validated configuration.
+    pub fn of(valid: &ValidConfig) -> Self {
+        let c = &valid.config;
+        Self {
+            controller: ControllerParams::of(valid),
+            supervisor: SupervisorConfig {
+                stale_cycles: c.safety.stale_cycles,
+                reject_limit: c.safety.reject_limit,
+                init_cycles: c.safety.init_cycles,
+                auto_recovery: c.safety.auto_recovery,
+            },
+            limits: SampleLimits::of(c),
+            rules: rules_of(c.timing.mode),
+            period_ns: (1e9 / c.timing.rate_hz).round() as u64,
+            stats_every: (c.timing.rate_hz / c.timing.stats_hz).floor().max(1.0) as u64,
+            publish_fail_limit: c.safety.publish_fail_limit,
+            e_fric_threshold: c.energy.threshold_j.0,
+        }
+    }
 }
 
 /// What one cycle brought.
@@ -102,12 +134,13 @@ pub struct Published {
 }
 
 /// The daemon's state from one cycle to the next: stream, supervisor, controller, counters.
+#[derive(Debug, Clone)]
 pub struct Cycle {
     controller: Controller,
     supervisor: Supervisor,
     stream: Stream,
     limits: SampleLimits,
-    mode: TimingMode,
+    rules: TimingRules,
     period_ns: u64,
     stats_every: u64,
     stats: LoopStats,
@@ -119,39 +152,33 @@ pub struct Cycle {
 }
 
 impl Cycle {
-    /// The daemon of `valid`, before its first sample (INIT).
-    pub fn new(valid: &ValidConfig) -> Self {
-        let c = &valid.config;
-        let period_ns = (1e9 / c.timing.rate_hz).round() as u64;
+    /// The daemon of `p`, before its first sample (INIT).
+    pub fn new(p: &CycleParams) -> Self {
         let mut stats = LoopStats::zeroed();
         stats.n_joints = MAX_JOINTS as u32;
-        stats.period_ns = period_ns;
-        stats.compensation = c.compensation.mode.code();
-        stats.timing = match c.timing.mode {
-            TimingMode::Period => TIMING_PERIOD,
-            TimingMode::Sample => TIMING_SAMPLE,
-            TimingMode::Lockstep => TIMING_LOCKSTEP,
-        };
-        stats.e_fric_threshold = c.energy.threshold_j.0;
+        stats.period_ns = p.period_ns;
+        stats.compensation = p.controller.mode.code();
+        stats.timing = p.rules.code;
+        stats.e_fric_threshold = p.e_fric_threshold;
         Self {
-            controller: Controller::new(valid),
-            supervisor: Supervisor::new(SupervisorConfig {
-                stale_cycles: c.safety.stale_cycles,
-                reject_limit: c.safety.reject_limit,
-                init_cycles: c.safety.init_cycles,
-                auto_recovery: c.safety.auto_recovery,
-            }),
-            stream: Stream::new(c.safety.reject_limit),
-            limits: SampleLimits::of(c),
-            mode: c.timing.mode,
-            period_ns,
-            stats_every: (c.timing.rate_hz / c.timing.stats_hz).floor().max(1.0) as u64,
+            controller: Controller::new(&p.controller),
+            supervisor: Supervisor::new(p.supervisor),
+            stream: Stream::new(p.supervisor.reject_limit),
+            limits: p.limits,
+            rules: p.rules,
+            period_ns: p.period_ns,
+            stats_every: p.stats_every,
             stats,
             last_published_seq: 0,
-            publish_fail_limit: c.safety.publish_fail_limit,
+            publish_fail_limit: p.publish_fail_limit,
             publish_fail_run: 0,
             last_step: Telemetry::zeroed(),
         }
+    }
+
+    /// The daemon of a validated configuration ([`CycleParams::of`]).
+    pub fn of(valid: &ValidConfig) -> Self {
+        Self::new(&CycleParams::of(valid))
     }
 
     /// The period [ns].
@@ -249,15 +276,14 @@ impl Cycle {
                 }
             }
         } else {
-            let tr = if self.mode == TimingMode::Lockstep {
-                self.supervisor.stream_lost()
-            } else {
-                self.supervisor.observe(Observation::NoSample)
+            let tr = match self.rules.missing_sample {
+                MissingSample::StreamLost => self.supervisor.stream_lost(),
+                MissingSample::Silent => self.supervisor.observe(Observation::NoSample),
             };
             self.count_transition(tr);
         }
         let state = self.supervisor.state();
-        let announce = state != state_before && self.mode != TimingMode::Lockstep;
+        let announce = state != state_before && self.rules.announce_state;
         let answered = input.sample.is_some() || announce;
         if !stepped {
             cmd.mode = state.idle_mode();
@@ -310,7 +336,7 @@ impl Cycle {
             }
             self.last_published_seq = cmd.seq;
             let age = match decision.sampled_stamp_ns {
-                Some(stamp) if self.mode != TimingMode::Lockstep => signed_gap(p.at_ns, stamp),
+                Some(stamp) if self.rules.host_stamps => signed_gap(p.at_ns, stamp),
                 _ => 0,
             };
             tel.compute_ns = signed_gap(p.at_ns, decision.wake.at_ns);
@@ -342,25 +368,20 @@ impl Cycle {
     }
 }
 
-/// `a - b` [ns] as i64, saturating instead of overflowing on any stamps.
-pub fn signed_gap(a: u64, b: u64) -> i64 {
-    (i128::from(a) - i128::from(b)).clamp(i128::from(i64::MIN), i128::from(i64::MAX)) as i64
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use frictiond_shared::config::{from_toml, validate, Config};
-    use frictiond_shared::contract::{
+    use frictiond_contract::{
         FAULT_STALE, MODE_ACTIVE, MODE_FAULT, STATE_ACTIVE, STATE_FAULT, STATE_INIT, STATUS_ESTOP,
     };
+    use frictiond_model::config::{from_toml, validate, Config, TimingMode};
 
     fn cycle(timing: TimingMode, edit: impl FnOnce(&mut Config)) -> (Cycle, Config) {
         let text = include_str!("../../config/dlr-medical.toml");
         let mut c = from_toml(text).unwrap();
         c.timing.mode = timing;
         edit(&mut c);
-        (Cycle::new(&validate(c.clone()).unwrap()), c)
+        (Cycle::of(&validate(c.clone()).unwrap()), c)
     }
 
     /// The shipped start pose, at rest, as a bridge would measure it.
@@ -595,7 +616,7 @@ mod tests {
             STATE_ACTIVE,
             "one rejection is not a fault"
         );
-        let reason = frictiond_shared::validate::RejectReason::NonFinite;
+        let reason = frictiond_contract::RejectReason::NonFinite;
         assert_eq!(c.stats().rejected[reason.index()], 1);
     }
 

@@ -33,8 +33,8 @@
 //!
 //! ```
 //! use frictiond::energy::{EnergyMonitor, EnergyParams};
-//! use frictiond_shared::config::Reaction;
-//! use frictiond_shared::dynamics::V7;
+//! use frictiond_model::config::Reaction;
+//! use frictiond_model::dynamics::V7;
 //! let p = EnergyParams {
 //!     j_m: V7::repeat(0.3), f_v: V7::repeat(2.0), l: V7::repeat(700.0),
 //!     window: 100, threshold: V7::repeat(0.01), reaction: Reaction::SwitchOff,
@@ -53,9 +53,9 @@
 //! assert!(m.rho()[0] < 1.0 && m.rho()[0] >= 1.0 - 50.0 * 50.0 * dt); // falls at 50 /s at most
 //! ```
 
-use frictiond_shared::config::Reaction;
-use frictiond_shared::contract::MAX_JOINTS;
-use frictiond_shared::dynamics::V7;
+use frictiond_contract::MAX_JOINTS;
+use frictiond_model::config::Reaction;
+use frictiond_model::dynamics::V7;
 
 /// Blocks the window is kept in: t0 is resolved to a block, window / BLOCKS cycles.
 pub const BLOCKS: usize = 32;

@@ -5,7 +5,7 @@
 //!
 //! ```
 //! use frictiond::filters::FilteredDerivative;
-//! use frictiond_shared::dynamics::V7;
+//! use frictiond_model::dynamics::V7;
 //! let dt = 1.0 / 3000.0;
 //! let mut d = FilteredDerivative::new(500.0, dt);
 //! d.reset(&V7::zeros());
@@ -18,7 +18,7 @@
 //! assert!((v[0] - 0.5).abs() < 1e-9);
 //! ```
 
-use frictiond_shared::dynamics::V7;
+use frictiond_model::dynamics::V7;
 
 /// First-order low-pass with cutoff f_c, exact for an input held over the cycle:
 /// y_k = y_{k-1} + (1 - e^{-2 pi f_c dt}) (x_k - y_{k-1}).

@@ -3,7 +3,7 @@
 //!
 //! ```
 //! use frictiond::friction::model_friction;
-//! use frictiond_shared::dynamics::V7;
+//! use frictiond_model::dynamics::V7;
 //! let f_c = V7::repeat(2.0);
 //! let f_v = V7::repeat(10.0);
 //! let v = V7::from_column_slice(&[0.1, -0.1, 0.0, 1e-4, 0.0, 0.0, 0.0]);
@@ -13,7 +13,7 @@
 //! assert!((tau[3] - 1e-3).abs() < 1e-15); // inside the dead band only the viscous part
 //! ```
 
-use frictiond_shared::dynamics::V7;
+use frictiond_model::dynamics::V7;
 
 /// Model friction per motor [Nm], eq. (4); sgn(v) is taken as 0 for |v| below `deadband`
 /// [rad/s] so that encoder noise at standstill does not chatter f_c back and forth.

@@ -12,11 +12,12 @@
 //! | [`controller`] | MIMO flexible-joint controller and compensation | eqs. (8), (25), (35) |
 //! | [`supervisor`] | INIT / ACTIVE / FAULT state machine | |
 //! | [`stream`] | which sensor samples form one stream, validated within it | |
-//! | [`pacer`] | the grid of period mode, its phase lock, the spin window of sample mode | |
+//! | [`timing`] | the timing modes behind one trait; the grid of period mode, its phase lock, the spin window of sample mode | |
 //! | [`step_bench`] | the step the benchmarks time | |
 //! | [`shutdown`] | the compensation ramp after a stop request | |
 //! | [`replay`] | a recording fed through [`cycle`], compared field by field | |
 //! | [`cycle`] | one cycle's decisions: stream, supervisor, step, what to publish, counters | |
+//! | [`validate`] | the rules a sensor sample must pass | |
 
 pub mod actuation;
 pub mod controller;
@@ -25,10 +26,11 @@ pub mod energy;
 pub mod filters;
 pub mod friction;
 pub mod observer;
-pub mod pacer;
 pub mod reference;
 pub mod replay;
 pub mod shutdown;
 pub mod step_bench;
 pub mod stream;
 pub mod supervisor;
+pub mod timing;
+pub mod validate;

@@ -5,12 +5,20 @@
 //! tau_f_hat = tau_fm / (s/L + 1) (eq. (7)): the true friction through a first-order low-pass of
 //! bandwidth L. No rigid-body model enters.
 //!
-//! Discretisation: z' = -L z + (u_m - tau_am) / J_m + L theta_m' is integrated exactly over each
-//! cycle, with u_m held (it is: the torque applied during the cycle, after scaling and
-//! saturation, so saturation is never mistaken for friction) and tau_am and theta_m' linear
-//! between their samples. With phi = e^{-L T}, c1 = 1 - (1 - phi) / (L T), c0 = 1 - phi - c1:
+//! What it is fed: the net motor torque n = u_m - tau_am in two parts, `held` (constant over
+//! the interval since the previous sample: zero-order hold) and `linear` (given at each sample,
+//! linear in between: first-order hold), and the motor velocity v = theta_m' at each sample,
+//! linear in between. The controller (controller.rs) passes all of n as `linear`: the
+//! interval-mean net torque u_applied - (tau_am,k-1 + tau_am,k) / 2 through the velocity's
+//! low-pass, so torque and velocity describe the same interval through the same filter and
+//! acceleration is not mistaken for friction; `held` is 0 there. A bridge-level use with the
+//! raw signals would pass the applied torque as `held` and -tau_am as `linear`.
 //!
-//! z_k = phi z_{k-1} + (1 - phi) / (L J_m) u_{k-1} - (c0 tau_am,k-1 + c1 tau_am,k) / (L J_m)
+//! Discretisation: z' = -L z + n / J_m + L v is integrated exactly over each interval of length
+//! T under those holds. With phi = e^{-L T}, c1 = 1 - (1 - phi) / (L T), c0 = 1 - phi - c1,
+//! h the held part over the interval and l the linear part at its two ends:
+//!
+//! z_k = phi z_{k-1} + (1 - phi) / (L J_m) h_k + (c0 l_{k-1} + c1 l_k) / (L J_m)
 //!       + c0 v_{k-1} + c1 v_k,      tau_f_hat,k = L J_m (z_k - v_k).
 //!
 //! For a held friction step at constant velocity this reproduces 1 - e^{-L t} exactly, for any
@@ -18,21 +26,21 @@
 //!
 //! ```
 //! use frictiond::observer::FrictionObserver;
-//! use frictiond_shared::dynamics::V7;
+//! use frictiond_model::dynamics::V7;
 //! let (l, j_m, dt) = (V7::repeat(700.0), V7::repeat(0.3), 1.0 / 3000.0);
 //! let mut obs = FrictionObserver::new(&l, &j_m, dt);
 //! let v = V7::repeat(0.2);
 //! obs.reset(&v, &V7::zeros(), &V7::zeros());
 //! // The motor keeps its speed although 2 Nm more torque is applied: 2 Nm of friction.
-//! let u = V7::repeat(2.0);
+//! let held = V7::repeat(2.0);
 //! let mut est = V7::zeros();
 //! for _ in 0..100 {
-//!     est = obs.update(&u, &V7::zeros(), &v, dt);
+//!     est = obs.update(&held, &V7::zeros(), &v, dt);
 //! }
 //! assert!((est[0] - 2.0).abs() < 1e-6);
 //! ```
 
-use frictiond_shared::dynamics::V7;
+use frictiond_model::dynamics::V7;
 
 /// Discrete-time coefficients of one cycle length.
 #[derive(Debug, Clone, Copy)]
@@ -63,7 +71,8 @@ pub struct FrictionObserver {
     nominal: Coefficients,
     z: V7,
     v_prev: V7,
-    tau_am_prev: V7,
+    /// The linear part of the net torque at the previous sample [Nm].
+    linear_prev: V7,
 }
 
 impl FrictionObserver {
@@ -77,36 +86,38 @@ impl FrictionObserver {
             nominal: Coefficients::new(l, j_m, dt),
             z: V7::zeros(),
             v_prev: V7::zeros(),
-            tau_am_prev: V7::zeros(),
+            linear_prev: V7::zeros(),
         }
     }
 
-    /// (Re)starts at motor velocity `v` [rad/s] and joint torque `tau_am` [Nm] (motor
-    /// coordinates) with the estimate `tau_f_hat` [Nm]: zero for a reset, the last or a model
-    /// value for a bumpless warm start.
-    pub fn reset(&mut self, v: &V7, tau_am: &V7, tau_f_hat: &V7) {
+    /// (Re)starts at motor velocity `v` [rad/s] with the linear part of the net torque at
+    /// `linear` [Nm] (motor coordinates) and the estimate `tau_f_hat` [Nm]: zero for a reset,
+    /// the last or a model value for a bumpless warm start.
+    pub fn reset(&mut self, v: &V7, linear: &V7, tau_f_hat: &V7) {
         self.z = v + tau_f_hat.component_div(&self.l.component_mul(&self.j_m));
         self.v_prev = *v;
-        self.tau_am_prev = *tau_am;
+        self.linear_prev = *linear;
     }
 
-    /// One cycle: `u_applied` [Nm] is the motor torque applied since the previous sample,
-    /// `tau_am` [Nm] and `v` [rad/s] the new joint torque (motor coordinates) and motor velocity,
-    /// `dt` [s] the time since the previous sample. Returns tau_f_hat [Nm], eq. (6).
-    pub fn update(&mut self, u_applied: &V7, tau_am: &V7, v: &V7, dt: f64) -> V7 {
+    /// One cycle (module docs): `held` [Nm] the part of the net motor torque u_m - tau_am held
+    /// since the previous sample, `linear` [Nm] the part linear between samples at this one,
+    /// `v` [rad/s] the motor velocity now, `dt` [s] the time since the previous sample. Returns
+    /// tau_f_hat [Nm], eq. (6).
+    pub fn update(&mut self, held: &V7, linear: &V7, v: &V7, dt: f64) -> V7 {
         let c = if dt == self.dt_nominal {
             self.nominal
         } else {
             Coefficients::new(&self.l, &self.j_m, dt)
         };
         let lj = self.l.component_mul(&self.j_m);
-        self.z = c.phi.component_mul(&self.z) + c.b_u.component_mul(u_applied)
-            - (c.c0.component_mul(&self.tau_am_prev) + c.c1.component_mul(tau_am))
+        self.z = c.phi.component_mul(&self.z)
+            + c.b_u.component_mul(held)
+            + (c.c0.component_mul(&self.linear_prev) + c.c1.component_mul(linear))
                 .component_div(&lj)
             + c.c0.component_mul(&self.v_prev)
             + c.c1.component_mul(v);
         self.v_prev = *v;
-        self.tau_am_prev = *tau_am;
+        self.linear_prev = *linear;
         lj.component_mul(&(self.z - v))
     }
 }
@@ -180,8 +191,8 @@ mod tests {
             let (mut obs, dt) = observer(lt);
             let a = 1.5;
             let v = V7::repeat(0.3);
-            // Constant speed: the joint torque balances the friction, which the observer sees
-            // through tau_am (linear between samples, as it assumes).
+            // Constant speed: the joint torque tau_am = -friction balances the friction, which
+            // the observer sees in the linear part of the net torque, -tau_am.
             obs.reset(&v, &V7::zeros(), &V7::zeros());
             let period = 2.0 * core::f64::consts::PI / L;
             let settle = (20.0 * period / dt) as usize;
@@ -190,7 +201,7 @@ mod tests {
             for k in 1..=settle + n {
                 let t = k as f64 * dt;
                 let friction = a * (L * t).sin();
-                let est = obs.update(&V7::zeros(), &V7::repeat(-friction), &v, dt)[0];
+                let est = obs.update(&V7::zeros(), &V7::repeat(friction), &v, dt)[0];
                 if k > settle {
                     s += est * (L * t).sin();
                     c += est * (L * t).cos();

@@ -7,8 +7,8 @@
 //!
 //! ```
 //! use frictiond::reference::Reference;
-//! use frictiond_shared::config::{TrajectoryConfig, TrajectoryKind};
-//! use frictiond_shared::dynamics::V7;
+//! use frictiond_model::config::{TrajectoryConfig, TrajectoryKind};
+//! use frictiond_model::dynamics::V7;
 //! let mut traj = TrajectoryConfig::default();
 //! traj.kind = TrajectoryKind::Periodic;
 //! let mut r = Reference::new(&traj);
@@ -19,12 +19,12 @@
 //! assert_eq!(d.q_d_dot, V7::zeros());
 //! ```
 
-use frictiond_shared::config::{Joints, TrajectoryConfig, TrajectoryKind};
-use frictiond_shared::contract::{Setpoint, ABI_VERSION, MAX_JOINTS};
-use frictiond_shared::dynamics::V7;
-use frictiond_shared::trig;
+use frictiond_contract::{Setpoint, ABI_VERSION, MAX_JOINTS};
+use frictiond_model::config::{Joints, TrajectoryConfig, TrajectoryKind};
+use frictiond_model::dynamics::V7;
+use frictiond_model::trig;
 
-pub use frictiond_shared::config::MAX_WAYPOINTS;
+pub use frictiond_model::config::MAX_WAYPOINTS;
 /// Peak link speed of the blend back onto a resumed trajectory [rad/s]: slow enough for a
 /// robot whose brakes held it anywhere within the workspace.
 pub const REJOIN_SPEED: f64 = 0.25;
@@ -307,7 +307,7 @@ impl Reference {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use frictiond_shared::config::{PeriodicConfig, PointToPointConfig as P2p};
+    use frictiond_model::config::{PeriodicConfig, PointToPointConfig as P2p};
 
     fn traj(kind: TrajectoryKind) -> TrajectoryConfig {
         TrajectoryConfig {

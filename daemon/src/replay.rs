@@ -11,30 +11,22 @@
 //! `safety.shutdown_ramp_s` of a run that ended while samples still came may differ). A sensor
 //! seq that decreases is taken as a new publisher (a restarted bridge).
 
-use std::collections::BTreeMap;
+use frictiond_contract::topic::Topic;
+use frictiond_contract::{SensorSample, Telemetry, TorqueCommand};
+use frictiond_model::config::ValidConfig;
+use frictiond_record::compare::first_difference;
+use frictiond_record::read::{ReadError, Recording as Mcap};
+use frictiond_record::{Payload, DAEMON_METADATA};
 
-use frictiond_shared::config::ValidConfig;
-use frictiond_shared::contract::{SensorSample, Telemetry, TorqueCommand, MAX_JOINTS};
-use serde_json::Value;
-
-use crate::cycle::{Cycle, CycleInput, Published, Wake};
+use crate::cycle::{Cycle, CycleInput, Published};
+use crate::timing::Wake;
 
 /// Why a recording cannot be replayed.
 #[derive(Debug, thiserror::Error)]
 pub enum ReplayError {
-    /// Not an MCAP file, or a damaged one.
-    #[error("not a readable MCAP recording: {0}")]
-    Mcap(#[from] mcap::McapError),
-    /// A message is not the JSON of its schema.
-    #[error("{topic} message {index}: {reason}")]
-    Message {
-        /// The channel's topic.
-        topic: String,
-        /// Index of the message on that topic.
-        index: usize,
-        /// What is wrong.
-        reason: String,
-    },
+    /// Not a readable recording, or a message in it is not the JSON of its payload.
+    #[error(transparent)]
+    Read(#[from] ReadError),
     /// The recording holds no effective configuration and none was given.
     #[error("the recording holds no frictiond configuration (recorded without a running daemon, or as another user): pass --config")]
     NoConfig,
@@ -108,184 +100,41 @@ impl std::fmt::Display for Outcome {
     }
 }
 
-fn u64_of(v: &Value, k: &str) -> Result<u64, String> {
-    v.get(k)
-        .and_then(Value::as_u64)
-        .ok_or_else(|| format!("{k}: not an unsigned integer"))
-}
-
-fn u32_of(v: &Value, k: &str) -> Result<u32, String> {
-    u32::try_from(u64_of(v, k)?).map_err(|_| format!("{k}: beyond u32"))
-}
-
-fn joints_of(v: &Value, k: &str) -> Result<[f64; MAX_JOINTS], String> {
-    let a = v
-        .get(k)
-        .and_then(Value::as_array)
-        .filter(|a| a.len() == MAX_JOINTS)
-        .ok_or_else(|| format!("{k}: not an array of {MAX_JOINTS} numbers"))?;
-    let mut out = [0.0; MAX_JOINTS];
-    for (o, x) in out.iter_mut().zip(a) {
-        // The recorder writes non-finite values as null.
-        *o = if x.is_null() {
-            f64::NAN
-        } else {
-            x.as_f64().ok_or_else(|| format!("{k}: not a number"))?
-        };
-    }
-    Ok(out)
-}
-
-fn sensor_of(v: &Value) -> Result<SensorSample, String> {
-    Ok(SensorSample {
-        abi_version: u32_of(v, "abi_version")?,
-        n_joints: u32_of(v, "n_joints")?,
-        seq: u64_of(v, "seq")?,
-        stamp_ns: u64_of(v, "stamp_ns")?,
-        applied_seq: u64_of(v, "applied_seq")?,
-        theta_m: joints_of(v, "theta_m")?,
-        tau: joints_of(v, "tau")?,
-        status: u32_of(v, "status")?,
-        reserved: u32_of(v, "reserved")?,
-    })
-}
-
-fn command_of(v: &Value) -> Result<TorqueCommand, String> {
-    Ok(TorqueCommand {
-        abi_version: u32_of(v, "abi_version")?,
-        n_joints: u32_of(v, "n_joints")?,
-        seq: u64_of(v, "seq")?,
-        stamp_ns: u64_of(v, "stamp_ns")?,
-        u_m: joints_of(v, "u_m")?,
-        mode: u32_of(v, "mode")?,
-        fault: u32_of(v, "fault")?,
-    })
-}
-
-fn telemetry_of(v: &Value) -> Result<Telemetry, String> {
-    let i64_of = |k: &str| {
-        v.get(k)
-            .and_then(Value::as_i64)
-            .ok_or_else(|| format!("{k}: not an integer"))
-    };
-    Ok(Telemetry {
-        abi_version: u32_of(v, "abi_version")?,
-        n_joints: u32_of(v, "n_joints")?,
-        seq: u64_of(v, "seq")?,
-        stamp_ns: u64_of(v, "stamp_ns")?,
-        cycle: u64_of(v, "cycle")?,
-        wake_latency_ns: i64_of("wake_latency_ns")?,
-        compute_ns: i64_of("compute_ns")?,
-        sample_age_ns: i64_of("sample_age_ns")?,
-        state: u32_of(v, "state")?,
-        compensation: u32_of(v, "compensation")?,
-        fault: u32_of(v, "fault")?,
-        mode: u32_of(v, "mode")?,
-        pacing: u32_of(v, "pacing")?,
-        phase_error_ns: i64_of("phase_error_ns")?
-            .try_into()
-            .map_err(|_| "phase_error_ns: out of range".to_string())?,
-        flags: u32_of(v, "flags")?,
-        reserved: 0,
-        q_d: joints_of(v, "q_d")?,
-        q_err: joints_of(v, "q_err")?,
-        tau_f_hat: joints_of(v, "tau_f_hat")?,
-        tau_f_model: joints_of(v, "tau_f_model")?,
-        e_fric: joints_of(v, "e_fric")?,
-        rho: joints_of(v, "rho")?,
-        u_m: joints_of(v, "u_m")?,
-    })
-}
-
 impl Recording {
-    /// Reads the sensor, command and telemetry channels (by topic suffix) and the `frictiond`
-    /// metadata of an MCAP file's bytes.
+    /// Reads the sensor, command and telemetry messages and the daemon's configuration of an
+    /// MCAP file's bytes.
     pub fn parse(bytes: &[u8]) -> Result<Self, ReplayError> {
-        let mut rec = Recording::default();
-        if let Some(summary) = mcap::Summary::read(bytes)? {
-            for index in &summary.metadata_indexes {
-                let meta = mcap::read::metadata(bytes, index)?;
-                if meta.name == "frictiond" {
-                    rec.config = meta.metadata.get("config").cloned();
-                }
-            }
-        }
-        let mut counts: BTreeMap<String, usize> = BTreeMap::new();
-        for m in mcap::MessageStream::new(bytes)? {
-            let m = m?;
-            let topic = m.channel.topic.clone();
-            let index = counts.entry(topic.clone()).or_default();
-            *index += 1;
-            let fail = |reason: String| ReplayError::Message {
-                topic: topic.clone(),
-                index: *index - 1,
-                reason,
-            };
-            let kind = topic.rsplit('/').next().unwrap_or_default();
-            if !matches!(kind, "sensor" | "command" | "telemetry") {
-                continue;
-            }
-            let v: Value = serde_json::from_slice(&m.data).map_err(|e| fail(e.to_string()))?;
-            match kind {
-                "sensor" => rec.sensor.push(sensor_of(&v).map_err(fail)?),
-                "command" => rec.command.push(command_of(&v).map_err(fail)?),
-                _ => rec.telemetry.push(telemetry_of(&v).map_err(fail)?),
+        let mcap = Mcap::from_mcap(bytes, &[Topic::Sensor, Topic::Command, Topic::Telemetry])?;
+        let mut rec = Recording {
+            config: mcap
+                .metadata(DAEMON_METADATA)
+                .filter_map(|m| m.get("config").cloned())
+                .last(),
+            ..Recording::default()
+        };
+        for m in mcap.messages {
+            match m.payload {
+                Payload::Sensor(s) => rec.sensor.push(s),
+                Payload::Command(c) => rec.command.push(c),
+                Payload::Telemetry(t) => rec.telemetry.push(t),
+                _ => {}
             }
         }
         Ok(rec)
     }
 }
 
-/// Equal bit for bit, or both non-finite (JSON cannot tell them apart).
-fn same(a: f64, b: f64) -> bool {
-    a.to_bits() == b.to_bits() || (!a.is_finite() && !b.is_finite())
-}
+/// Timing fields: the machine's, not the control law's.
+const TIMING_FIELDS: &[&str] = &["stamp_ns", "wake_latency_ns", "compute_ns", "sample_age_ns"];
 
-fn compare_joints(
+/// The first difference of two payloads of `what`, named `what.field`.
+fn compare(
     what: &str,
-    recorded: &[f64; MAX_JOINTS],
-    replayed: &[f64; MAX_JOINTS],
+    recorded: &dyn frictiond_contract::fields::Fields,
+    replayed: &dyn frictiond_contract::fields::Fields,
 ) -> Option<(String, String, String)> {
-    recorded
-        .iter()
-        .zip(replayed)
-        .enumerate()
-        .find(|(_, (a, b))| !same(**a, **b))
-        .map(|(i, (a, b))| (format!("{what}[{i}]"), format!("{a:e}"), format!("{b:e}")))
-}
-
-fn compare_u64(what: &str, a: u64, b: u64) -> Option<(String, String, String)> {
-    (a != b).then(|| (what.to_string(), a.to_string(), b.to_string()))
-}
-
-fn compare_command(r: &TorqueCommand, p: &TorqueCommand) -> Option<(String, String, String)> {
-    compare_u64("command.seq", r.seq, p.seq)
-        .or_else(|| compare_u64("command.mode", r.mode.into(), p.mode.into()))
-        .or_else(|| compare_u64("command.fault", r.fault.into(), p.fault.into()))
-        .or_else(|| compare_u64("command.n_joints", r.n_joints.into(), p.n_joints.into()))
-        .or_else(|| compare_joints("command.u_m", &r.u_m, &p.u_m))
-}
-
-fn compare_telemetry(r: &Telemetry, p: &Telemetry) -> Option<(String, String, String)> {
-    compare_u64("telemetry.seq", r.seq, p.seq)
-        .or_else(|| compare_u64("telemetry.state", r.state.into(), p.state.into()))
-        .or_else(|| compare_u64("telemetry.mode", r.mode.into(), p.mode.into()))
-        .or_else(|| compare_u64("telemetry.fault", r.fault.into(), p.fault.into()))
-        .or_else(|| compare_u64("telemetry.flags", r.flags.into(), p.flags.into()))
-        .or_else(|| {
-            compare_u64(
-                "telemetry.compensation",
-                r.compensation.into(),
-                p.compensation.into(),
-            )
-        })
-        .or_else(|| compare_joints("telemetry.q_d", &r.q_d, &p.q_d))
-        .or_else(|| compare_joints("telemetry.q_err", &r.q_err, &p.q_err))
-        .or_else(|| compare_joints("telemetry.tau_f_hat", &r.tau_f_hat, &p.tau_f_hat))
-        .or_else(|| compare_joints("telemetry.tau_f_model", &r.tau_f_model, &p.tau_f_model))
-        .or_else(|| compare_joints("telemetry.e_fric", &r.e_fric, &p.e_fric))
-        .or_else(|| compare_joints("telemetry.rho", &r.rho, &p.rho))
-        .or_else(|| compare_joints("telemetry.u_m", &r.u_m, &p.u_m))
+    first_difference(recorded, replayed, TIMING_FIELDS)
+        .map(|d| (format!("{what}.{}", d.field), d.recorded, d.replayed))
 }
 
 /// Replays `rec` through a fresh [`Cycle`] of `valid`.
@@ -318,7 +167,7 @@ pub fn replay(valid: &ValidConfig, rec: &Recording) -> Result<Outcome, ReplayErr
     let mut commands = rec.command.iter().peekable();
     let mut next_sample = 0;
     let mut last_served: Option<u64> = None;
-    let mut cycle = Cycle::new(valid);
+    let mut cycle = Cycle::of(valid);
     let mut compared = 0;
     for t in &telemetry {
         // The sample this cycle served: the next unserved one with its seq. A cycle without a
@@ -363,7 +212,7 @@ pub fn replay(valid: &ValidConfig, rec: &Recording) -> Result<Outcome, ReplayErr
                         format!("seq {}", cmd.seq),
                     )));
                 };
-                if let Some(d) = compare_command(r, &cmd) {
+                if let Some(d) = compare("command", r, &cmd) {
                     return Ok(diverged(d));
                 }
                 compared += 1;
@@ -375,7 +224,7 @@ pub fn replay(valid: &ValidConfig, rec: &Recording) -> Result<Outcome, ReplayErr
             None => None,
         };
         let tel = cycle.finish(decision, published, t.stamp_ns);
-        if let Some(d) = compare_telemetry(t, &tel) {
+        if let Some(d) = compare("telemetry", *t, &tel) {
             return Ok(diverged(d));
         }
     }
@@ -388,7 +237,7 @@ pub fn replay(valid: &ValidConfig, rec: &Recording) -> Result<Outcome, ReplayErr
 #[cfg(test)]
 mod tests {
     use super::*;
-    use frictiond_shared::config::{from_toml, validate, TimingMode};
+    use frictiond_model::config::{from_toml, validate, TimingMode};
 
     fn lockstep() -> ValidConfig {
         let mut c = from_toml(include_str!("../../config/dlr-medical.toml")).unwrap();
@@ -399,7 +248,7 @@ mod tests {
     /// A recording as the daemon would publish it: 200 samples of a robot drifting slowly, so
     /// the controller computes non-trivial torques.
     fn recorded(valid: &ValidConfig) -> Recording {
-        let mut cycle = Cycle::new(valid);
+        let mut cycle = Cycle::of(valid);
         let mut rec = Recording::default();
         for seq in 1..=200u64 {
             let mut s = SensorSample::zeroed();
@@ -466,7 +315,7 @@ mod tests {
         let first_active = rec
             .telemetry
             .iter()
-            .find(|t| t.state == frictiond_shared::contract::STATE_ACTIVE)
+            .find(|t| t.state == frictiond_contract::STATE_ACTIVE)
             .unwrap()
             .cycle;
         let Outcome::Diverged(d) = replay(&changed, &recorded(&valid)).unwrap() else {
@@ -480,7 +329,7 @@ mod tests {
         let mut c = from_toml(include_str!("../../config/dlr-medical.toml")).unwrap();
         c.timing.mode = TimingMode::Period;
         let valid = validate(c).unwrap();
-        let mut cycle = Cycle::new(&valid);
+        let mut cycle = Cycle::of(&valid);
         let mut rec = Recording::default();
         // Bridge 1: seq 1..=30, then 3 cycles without a sample; bridge 2 counts from 1 again.
         let mut feed = |s: Option<(SensorSample, u128)>, rec: &mut Recording| {

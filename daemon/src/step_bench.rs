@@ -9,8 +9,8 @@
 //! assert!(step.command.u_m.iter().all(|u| u.is_finite()));
 //! ```
 
-use frictiond_shared::config::parse;
-use frictiond_shared::contract::SensorSample;
+use frictiond_contract::SensorSample;
+use frictiond_model::config::parse;
 
 use crate::controller::{Controller, Step, StepInput};
 
@@ -27,7 +27,7 @@ impl StepBench {
     pub fn shipped() -> Self {
         let text = include_str!("../../config/dlr-medical.toml");
         let valid = parse(text).expect("the shipped configuration is valid");
-        let mut controller = Controller::new(&valid);
+        let mut controller = Controller::of(&valid);
         let dt = controller.dt();
         let mut sample = SensorSample::zeroed();
         sample.n_joints = 7;

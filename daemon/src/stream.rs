@@ -11,8 +11,9 @@
 //!
 //! ```
 //! use frictiond::stream::Stream;
-//! use frictiond_shared::contract::SensorSample;
-//! use frictiond_shared::validate::{RejectReason, SampleLimits};
+//! use frictiond_contract::SensorSample;
+//! use frictiond::validate::SampleLimits;
+//! use frictiond_contract::RejectReason;
 //! let limits = SampleLimits {
 //!     n_joints: 7, max_abs_theta_m: [10.0; 7], max_abs_tau: [200.0; 7],
 //!     speed_max: [2.0; 7], period_ns: 1_000_000, stamp_tolerance_ns: 0,
@@ -26,8 +27,9 @@
 //! assert!(stream.admit(8, &sample(1, 1), &limits).unwrap().new_stream); // a restarted bridge
 //! ```
 
-use frictiond_shared::contract::SensorSample;
-use frictiond_shared::validate::{validate_sample, Last, RejectReason, SampleLimits};
+use crate::validate::{validate_sample, Last, SampleLimits};
+use frictiond_contract::RejectReason;
+use frictiond_contract::SensorSample;
 
 /// An accepted sample.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -23,7 +23,7 @@
 //! assert_eq!(s.state(), DaemonState::Fault);
 //! ```
 
-use frictiond_shared::contract::{
+use frictiond_contract::{
     FAULT_DRIVE, FAULT_ESTOP, FAULT_NON_FINITE, FAULT_PUBLISH, FAULT_REJECT_LIMIT, FAULT_STALE,
     MODE_FAULT, MODE_HOLD, STATE_ACTIVE, STATE_FAULT, STATE_INIT, STATUS_DRIVE_FAULT, STATUS_ESTOP,
 };

@@ -7,12 +7,12 @@ mod common;
 
 use common::{coulomb_viscous, decoupled_config, no_friction, run_closed_loop, FlexPlant};
 use frictiond::controller::{Controller, Step, StepInput};
-use frictiond_shared::config::{parse, CompensationMode, Joints, TrajectoryKind};
-use frictiond_shared::contract::{SensorSample, MODE_ACTIVE, MODE_FAULT};
-use frictiond_shared::dynamics::V7;
+use frictiond_contract::{SensorSample, MODE_ACTIVE, MODE_FAULT};
+use frictiond_model::config::{parse, CompensationMode, Joints, TrajectoryKind};
+use frictiond_model::dynamics::V7;
 use proptest::prelude::*;
 
-fn shipped() -> frictiond_shared::config::ValidConfig {
+fn shipped() -> frictiond_model::config::ValidConfig {
     parse(include_str!("../../config/dlr-medical.toml")).unwrap()
 }
 
@@ -38,7 +38,7 @@ fn equilibrium_output_balances_exactly() {
         CompensationMode::Observer,
     ] {
         valid.config.compensation.mode = mode;
-        let mut c = Controller::new(&valid);
+        let mut c = Controller::of(&valid);
         s.seq = 1;
         c.reset(&s, 0.0);
         for k in 2..200 {
@@ -68,7 +68,7 @@ fn regulation_error(mode: CompensationMode) -> V7 {
         c.trajectory.point_to_point.move_s = 0.5;
         c.trajectory.point_to_point.dwell_s = 10.0;
     });
-    let mut ctl = Controller::new(&valid);
+    let mut ctl = Controller::of(&valid);
     let mut plant = FlexPlant::new(&valid, coulomb_viscous(&valid));
     let (mut sum, mut n) = (V7::zeros(), 0.0);
     run_closed_loop(&mut ctl, &mut plant, 3.0, |t, cmd, tel| {
@@ -119,7 +119,7 @@ fn saturation_is_not_mistaken_for_friction() {
         c.trajectory.point_to_point.waypoints = vec![Joints::splat(0.5)];
         c.trajectory.point_to_point.move_s = 0.2;
     });
-    let mut ctl = Controller::new(&valid);
+    let mut ctl = Controller::of(&valid);
     let mut plant = FlexPlant::new(&valid, no_friction());
     let (mut saturated, mut worst) = (0, 0.0f64);
     run_closed_loop(&mut ctl, &mut plant, 0.5, |_, cmd, tel| {
@@ -161,7 +161,7 @@ proptest! {
     ) {
         let valid = shipped();
         let tau_max = valid.model.tau_max;
-        let mut c = Controller::new(&valid);
+        let mut c = Controller::of(&valid);
         let mut s = SensorSample::zeroed();
         s.n_joints = 7;
         c.reset(&s, 0.0);

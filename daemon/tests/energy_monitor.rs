@@ -8,9 +8,9 @@
 
 use frictiond::energy::{EnergyMonitor, EnergyParams};
 use frictiond::observer::FrictionObserver;
-use frictiond_shared::config::FrictionModel;
-use frictiond_shared::config::Reaction;
-use frictiond_shared::dynamics::V7;
+use frictiond_model::config::FrictionModel;
+use frictiond_model::config::Reaction;
+use frictiond_model::dynamics::V7;
 use hal_sim::friction::Friction;
 
 const J: f64 = 0.3;

@@ -6,10 +6,10 @@ mod common;
 
 use common::{coulomb_viscous, decoupled_config, FlexPlant};
 use frictiond::controller::{Controller, Step, StepInput};
-use frictiond_shared::alloc_counter::{thread_allocations, CountingAllocator};
-use frictiond_shared::config::TrajectoryKind;
-use frictiond_shared::contract::Setpoint;
-use frictiond_shared::dynamics::V7;
+use frictiond_alloc_counter::{thread_allocations, CountingAllocator};
+use frictiond_contract::Setpoint;
+use frictiond_model::config::TrajectoryKind;
+use frictiond_model::dynamics::V7;
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
@@ -22,7 +22,7 @@ fn step_does_not_allocate() {
         TrajectoryKind::Setpoint,
     ] {
         let valid = decoupled_config(|c| c.trajectory.kind = kind);
-        let mut ctl = Controller::new(&valid);
+        let mut ctl = Controller::of(&valid);
         let mut plant = FlexPlant::new(&valid, coulomb_viscous(&valid));
         let dt = ctl.dt();
         let mut sp = Setpoint::zeroed();

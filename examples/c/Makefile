@@ -9,7 +9,7 @@ LIBDIR ?= $(ROOT)/target/release
 OUT ?= .
 CC ?= cc
 CFLAGS ?= -std=c11 -O2 -Wall -Wextra -Werror
-CPPFLAGS += -I$(ROOT)/sdk/include -I$(ROOT)/shared/include
+CPPFLAGS += -I$(ROOT)/sdk/include -I$(ROOT)/shared/contract/include
 # What Rust's standard library needs (cargo rustc ... -- --print native-static-libs).
 STATIC_LIBS = -lgcc_s -lutil -lrt -lpthread -lm -ldl -lc
 

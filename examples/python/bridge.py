@@ -52,7 +52,8 @@ from frictiond_contract import (
     EVENT_QOS,
     MAX_JOINTS,
     MODE_ACTIVE,
-    MODE_NAMES,
+    MODE_FAULT,
+    MODE_HOLD,
     REALTIME_SUBSCRIBER_BUFFER,
     STATUS_BRAKES,
     STREAM_QOS,
@@ -61,6 +62,7 @@ from frictiond_contract import (
     service_name,
 )
 
+MODE_NAMES = {MODE_HOLD: "HOLD", MODE_ACTIVE: "ACTIVE", MODE_FAULT: "FAULT", None: "none"}
 LOCKSTEP_TIMEOUT_S = 1.0  # frictiond's timing.lockstep_timeout_s
 WATCHDOG_PERIODS = 20  # real time: brake when no new valid command for this many periods
 WAIT_SLICE_S = 0.01  # longest single blocking wait, so Ctrl-C is seen at once
@@ -69,7 +71,7 @@ WAIT_SLICE_S = 0.01  # longest single blocking wait, so Ctrl-C is seen at once
 def open_service(open_, create, open_error, create_error, timeout_s=2.0):
     """Opens an existing service without requirements, or creates it with the contract QoS.
 
-    Like shared/src/services.rs: whoever comes first creates the service with the contract QoS
+    Like shared/ipc/src/services.rs: whoever comes first creates the service with the contract QoS
     (history 1, so a late frictiond still gets the first sample), so any start order connects.
     """
     deadline = time.monotonic() + timeout_s
@@ -171,7 +173,7 @@ def fresh(cmd, newest_seq, real_time):
 
 def remove_leftovers(min_age_s=1.0, prefix="iox2_", root="/tmp/iceoryx2"):
     """Removes what killed iceoryx2 0.10.0 processes leave and what would hang or break every
-    later cleanup (the rules of shared/src/leftovers.rs): connection files naming a port id with
+    later cleanup (the rules of shared/ipc/src/leftovers.rs): connection files naming a port id with
     pid 0 (bits 64..96), write-only shared memory objects, and static configs and node files
     still locked (0600), older than `min_age_s` and held by no process."""
     def files(d):

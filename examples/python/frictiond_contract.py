@@ -1,54 +1,87 @@
-"""The frictiond contract, ABI v5, for Python bridges: payloads, codes, service names, QoS.
+"""The frictiond contract, ABI v5, for Python bridges and tools: payloads, codes, services, QoS.
 
-Mirrors docs/CONTRACT.md and shared/include/frictiond.h (generated from shared/src/contract.rs
-and shared/src/services.rs, the source of truth). Only ctypes, no iceoryx2: importing this
-module checks the layout, so a wrong declaration fails at once instead of on the wire.
+GENERATED FILE, DO NOT EDIT. shared/contract/tests/python_mirror.rs writes it from the field
+tables of the contract (shared/contract/src/payloads.rs, the source of truth, like
+shared/contract/include/frictiond.h); after changing the contract, regenerate with
 
-iceoryx2 connects a Python port to a Rust or C port only when the payload's type name, size and
-alignment are identical; the type name is what `type_name()` returns.
+    FRICTIOND_UPDATE_GENERATED=1 cargo test -p frictiond-contract
+
+Only ctypes, no iceoryx2: importing this module checks the layout, so a wrong declaration fails
+at once instead of on the wire. iceoryx2 connects a Python port to a Rust or C port only when the
+payload's type name, size and alignment are identical; the type name is what `type_name()`
+returns.
 """
 
 import ctypes
 
 # Codes (frictiond.h: FRICTIOND_<NAME>).
 ABI_VERSION = 5
-APPLIED_NONE = 0  # SensorSample.applied_seq: no ACTIVE command acted (brakes, zero torque)
 MAX_JOINTS = 7
-
-STATUS_BRAKES = 1 << 0  # SensorSample.status: brakes engaged
-STATUS_ESTOP = 1 << 1  # e-stop pressed
-STATUS_DRIVE_FAULT = 1 << 2  # drive fault
-
-MODE_HOLD = 0  # TorqueCommand.mode: no torque authority, brakes engaged, u_m is 0
-MODE_ACTIVE = 1  # apply u_m
-MODE_FAULT = 2  # safe stop, brakes, u_m is 0
-MODE_NAMES = {MODE_HOLD: "HOLD", MODE_ACTIVE: "ACTIVE", MODE_FAULT: "FAULT", None: "none"}
-
-FAULT_STALE = 1 << 0  # TorqueCommand.fault bits
-FAULT_REJECT_LIMIT = 1 << 1
-FAULT_NON_FINITE = 1 << 2
-FAULT_ESTOP = 1 << 3
-FAULT_DRIVE = 1 << 4
-FAULT_PUBLISH = 1 << 5
-
-Joints = ctypes.c_double * MAX_JOINTS
+REJECT_REASONS = 8
+HIST_BUCKETS = 336
+APPLIED_NONE = 0
+STATUS_BRAKES = 1
+STATUS_ESTOP = 2
+STATUS_DRIVE_FAULT = 4
+MODE_HOLD = 0
+MODE_ACTIVE = 1
+MODE_FAULT = 2
+FAULT_STALE = 1
+FAULT_REJECT_LIMIT = 2
+FAULT_NON_FINITE = 4
+FAULT_ESTOP = 8
+FAULT_DRIVE = 16
+FAULT_PUBLISH = 32
+STATE_INIT = 0
+STATE_ACTIVE = 1
+STATE_FAULT = 2
+COMPENSATION_NONE = 0
+COMPENSATION_MODEL = 1
+COMPENSATION_OBSERVER = 2
+TIMING_PERIOD = 0
+TIMING_SAMPLE = 1
+TIMING_LOCKSTEP = 2
+PACING_FREE = 0
+PACING_LOCKED = 1
+TELEMETRY_NO_STEP = 1
+DMA_LATENCY_NOT_HELD = -1
+POLICY_OTHER = 0
+POLICY_FIFO = 1
+DEGRADED_NO_MLOCK = 1
+DEGRADED_NO_PIN = 2
+DEGRADED_NO_FIFO = 4
+SIM_BRAKED = 1
+SIM_WATCHDOG = 2
+SIM_INJECTING = 4
 
 
 class SensorSample(ctypes.Structure):
-    """frictiond_SensorSample, bridge -> frictiond, one per hardware cycle."""
+    """frictiond_SensorSample: One hardware cycle of measurements, written by the bridge (or hal-sim)."""
 
     _fields_ = [
-        ("abi_version", ctypes.c_uint32),  # ABI_VERSION
-        ("n_joints", ctypes.c_uint32),  # active joints
-        ("seq", ctypes.c_uint64),  # +1 per hardware cycle, from 1
-        ("stamp_ns", ctypes.c_uint64),  # acquisition time, CLOCK_MONOTONIC [ns]
-        # seq of the ACTIVE command that acted since the previous sample, APPLIED_NONE if none
-        # (CONTRACT.md, "Actuation"): frictiond's observer pairs each interval with that torque
+        # Contract version, `ABI_VERSION`.
+        ("abi_version", ctypes.c_uint32),
+        # Active joints.
+        ("n_joints", ctypes.c_uint32),
+        # +1 per hardware cycle; a gap means lost samples.
+        ("seq", ctypes.c_uint64),
+        # Acquisition time [ns, CLOCK_MONOTONIC] (simulated time in lockstep).
+        ("stamp_ns", ctypes.c_uint64),
+        # `seq` of the ACTIVE `TorqueCommand` whose `u_m` acted on the motors over the interval
+        # that ended at this acquisition (from the previous sample to this one), `APPLIED_NONE`
+        # when no ACTIVE command acted (brakes, zero torque). The observer and the energy
+        # monitor pair each interval with the torque that really acted, whatever the bridge's
+        # actuation delay.
         ("applied_seq", ctypes.c_uint64),
-        ("theta_m", Joints),  # motor positions, motor coordinates [rad]
-        ("tau", Joints),  # joint torques (strain gauges), link coordinates [Nm]
-        ("status", ctypes.c_uint32),  # STATUS_* bits
-        ("reserved", ctypes.c_uint32),  # 0
+        # Motor positions theta_m, motor coordinates (after the gear, before the coupling)
+        # [rad].
+        ("theta_m", ctypes.c_double * MAX_JOINTS),
+        # Elastic joint torques tau from the strain gauges, link coordinates [Nm], eq. (23).
+        ("tau", ctypes.c_double * MAX_JOINTS),
+        # `STATUS_*` bits.
+        ("status", ctypes.c_uint32),
+        # Always 0.
+        ("reserved", ctypes.c_uint32),
     ]
 
     @staticmethod
@@ -57,16 +90,23 @@ class SensorSample(ctypes.Structure):
 
 
 class TorqueCommand(ctypes.Structure):
-    """frictiond_TorqueCommand, frictiond -> bridge, one per sample."""
+    """frictiond_TorqueCommand: Motor torques computed from one `SensorSample`, written by frictiond."""
 
     _fields_ = [
+        # Contract version, `ABI_VERSION`.
         ("abi_version", ctypes.c_uint32),
+        # Active joints.
         ("n_joints", ctypes.c_uint32),
-        ("seq", ctypes.c_uint64),  # seq of the SensorSample it was computed from
-        ("stamp_ns", ctypes.c_uint64),  # publish time [ns]
-        ("u_m", Joints),  # motor torques, motor coordinates [Nm]
-        ("mode", ctypes.c_uint32),  # MODE_*
-        ("fault", ctypes.c_uint32),  # FAULT_* bits
+        # `seq` of the sample this command was computed from.
+        ("seq", ctypes.c_uint64),
+        # Publish time [ns].
+        ("stamp_ns", ctypes.c_uint64),
+        # Motor torques u_m, motor coordinates [Nm], eq. (8).
+        ("u_m", ctypes.c_double * MAX_JOINTS),
+        # `MODE_*`.
+        ("mode", ctypes.c_uint32),
+        # `FAULT_*` bits.
+        ("fault", ctypes.c_uint32),
     ]
 
     @staticmethod
@@ -74,42 +114,268 @@ class TorqueCommand(ctypes.Structure):
         return "frictiond::TorqueCommand"
 
 
-# Layout check against docs/CONTRACT.md (frictiond.h has the same _Static_asserts): size,
-# alignment and every field offset.
+class Telemetry(ctypes.Structure):
+    """frictiond_Telemetry: Per-cycle telemetry, written by frictiond every cycle."""
+
+    _fields_ = [
+        # Contract version, `ABI_VERSION`.
+        ("abi_version", ctypes.c_uint32),
+        # Active joints.
+        ("n_joints", ctypes.c_uint32),
+        # `seq` of the sample used this cycle.
+        ("seq", ctypes.c_uint64),
+        # Publish time [ns].
+        ("stamp_ns", ctypes.c_uint64),
+        # Cycle index since the loop started.
+        ("cycle", ctypes.c_uint64),
+        # Actual minus scheduled wake time [ns].
+        ("wake_latency_ns", ctypes.c_int64),
+        # Time from wake to publish [ns].
+        ("compute_ns", ctypes.c_int64),
+        # Command publish time minus sample stamp [ns].
+        ("sample_age_ns", ctypes.c_int64),
+        # `STATE_*`.
+        ("state", ctypes.c_uint32),
+        # `COMPENSATION_*`.
+        ("compensation", ctypes.c_uint32),
+        # `FAULT_*` bits of the command.
+        ("fault", ctypes.c_uint32),
+        # `MODE_*` of the command.
+        ("mode", ctypes.c_uint32),
+        # `PACING_*` of this cycle.
+        ("pacing", ctypes.c_uint32),
+        # Period mode: this wake minus where the phase lock aims it (the newest sample's stamp
+        # plus `timing.phase_lead_us`), wrapped into half a period either side [ns]; 0 in the
+        # other modes and before the first sample.
+        ("phase_error_ns", ctypes.c_int32),
+        # `TELEMETRY_*` bits.
+        ("flags", ctypes.c_uint32),
+        # Always 0.
+        ("reserved", ctypes.c_uint32),
+        # Desired link position q_d, link coordinates [rad].
+        ("q_d", ctypes.c_double * MAX_JOINTS),
+        # Position error q_d - q, link coordinates [rad], q = theta - K^-1 tau.
+        ("q_err", ctypes.c_double * MAX_JOINTS),
+        # Observer estimate tau_f_hat, motor coordinates [Nm], eq. (6).
+        ("tau_f_hat", ctypes.c_double * MAX_JOINTS),
+        # Model friction f_c sgn(theta_m') + f_v theta_m', motor coordinates [Nm], eq. (4).
+        ("tau_f_model", ctypes.c_double * MAX_JOINTS),
+        # Friction energy per motor [J], eq. (19): what friction and compensation generated over
+        # the worst interval ending now within the monitor window, >= 0 (daemon/src/energy.rs).
+        ("e_fric", ctypes.c_double * MAX_JOINTS),
+        # Compensation scale rho, 0 to 1, per motor [1].
+        ("rho", ctypes.c_double * MAX_JOINTS),
+        # Commanded motor torques u_m [Nm].
+        ("u_m", ctypes.c_double * MAX_JOINTS),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "frictiond::Telemetry"
+
+
+class Histogram(ctypes.Structure):
+    """frictiond_Histogram: A fixed-bucket histogram of nanosecond durations, cumulative since the loop started. Bucket edges: docs/CONTRACT.md (`frictiond_contract::histogram::bucket_lower_ns`). Negative values count in bucket 0."""
+
+    _fields_ = [
+        # Number of recorded values.
+        ("count", ctypes.c_uint64),
+        # Smallest value [ns] (0 when empty).
+        ("min_ns", ctypes.c_int64),
+        # Largest value [ns] (0 when empty).
+        ("max_ns", ctypes.c_int64),
+        # Sum of all values [ns], for the mean.
+        ("sum_ns", ctypes.c_int64),
+        # Counts per bucket.
+        ("buckets", ctypes.c_uint64 * 336),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "frictiond::Histogram"
+
+
+class LoopStats(ctypes.Structure):
+    """frictiond_LoopStats: Loop statistics, written by frictiond at 10 Hz or more."""
+
+    _fields_ = [
+        # Contract version, `ABI_VERSION`.
+        ("abi_version", ctypes.c_uint32),
+        # Active joints.
+        ("n_joints", ctypes.c_uint32),
+        # +1 per published LoopStats.
+        ("seq", ctypes.c_uint64),
+        # Publish time [ns].
+        ("stamp_ns", ctypes.c_uint64),
+        # Control period [ns].
+        ("period_ns", ctypes.c_uint64),
+        # Time the loop started [ns].
+        ("start_ns", ctypes.c_uint64),
+        # Cycles since the loop started.
+        ("cycles", ctypes.c_uint64),
+        # Cycles that ended after the next deadline.
+        ("overruns", ctypes.c_uint64),
+        # Samples lost, from gaps in `seq`.
+        ("missed_samples", ctypes.c_uint64),
+        # Times the sample stream went stale (`safety.stale_cycles`).
+        ("stale_episodes", ctypes.c_uint64),
+        # Entries into FAULT.
+        ("faults", ctypes.c_uint64),
+        # Heap allocations on the loop thread since the loop started, outside iceoryx2's
+        # connection updates (0 is the design).
+        ("allocations", ctypes.c_uint64),
+        # Heap allocations iceoryx2 made on the loop thread to connect ports that appeared after
+        # the loop started (a monitor or a restarted bridge), counted apart.
+        ("port_allocations", ctypes.c_uint64),
+        # Sensor streams started: the first sample, a new publisher (a restarted or another
+        # bridge), or a sample after a stale episode.
+        ("streams", ctypes.c_uint64),
+        # iceoryx2 receive failures (sensor, setpoint).
+        ("receive_errors", ctypes.c_uint64),
+        # iceoryx2 loan, send or notify failures (command, telemetry, stats).
+        ("send_errors", ctypes.c_uint64),
+        # iceoryx2 failures to connect a port that appeared (`update_connections`).
+        ("connect_errors", ctypes.c_uint64),
+        # Rejected samples by reason, indexed by reject reason (docs/CONTRACT.md).
+        ("rejected", ctypes.c_uint64 * 8),
+        # CPU the loop is pinned to, -1 if not pinned.
+        ("rt_cpu", ctypes.c_int32),
+        # `POLICY_*` obtained.
+        ("rt_policy", ctypes.c_uint32),
+        # Real-time priority obtained (0 for SCHED_OTHER).
+        ("rt_priority", ctypes.c_int32),
+        # 1 when mlockall succeeded.
+        ("rt_memory_locked", ctypes.c_uint32),
+        # `DEGRADED_*` bits; 0 means fully real-time.
+        ("rt_degraded", ctypes.c_uint32),
+        # `STATE_*` at publish time.
+        ("state", ctypes.c_uint32),
+        # `COMPENSATION_*`.
+        ("compensation", ctypes.c_uint32),
+        # `TIMING_*`.
+        ("timing", ctypes.c_uint32),
+        # PM QoS CPU latency target held open on /dev/cpu_dma_latency for the daemon's lifetime
+        # [us]; `DMA_LATENCY_NOT_HELD` (-1) when it could not be opened.
+        ("rt_dma_latency_us", ctypes.c_int32),
+        # `PACING_*` at publish time.
+        ("pacing", ctypes.c_uint32),
+        # Energy monitor threshold per motor [J].
+        ("e_fric_threshold", ctypes.c_double * MAX_JOINTS),
+        # Wake latency: actual minus scheduled wake time.
+        ("wake_latency", Histogram),
+        # Compute time: wake to publish.
+        ("compute", Histogram),
+        # Sample age: command publish time minus sample stamp.
+        ("sample_age", Histogram),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "frictiond::LoopStats"
+
+
+class Setpoint(ctypes.Structure):
+    """frictiond_Setpoint: An external reference, written by a planner (optional)."""
+
+    _fields_ = [
+        # Contract version, `ABI_VERSION`.
+        ("abi_version", ctypes.c_uint32),
+        # Active joints.
+        ("n_joints", ctypes.c_uint32),
+        # +1 per setpoint.
+        ("seq", ctypes.c_uint64),
+        # Time the setpoint was written [ns].
+        ("stamp_ns", ctypes.c_uint64),
+        # Desired link position q_d, link coordinates [rad].
+        ("q_d", ctypes.c_double * MAX_JOINTS),
+        # Desired link velocity, link coordinates [rad/s].
+        ("qd_dot", ctypes.c_double * MAX_JOINTS),
+        # The setpoint expires this long after `stamp_ns`; frictiond then holds the last one
+        # [ns].
+        ("valid_for_ns", ctypes.c_uint64),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "frictiond::Setpoint"
+
+
+class SimTruth(ctypes.Structure):
+    """frictiond_SimTruth: Ground truth of the simulation, written by hal-sim only."""
+
+    _fields_ = [
+        # Contract version, `ABI_VERSION`.
+        ("abi_version", ctypes.c_uint32),
+        # Active joints.
+        ("n_joints", ctypes.c_uint32),
+        # `seq` of the sensor sample taken at this state.
+        ("seq", ctypes.c_uint64),
+        # Simulated time [ns].
+        ("stamp_ns", ctypes.c_uint64),
+        # Link positions q [rad].
+        ("q", ctypes.c_double * MAX_JOINTS),
+        # Link velocities q' [rad/s].
+        ("q_dot", ctypes.c_double * MAX_JOINTS),
+        # True motor positions theta_m, motor coordinates [rad] (before quantisation).
+        ("theta_m", ctypes.c_double * MAX_JOINTS),
+        # True motor velocities theta_m', motor coordinates [rad/s].
+        ("theta_m_dot", ctypes.c_double * MAX_JOINTS),
+        # True elastic joint torque tau, link coordinates [Nm] (before sensor noise).
+        ("tau", ctypes.c_double * MAX_JOINTS),
+        # True motor friction tau_fm, motor coordinates, the mean over the period that ended at
+        # this sample [Nm].
+        ("tau_f", ctypes.c_double * MAX_JOINTS),
+        # Friction model state: LuGre bristle deflection z [rad], 0 for the static models.
+        ("friction_state", ctypes.c_double * MAX_JOINTS),
+        # Bit i set: motor i is sticking.
+        ("stuck", ctypes.c_uint32),
+        # `SIM_*` bits.
+        ("status", ctypes.c_uint32),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "frictiond::SimTruth"
+
+
+# Layout check (frictiond.h has the same static assertions): size, alignment and every
+# field's offset.
 _LAYOUT = {
-    SensorSample: (152, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16,
-                         "applied_seq": 24, "theta_m": 32, "tau": 88, "status": 144,
-                         "reserved": 148}),
-    TorqueCommand: (88, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16,
-                         "u_m": 24, "mode": 80, "fault": 84}),
+    SensorSample: (152, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "applied_seq": 24, "theta_m": 32, "tau": 88, "status": 144, "reserved": 148}),
+    TorqueCommand: (88, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "u_m": 24, "mode": 80, "fault": 84}),
+    Telemetry: (480, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "cycle": 24, "wake_latency_ns": 32, "compute_ns": 40, "sample_age_ns": 48, "state": 56, "compensation": 60, "fault": 64, "mode": 68, "pacing": 72, "phase_error_ns": 76, "flags": 80, "reserved": 84, "q_d": 88, "q_err": 144, "tau_f_hat": 200, "tau_f_model": 256, "e_fric": 312, "rho": 368, "u_m": 424}),
+    Histogram: (2720, 8, {"count": 0, "min_ns": 8, "max_ns": 16, "sum_ns": 24, "buckets": 32}),
+    LoopStats: (8448, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "period_ns": 24, "start_ns": 32, "cycles": 40, "overruns": 48, "missed_samples": 56, "stale_episodes": 64, "faults": 72, "allocations": 80, "port_allocations": 88, "streams": 96, "receive_errors": 104, "send_errors": 112, "connect_errors": 120, "rejected": 128, "rt_cpu": 192, "rt_policy": 196, "rt_priority": 200, "rt_memory_locked": 204, "rt_degraded": 208, "state": 212, "compensation": 216, "timing": 220, "rt_dma_latency_us": 224, "pacing": 228, "e_fric_threshold": 232, "wake_latency": 288, "compute": 3008, "sample_age": 5728}),
+    Setpoint: (144, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "q_d": 24, "qd_dot": 80, "valid_for_ns": 136}),
+    SimTruth: (424, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "q": 24, "q_dot": 80, "theta_m": 136, "theta_m_dot": 192, "tau": 248, "tau_f": 304, "friction_state": 360, "stuck": 416, "status": 420}),
 }
-for _t, (_size, _offsets) in _LAYOUT.items():
+for _t, (_size, _align, _offsets) in _LAYOUT.items():
     assert ctypes.sizeof(_t) == _size, f"sizeof({_t.__name__}) = {ctypes.sizeof(_t)}, not {_size}"
-    assert ctypes.alignment(_t) == 8, f"alignment of {_t.__name__} is not 8"
+    assert ctypes.alignment(_t) == _align, f"alignment of {_t.__name__} is not {_align}"
     assert [f[0] for f in _t._fields_] == list(_offsets), f"{_t.__name__} field order"
     for _field, _offset in _offsets.items():
         _actual = getattr(_t, _field).offset
         assert _actual == _offset, f"{_t.__name__}.{_field} at {_actual}, not {_offset}"
-assert SensorSample.theta_m.offset == 32 and TorqueCommand.u_m.offset == 24
 
-# Services (frictiond.h trailer; shared/src/services.rs).
+# Services (frictiond.h trailer; shared/contract/src/topic.rs).
+SERVICE_ROOT = "frictiond"
 EVENT_NEW_SAMPLE = 1  # event id notified after each sample and after each command
-REALTIME_SUBSCRIBER_BUFFER = 1  # a bridge wants only the newest command
+REALTIME_SUBSCRIBER_BUFFER = 1  # a real-time reader wants only the newest sample
 
-# QoS applied when a service is created; frictiond refuses an existing sensor or command
-# service without safe overflow or with more than one publisher (one writer per stream).
-STREAM_QOS = dict(
-    history_size=1,
-    subscriber_max_buffer_size=1024,
-    subscriber_max_borrowed_samples=2,
-    max_publishers=1,
-    max_subscribers=8,
-    max_nodes=20,
-    enable_safe_overflow=True,
-)
+# QoS each service is created with; frictiond refuses an existing sensor or command service
+# without safe overflow or with more than one publisher (one writer per stream).
+TOPIC_QOS = {
+    "sensor": dict(history_size=1, subscriber_max_buffer_size=1024, subscriber_max_borrowed_samples=2, max_publishers=1, max_subscribers=8, max_nodes=20, enable_safe_overflow=True),
+    "command": dict(history_size=1, subscriber_max_buffer_size=1024, subscriber_max_borrowed_samples=2, max_publishers=1, max_subscribers=8, max_nodes=20, enable_safe_overflow=True),
+    "telemetry": dict(history_size=1, subscriber_max_buffer_size=1024, subscriber_max_borrowed_samples=2, max_publishers=1, max_subscribers=8, max_nodes=20, enable_safe_overflow=True),
+    "stats": dict(history_size=1, subscriber_max_buffer_size=64, subscriber_max_borrowed_samples=2, max_publishers=1, max_subscribers=8, max_nodes=20, enable_safe_overflow=True),
+    "setpoint": dict(history_size=1, subscriber_max_buffer_size=1024, subscriber_max_borrowed_samples=2, max_publishers=1, max_subscribers=8, max_nodes=20, enable_safe_overflow=True),
+    "sim-truth": dict(history_size=1, subscriber_max_buffer_size=1024, subscriber_max_borrowed_samples=2, max_publishers=1, max_subscribers=8, max_nodes=20, enable_safe_overflow=True),
+}
+STREAM_QOS = TOPIC_QOS["sensor"]  # of the control streams, sensor and command
 EVENT_QOS = dict(max_notifiers=4, max_listeners=8, max_nodes=20, event_id_max_value=1)
 
 
 def service_name(robot: str, topic: str) -> str:
-    """`frictiond/<robot>/<topic>`, topic one of sensor, command, telemetry, stats, ..."""
+    """`frictiond/<robot>/<topic>`, topic one of sensor, command, telemetry, stats, setpoint, sim-truth."""
     return f"frictiond/{robot}/{topic}"

@@ -21,9 +21,9 @@ mod common;
 use std::time::{Duration, Instant};
 
 use common::{active, counter, unique_robot, Controller, HalSim, CONFIG, RATE_HZ};
-use frictiond_shared::config;
+use frictiond_model::config;
 
-use frictiond_shared::dynamics::V7;
+use frictiond_model::dynamics::V7;
 
 fn plant_only(valid: &config::ValidConfig, seconds: f64) -> f64 {
     let cycles = (seconds * RATE_HZ) as u64;
@@ -95,7 +95,7 @@ fn main() {
     // Unpinned first: a pinned thread cannot widen its mask again through core_affinity.
     lockstep(&valid, seconds, None);
     let cpu = std::thread::available_parallelism().map_or(0, |n| n.get() - 1);
-    frictiond_shared::clock::pin_to_cpu(cpu).unwrap();
+    frictiond_ipc::clock::pin_to_cpu(cpu).unwrap();
     plant_only(&valid, seconds);
     lockstep(&valid, seconds, Some(cpu));
 }

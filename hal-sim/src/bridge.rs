@@ -42,15 +42,14 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use frictiond_shared::bridge::{
-    port, BridgePortError, BridgePorts, WaitEnd, LOCKSTEP_COMMAND_BUFFER,
-};
-use frictiond_shared::clock::{now_ns, pin_to_cpu, sleep_until_ns, PinError};
-use frictiond_shared::contract::{SensorSample, SimTruth, TorqueCommand};
-use frictiond_shared::leftovers::{self, StartupGuard, STARTUP_LIMIT};
-use frictiond_shared::services::{
+use frictiond_contract::topic::REALTIME_SUBSCRIBER_BUFFER;
+use frictiond_contract::{SensorSample, SimTruth, TorqueCommand};
+use frictiond_ipc::bridge::{BridgePorts, WaitEnd, LOCKSTEP_COMMAND_BUFFER};
+use frictiond_ipc::clock::{now_ns, pin_to_cpu, sleep_until_ns, PinError};
+use frictiond_ipc::leftovers::{self, StartupGuard, STARTUP_LIMIT};
+use frictiond_ipc::port::{port, PortError};
+use frictiond_ipc::services::{
     create_node, create_writer, open_publish_subscribe, OpenServiceError,
-    REALTIME_SUBSCRIBER_BUFFER,
 };
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::update_connections::UpdateConnections;
@@ -69,7 +68,7 @@ const WAIT_SLICE: Duration = Duration::from_millis(50);
 pub enum BridgeError {
     /// A port of the contract could not be opened or used.
     #[error(transparent)]
-    Ports(#[from] BridgePortError),
+    Ports(#[from] PortError),
     /// The plant could not be stepped.
     #[error(transparent)]
     Plant(#[from] PlantError),

@@ -23,7 +23,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use clap::Parser;
-use frictiond_shared::config::{self, FrictionModel, Joints, ValidConfig};
+use frictiond_model::config::{self, FrictionModel, Joints, ValidConfig};
 
 use crate::faults::{self, Fault};
 

@@ -32,7 +32,7 @@
 //! levels.
 //!
 //! ```
-//! use frictiond_shared::config::FrictionModel;
+//! use frictiond_model::config::FrictionModel;
 //! use hal_sim::friction::Friction;
 //! let f = Friction::uniform(FrictionModel::Stribeck, 2.0, 1.0, 1.5, 0.02);
 //! assert_eq!(f.breakaway(0, 0.0), 3.0); // f_s = 1.5 f_c at rest
@@ -41,9 +41,9 @@
 //! assert!((f.steady(0, -1.0, 0.0) + 3.0).abs() < 1e-12);
 //! ```
 
-use frictiond_shared::config::{FrictionModel, PlantConfig};
-use frictiond_shared::dynamics::V7;
-use frictiond_shared::robot::RobotModel;
+use frictiond_model::config::{FrictionModel, PlantConfig};
+use frictiond_model::dynamics::V7;
+use frictiond_model::robot::RobotModel;
 
 /// Friction parameters of all motors, drift already applied.
 #[derive(Debug, Clone, PartialEq)]
@@ -195,7 +195,7 @@ mod tests {
     #[test]
     fn drift_factor_scales_table_one() {
         let text = include_str!("../../config/dlr-medical.toml");
-        let mut valid = frictiond_shared::config::parse(text).unwrap();
+        let mut valid = frictiond_model::config::parse(text).unwrap();
         valid.config.plant.drift_factor.0[2] = 1.3;
         let f = Friction::from_config(&valid.model, &valid.config.plant);
         assert!((f.f_c[2] - 1.3 * 9.332).abs() < 1e-12);

@@ -20,8 +20,8 @@
 //! (arguments, overrides, validation), [`report`] (startup line, exit summary), `main.rs`.
 //!
 //! ```
-//! use frictiond_shared::config::parse;
-//! use frictiond_shared::contract::{TorqueCommand, MODE_ACTIVE};
+//! use frictiond_model::config::parse;
+//! use frictiond_contract::{TorqueCommand, MODE_ACTIVE};
 //! use hal_sim::sim::Simulator;
 //! let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../config/dlr-medical.toml")).unwrap();
 //! let valid = parse(&text).unwrap();

@@ -2,7 +2,7 @@
 //!
 //! Equations (link coordinates unless marked "motor"):
 //!
-//! - theta = T theta_m (eq. (25)), T of eq. (26) ([`frictiond_shared::coupling`]);
+//! - theta = T theta_m (eq. (25)), T of eq. (26) ([`frictiond_model::coupling`]);
 //! - elastic torque tau = K (T theta_m - q) (eq. (23)), K = T^-T K_m T^-1 [Nm/rad];
 //! - total joint torque tau_a = tau + D K^-1 tau' = K (theta - q) + D (theta' - q') (eq. (22));
 //! - links: M(q) q'' + C(q, q') q' + g(q) = tau_a (eq. (21)), from the shared rigid-body model;
@@ -44,8 +44,8 @@
 //! Everything is on fixed-size nalgebra types: no allocation.
 //!
 //! ```
-//! use frictiond_shared::config::parse;
-//! use frictiond_shared::dynamics::V7;
+//! use frictiond_model::config::parse;
+//! use frictiond_model::dynamics::V7;
 //! use hal_sim::friction::Friction;
 //! use hal_sim::plant::Plant;
 //! let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../config/dlr-medical.toml")).unwrap();
@@ -60,10 +60,10 @@
 //! assert_eq!(state.theta_m_dot, V7::zeros());
 //! ```
 
-use frictiond_shared::config::FrictionModel;
-use frictiond_shared::coupling::{Coupling, OffPattern, Paired};
-use frictiond_shared::dynamics::{ArmModel, M7, N, V7};
-use frictiond_shared::robot::RobotModel;
+use frictiond_model::config::FrictionModel;
+use frictiond_model::coupling::{Coupling, OffPattern, Paired};
+use frictiond_model::dynamics::{ArmModel, M7, N, V7};
+use frictiond_model::robot::RobotModel;
 
 use crate::friction::Friction;
 

@@ -5,16 +5,16 @@
 //!
 //! ```
 //! let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../config/dlr-medical.toml")).unwrap();
-//! let valid = frictiond_shared::config::parse(&text).unwrap();
+//! let valid = frictiond_model::config::parse(&text).unwrap();
 //! let wall = hal_sim::plant_bench::run_periods(&valid, 30);
 //! assert!(wall.as_nanos() > 0);
 //! ```
 
 use std::time::{Duration, Instant};
 
-use frictiond_shared::config::ValidConfig;
-use frictiond_shared::contract::{TorqueCommand, MODE_ACTIVE};
-use frictiond_shared::dynamics::V7;
+use frictiond_contract::{TorqueCommand, MODE_ACTIVE};
+use frictiond_model::config::ValidConfig;
+use frictiond_model::dynamics::V7;
 
 use crate::sim::Simulator;
 

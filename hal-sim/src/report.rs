@@ -10,7 +10,7 @@
 //! assert!(line.contains("samples published 3000"));
 //! ```
 
-use frictiond_shared::services::SERVICE_ROOT;
+use frictiond_contract::topic::SERVICE_ROOT;
 
 use crate::cli::Setup;
 use crate::sim::Counters;

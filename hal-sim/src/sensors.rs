@@ -11,7 +11,7 @@
 //!   taken (its seq and stamp unchanged), from a buffer allocated once.
 //!
 //! ```
-//! use frictiond_shared::dynamics::V7;
+//! use frictiond_model::dynamics::V7;
 //! use hal_sim::sensors::{DelayLine, Sensors};
 //! let mut sensors = Sensors::new(7, 0.5, 0.0, [0.1; 7], 42);
 //! let (theta_m, tau) = sensors.measure(&V7::repeat(1.26), &V7::repeat(2.0));
@@ -23,8 +23,8 @@
 //! assert_eq!(line.push(3), Some(1));
 //! ```
 
-use frictiond_shared::contract::MAX_JOINTS;
-use frictiond_shared::dynamics::V7;
+use frictiond_contract::MAX_JOINTS;
+use frictiond_model::dynamics::V7;
 use rand_distr::{Distribution, StandardNormal};
 use rand_xoshiro::rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;

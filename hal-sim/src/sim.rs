@@ -11,8 +11,8 @@
 //! one before that.
 //!
 //! ```
-//! use frictiond_shared::config::parse;
-//! use frictiond_shared::contract::{TorqueCommand, MODE_ACTIVE, STATUS_BRAKES};
+//! use frictiond_model::config::parse;
+//! use frictiond_contract::{TorqueCommand, MODE_ACTIVE, STATUS_BRAKES};
 //! use hal_sim::sim::Simulator;
 //! let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../config/dlr-medical.toml")).unwrap();
 //! let mut sim = Simulator::new(&parse(&text).unwrap(), &[]).unwrap();
@@ -26,12 +26,12 @@
 //! assert_eq!(sim.counters().commands_applied, 1);
 //! ```
 
-use frictiond_shared::config::ValidConfig;
-use frictiond_shared::contract::{
+use frictiond_contract::{
     SensorSample, SimTruth, TorqueCommand, APPLIED_NONE, MAX_JOINTS, MODE_ACTIVE, MODE_HOLD,
     SIM_BRAKED, SIM_INJECTING, STATUS_BRAKES,
 };
-use frictiond_shared::dynamics::V7;
+use frictiond_model::config::ValidConfig;
+use frictiond_model::dynamics::V7;
 
 use crate::faults::{Fault, Injector};
 use crate::friction::Friction;
@@ -278,13 +278,13 @@ impl Simulator {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use frictiond_shared::contract::MODE_ACTIVE;
+    use frictiond_contract::MODE_ACTIVE;
 
-    fn config(edit: impl FnOnce(&mut frictiond_shared::config::Config)) -> ValidConfig {
+    fn config(edit: impl FnOnce(&mut frictiond_model::config::Config)) -> ValidConfig {
         let text = include_str!("../../config/dlr-medical.toml");
-        let mut c = frictiond_shared::config::parse(text).unwrap().config;
+        let mut c = frictiond_model::config::parse(text).unwrap().config;
         edit(&mut c);
-        frictiond_shared::config::validate(c).unwrap()
+        frictiond_model::config::validate(c).unwrap()
     }
 
     fn command(seq: u64) -> TorqueCommand {

@@ -15,8 +15,8 @@
 //! field it has not checked, and nothing panics on a malformed one.
 //!
 //! ```
-//! use frictiond_shared::contract::{TorqueCommand, MODE_ACTIVE, SIM_BRAKED, SIM_WATCHDOG};
-//! use frictiond_shared::dynamics::V7;
+//! use frictiond_contract::{TorqueCommand, MODE_ACTIVE, SIM_BRAKED, SIM_WATCHDOG};
+//! use frictiond_model::dynamics::V7;
 //! use hal_sim::watchdog::Watchdog;
 //! let mut w = Watchdog::new(7, V7::repeat(10.0), 2);
 //! let mut cmd = TorqueCommand::zeroed();
@@ -30,11 +30,11 @@
 //! assert!(out.brakes && out.status == SIM_BRAKED | SIM_WATCHDOG);
 //! ```
 
-use frictiond_shared::contract::{
+use frictiond_contract::{
     TorqueCommand, ABI_VERSION, APPLIED_NONE, MODE_ACTIVE, MODE_FAULT, MODE_HOLD, SIM_BRAKED,
     SIM_WATCHDOG,
 };
-use frictiond_shared::dynamics::V7;
+use frictiond_model::dynamics::V7;
 
 /// What is wrong with a command that cannot be applied.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]

@@ -8,7 +8,7 @@ use std::collections::HashMap;
 use std::time::Duration;
 
 use common::{active, counter, unique_robot, Controller, HalSim, RATE_HZ};
-use frictiond_shared::contract::{SensorSample, SIM_INJECTING, STATUS_DRIVE_FAULT, STATUS_ESTOP};
+use frictiond_contract::{SensorSample, SIM_INJECTING, STATUS_DRIVE_FAULT, STATUS_ESTOP};
 
 const SCENARIO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/every-fault.toml");
 
@@ -113,13 +113,13 @@ fn every_scenario_fault_is_observable_in_the_stream() {
     assert_eq!(drive, [3251]);
     let abi: Vec<u64> = samples
         .iter()
-        .filter(|s| s.abi_version != frictiond_shared::contract::ABI_VERSION)
+        .filter(|s| s.abi_version != frictiond_contract::ABI_VERSION)
         .map(|s| s.seq)
         .collect();
     assert_eq!(abi, (3401..=3406).collect::<Vec<_>>());
     assert!(samples
         .iter()
-        .filter(|s| s.abi_version != frictiond_shared::contract::ABI_VERSION)
+        .filter(|s| s.abi_version != frictiond_contract::ABI_VERSION)
         .all(|s| s.abi_version == 7));
     // SimTruth (seq = cycle + 1, never injected) flags every window and nothing else.
     for seq in [301, 700, 1055, 1201, 1501, 1801, 2101, 2251, 2401] {

@@ -2,9 +2,9 @@
 //! delay spike holding and releasing samples) and the watchdog, after construction.
 #![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
-use frictiond_shared::alloc_counter::{thread_allocations, CountingAllocator};
-use frictiond_shared::config;
-use frictiond_shared::contract::{TorqueCommand, MODE_ACTIVE};
+use frictiond_alloc_counter::{thread_allocations, CountingAllocator};
+use frictiond_contract::{TorqueCommand, MODE_ACTIVE};
+use frictiond_model::config;
 use hal_sim::faults::parse_inject;
 use hal_sim::sim::Simulator;
 

@@ -2,10 +2,10 @@
 //! friction formulas, stability with stiff joints, determinism.
 #![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
-use frictiond_shared::config::{self, FrictionModel, ValidConfig};
-use frictiond_shared::contract::{SimTruth, TorqueCommand, MODE_ACTIVE};
-use frictiond_shared::dynamics::{ArmModel, V7};
-use frictiond_shared::robot::{MotorParams, RobotModel};
+use frictiond_contract::{SimTruth, TorqueCommand, MODE_ACTIVE};
+use frictiond_model::config::{self, FrictionModel, ValidConfig};
+use frictiond_model::dynamics::{ArmModel, V7};
+use frictiond_model::robot::{MotorParams, RobotModel};
 use hal_sim::friction::Friction;
 use hal_sim::plant::Plant;
 use hal_sim::sim::Simulator;

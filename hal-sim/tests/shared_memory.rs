@@ -8,17 +8,16 @@ mod common;
 use std::time::Duration;
 
 use common::{
-    active, counter, run_to_exit, sample_bytes, unique_robot, Controller, HalSim, Record, CONFIG,
-    RATE_HZ,
+    active, counter, run_to_exit, unique_robot, Controller, HalSim, Record, CONFIG, RATE_HZ,
 };
-use frictiond_shared::config;
-use frictiond_shared::contract::{SensorSample, SIM_BRAKED, SIM_WATCHDOG, STATUS_BRAKES};
-use frictiond_shared::dynamics::V7;
+use frictiond_contract::{SensorSample, SIM_BRAKED, SIM_WATCHDOG, STATUS_BRAKES};
+use frictiond_model::config;
+use frictiond_model::dynamics::V7;
 
 /// A trivial controller: gravity compensation of the start pose from the model, a little torque
 /// feedback (so the sensor noise is inside the loop) and a 1 Hz swing of motor 1.
 fn trivial_controller(
-) -> impl FnMut(&SensorSample, &Record) -> Option<frictiond_shared::contract::TorqueCommand> {
+) -> impl FnMut(&SensorSample, &Record) -> Option<frictiond_contract::TorqueCommand> {
     let valid = config::load(std::path::Path::new(CONFIG)).unwrap();
     let m = valid.model;
     let q0 = V7::from_column_slice(&valid.config.plant.initial_q.0);
@@ -73,7 +72,7 @@ fn lockstep_exchanges_10000_cycles_without_lost_or_repeated_seq() {
         );
         assert_eq!(
             (s.abi_version, s.n_joints, s.reserved),
-            (frictiond_shared::contract::ABI_VERSION, 7, 0)
+            (frictiond_contract::ABI_VERSION, 7, 0)
         );
     }
     assert_eq!(
@@ -103,7 +102,12 @@ fn lockstep_exchanges_10000_cycles_without_lost_or_repeated_seq() {
 
 #[test]
 fn two_lockstep_runs_with_one_seed_are_byte_identical_and_another_seed_differs() {
-    let bytes = |r: &Record| r.samples.iter().flat_map(sample_bytes).collect::<Vec<u8>>();
+    let bytes = |r: &Record| {
+        r.samples
+            .iter()
+            .flat_map(|s| frictiond_contract::fields::to_le_bytes(s))
+            .collect::<Vec<u8>>()
+    };
     let (a, _) = lockstep_run("seed-a", 3000, &["--seed", "7"]);
     let (b, _) = lockstep_run("seed-b", 3000, &["--seed", "7"]);
     let (c, _) = lockstep_run("seed-c", 3000, &["--seed", "8"]);

@@ -21,11 +21,11 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use frictiond_shared::contract::{
+use frictiond_contract::histogram::record;
+use frictiond_contract::{
     LoopStats, SensorSample, SimTruth, Telemetry, TorqueCommand, STATE_ACTIVE,
 };
-use frictiond_shared::histogram::record;
-use frictiond_shared::services::open_publish_subscribe;
+use frictiond_ipc::services::open_publish_subscribe;
 use frictionmon::app::{live_loop, LiveTiming};
 use frictionmon::model::Model;
 use frictionmon::now_ns;
@@ -211,7 +211,7 @@ fn unique(tag: &str) -> String {
 fn live_tui(seconds: f64) {
     let robot = unique("tui");
     let publisher = Publisher::start(&robot);
-    let source = Source::open(&robot, &[frictiond_shared::services::Topic::Telemetry])
+    let source = Source::open(&robot, &[frictiond_contract::topic::Topic::Telemetry])
         .expect("monitor ports");
     let mut model = Model::new(&robot);
     let backend = CrosstermBackend::new(io::sink());

@@ -14,10 +14,12 @@
 //! assert!(paths.iter().all(|p| frictionmon::layout::resolves(p, "sim")));
 //! ```
 
-use frictiond_shared::contract::MAX_JOINTS;
+use frictiond_contract::MAX_JOINTS;
 use serde_json::{json, Map, Value};
 
-use crate::record::{fields, Field, Kind, Stream};
+use frictiond_contract::topic::Topic;
+
+use crate::record::schema::schema;
 
 /// Foxglove's message path filter for the Telemetry of cycles that ran the controller.
 const STEPPED: &str = "{flags==0}";
@@ -59,12 +61,12 @@ fn split(direction: &str, first: Value, second: Value, percent: u32) -> Value {
 /// The layout for robot `robot` (topics `frictiond/<robot>/*`), as Foxglove imports it
 /// (Layouts, Import from file).
 pub fn layout(robot: &str) -> Value {
-    let topic = |s: Stream| format!("frictiond/{robot}/{}", s.name());
-    let tel_all = topic(Stream::Telemetry);
+    let topic = |t: Topic| frictiond_contract::topic::service_name(robot, t);
+    let tel_all = topic(Topic::Telemetry);
     let (tel, stats, truth) = (
         format!("{tel_all}{STEPPED}"),
-        topic(Stream::Stats),
-        topic(Stream::SimTruth),
+        topic(Topic::Stats),
+        topic(Topic::SimTruth),
     );
     let mut panels = Map::new();
     let joints = |field: &str| -> Vec<Value> {
@@ -181,26 +183,26 @@ pub fn paths(layout: &Value) -> Vec<String> {
 }
 
 /// Whether message path `path` (`<topic>[{<field>==<integer>}].<field>[.<field>][[index]]`)
-/// names a number that robot `robot`'s streams carry.
+/// names a number that robot `robot`'s streams carry, by the topic's JSON Schema.
 pub fn resolves(path: &str, robot: &str) -> bool {
-    let Some((stream, rest)) = Stream::ALL.iter().find_map(|&s| {
-        path.strip_prefix(&format!("frictiond/{robot}/{}", s.name()))
-            .map(|rest| (s, rest))
+    let Some((topic, rest)) = Topic::ALL.iter().find_map(|&t| {
+        path.strip_prefix(&frictiond_contract::topic::service_name(robot, t))
+            .map(|rest| (t, rest))
     }) else {
         return false;
     };
-    let table: &[Field] = fields(stream);
+    let root = schema(topic);
+    let has = |node: &Value, t: &str| {
+        let ty = &node["type"];
+        ty == t || ty.as_array().is_some_and(|a| a.iter().any(|x| x == t))
+    };
     let rest = match rest.strip_prefix('{') {
         Some(filtered) => {
             let Some((filter, rest)) = filtered.split_once('}') else {
                 return false;
             };
             let integer = filter.split_once("==").is_some_and(|(name, value)| {
-                value.parse::<u64>().is_ok()
-                    && table.iter().any(|f| {
-                        f.name == name
-                            && matches!(f.kind, Kind::U32 | Kind::U64 | Kind::I32 | Kind::I64)
-                    })
+                value.parse::<u64>().is_ok() && has(&root["properties"][name], "integer")
             });
             if !integer {
                 return false;
@@ -212,21 +214,28 @@ pub fn resolves(path: &str, robot: &str) -> bool {
     let Some(rest) = rest.strip_prefix('.') else {
         return false;
     };
-    let mut table = table;
+    let mut node = &root;
     let mut parts = rest.split('.').peekable();
     while let Some(part) = parts.next() {
         let (name, index) = match part.split_once('[') {
-            Some((n, i)) => (n, i.strip_suffix(']').and_then(|i| i.parse::<usize>().ok())),
+            Some((n, i)) => (
+                n,
+                Some(i.strip_suffix(']').and_then(|i| i.parse::<usize>().ok())),
+            ),
             None => (part, None),
         };
-        let Some(field) = table.iter().find(|f| f.name == name) else {
+        let Some(field) = node["properties"].get(name) else {
             return false;
         };
         let last = parts.peek().is_none();
-        match (field.kind, index, last) {
-            (Kind::Obj(inner), None, false) => table = inner,
-            (Kind::F64s(n) | Kind::U64s(n), Some(i), true) => return i < n,
-            (Kind::U32 | Kind::U64 | Kind::I32 | Kind::I64 | Kind::F64, None, true) => return true,
+        let numeric = |n: &Value| has(n, "number") || has(n, "integer");
+        match (index, last) {
+            (None, false) if has(field, "object") => node = field,
+            (Some(Some(i)), true) if has(field, "array") => {
+                return field["maxItems"].as_u64().is_some_and(|n| (i as u64) < n)
+                    && numeric(&field["items"]);
+            }
+            (None, true) => return numeric(field),
             _ => return false,
         }
     }

@@ -7,7 +7,8 @@
 //! - [`ui`]: pure rendering of the view model into a ratatui `Frame` (no clock, no I/O), and the
 //!   plain one-line status used when stdout is not a terminal.
 //! - [`stats`]: the headless summary and its stable JSON (schema in `monitor/README.md`).
-//! - [`record`]: JSON encoding of every payload, the JSON schemas, the MCAP writer.
+//! - [`record`]: the recording format (crate `frictiond-record`): JSON of every payload, its
+//!   schemas, the MCAP writer and reader.
 //! - [`plot`]: a recording read back and drawn as SVG plots; the workspace's plotting helper.
 //! - [`layout`]: the Foxglove layout of a robot (docs/foxglove/).
 //! - [`names`]: contract codes to names, duration formatting.
@@ -19,9 +20,9 @@ pub mod layout;
 pub mod model;
 pub mod names;
 pub mod plot;
-pub mod record;
 pub mod source;
 pub mod stats;
 pub mod ui;
 
-pub use frictiond_shared::clock::now_ns;
+pub use frictiond_ipc::clock::now_ns;
+pub use frictiond_record as record;

@@ -15,7 +15,7 @@
 //! - A daemon restart (new `start_ns`, or `seq` going back) resets the window.
 //!
 //! ```
-//! use frictiond_shared::contract::{LoopStats, Telemetry};
+//! use frictiond_contract::{LoopStats, Telemetry};
 //! use frictionmon::model::Model;
 //! let mut m = Model::new("sim");
 //! let mut s = LoopStats::zeroed();
@@ -36,12 +36,10 @@
 
 use std::collections::VecDeque;
 
-use frictiond_shared::contract::{
-    Histogram, LoopStats, Telemetry, HIST_BUCKETS, MAX_JOINTS, REJECT_REASONS, TELEMETRY_NO_STEP,
-};
-use frictiond_shared::histogram::{
-    bucket_lower_ns, bucket_upper_ns, difference, mean_ns, percentile_ns,
-};
+use frictiond_contract::fields::{values, Counter as CounterKind, Field, Value};
+use frictiond_contract::histogram::difference;
+pub use frictiond_contract::histogram::{dist, Dist};
+use frictiond_contract::{Histogram, LoopStats, Telemetry, MAX_JOINTS, TELEMETRY_NO_STEP};
 
 /// A `LoopStats` proves a running daemon for this long [ns], and its stamp must be at most this
 /// far from the receive time to count as fresh.
@@ -84,48 +82,70 @@ impl Liveness {
     }
 }
 
-/// Distribution of one measured duration over a window.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Dist {
-    /// Values in the window.
-    pub count: u64,
-    /// Mean [ns].
-    pub mean_ns: Option<f64>,
-    /// Median [ns] (bucket midpoint, within 3.2 %).
-    pub p50_ns: Option<u64>,
-    /// 99th percentile [ns].
-    pub p99_ns: Option<u64>,
-    /// 99.9th percentile [ns].
-    pub p999_ns: Option<u64>,
-    /// Largest value [ns]: the upper edge of the highest non-empty bucket of the window,
-    /// at most the since-start maximum (so within one bucket, 6.25 %, of the true one).
-    pub max_ns: Option<u64>,
-    /// Lower edge of the highest non-empty bucket [ns]: the true maximum is at least this.
-    pub max_floor_ns: Option<u64>,
+/// One `LoopStats` counter (a field the contract's table marks `counter`) over a window or
+/// since the loop started; an array counter (rejected samples by reason) keeps its entries.
+#[derive(Debug, Clone)]
+pub struct Counter {
+    /// The field.
+    pub field: &'static Field,
+    /// Its value, one entry per array element (one for a scalar).
+    pub values: Vec<u64>,
 }
 
-/// [`Dist`] of the window histogram `w`, `cumulative` being the since-start histogram it was
-/// taken from (for the maximum).
-pub fn dist(w: &Histogram, cumulative: &Histogram) -> Dist {
-    let top = w
-        .buckets
-        .iter()
-        .rposition(|&c| c > 0)
-        .filter(|_| w.count > 0);
-    let cum_max = cumulative.max_ns.max(0) as u64;
-    let max_ns = (w.count > 0).then(|| match top {
-        Some(i) if i + 1 < HIST_BUCKETS => bucket_upper_ns(i).min(cum_max),
-        _ => cum_max,
-    });
-    let max_floor_ns = top.map(|i| bucket_lower_ns(i).min(cum_max));
-    Dist {
-        count: w.count,
-        mean_ns: mean_ns(w),
-        p50_ns: percentile_ns(w, 0.5),
-        p99_ns: percentile_ns(w, 0.99),
-        p999_ns: percentile_ns(w, 0.999),
-        max_ns,
-        max_floor_ns,
+impl PartialEq for Counter {
+    fn eq(&self, other: &Self) -> bool {
+        self.field.name == other.field.name && self.values == other.values
+    }
+}
+
+impl Counter {
+    /// The value (the sum, for an array).
+    pub fn total(&self) -> u64 {
+        self.values.iter().fold(0u64, |a, b| a.saturating_add(*b))
+    }
+
+    /// Whether a non-zero value is worth a look (an anomaly, not a normal event).
+    pub fn is_anomaly(&self) -> bool {
+        self.field.counter == Some(CounterKind::Anomaly)
+    }
+
+    /// Its label for people: the field name with spaces.
+    pub fn label(&self) -> String {
+        self.field.name.replace('_', " ")
+    }
+}
+
+/// Every `LoopStats` counter, in table order: what a new counter in the contract needs to be
+/// shown by the live screen, the headless summary and its JSON.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Counters(pub Vec<Counter>);
+
+impl Counters {
+    /// The counters of `newer` minus those of `older` (saturating); `None`: since the start.
+    pub fn between(newer: &LoopStats, older: Option<&LoopStats>) -> Self {
+        let zero = LoopStats::zeroed();
+        let older = older.unwrap_or(&zero);
+        Counters(
+            values(newer)
+                .zip(values(older))
+                .filter(|((f, _), _)| f.counter.is_some())
+                .filter_map(|((f, n), (_, o))| match (n, o) {
+                    (Value::U64(n), Value::U64(o)) => Some(Counter {
+                        field: f,
+                        values: n.iter().zip(o).map(|(n, o)| n.saturating_sub(*o)).collect(),
+                    }),
+                    _ => None,
+                })
+                .collect(),
+        )
+    }
+
+    /// The total of the counter named `name` (0 for a name the contract does not have).
+    pub fn get(&self, name: &str) -> u64 {
+        self.0
+            .iter()
+            .find(|c| c.field.name == name)
+            .map_or(0, Counter::total)
     }
 }
 
@@ -136,30 +156,8 @@ pub struct Window {
     pub span_ns: u64,
     /// True when the window starts at the loop start (one snapshot only).
     pub since_start: bool,
-    /// Cycles in the window.
-    pub cycles: u64,
-    /// Overruns in the window.
-    pub overruns: u64,
-    /// Missed samples in the window.
-    pub missed_samples: u64,
-    /// Stale episodes in the window.
-    pub stale_episodes: u64,
-    /// Entries into FAULT in the window.
-    pub faults: u64,
-    /// Loop allocations in the window (0 by design).
-    pub allocations: u64,
-    /// Allocations by iceoryx2 port connections in the window.
-    pub port_allocations: u64,
-    /// Sensor streams started in the window (a restarted or another bridge).
-    pub streams: u64,
-    /// iceoryx2 receive failures in the window.
-    pub receive_errors: u64,
-    /// iceoryx2 send failures in the window.
-    pub send_errors: u64,
-    /// iceoryx2 connection failures in the window.
-    pub connect_errors: u64,
-    /// Rejected samples by reason index in the window.
-    pub rejected: [u64; REJECT_REASONS],
+    /// Every counter over the window.
+    pub counts: Counters,
     /// Wake latency.
     pub wake: Dist,
     /// Compute time.
@@ -169,63 +167,38 @@ pub struct Window {
 }
 
 impl Window {
-    /// Measured loop rate [Hz], when the window covers time.
-    pub fn rate_hz(&self) -> Option<f64> {
-        (self.span_ns > 0).then(|| self.cycles as f64 * 1e9 / self.span_ns as f64)
+    /// Cycles in the window.
+    pub fn cycles(&self) -> u64 {
+        self.counts.get("cycles")
     }
 
-    /// Rejected samples of every reason.
-    pub fn rejected_total(&self) -> u64 {
-        self.rejected.iter().sum()
+    /// Measured loop rate [Hz], when the window covers time.
+    pub fn rate_hz(&self) -> Option<f64> {
+        (self.span_ns > 0).then(|| self.cycles() as f64 * 1e9 / self.span_ns as f64)
     }
 }
 
 /// The window from `older` to `newer` (cumulative snapshots of the same run); `None` for
 /// `older` means since the loop started.
 pub fn window_between(newer: &LoopStats, older: Option<&LoopStats>) -> Window {
+    let span_ns = match older {
+        None => newer.stamp_ns.saturating_sub(newer.start_ns),
+        Some(o) => newer.stamp_ns.saturating_sub(o.stamp_ns),
+    };
     let zero = LoopStats::zeroed();
-    let (o, since_start) = match older {
-        Some(o) => (o, false),
-        None => (&zero, true),
-    };
-    let span_ns = if since_start {
-        newer.stamp_ns.saturating_sub(newer.start_ns)
-    } else {
-        newer.stamp_ns.saturating_sub(o.stamp_ns)
-    };
-    let mut rejected = [0; REJECT_REASONS];
-    for (r, (n, o)) in rejected
-        .iter_mut()
-        .zip(newer.rejected.iter().zip(o.rejected.iter()))
-    {
-        *r = n.saturating_sub(*o);
-    }
+    let o = older.unwrap_or(&zero);
     let d = |n: &Histogram, o: &Histogram| dist(&difference(n, o), n);
     Window {
         span_ns,
-        since_start,
-        cycles: newer.cycles.saturating_sub(o.cycles),
-        overruns: newer.overruns.saturating_sub(o.overruns),
-        missed_samples: newer.missed_samples.saturating_sub(o.missed_samples),
-        stale_episodes: newer.stale_episodes.saturating_sub(o.stale_episodes),
-        faults: newer.faults.saturating_sub(o.faults),
-        allocations: newer.allocations.saturating_sub(o.allocations),
-        port_allocations: newer.port_allocations.saturating_sub(o.port_allocations),
-        streams: newer.streams.saturating_sub(o.streams),
-        receive_errors: newer.receive_errors.saturating_sub(o.receive_errors),
-        send_errors: newer.send_errors.saturating_sub(o.send_errors),
-        connect_errors: newer.connect_errors.saturating_sub(o.connect_errors),
-        rejected,
+        since_start: older.is_none(),
+        counts: Counters::between(newer, older),
         wake: d(&newer.wake_latency, &o.wake_latency),
         compute: d(&newer.compute, &o.compute),
         sample_age: d(&newer.sample_age, &o.sample_age),
     }
 }
 
-/// Whether `s` belongs to another daemon run than `prev` (a restart).
-pub fn is_new_run(prev: &LoopStats, s: &LoopStats) -> bool {
-    s.start_ns != prev.start_ns || s.seq < prev.seq || s.cycles < prev.cycles
-}
+pub use frictiond_record::is_new_run;
 
 /// Telemetry of one [`BIN_NS`] interval.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -625,7 +598,7 @@ impl Model {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use frictiond_shared::histogram::record;
+    use frictiond_contract::histogram::record;
 
     const S: u64 = 1_000_000_000;
 
@@ -679,7 +652,7 @@ mod tests {
         let w = m.window().unwrap();
         assert!(!w.since_start);
         assert_eq!(w.span_ns, 2 * S);
-        assert_eq!(w.cycles, 1010);
+        assert_eq!(w.cycles(), 1010);
         assert_eq!(w.wake.count, 1010);
         let p50 = w.wake.p50_ns.unwrap() as f64;
         assert!((p50 - 10_000.0).abs() < 320.0, "p50 {p50}");
@@ -708,14 +681,14 @@ mod tests {
             2 * S,
             "base is the snapshot 2 s before the newest"
         );
-        assert_eq!(w.cycles, 2000);
+        assert_eq!(w.cycles(), 2000);
         let mut r = stats(1, 111 * S, 10, &[]);
         r.start_ns = 110 * S;
         m.on_stats(&r, 111 * S);
         assert_eq!(m.restarts(), 1);
         let w = m.window().unwrap();
         assert!(w.since_start);
-        assert_eq!(w.cycles, 10);
+        assert_eq!(w.cycles(), 10);
     }
 
     fn tel(stamp_ns: u64, e: f64, err: f64, wake: i64) -> Telemetry {

@@ -2,15 +2,15 @@
 //! wanted topic, each with the largest buffer its service allows (1024 for the streams, 64 for
 //! stats), so nothing is lost while the monitor polls at 100 Hz or more.
 //!
-//! Services are opened with `frictiond_shared::services::open_publish_subscribe`: an existing
+//! Services are opened with `frictiond_ipc::services::open_publish_subscribe`: an existing
 //! service is opened as it is, a missing one is created with the contract's QoS, so the monitor
 //! may start before or after the daemon and keeps its subscribers across daemon restarts.
 
-use frictiond_shared::contract::{LoopStats, SensorSample, SimTruth, Telemetry, TorqueCommand};
-use frictiond_shared::leftovers::{StartupGuard, STARTUP_LIMIT};
-use frictiond_shared::services::{
-    create_node, open_publish_subscribe, Message, OpenServiceError, Topic,
-};
+use frictiond_contract::topic::{Message, Topic};
+use frictiond_contract::{LoopStats, SensorSample, Setpoint, SimTruth, Telemetry, TorqueCommand};
+use frictiond_ipc::leftovers::{StartupGuard, STARTUP_LIMIT};
+use frictiond_ipc::services::{create_node, open_publish_subscribe, OpenServiceError};
+use frictiond_record::Payload;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 
@@ -46,6 +46,8 @@ pub struct Source {
     pub command: Option<Sub<TorqueCommand>>,
     /// `SimTruth`, if asked for.
     pub truth: Option<Sub<SimTruth>>,
+    /// `Setpoint`, if asked for.
+    pub setpoint: Option<Sub<Setpoint>>,
     _node: Node<ipc::Service>,
 }
 
@@ -83,8 +85,25 @@ impl Source {
             truth: want(Topic::SimTruth)
                 .then(|| subscribe(&node, robot))
                 .transpose()?,
+            setpoint: want(Topic::Setpoint)
+                .then(|| subscribe(&node, robot))
+                .transpose()?,
             _node: node,
         })
+    }
+}
+
+impl Source {
+    /// Hands every pending sample of every opened topic to `f`, as a [`Payload`]; returns how
+    /// many.
+    pub fn drain_all(&self, mut f: impl FnMut(Payload)) -> usize {
+        let mut n = drain(&self.stats, |s| f(Payload::Stats(Box::new(*s))));
+        n += drain_opt(&self.sensor, |s| f(Payload::Sensor(*s)));
+        n += drain_opt(&self.command, |s| f(Payload::Command(*s)));
+        n += drain_opt(&self.telemetry, |s| f(Payload::Telemetry(*s)));
+        n += drain_opt(&self.setpoint, |s| f(Payload::Setpoint(*s)));
+        n += drain_opt(&self.truth, |s| f(Payload::SimTruth(*s)));
+        n
     }
 }
 

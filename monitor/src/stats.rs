@@ -8,7 +8,7 @@
 //! (`_ns`), rates Hz, energies J; a value that cannot be computed (an empty window) is `null`.
 //!
 //! ```
-//! use frictiond_shared::contract::LoopStats;
+//! use frictiond_contract::LoopStats;
 //! use frictionmon::stats::summarize;
 //! let mut a = LoopStats::zeroed();
 //! a.seq = 1; a.stamp_ns = 2_000_000_000; a.start_ns = 1_000_000_000; a.cycles = 3000;
@@ -16,20 +16,19 @@
 //! b.seq = 101; b.stamp_ns = 7_000_000_000; b.cycles = 18_000; b.overruns = 2;
 //! let s = summarize("sim", &a, &b, 0, true);
 //! assert_eq!(s.window.duration_s, 5.0);
-//! assert_eq!(s.window_counts.cycles, 15_000);
-//! assert_eq!(s.totals.overruns, 2);
+//! assert_eq!(s.window_counts.get("cycles"), 15_000);
+//! assert_eq!(s.totals.get("overruns"), 2);
 //! assert!(frictionmon::stats::to_json(&s).contains("\"schema\": \"frictionmon.stats/1\""));
 //! ```
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
-use frictiond_shared::contract::{Histogram, LoopStats, MAX_JOINTS};
-use frictiond_shared::histogram::mean_ns;
-use frictiond_shared::validate::RejectReason;
+use frictiond_contract::histogram::mean_ns;
+use frictiond_contract::{Histogram, LoopStats, MAX_JOINTS};
 use serde::Serialize;
 
-use crate::model::{window_between, Dist, Window};
+use crate::model::{self, window_between, Dist};
 use crate::names::{
     compensation_name, degraded_reasons, fmt_opt_ns, fmt_uptime, pacing_name, policy_name,
     state_name, timing_name,
@@ -130,35 +129,38 @@ pub struct RtInfo {
     pub degraded_reasons: Vec<String>,
 }
 
-/// Loop counters.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Counters {
-    /// Cycles.
-    pub cycles: u64,
-    /// Overruns.
-    pub overruns: u64,
-    /// Missed samples (gaps in seq).
-    pub missed_samples: u64,
-    /// Stale episodes.
-    pub stale_episodes: u64,
-    /// Entries into FAULT.
-    pub faults: u64,
-    /// Heap allocations in the loop (0 by design).
-    pub allocations: u64,
-    /// Heap allocations by iceoryx2 port connections.
-    pub port_allocations: u64,
-    /// Sensor streams started (the first, a restarted or another bridge, after a stale episode).
-    pub streams: u64,
-    /// iceoryx2 receive failures.
-    pub receive_errors: u64,
-    /// iceoryx2 loan, send or notify failures.
-    pub send_errors: u64,
-    /// iceoryx2 failures to connect a port that appeared.
-    pub connect_errors: u64,
-    /// Rejected samples by reason name.
-    pub rejected: BTreeMap<&'static str, u64>,
-    /// Rejected samples of every reason (all 8 contract slots).
-    pub rejected_total: u64,
+/// Loop counters: every counter of the contract's `LoopStats` table under its name, in table
+/// order; an array counter (`rejected`) as an object by entry name plus `<name>_total`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Counters(pub model::Counters);
+
+impl Counters {
+    /// The total of the counter named `name` (0 for a name the contract does not have).
+    pub fn get(&self, name: &str) -> u64 {
+        self.0.get(name)
+    }
+}
+
+impl Serialize for Counters {
+    fn serialize<S: serde::Serializer>(&self, ser: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut m = ser.serialize_map(None)?;
+        for c in &self.0 .0 {
+            if c.field.len == 0 {
+                m.serialize_entry(c.field.name, &c.total())?;
+                continue;
+            }
+            let by_name: BTreeMap<String, u64> = c
+                .values
+                .iter()
+                .enumerate()
+                .map(|(i, v)| (c.field.entry_name(i).into_owned(), *v))
+                .collect();
+            m.serialize_entry(c.field.name, &by_name)?;
+            m.serialize_entry(&format!("{}_total", c.field.name), &c.total())?;
+        }
+        m.end()
+    }
 }
 
 /// One measured duration over the window.
@@ -191,27 +193,6 @@ pub struct SinceStart {
     pub max_ns: Option<i64>,
     /// Mean [ns], null when empty.
     pub mean_ns: Option<f64>,
-}
-
-fn counters(w: &Window) -> Counters {
-    Counters {
-        cycles: w.cycles,
-        overruns: w.overruns,
-        missed_samples: w.missed_samples,
-        stale_episodes: w.stale_episodes,
-        faults: w.faults,
-        allocations: w.allocations,
-        port_allocations: w.port_allocations,
-        streams: w.streams,
-        receive_errors: w.receive_errors,
-        send_errors: w.send_errors,
-        connect_errors: w.connect_errors,
-        rejected: RejectReason::ALL
-            .iter()
-            .map(|r| (r.name(), w.rejected[r.index()]))
-            .collect(),
-        rejected_total: w.rejected_total(),
-    }
 }
 
 fn metric(d: &Dist, cumulative: &Histogram) -> Metric {
@@ -280,8 +261,8 @@ pub fn summarize(
                 .map(|c| c.into_owned())
                 .collect(),
         },
-        totals: counters(&window_between(last, None)),
-        window_counts: counters(&w),
+        totals: Counters(window_between(last, None).counts),
+        window_counts: Counters(w.counts.clone()),
         wake_latency: metric(&w.wake, &last.wake_latency),
         compute: metric(&w.compute, &last.compute),
         sample_age: metric(&w.sample_age, &last.sample_age),
@@ -328,7 +309,7 @@ pub fn to_text(s: &Summary) -> String {
         } else {
             String::new()
         },
-        s.window_counts.cycles,
+        s.window_counts.get("cycles"),
         d.rate_hz_measured.map_or("-".into(), |r| format!("{r:.1}")),
         d.rate_hz_nominal.map_or("-".into(), |r| format!("{r:.1}")),
     );
@@ -373,29 +354,14 @@ pub fn to_text(s: &Summary) -> String {
         );
     }
     let _ = writeln!(o, "{:<20}{:>12}{:>12}", "counter", "window", "total");
-    let (w, t) = (&s.window_counts, &s.totals);
-    for (name, a, b) in [
-        ("cycles", w.cycles, t.cycles),
-        ("overruns", w.overruns, t.overruns),
-        ("missed samples", w.missed_samples, t.missed_samples),
-        ("stale episodes", w.stale_episodes, t.stale_episodes),
-        ("faults", w.faults, t.faults),
-        ("allocations", w.allocations, t.allocations),
-        ("port allocations", w.port_allocations, t.port_allocations),
-        ("streams", w.streams, t.streams),
-        ("receive errors", w.receive_errors, t.receive_errors),
-        ("send errors", w.send_errors, t.send_errors),
-        ("connect errors", w.connect_errors, t.connect_errors),
-        ("rejected", w.rejected_total, t.rejected_total),
-    ] {
-        let _ = writeln!(o, "{name:<20}{a:>12}{b:>12}");
-    }
-    for r in RejectReason::ALL {
-        let (a, b) = (
-            w.rejected.get(r.name()).copied().unwrap_or(0),
-            t.rejected.get(r.name()).copied().unwrap_or(0),
-        );
-        let _ = writeln!(o, "  {:<18}{a:>12}{b:>12}", r.name());
+    let (w, t) = (&s.window_counts.0 .0, &s.totals.0 .0);
+    for (cw, ct) in w.iter().zip(t) {
+        let _ = writeln!(o, "{:<20}{:>12}{:>12}", cw.label(), cw.total(), ct.total());
+        if cw.field.len > 0 {
+            for (i, (a, b)) in cw.values.iter().zip(&ct.values).enumerate() {
+                let _ = writeln!(o, "  {:<18}{a:>12}{b:>12}", cw.field.entry_name(i));
+            }
+        }
     }
     o
 }

@@ -11,12 +11,12 @@
 //! packed tighter (the histogram becomes one line of bars); below 60 x 16 a notice asks for a
 //! larger terminal. Without a running daemon the waiting screen replaces all of it.
 
-use frictiond_shared::contract::{
+use frictiond_contract::histogram::{bucket_lower_ns, difference};
+use frictiond_contract::topic::Topic;
+use frictiond_contract::{
     Histogram, LoopStats, HIST_BUCKETS, STATE_ACTIVE, STATE_FAULT, STATE_INIT,
 };
-use frictiond_shared::histogram::{bucket_lower_ns, difference};
-use frictiond_shared::services::{service_name, Topic};
-use frictiond_shared::validate::RejectReason;
+use frictiond_ipc::services::service_name;
 use ratatui::layout::{Alignment, Constraint, Layout, Rect};
 use ratatui::style::{Color, Modifier, Style};
 use ratatui::text::{Line, Span};
@@ -25,12 +25,12 @@ use ratatui::widgets::{
 };
 use ratatui::Frame;
 
-use crate::model::{Dist, Link, Model, Window, BIN_NS};
+use crate::model::{Counter, Counters, Dist, Link, Model, Window, BIN_NS};
 use crate::names::{
     compensation_name, degraded_reasons, fault_names, fmt_ns, fmt_ns_ascii, fmt_opt_ns, fmt_uptime,
     policy_name, state_name, timing_name,
 };
-use frictiond_shared::contract::PACING_LOCKED;
+use frictiond_contract::PACING_LOCKED;
 
 /// What the user chose: the selected joint and whether the display is frozen.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -286,11 +286,34 @@ fn count_span(label: &str, total: u64, window: u64, bad_if_nonzero: bool) -> Vec
     } else {
         Style::new()
     };
+    let window = if window > 0 {
+        format!(" (+{window})  ")
+    } else {
+        "  ".into()
+    };
     vec![
         Span::styled(format!("{label} "), LABEL),
         Span::styled(total.to_string(), style),
-        Span::styled(format!(" (+{window})  "), DIM),
+        Span::styled(window, DIM),
     ]
+}
+
+/// Groups of spans packed into lines of at most `width` columns, a group never split.
+fn flow(groups: Vec<Vec<Span<'static>>>, width: u16) -> Vec<Line<'static>> {
+    let mut lines = vec![Line::default()];
+    let mut used = 0;
+    for g in groups {
+        let w: usize = g.iter().map(|s| s.content.chars().count()).sum();
+        if used > 0 && used + w > usize::from(width) {
+            lines.push(Line::default());
+            used = 0;
+        }
+        used += w;
+        if let Some(l) = lines.last_mut() {
+            l.spans.extend(g);
+        }
+    }
+    lines
 }
 
 fn window_title(w: Option<&Window>) -> String {
@@ -345,70 +368,38 @@ fn draw_timing(frame: &mut Frame, area: Rect, m: &Model, w: Option<&Window>, roo
         Layout::vertical([Constraint::Length(4), Constraint::Fill(1)]).areas(inner);
     frame.render_widget(Table::new(rows, widths).header(header), table);
 
-    let s = m.stats();
-    let total = |f: fn(&LoopStats) -> u64| s.map_or(0, f);
-    let win = |f: fn(&Window) -> u64| w.map_or(0, f);
-    let mut l1 = Vec::new();
-    l1.extend(count_span(
-        "overruns",
-        total(|s| s.overruns),
-        win(|w| w.overruns),
-        true,
-    ));
-    l1.extend(count_span(
-        "missed",
-        total(|s| s.missed_samples),
-        win(|w| w.missed_samples),
-        true,
-    ));
-    l1.extend(count_span(
-        "stale",
-        total(|s| s.stale_episodes),
-        win(|w| w.stale_episodes),
-        true,
-    ));
-    l1.extend(count_span(
-        "streams",
-        total(|s| s.streams),
-        win(|w| w.streams),
-        false,
-    ));
-    let mut l2 = count_span("faults", total(|s| s.faults), win(|w| w.faults), true);
-    let rejected_total = s.map_or(0, |s| s.rejected.iter().sum());
-    l2.extend(count_span(
-        "rejected",
-        rejected_total,
-        win(Window::rejected_total),
-        true,
-    ));
-    if let Some(s) = s {
-        for r in RejectReason::ALL {
-            let n = s.rejected[r.index()];
-            if n > 0 {
-                l2.push(Span::styled(format!("{} {n}  ", r.name()), WARN));
-            }
+    // The contract's LoopStats counters, total and (+window), flowed into lines: normal ones
+    // always, anomalies when they happened (the rest summed up in one word).
+    let totals = m.stats().map(|s| Counters::between(s, None));
+    let mut groups = Vec::new();
+    let mut quiet = 0;
+    for (i, c) in totals.iter().flat_map(|t| t.0.iter().enumerate()) {
+        if c.is_anomaly() && c.total() == 0 {
+            quiet += 1;
+            continue;
         }
+        let win = w.and_then(|w| w.counts.0.get(i)).map_or(0, Counter::total);
+        let mut g = count_span(&c.label(), c.total(), win, c.is_anomaly());
+        for (k, n) in c
+            .values
+            .iter()
+            .enumerate()
+            .filter(|(_, n)| **n > 0 && c.field.len > 0)
+        {
+            g.push(Span::styled(
+                format!("{} {n}  ", c.field.entry_name(k)),
+                WARN,
+            ));
+        }
+        groups.push(g);
     }
-    let mut l3 = Vec::new();
-    l3.extend(count_span(
-        "allocations",
-        total(|s| s.allocations),
-        win(|w| w.allocations),
-        true,
-    ));
-    l3.extend(count_span(
-        "port allocations",
-        total(|s| s.port_allocations),
-        win(|w| w.port_allocations),
-        false,
-    ));
-    l3.extend(count_span(
-        "ipc err",
-        total(|s| s.receive_errors + s.send_errors + s.connect_errors),
-        win(|w| w.receive_errors + w.send_errors + w.connect_errors),
-        true,
-    ));
-    let mut lines = vec![Line::from(l1), Line::from(l2), Line::from(l3)];
+    if quiet > 0 {
+        groups.push(vec![Span::styled(
+            format!("{quiet} more counters 0  "),
+            DIM,
+        )]);
+    }
+    let mut lines = flow(groups, counts.width);
     if roomy {
         lines.push(Line::from(vec![
             Span::styled("telemetry ", LABEL),

@@ -17,7 +17,7 @@ use std::collections::BTreeMap;
 use std::sync::Mutex;
 use std::time::Duration;
 
-use frictiond_shared::contract::LoopStats;
+use frictiond_contract::LoopStats;
 use frictiond_tests::{config, poll_until, unique_robot, Proc, Recorder, TempPath};
 use serde_json::Value;
 
@@ -128,16 +128,10 @@ fn record_captures_every_message_of_a_lockstep_run() {
         schemas.insert(c.topic.clone(), s.name.clone());
     }
     let topic = |s: &str| format!("frictiond/{robot}/{s}");
-    let expected: BTreeMap<String, String> = [
-        ("sensor", "frictiond::SensorSample"),
-        ("command", "frictiond::TorqueCommand"),
-        ("telemetry", "frictiond::Telemetry"),
-        ("stats", "frictiond::LoopStats"),
-        ("sim-truth", "frictiond::SimTruth"),
-    ]
-    .iter()
-    .map(|(t, n)| (topic(t), n.to_string()))
-    .collect();
+    let expected: BTreeMap<String, String> = frictiond_contract::topic::Topic::ALL
+        .iter()
+        .map(|t| (topic(t.suffix()), t.table().type_name.to_string()))
+        .collect();
     assert_eq!(schemas, expected);
 
     let mut counts: BTreeMap<String, u64> = BTreeMap::new();

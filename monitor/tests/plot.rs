@@ -16,7 +16,7 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use frictiond_shared::contract::Telemetry;
+use frictiond_contract::Telemetry;
 use frictiond_tests::{config, poll_until, unique_robot, Proc};
 use frictionmon::record::{McapRecorder, Payload, Received};
 
@@ -258,7 +258,7 @@ fn plot_draws_every_series_of_a_recorded_lockstep_run() {
 /// An MCAP file of `frictionmon record`'s format with `telemetry` cycles of telemetry only.
 fn synthetic_recording(path: &Path, telemetry: u64) {
     let file = BufWriter::new(File::create(path).unwrap());
-    let mut rec = McapRecorder::new(file, &unique_robot("synthetic"), 0).unwrap();
+    let mut rec = McapRecorder::new(file, &unique_robot("synthetic"), 0, "test").unwrap();
     for k in 0..telemetry {
         let mut t = Telemetry::zeroed();
         t.n_joints = 7;

@@ -1,6 +1,6 @@
 //! `frictionmon serve` with a real Foxglove WebSocket client (tungstenite, the protocol of
 //! foxglove.sdk.v1): against frictiond and hal-sim at 3 kHz in real time, the client connects,
-//! finds the five channels with the recording's schemas, subscribes to telemetry and decodes at
+//! finds every topic's channel with the recording's schemas, subscribes to telemetry and decodes at
 //! least 1000 messages, each equal field by field to the Telemetry the daemon published (taken
 //! by a recorder of the test on the same shared memory).
 //!
@@ -11,9 +11,10 @@ use std::collections::HashMap;
 use std::net::TcpStream;
 use std::time::{Duration, Instant};
 
-use frictiond_shared::contract::Telemetry;
+use frictiond_contract::topic::Topic;
+use frictiond_contract::Telemetry;
 use frictiond_tests::{config, unique_robot, Proc, Recorder};
-use frictionmon::record::{schema, Stream};
+use frictionmon::record::schema::schema;
 use serde_json::{json, Value};
 use tungstenite::client::IntoClientRequest;
 use tungstenite::stream::MaybeTlsStream;
@@ -129,13 +130,13 @@ fn a_foxglove_client_gets_the_telemetry_the_daemon_published() {
     let _ = ws.close(None);
 
     // Every stream is a channel with the recording's schema.
-    for s in Stream::ALL {
-        let c = &channels[&format!("frictiond/{robot}/{}", s.name())];
+    for s in Topic::ALL {
+        let c = &channels[&format!("frictiond/{robot}/{}", s.suffix())];
         assert_eq!(c["encoding"], "json");
-        assert_eq!(c["schemaName"], s.type_name());
+        assert_eq!(c["schemaName"], s.table().type_name);
         assert_eq!(c["schemaEncoding"], "jsonschema");
         let served: Value = serde_json::from_str(c["schema"].as_str().unwrap()).unwrap();
-        assert_eq!(served, schema(s), "{}", s.name());
+        assert_eq!(served, schema(s), "{}", s.suffix());
     }
 
     // Each message is the Telemetry of its cycle, as the daemon published it.

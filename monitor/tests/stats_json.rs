@@ -4,8 +4,8 @@
 
 use std::collections::BTreeMap;
 
-use frictiond_shared::contract::{LoopStats, DEGRADED_NO_PIN, POLICY_FIFO, STATE_FAULT};
-use frictiond_shared::histogram::record;
+use frictiond_contract::histogram::record;
+use frictiond_contract::{LoopStats, DEGRADED_NO_PIN, POLICY_FIFO, STATE_FAULT};
 use frictionmon::stats::{summarize, to_json, to_text, SCHEMA};
 use serde_json::Value;
 

@@ -10,11 +10,11 @@
 
 use std::path::PathBuf;
 
-use frictiond_shared::contract::{
+use frictiond_contract::histogram::bucket_index;
+use frictiond_contract::{
     Histogram, LoopStats, Telemetry, COMPENSATION_OBSERVER, DEGRADED_NO_FIFO, DEGRADED_NO_MLOCK,
     POLICY_FIFO, STATE_ACTIVE, TIMING_PERIOD,
 };
-use frictiond_shared::histogram::bucket_index;
 use frictionmon::model::Model;
 use frictionmon::ui::{self, UiState};
 use ratatui::backend::TestBackend;
@@ -204,11 +204,11 @@ fn live_screen_120x40() {
         "up 1m10s",
         "RT ok: cpu 1 · SCHED_FIFO 80 · memory locked",
         "overruns 7 (+2)",
-        "missed 12 (+0)",
-        "rejected 4 (+0)",
-        "non_finite 4",
-        "allocations 0 (+0)",
-        "port allocations 38 (+0)",
+        "missed samples 12  ",
+        "rejected 4  non_finite 4",
+        "port allocations 38  ",
+        // Counters that stayed 0 (allocations, iceoryx2 errors) are summed up.
+        "more counters 0",
     ] {
         assert!(t.contains(needle), "{needle:?} missing:\n{t}");
     }

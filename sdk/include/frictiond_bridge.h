@@ -5,7 +5,7 @@
  * GENERATED FILE, DO NOT EDIT. cbindgen generates it from sdk/src/ffi.rs and sdk/src/status.rs;
  * regenerate with
  *
- *     FRICTIOND_UPDATE_HEADER=1 cargo test -p frictiond-bridge --test header
+ *     FRICTIOND_UPDATE_GENERATED=1 cargo test -p frictiond-bridge --test header
  *
  * Thread safety: a handle belongs to the thread that opened it; handles of different robots
  * are independent; frictiond_bridge_status_name and frictiond_bridge_last_error may be called

@@ -5,7 +5,7 @@ use std::ffi::{c_char, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::time::Duration;
 
-use frictiond_shared::contract::{SensorSample, TorqueCommand, ABI_VERSION};
+use frictiond_contract::{SensorSample, TorqueCommand, ABI_VERSION};
 
 use crate::handle::{Bridge, Mode, Newest, Waited};
 use crate::status::{self, Failure, *};

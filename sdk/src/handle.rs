@@ -2,10 +2,11 @@
 
 use std::time::{Duration, Instant};
 
-use frictiond_shared::bridge::{BridgePorts, WaitEnd, LOCKSTEP_COMMAND_BUFFER};
-use frictiond_shared::contract::{SensorSample, TorqueCommand, ABI_VERSION, MODE_ACTIVE};
-use frictiond_shared::leftovers::{StartupGuard, STARTUP_LIMIT};
-use frictiond_shared::services::{create_node, REALTIME_SUBSCRIBER_BUFFER};
+use frictiond_contract::topic::REALTIME_SUBSCRIBER_BUFFER;
+use frictiond_contract::{SensorSample, TorqueCommand, ABI_VERSION, MODE_ACTIVE};
+use frictiond_ipc::bridge::{BridgePorts, WaitEnd, LOCKSTEP_COMMAND_BUFFER};
+use frictiond_ipc::leftovers::{StartupGuard, STARTUP_LIMIT};
+use frictiond_ipc::services::create_node;
 use iceoryx2::prelude::*;
 
 use crate::status::*;

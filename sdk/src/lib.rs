@@ -13,7 +13,7 @@
 //!
 //! ```no_run
 //! use frictiond_bridge::handle::{Bridge, Mode, Waited};
-//! use frictiond_shared::contract::{SensorSample, ABI_VERSION, MAX_JOINTS};
+//! use frictiond_contract::{SensorSample, ABI_VERSION, MAX_JOINTS};
 //! let mut bridge = Bridge::open("sim", Mode::Lockstep).unwrap();
 //! let sample = SensorSample {
 //!     abi_version: ABI_VERSION,

@@ -3,8 +3,8 @@
 use std::cell::RefCell;
 use std::ffi::{c_char, CStr, CString};
 
-use frictiond_shared::bridge::BridgePortError;
-use frictiond_shared::services::OpenServiceError;
+use frictiond_ipc::port::PortError;
+use frictiond_ipc::services::OpenServiceError;
 
 /// Success.
 pub const FRICTIOND_BRIDGE_OK: i32 = 0;
@@ -88,10 +88,10 @@ impl Failure {
     }
 }
 
-impl From<BridgePortError> for Failure {
-    fn from(e: BridgePortError) -> Self {
+impl From<PortError> for Failure {
+    fn from(e: PortError) -> Self {
         let status = match &e {
-            BridgePortError::Service(s) => match s {
+            PortError::Service(s) => match s {
                 OpenServiceError::InvalidName { .. } => FRICTIOND_BRIDGE_ERR_INVALID_ARGUMENT,
                 OpenServiceError::Incompatible { .. } => FRICTIOND_BRIDGE_ERR_INCOMPATIBLE,
                 OpenServiceError::WriterTaken { .. } => FRICTIOND_BRIDGE_ERR_WRITER_TAKEN,
@@ -99,7 +99,7 @@ impl From<BridgePortError> for Failure {
                 OpenServiceError::Timeout { .. } => FRICTIOND_BRIDGE_ERR_OPEN_TIMEOUT,
                 OpenServiceError::Writer { .. } => FRICTIOND_BRIDGE_ERR_PORT,
             },
-            BridgePortError::Port { .. } => FRICTIOND_BRIDGE_ERR_PORT,
+            PortError::Port { .. } => FRICTIOND_BRIDGE_ERR_PORT,
         };
         Self::new(status, e.to_string())
     }
@@ -107,7 +107,7 @@ impl From<BridgePortError> for Failure {
 
 impl From<OpenServiceError> for Failure {
     fn from(e: OpenServiceError) -> Self {
-        BridgePortError::from(e).into()
+        PortError::from(e).into()
     }
 }
 

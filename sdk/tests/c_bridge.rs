@@ -10,9 +10,7 @@ use std::process::Command;
 use std::sync::OnceLock;
 use std::time::Duration;
 
-use frictiond_shared::contract::{
-    LoopStats, SensorSample, REJECT_REASONS, STATE_ACTIVE, TIMING_SAMPLE,
-};
+use frictiond_contract::{LoopStats, SensorSample, REJECT_REASONS, STATE_ACTIVE, TIMING_SAMPLE};
 use frictiond_tests::example_bridge::{number, summary, LockstepRun};
 use frictiond_tests::{config, unique_robot, Proc, Recorder};
 
@@ -79,7 +77,7 @@ fn assert_nothing_rejected(last: &LoopStats) {
 fn c_bridge_in_lockstep_gets_every_sample_answered() {
     let (_, static_build) = bridges();
     let cfg = config("dlr-medical.toml");
-    let shipped = frictiond_shared::config::read(&cfg).unwrap();
+    let shipped = frictiond_model::config::read(&cfg).unwrap();
     let rate = shipped.timing.rate_hz;
     let period_ns = (1e9 / rate).round() as u64;
     let robot = unique_robot("c-lock");
@@ -136,7 +134,7 @@ fn c_bridge_in_lockstep_gets_every_sample_answered() {
 fn c_bridge_in_real_time_is_served_without_a_loop_allocation() {
     let (shared_build, _) = bridges();
     let cfg = config("dlr-medical.toml");
-    let rate = frictiond_shared::config::read(&cfg).unwrap().timing.rate_hz;
+    let rate = frictiond_model::config::read(&cfg).unwrap().timing.rate_hz;
     let robot = unique_robot("c-rt");
     let stats = Recorder::<LoopStats>::start(&robot);
     // frictiond first, waiting on the sensor event: the bridge's ports appear while it waits,

@@ -3,14 +3,15 @@
 //! The header is checked in; [`header_is_up_to_date`] fails when it is stale. Regenerate with
 //!
 //! ```text
-//! FRICTIOND_UPDATE_HEADER=1 cargo test -p frictiond-bridge --test header
+//! FRICTIOND_UPDATE_GENERATED=1 cargo test -p frictiond-bridge --test header
 //! ```
 #![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-const REGENERATE: &str = "FRICTIOND_UPDATE_HEADER=1 cargo test -p frictiond-bridge --test header";
+const REGENERATE: &str =
+    "FRICTIOND_UPDATE_GENERATED=1 cargo test -p frictiond-bridge --test header";
 
 fn sdk_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -33,7 +34,7 @@ fn generate() -> String {
  * GENERATED FILE, DO NOT EDIT. cbindgen generates it from sdk/src/ffi.rs and sdk/src/status.rs;
  * regenerate with
  *
- *     FRICTIOND_UPDATE_HEADER=1 cargo test -p frictiond-bridge --test header
+ *     FRICTIOND_UPDATE_GENERATED=1 cargo test -p frictiond-bridge --test header
  *
  * Thread safety: a handle belongs to the thread that opened it; handles of different robots
  * are independent; frictiond_bridge_status_name and frictiond_bridge_last_error may be called
@@ -73,7 +74,7 @@ fn generate() -> String {
 fn header_is_up_to_date() {
     let generated = generate();
     let path = header_path();
-    if std::env::var_os("FRICTIOND_UPDATE_HEADER").is_some_and(|v| v == "1") {
+    if std::env::var_os("FRICTIOND_UPDATE_GENERATED").is_some_and(|v| v == "1") {
         let tmp = path.with_extension(format!("h.tmp.{}", std::process::id()));
         std::fs::write(&tmp, &generated).unwrap();
         std::fs::rename(&tmp, &path).unwrap();
@@ -133,7 +134,7 @@ fn compiles(compiler: &str, args: &[&str]) {
     let out = Command::new(compiler)
         .args(args)
         .arg(include(&sdk_dir().join("include")))
-        .arg(include(&sdk_dir().join("../shared/include")))
+        .arg(include(&sdk_dir().join("../shared/contract/include")))
         .output()
         .unwrap_or_else(|e| panic!("`{compiler}` not found ({e}): CI installs gcc and g++"));
     assert!(

@@ -4,10 +4,10 @@
 
 use std::collections::HashMap;
 
-use frictiond_shared::contract::{
+use frictiond_contract::RejectReason;
+use frictiond_contract::{
     LoopStats, SensorSample, ABI_VERSION, APPLIED_NONE, MAX_JOINTS, REJECT_REASONS, TIMING_LOCKSTEP,
 };
-use frictiond_shared::validate::RejectReason;
 
 /// The summary line of the example bridges as (key, value), e.g. ("answered", "3000") and
 /// ("last mode", "ACTIVE") from

@@ -10,8 +10,8 @@
 use std::collections::HashMap;
 use std::time::Duration;
 
-use frictiond_shared::config::{CompensationMode, Config, FrictionModel, TrajectoryKind};
-use frictiond_shared::contract::{LoopStats, SimTruth, Telemetry, MAX_JOINTS, STATE_ACTIVE};
+use frictiond_contract::{LoopStats, SimTruth, Telemetry, MAX_JOINTS, STATE_ACTIVE};
+use frictiond_model::config::{CompensationMode, Config, FrictionModel, TrajectoryKind};
 
 use crate::{Proc, Recorder, TempConfig};
 
@@ -74,7 +74,7 @@ impl Scenario {
 pub fn e1(c: &mut Config) {
     c.trajectory.kind = TrajectoryKind::Periodic;
     c.plant.friction = FrictionModel::Stribeck;
-    c.plant.drift_factor = frictiond_shared::config::Joints::splat(1.3);
+    c.plant.drift_factor = frictiond_model::config::Joints::splat(1.3);
 }
 
 /// E2 (Figs. 10-12): point-to-point moves with dwells, LuGre friction at Table I: the
@@ -85,7 +85,7 @@ pub fn e1(c: &mut Config) {
 pub fn e2(c: &mut Config) {
     c.trajectory.kind = TrajectoryKind::PointToPoint;
     c.plant.friction = FrictionModel::Lugre;
-    c.plant.drift_factor = frictiond_shared::config::Joints::splat(1.0);
+    c.plant.drift_factor = frictiond_model::config::Joints::splat(1.0);
 }
 
 /// E3 (Fig. 5): point-to-point on Stribeck friction with a stiction ratio `ratio` and Stribeck
@@ -102,7 +102,7 @@ pub fn e3(ratio: f64, v_s: f64) -> impl Fn(&mut Config) + Send + Sync + 'static 
 /// The energy monitor measuring but never acting (a threshold no run reaches): the observer
 /// alone, with E_fric still in the telemetry.
 pub fn monitor_passive(c: &mut Config) {
-    c.energy.threshold_j = frictiond_shared::config::Joints::splat(1e9);
+    c.energy.threshold_j = frictiond_model::config::Joints::splat(1e9);
 }
 
 /// One control cycle as seen from outside.
@@ -294,7 +294,7 @@ pub fn record(s: &Scenario) -> Result<Recording, String> {
         (s.edit)(c);
         c.compensation.mode = s.compensation;
     });
-    let config = frictiond_shared::config::read(std::path::Path::new(cfg.path()))
+    let config = frictiond_model::config::read(std::path::Path::new(cfg.path()))
         .map_err(|e| format!("{}: {e}", s.name))?;
     let truth_rec = Recorder::<SimTruth>::start(&robot);
     let tel_rec = Recorder::<Telemetry>::start(&robot);

@@ -8,11 +8,10 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 
-use frictiond_shared::bridge::{BridgePorts, LOCKSTEP_COMMAND_BUFFER};
-use frictiond_shared::contract::{
-    SensorSample, Telemetry, TorqueCommand, MAX_JOINTS, TELEMETRY_NO_STEP,
-};
-use frictiond_shared::services::{open_publish_subscribe, Message};
+use frictiond_contract::topic::Message;
+use frictiond_contract::{SensorSample, Telemetry, TorqueCommand, MAX_JOINTS, TELEMETRY_NO_STEP};
+use frictiond_ipc::bridge::{BridgePorts, LOCKSTEP_COMMAND_BUFFER};
+use frictiond_ipc::services::open_publish_subscribe;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 
@@ -238,7 +237,7 @@ impl Drop for Proc {
 /// like the binaries make theirs: leftovers of killed processes removed, janitor running.
 pub fn node() -> Node<ipc::Service> {
     set_log_level_from_env_or(LogLevel::Error);
-    frictiond_shared::services::create_node("frictiond-test").expect("iceoryx2 node")
+    frictiond_ipc::services::create_node("frictiond-test").expect("iceoryx2 node")
 }
 
 /// A subscriber of `M` for robot `robot` with the largest buffer the contract allows.
@@ -345,7 +344,7 @@ impl<M: Message + Send> Drop for Recorder<M> {
 /// cannot), so tests under unique robot names leave nothing in the runtime directory. Call it
 /// once no daemon of `robot` runs any more.
 pub fn forget_killed_daemon(robot: &str) {
-    let dir = frictiond_shared::rundir::run_dir();
+    let dir = frictiond_ipc::rundir::run_dir();
     for ext in ["toml", "lock"] {
         let _ = std::fs::remove_file(dir.join(format!("{robot}.{ext}")));
     }
@@ -374,8 +373,8 @@ pub struct TempConfig {
 
 impl TempConfig {
     /// `base` (a shipped configuration's file name) with `edit` applied.
-    pub fn new(base: &str, edit: impl FnOnce(&mut frictiond_shared::config::Config)) -> Self {
-        let mut c = frictiond_shared::config::read(&config(base)).expect("shipped configuration");
+    pub fn new(base: &str, edit: impl FnOnce(&mut frictiond_model::config::Config)) -> Self {
+        let mut c = frictiond_model::config::read(&config(base)).expect("shipped configuration");
         edit(&mut c);
         let path = std::env::temp_dir().join(format!("{}.toml", unique_robot("config")));
         std::fs::write(&path, toml::to_string(&c).expect("serialisable")).unwrap();

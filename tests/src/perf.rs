@@ -14,10 +14,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use frictiond_shared::clock::{available_cpus, now_ns, pin_to_cpu, sleep_until_ns};
-use frictiond_shared::config::{Config, TimingMode};
-use frictiond_shared::contract::{Histogram, LoopStats, SensorSample, PACING_LOCKED};
-use frictiond_shared::histogram::{difference, percentile_ns};
+use frictiond_contract::histogram::{difference, percentile_ns};
+use frictiond_contract::{Histogram, LoopStats, SensorSample, PACING_LOCKED};
+use frictiond_ipc::clock::{available_cpus, now_ns, pin_to_cpu, sleep_until_ns};
+use frictiond_model::config::{Config, TimingMode};
 use iceoryx2::prelude::*;
 
 use crate::{unique_robot, Proc, Recorder, TempConfig};
@@ -566,7 +566,7 @@ fn lockstep_speed(sim_seconds: f64, one_cpu: bool) -> Result<f64, String> {
 /// hal-sim's cycle without I/O (acquire + 4 substeps): the lockstep ceiling [x real time].
 fn plant_speed(seconds: f64) -> f64 {
     let text = std::fs::read_to_string(crate::config("dlr-medical.toml")).unwrap_or_default();
-    let Ok(valid) = frictiond_shared::config::parse(&text) else {
+    let Ok(valid) = frictiond_model::config::parse(&text) else {
         return 0.0;
     };
     let periods = (seconds * RATE_HZ * 20.0) as u64;

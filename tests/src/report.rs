@@ -4,7 +4,7 @@
 use std::fmt::Write;
 use std::path::Path;
 
-use frictiond_shared::config::CompensationMode;
+use frictiond_model::config::CompensationMode;
 
 use crate::experiment::{self, Scenario, Trace, J7};
 use frictionmon::plot::{self, Series};
@@ -20,8 +20,8 @@ pub const E1_SKIP_S: f64 = 2.0;
 pub const E1_SECONDS: f64 = 12.0;
 
 /// The shipped 3 kHz configuration.
-fn shipped_config() -> frictiond_shared::config::Config {
-    frictiond_shared::config::read(&crate::config("dlr-medical.toml"))
+fn shipped_config() -> frictiond_model::config::Config {
+    frictiond_model::config::read(&crate::config("dlr-medical.toml"))
         .unwrap_or_else(|e| panic!("{e}"))
 }
 
@@ -353,17 +353,17 @@ pub const THRESHOLD_MARGIN: f64 = 2.0;
 /// The largest E_fric per joint [J] in motions that generate no energy in theory, lockstep and
 /// real time, and the threshold derived from it.
 fn benign(out: &mut String) -> J7 {
-    let passive = |name: &str, seconds: f64, edit: fn(&mut frictiond_shared::config::Config)| {
+    let passive = |name: &str, seconds: f64, edit: fn(&mut frictiond_model::config::Config)| {
         Scenario::new(name, CompensationMode::Observer, seconds, move |c| {
             edit(c);
             experiment::monitor_passive(c);
         })
     };
-    let cv = |c: &mut frictiond_shared::config::Config| {
+    let cv = |c: &mut frictiond_model::config::Config| {
         experiment::e2(c);
-        c.plant.friction = frictiond_shared::config::FrictionModel::CoulombViscous;
+        c.plant.friction = frictiond_model::config::FrictionModel::CoulombViscous;
     };
-    let stribeck = |c: &mut frictiond_shared::config::Config| experiment::e3(1.5, 0.02)(c);
+    let stribeck = |c: &mut frictiond_model::config::Config| experiment::e3(1.5, 0.02)(c);
     // Real-time runs differ from run to run (a late command acts a period later still, and the
     // stick-slip at a reversal varies), so they are repeated.
     let mut cases: Vec<(String, Scenario)> = vec![
@@ -443,7 +443,7 @@ fn e3(out: &mut String, dir: &Path) -> (J7, J7) {
     );
     let _ = writeln!(out, "| friction | stiction ratio | v_s [rad/s] | observer L | sensor delay [samples] | limit cycle [counts] | E_fric / f_c [1e-4 rad] | end-point error [mdeg] |");
     let _ = writeln!(out, "|---|---|---|---|---|---|---|---|");
-    let res = frictiond_shared::config::PlantConfig::default().encoder_resolution;
+    let res = frictiond_model::config::PlantConfig::default().encoder_resolution;
     let mut sweep = |ratio: f64, v_s: f64, l_scale: f64, delay: u32, lugre: bool| {
         let name = format!("e3-sweep-{ratio}-{v_s}-{l_scale}-{delay}-{lugre}");
         let t = run(&Scenario::new(
@@ -453,7 +453,7 @@ fn e3(out: &mut String, dir: &Path) -> (J7, J7) {
             move |c| {
                 experiment::e3(ratio, v_s)(c);
                 if lugre {
-                    c.plant.friction = frictiond_shared::config::FrictionModel::Lugre;
+                    c.plant.friction = frictiond_model::config::FrictionModel::Lugre;
                 }
                 c.plant.delay_samples = delay;
                 c.observer.l.0.iter_mut().for_each(|l| *l *= l_scale);
@@ -777,7 +777,7 @@ pub fn generate(dir: &Path, only: Option<&[String]>) -> String {
             "## E3: Stribeck overcompensation and the energy monitor (Sec. II.C, Fig. 5)\n"
         );
         let (alone, with) = e3(&mut out, dir);
-        let res = frictiond_shared::config::PlantConfig::default().encoder_resolution;
+        let res = frictiond_model::config::PlantConfig::default().encoder_resolution;
         let r: Vec<f64> = (0..7)
             .filter(|&i| alone[i] > 3000.0 * res)
             .map(|i| alone[i] / with[i].max(res))

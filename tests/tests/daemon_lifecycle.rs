@@ -6,11 +6,11 @@
 
 use std::time::{Duration, Instant};
 
-use frictiond_shared::contract::{
+use frictiond_contract::RejectReason;
+use frictiond_contract::{
     LoopStats, SensorSample, TorqueCommand, DEGRADED_NO_PIN, FAULT_REJECT_LIMIT, MODE_ACTIVE,
     MODE_FAULT, MODE_HOLD,
 };
-use frictiond_shared::validate::RejectReason;
 use frictiond_tests::{config, poll_until, unique_robot, Proc, Recorder, TempConfig};
 
 const SHIPPED: &str = "dlr-medical.toml";

@@ -7,7 +7,7 @@
 use std::sync::Mutex;
 use std::time::Duration;
 
-use frictiond_shared::contract::{
+use frictiond_contract::{
     LoopStats, SensorSample, SimTruth, Telemetry, TorqueCommand, DMA_LATENCY_NOT_HELD, FAULT_STALE,
     MODE_ACTIVE, MODE_FAULT, PACING_FREE, PACING_LOCKED, SIM_BRAKED, SIM_WATCHDOG, STATE_ACTIVE,
     STATE_FAULT, TELEMETRY_NO_STEP,
@@ -291,7 +291,7 @@ fn sample_timing_answers_the_bridge_with_and_without_spinning() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     for spin_us in [0u32, 200] {
         let cfg = frictiond_tests::TempConfig::new(CONFIG, |c| {
-            c.timing.mode = frictiond_shared::config::TimingMode::Sample;
+            c.timing.mode = frictiond_model::config::TimingMode::Sample;
             c.timing.spin_us = spin_us;
         });
         let robot = unique_robot("sample");
@@ -307,7 +307,7 @@ fn sample_timing_answers_the_bridge_with_and_without_spinning() {
         let stats = stats.finish();
         let last = stats.last().expect("LoopStats");
         let age = &last.sample_age;
-        let p = |q| frictiond_shared::histogram::percentile_ns(age, q).unwrap_or(0) as f64 * 1e-3;
+        let p = |q| frictiond_contract::histogram::percentile_ns(age, q).unwrap_or(0) as f64 * 1e-3;
         println!(
             "sample timing, spin_us {spin_us}: cycles {}, faults {}, turnaround p50 {:.1} us, p99 {:.1} us, max {:.1} us",
             last.cycles, last.faults, p(0.5), p(0.99), age.max_ns as f64 * 1e-3
@@ -389,11 +389,11 @@ fn period_timing_locks_its_grid_to_the_bridge_and_runs_free_on_an_irregular_stre
     let telemetry = Recorder::<Telemetry>::start(&robot);
     let mut d = daemon(&robot);
     let bridge = Bridge::open(&robot);
-    let start = frictiond_shared::clock::now_ns();
+    let start = frictiond_ipc::clock::now_ns();
     for seq in 1..=2_000u64 {
         let t = start + seq * PERIOD_NS * 3 / 2;
-        frictiond_shared::clock::sleep_until_ns(t, None);
-        bridge.send(&rest_sample(seq, frictiond_shared::clock::now_ns()));
+        frictiond_ipc::clock::sleep_until_ns(t, None);
+        bridge.send(&rest_sample(seq, frictiond_ipc::clock::now_ns()));
     }
     stop(&mut d);
     let tel = telemetry.finish();

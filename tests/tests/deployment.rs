@@ -6,11 +6,11 @@
 use std::os::unix::fs::OpenOptionsExt;
 use std::time::{Duration, Instant, SystemTime};
 
-use frictiond_shared::contract::{
+use frictiond_contract::RejectReason;
+use frictiond_contract::{
     LoopStats, SimTruth, Telemetry, TorqueCommand, MODE_ACTIVE, MODE_HOLD, SIM_BRAKED, STATE_ACTIVE,
 };
-use frictiond_shared::services::{create_writer, open_publish_subscribe, OpenServiceError};
-use frictiond_shared::validate::RejectReason;
+use frictiond_ipc::services::{create_writer, open_publish_subscribe, OpenServiceError};
 use frictiond_tests::{
     config, node, poll_until, rest_sample, unique_robot, Bridge, Proc, Recorder,
 };
@@ -366,7 +366,7 @@ fn a_service_pre_created_without_safe_overflow_is_refused_at_start() {
     let name = ServiceName::new(&format!("frictiond/{robot}/sensor")).unwrap();
     let _service = n
         .service_builder(&name)
-        .publish_subscribe::<frictiond_shared::contract::SensorSample>()
+        .publish_subscribe::<frictiond_contract::SensorSample>()
         .max_publishers(1)
         .enable_safe_overflow(false)
         .create()
@@ -505,7 +505,7 @@ fn repeated_faults_and_recoveries_keep_the_robot_on_its_trajectory() {
     // soak the robot random-walked out of range. Twelve e-stops of 50 ms, 0.9 s apart, in
     // lockstep: the robot stays in the trajectory's envelope and each restart is bumpless.
     let text = std::fs::read_to_string(shipped()).unwrap();
-    let c = frictiond_shared::config::parse(&text).unwrap().config;
+    let c = frictiond_model::config::parse(&text).unwrap().config;
     let robot = unique_robot("recoveries");
     let truth_rec = Recorder::<SimTruth>::start(&robot);
     let tel_rec = Recorder::<Telemetry>::start(&robot);

@@ -18,9 +18,9 @@
 use std::sync::{OnceLock, RwLock, RwLockReadGuard, RwLockWriteGuard};
 use std::time::Duration;
 
-use frictiond_shared::config::{CompensationMode, TrajectoryKind};
-use frictiond_shared::contract::{Setpoint, SimTruth, Telemetry, MAX_JOINTS, STATE_ACTIVE};
-use frictiond_shared::services::{create_writer, open_publish_subscribe};
+use frictiond_contract::{Setpoint, SimTruth, Telemetry, MAX_JOINTS, STATE_ACTIVE};
+use frictiond_ipc::services::{create_writer, open_publish_subscribe};
+use frictiond_model::config::{CompensationMode, TrajectoryKind};
 use frictiond_tests::experiment::{self, Scenario, Trace, J7};
 use frictiond_tests::report::{
     self, E1_SECONDS, E1_SKIP_S, E2_AFTER_S, E2_SECONDS, E2_WINDOW_S, E3_SEEDS, E3_SETTLE_S,
@@ -187,7 +187,7 @@ fn a_torque_step_in_real_time_gives_no_false_friction() {
     let cfg = TempConfig::new("dlr-medical.toml", |c| {
         c.trajectory.kind = TrajectoryKind::Setpoint;
     });
-    let config = frictiond_shared::config::read(std::path::Path::new(cfg.path())).unwrap();
+    let config = frictiond_model::config::read(std::path::Path::new(cfg.path())).unwrap();
     let truth_rec = Recorder::<SimTruth>::start(&robot);
     let tel_rec = Recorder::<Telemetry>::start(&robot);
     let mut daemon = Proc::spawn_real_time(
@@ -222,7 +222,7 @@ fn a_torque_step_in_real_time_gives_no_false_friction() {
     sp.valid_for_ns = 3_600_000_000_000;
     for (seq, offset) in [(1, 0.0), (2, dq)] {
         sp.seq = seq;
-        sp.stamp_ns = frictiond_shared::clock::now_ns();
+        sp.stamp_ns = frictiond_ipc::clock::now_ns();
         sp.q_d = active.q_d;
         sp.q_d[0] += offset;
         planner.send_copy(sp).unwrap();
@@ -283,7 +283,7 @@ fn a_torque_step_in_real_time_gives_no_false_friction() {
 
 #[test]
 fn e2_model_based_compensation_limit_cycles_at_the_end_points_the_observer_not() {
-    let res = frictiond_shared::config::PlantConfig::default().encoder_resolution;
+    let res = frictiond_model::config::PlantConfig::default().encoder_resolution;
     let [model, observer] = [CompensationMode::Model, CompensationMode::Observer].map(|m| {
         run(&Scenario::new(m.name(), m, E2_SECONDS, experiment::e2))
             .end_points(E2_WINDOW_S, E2_AFTER_S)

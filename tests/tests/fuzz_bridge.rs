@@ -11,9 +11,10 @@
 use std::time::Duration;
 
 use frictiond::stream::Stream;
-use frictiond_shared::config;
-use frictiond_shared::contract::{LoopStats, SensorSample, MAX_JOINTS, MODE_ACTIVE};
-use frictiond_shared::validate::{RejectReason, SampleLimits};
+use frictiond::validate::SampleLimits;
+use frictiond_contract::RejectReason;
+use frictiond_contract::{LoopStats, SensorSample, MAX_JOINTS, MODE_ACTIVE};
+use frictiond_model::config;
 use frictiond_tests::{rest_sample, unique_robot, Bridge, Proc, Recorder};
 
 struct Rng(u64);

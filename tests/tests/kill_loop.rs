@@ -10,8 +10,8 @@
 
 use std::time::{Duration, Instant};
 
-use frictiond_shared::clock::now_ns;
-use frictiond_shared::contract::{Telemetry, STATE_ACTIVE};
+use frictiond_contract::{Telemetry, STATE_ACTIVE};
+use frictiond_ipc::clock::now_ns;
 use frictiond_tests::{config, drain, iceoryx2_files, node, subscribe, unique_robot, Proc};
 
 /// Longest time from a restart to ACTIVE.

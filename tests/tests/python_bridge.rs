@@ -13,7 +13,7 @@ use std::process::Command;
 use std::sync::OnceLock;
 use std::time::Duration;
 
-use frictiond_shared::contract::{LoopStats, SensorSample};
+use frictiond_contract::{LoopStats, SensorSample};
 use frictiond_tests::example_bridge::LockstepRun;
 use frictiond_tests::{bin, config, unique_robot, Proc, Recorder};
 
@@ -92,7 +92,7 @@ fn bridge(args: &[&str]) -> Proc {
 fn python_bridge_in_lockstep_gets_every_sample_answered() {
     let cfg_path = config("dlr-medical.toml");
     let cfg = cfg_path.to_str().unwrap();
-    let shipped = frictiond_shared::config::read(&cfg_path).expect("shipped configuration");
+    let shipped = frictiond_model::config::read(&cfg_path).expect("shipped configuration");
     // In lockstep frictiond integrates with its own period: the bridge runs at the same rate.
     let rate = shipped.timing.rate_hz;
     let period_ns = (1e9 / rate).round() as u64;

@@ -86,7 +86,7 @@ fn a_recorded_lockstep_run_replays_bit_exact_and_a_changed_gain_diverges() {
 
     let changed = TempConfig::new(SHIPPED, |c| {
         c.controller.k_p.0[1] *= 1.01;
-        c.timing.mode = frictiond_shared::config::TimingMode::Lockstep;
+        c.timing.mode = frictiond_model::config::TimingMode::Lockstep;
     });
     let (code, log) = replay(&out, &["--config", changed.path()]);
     assert_eq!(code, 1, "{log}");

@@ -6,9 +6,9 @@
 #![allow(dead_code)]
 
 use frictiond::controller::{Controller, Step, StepInput};
-use frictiond_shared::config::{Config, ValidConfig};
-use frictiond_shared::contract::{SensorSample, TorqueCommand, APPLIED_NONE, MODE_ACTIVE};
-use frictiond_shared::dynamics::V7;
+use frictiond_contract::{SensorSample, TorqueCommand, APPLIED_NONE, MODE_ACTIVE};
+use frictiond_model::config::{Config, ValidConfig};
+use frictiond_model::dynamics::V7;
 pub use hal_sim::friction::Friction;
 
 /// The shipped configuration, decoupled and without gravity, after `edit`.
@@ -18,7 +18,7 @@ pub fn decoupled_config(edit: impl FnOnce(&mut Config)) -> ValidConfig {
     c.robot.coupled_pairs.clear();
     c.robot.gravity = [0.0; 3];
     edit(&mut c);
-    frictiond_shared::config::validate(c).unwrap_or_else(|e| panic!("{e}"))
+    frictiond_model::config::validate(c).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// Friction-free motors.
@@ -119,7 +119,7 @@ pub fn run_closed_loop(
     ctl: &mut Controller,
     plant: &mut FlexPlant,
     seconds: f64,
-    mut each: impl FnMut(f64, &TorqueCommand, &frictiond_shared::contract::Telemetry),
+    mut each: impl FnMut(f64, &TorqueCommand, &frictiond_contract::Telemetry),
 ) {
     let dt = ctl.dt();
     let s = plant.sample();

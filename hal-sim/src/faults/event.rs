@@ -38,7 +38,7 @@ impl NonFiniteValue {
 }
 
 fn default_abi() -> u32 {
-    frictiond_shared::contract::ABI_VERSION + 1
+    frictiond_contract::ABI_VERSION + 1
 }
 
 /// One time-stamped fault event (times in seconds of simulated time).

@@ -2,7 +2,7 @@
 
 use std::collections::VecDeque;
 
-use frictiond_shared::contract::{SensorSample, MAX_JOINTS, STATUS_DRIVE_FAULT, STATUS_ESTOP};
+use frictiond_contract::{SensorSample, MAX_JOINTS, STATUS_DRIVE_FAULT, STATUS_ESTOP};
 use rand_xoshiro::rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 

@@ -22,7 +22,7 @@
 //! `--inject KIND@AT[+DURATION][,KEY=VALUE...]` gives one event with the same keys.
 //!
 //! ```
-//! use frictiond_shared::contract::SensorSample;
+//! use frictiond_contract::SensorSample;
 //! use hal_sim::faults::{parse_inject, parse_scenario, Injector};
 //! let faults = parse_scenario("[[fault]]\nkind = \"freeze\"\nat = 0.001\nduration = 0.002\n", 7).unwrap();
 //! assert_eq!(faults, vec![parse_inject("freeze@0.001+0.002", 7).unwrap()]);
@@ -49,7 +49,7 @@ pub use parse::{parse_inject, parse_scenario, FaultError};
 #[cfg(test)]
 mod tests {
     use super::*;
-    use frictiond_shared::contract::SensorSample;
+    use frictiond_contract::SensorSample;
 
     fn run(faults: &[Fault], cycles: u64) -> Vec<Vec<SensorSample>> {
         let mut inj = Injector::new(faults, 1000.0, 3);
@@ -168,7 +168,7 @@ mod tests {
             out.iter().map(|s| s.status).collect::<Vec<_>>(),
             [0, 2, 0, 4, 0, 0]
         );
-        let abi = frictiond_shared::contract::ABI_VERSION;
+        let abi = frictiond_contract::ABI_VERSION;
         assert_eq!(out[4].abi_version, abi + 1);
         assert_eq!(out[5].abi_version, abi);
     }

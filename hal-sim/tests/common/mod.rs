@@ -7,13 +7,11 @@
 use std::process::{Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-use frictiond_shared::contract::{SensorSample, SimTruth, TorqueCommand, MODE_ACTIVE};
-use frictiond_shared::services::{open_event, open_publish_subscribe, Topic, EVENT_NEW_SAMPLE};
+use frictiond_contract::{SensorSample, SimTruth, TorqueCommand, MODE_ACTIVE};
+use frictiond_ipc::controller::ControllerPorts;
+use frictiond_ipc::services::open_publish_subscribe;
 pub use frictiond_tests::unique_robot;
 use frictiond_tests::{bin, node, Proc};
-use iceoryx2::port::listener::Listener;
-use iceoryx2::port::notifier::Notifier;
-use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 
@@ -91,14 +89,12 @@ pub struct Record {
     pub newest_at_send: Vec<u64>,
 }
 
-/// A controller process stand-in: its own iceoryx2 node, the contract's ports.
+/// A controller process stand-in: its own iceoryx2 node and the controller's ports (every
+/// sample queued), plus a SimTruth reader.
 pub struct Controller {
-    _node: Node<ipc::Service>,
-    sensor: Subscriber<ipc::Service, SensorSample, ()>,
-    sensor_event: Listener<ipc::Service>,
+    ports: ControllerPorts,
     truth: Subscriber<ipc::Service, SimTruth, ()>,
-    command: Publisher<ipc::Service, TorqueCommand, ()>,
-    command_event: Notifier<ipc::Service>,
+    _node: Node<ipc::Service>,
 }
 
 /// An ACTIVE command for `sample` with torques `u_m`.
@@ -116,25 +112,18 @@ pub fn active(sample: &SensorSample, u_m: [f64; 7]) -> TorqueCommand {
 impl Controller {
     pub fn connect(robot: &str) -> Self {
         let node = node();
-        let sensor = open_publish_subscribe::<SensorSample>(&node, robot).unwrap();
+        let ports = ControllerPorts::builder()
+            .sensor_buffer(1024)
+            .open(&node, robot)
+            .unwrap();
         let truth = open_publish_subscribe::<SimTruth>(&node, robot).unwrap();
-        let command = open_publish_subscribe::<TorqueCommand>(&node, robot).unwrap();
-        let sensor_event = open_event(&node, robot, Topic::Sensor).unwrap();
-        let command_event = open_event(&node, robot, Topic::Command).unwrap();
         Self {
-            sensor: sensor
-                .subscriber_builder()
-                .buffer_size(1024)
-                .create()
-                .unwrap(),
-            sensor_event: sensor_event.listener_builder().create().unwrap(),
+            ports,
             truth: truth
                 .subscriber_builder()
                 .buffer_size(1024)
                 .create()
                 .unwrap(),
-            command: command.publisher_builder().create().unwrap(),
-            command_event: command_event.notifier_builder().create().unwrap(),
             _node: node,
         }
     }
@@ -151,17 +140,14 @@ impl Controller {
         let end = Instant::now() + timeout;
         loop {
             let first = rec.samples.len();
-            while let Some(s) = self.sensor.receive().unwrap() {
-                rec.samples.push(*s.payload());
+            while let Some((s, _)) = self.ports.next_sample() {
+                rec.samples.push(s);
             }
             let newest = rec.samples.last().map_or(0, |s| s.seq);
             for i in first..rec.samples.len() {
                 let s = rec.samples[i];
                 if let Some(cmd) = policy(&s, &rec) {
-                    self.command.send_copy(cmd).unwrap();
-                    self.command_event
-                        .notify_with_custom_event_id(EVENT_NEW_SAMPLE)
-                        .unwrap();
+                    assert!(self.ports.publish_command(&cmd), "command sent");
                     rec.commands.push(cmd);
                     rec.newest_at_send.push(newest);
                 }
@@ -177,25 +163,7 @@ impl Controller {
             if done(&rec) || Instant::now() > end {
                 return rec;
             }
-            let _ = self
-                .sensor_event
-                .timed_wait(|_| {}, Duration::from_millis(20));
+            self.ports.wait_sensor_event(Duration::from_millis(20));
         }
     }
-}
-
-/// The bytes of a sample, field by field (the layout has no padding).
-pub fn sample_bytes(s: &SensorSample) -> Vec<u8> {
-    let mut b = Vec::with_capacity(152);
-    b.extend(s.abi_version.to_le_bytes());
-    b.extend(s.n_joints.to_le_bytes());
-    b.extend(s.seq.to_le_bytes());
-    b.extend(s.stamp_ns.to_le_bytes());
-    b.extend(s.applied_seq.to_le_bytes());
-    for x in s.theta_m.iter().chain(s.tau.iter()) {
-        b.extend(x.to_le_bytes());
-    }
-    b.extend(s.status.to_le_bytes());
-    b.extend(s.reserved.to_le_bytes());
-    b
 }

@@ -9,13 +9,13 @@ use std::sync::mpsc;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use frictiond_shared::services::Topic;
+use frictiond_contract::topic::Topic;
 
 use super::*;
 use crate::model::Liveness;
 use crate::now_ns;
 use crate::record::{counts_line, Counts, McapRecorder, Payload, Received};
-use crate::source::{drain, drain_opt, Source};
+use crate::source::Source;
 
 /// Messages the recorder may hold in memory before it drops (about 250 MB).
 pub const MAX_BACKLOG: usize = 500_000;
@@ -36,15 +36,7 @@ fn receive_all(
     tx: &mpsc::Sender<Vec<Received>>,
     ready: mpsc::Sender<Result<(), String>>,
 ) {
-    let source = match Source::open(
-        robot,
-        &[
-            Topic::Sensor,
-            Topic::Command,
-            Topic::Telemetry,
-            Topic::SimTruth,
-        ],
-    ) {
+    let source = match Source::open(robot, &Topic::ALL) {
         Ok(s) => s,
         Err(e) => {
             let _ = ready.send(Err(e.to_string()));
@@ -58,12 +50,7 @@ fn receive_all(
         let finishing = shared.finish.load(Ordering::Acquire);
         let before = batch.len();
         let recv_ns = now_ns();
-        let mut push = |payload| batch.push(Received { recv_ns, payload });
-        drain(&source.stats, |s| push(Payload::Stats(Box::new(*s))));
-        drain_opt(&source.sensor, |s| push(Payload::Sensor(*s)));
-        drain_opt(&source.command, |s| push(Payload::Command(*s)));
-        drain_opt(&source.telemetry, |s| push(Payload::Telemetry(*s)));
-        drain_opt(&source.truth, |s| push(Payload::SimTruth(*s)));
+        source.drain_all(|payload| batch.push(Received { recv_ns, payload }));
         let got = batch.len() - before;
         // Few, large batches: every hand-over wakes the writer.
         if !batch.is_empty()
@@ -119,8 +106,19 @@ pub fn record(
 ) -> Result<(), AppError> {
     let file = File::create(path).map_err(|e| file_error(path, e))?;
     let started_ns = now_ns();
-    let rec = McapRecorder::new(BufWriter::with_capacity(1 << 20, file), robot, started_ns)
-        .map_err(|e| file_error(path, e))?;
+    let mut rec = McapRecorder::new(
+        BufWriter::with_capacity(1 << 20, file),
+        robot,
+        started_ns,
+        concat!("frictionmon ", env!("CARGO_PKG_VERSION")),
+    )
+    .map_err(|e| file_error(path, e))?;
+    // The daemon's effective configuration, for `frictiond replay` (absent when no daemon
+    // runs, or it runs as another user).
+    if let Ok(config) = std::fs::read_to_string(frictiond_ipc::rundir::effective_config_path(robot))
+    {
+        rec.write_config(&config).map_err(|e| file_error(path, e))?;
+    }
     let shared = Arc::new(Shared {
         finish: AtomicBool::new(false),
         pending: AtomicUsize::new(0),

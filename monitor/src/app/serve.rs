@@ -13,12 +13,14 @@ use std::sync::Arc;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use foxglove::{ChannelBuilder, Context, PartialMetadata, RawChannel, Schema, WebSocketServer};
-use frictiond_shared::services::{service_name, Topic};
+use frictiond_contract::topic::Topic;
+use frictiond_ipc::services::service_name;
 
 use super::*;
 use crate::model::Liveness;
-use crate::record::{schema, Encoder, Payload, Stream, CLOCK_MATCH_NS};
-use crate::source::{drain, drain_opt, Source};
+use crate::record::schema::schema;
+use crate::record::{counts_line, Encoder, Payload, CLOCK_MATCH_NS};
+use crate::source::Source;
 
 /// Sleep between drains.
 const RX_SLEEP: Duration = Duration::from_millis(5);
@@ -36,21 +38,21 @@ fn wall_offset_ns() -> i128 {
     wall - i128::from(now_ns())
 }
 
-/// The streams' Foxglove channels, in [`Stream::ALL`] order.
+/// The topics' Foxglove channels, in [`Topic::ALL`] order.
 fn channels(ctx: &Arc<Context>, robot: &str) -> Result<Vec<Arc<RawChannel>>, AppError> {
-    Stream::ALL
+    Topic::ALL
         .iter()
-        .map(|&s| {
-            let topic = service_name(robot, s.topic())
+        .map(|&t| {
+            let topic = service_name(robot, t)
                 .map_err(|e| AppError::Serve(e.to_string()))?
                 .to_string();
             ChannelBuilder::new(topic)
                 .context(ctx)
                 .message_encoding("json")
                 .schema(Schema::new(
-                    s.type_name(),
+                    t.table().type_name,
                     "jsonschema",
-                    schema(s).to_string().into_bytes(),
+                    schema(t).to_string().into_bytes(),
                 ))
                 .build_raw()
                 .map_err(|e| AppError::Serve(e.to_string()))
@@ -63,15 +65,7 @@ fn channels(ctx: &Arc<Context>, robot: &str) -> Result<Vec<Arc<RawChannel>>, App
 pub fn serve(robot: &str, host: &str, port: u16, stop: &AtomicBool) -> Result<(), AppError> {
     let ctx = Context::new();
     let channels = channels(&ctx, robot)?;
-    let source = Source::open(
-        robot,
-        &[
-            Topic::Sensor,
-            Topic::Command,
-            Topic::Telemetry,
-            Topic::SimTruth,
-        ],
-    )?;
+    let source = Source::open(robot, &Topic::ALL)?;
     let server = WebSocketServer::new()
         .name(format!("frictionmon {robot}"))
         .bind(host, port)
@@ -99,19 +93,19 @@ fn forward(
     let offset = wall_offset_ns();
     let mut encoder = Encoder::default();
     let mut liveness = Liveness::default();
-    let mut sent = [0u64; 5];
+    let mut sent = [0u64; Topic::ALL.len()];
     let tty = io::stderr().is_terminal();
     let mut next_status = Instant::now() + Duration::from_secs(1);
     while !stop.load(Ordering::Relaxed) {
         let recv_ns = now_ns();
         let wall_recv = (i128::from(recv_ns) + offset).max(0) as u64;
         let mut send = |payload: Payload| {
-            let stream = payload.stream() as usize;
+            let stream = payload.topic().index();
             if let Payload::Stats(s) = &payload {
                 liveness.observe(s, recv_ns);
             }
             // Stats are always encoded: their intervals need the previous one.
-            if !channels[stream].has_sinks() && payload.stream() != Stream::Stats {
+            if !channels[stream].has_sinks() && payload.topic() != Topic::Stats {
                 return;
             }
             let stamp = payload.stamp_ns();
@@ -131,17 +125,13 @@ fn forward(
                 sent[stream] += 1;
             }
         };
-        let mut n = drain(&source.stats, |s| send(Payload::Stats(Box::new(*s))));
-        n += drain_opt(&source.sensor, |s| send(Payload::Sensor(*s)));
-        n += drain_opt(&source.command, |s| send(Payload::Command(*s)));
-        n += drain_opt(&source.telemetry, |s| send(Payload::Telemetry(*s)));
-        n += drain_opt(&source.truth, |s| send(Payload::SimTruth(*s)));
+        let n = source.drain_all(&mut send);
         if Instant::now() >= next_status {
             next_status += Duration::from_secs(1);
             let line = format!(
                 "frictionmon: serving frictiond/{robot}/*: {} client(s), sent {}{}",
                 server.client_count(),
-                crate::record::counts_line(&sent),
+                counts_line(&sent),
                 if liveness.alive(now_ns()) {
                     ""
                 } else {

@@ -4,7 +4,7 @@ use std::io::{self, Write};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use frictiond_shared::contract::LoopStats;
+use frictiond_contract::LoopStats;
 
 use super::*;
 use crate::model::{is_new_run, Liveness};

@@ -17,8 +17,8 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use frictiond_shared::contract::{HIST_BUCKETS, MAX_JOINTS, TELEMETRY_NO_STEP, TIMING_LOCKSTEP};
-use frictiond_shared::histogram::{bucket_lower_ns, bucket_upper_ns, percentile_ns};
+use frictiond_contract::histogram::{bucket_lower_ns, bucket_upper_ns, percentile_ns};
+use frictiond_contract::{HIST_BUCKETS, MAX_JOINTS, TELEMETRY_NO_STEP, TIMING_LOCKSTEP};
 
 use super::chart::{histogram, lines, panels, Bar, Panel, Series};
 use super::{PlotError, Run};
@@ -232,7 +232,7 @@ pub fn render(run: &Run, dir: &Path) -> Result<Rendered, PlotError> {
 mod tests {
     #![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
-    use frictiond_shared::contract::{LoopStats, SimTruth, Telemetry};
+    use frictiond_contract::{LoopStats, SimTruth, Telemetry};
 
     use super::*;
 

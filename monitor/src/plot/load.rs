@@ -1,142 +1,15 @@
-//! Reading a `frictionmon record` file back into a [`Run`]: the JSON messages of the
-//! `telemetry`, `sim-truth` and `stats` channels (the fields the plots use) and the metadata
-//! records (`frictionmon`: the robot; `frictiond`: the daemon's configuration, for its rate).
-//! A file cut short (a recorder killed before it finished) is read up to where it ends.
+//! Reading a `frictionmon record` file back into a [`Run`]: the `telemetry`, `sim-truth` and
+//! `stats` messages (decoded by the recording format's one decoder,
+//! [`frictiond_record::read`]) and the metadata (the robot; the daemon's configuration, for its
+//! rate). A file cut short (a recorder killed before it finished) is read up to where it ends.
 
 use std::path::Path;
 
-use frictiond_shared::contract::{
-    Histogram, LoopStats, SimTruth, Telemetry, HIST_BUCKETS, MAX_JOINTS,
-};
-use mcap::records::Record;
-use serde::Deserialize;
+use frictiond_contract::topic::Topic;
+use frictiond_record::read::Recording;
+use frictiond_record::Payload;
 
 use super::{PlotError, Run};
-
-/// A `f64[7]` of the recording: a non-finite value was written as `null`.
-type J7 = [Option<f64>; MAX_JOINTS];
-
-fn j7(v: &J7) -> [f64; MAX_JOINTS] {
-    v.map(|x| x.unwrap_or(f64::NAN))
-}
-
-#[derive(Deserialize)]
-struct TelemetryJson {
-    n_joints: u32,
-    seq: u64,
-    stamp_ns: u64,
-    cycle: u64,
-    state: u32,
-    compensation: u32,
-    flags: u32,
-    q_err: J7,
-    tau_f_hat: J7,
-    tau_f_model: J7,
-    e_fric: J7,
-    rho: J7,
-}
-
-#[derive(Deserialize)]
-struct TruthJson {
-    n_joints: u32,
-    seq: u64,
-    stamp_ns: u64,
-    tau_f: J7,
-}
-
-#[derive(Deserialize)]
-struct HistogramJson {
-    count: u64,
-    min_ns: i64,
-    max_ns: i64,
-    sum_ns: i64,
-    buckets: Vec<u64>,
-}
-
-#[derive(Deserialize)]
-struct StatsJson {
-    n_joints: u32,
-    seq: u64,
-    stamp_ns: u64,
-    period_ns: u64,
-    start_ns: u64,
-    cycles: u64,
-    state: u32,
-    compensation: u32,
-    timing: u32,
-    e_fric_threshold: J7,
-    wake_latency: HistogramJson,
-}
-
-impl TelemetryJson {
-    fn payload(&self) -> Telemetry {
-        let mut t = Telemetry::zeroed();
-        t.n_joints = self.n_joints;
-        t.seq = self.seq;
-        t.stamp_ns = self.stamp_ns;
-        t.cycle = self.cycle;
-        t.state = self.state;
-        t.compensation = self.compensation;
-        t.flags = self.flags;
-        t.q_err = j7(&self.q_err);
-        t.tau_f_hat = j7(&self.tau_f_hat);
-        t.tau_f_model = j7(&self.tau_f_model);
-        t.e_fric = j7(&self.e_fric);
-        t.rho = j7(&self.rho);
-        t
-    }
-}
-
-impl TruthJson {
-    fn payload(&self) -> SimTruth {
-        let mut t = SimTruth::zeroed();
-        t.n_joints = self.n_joints;
-        t.seq = self.seq;
-        t.stamp_ns = self.stamp_ns;
-        t.tau_f = j7(&self.tau_f);
-        t
-    }
-}
-
-impl StatsJson {
-    fn payload(&self) -> Result<LoopStats, String> {
-        let h = &self.wake_latency;
-        let buckets: [u64; HIST_BUCKETS] = h.buckets.as_slice().try_into().map_err(|_| {
-            format!(
-                "wake_latency.buckets has {} entries, not {HIST_BUCKETS}",
-                h.buckets.len()
-            )
-        })?;
-        let mut s = LoopStats::zeroed();
-        s.n_joints = self.n_joints;
-        s.seq = self.seq;
-        s.stamp_ns = self.stamp_ns;
-        s.period_ns = self.period_ns;
-        s.start_ns = self.start_ns;
-        s.cycles = self.cycles;
-        s.state = self.state;
-        s.compensation = self.compensation;
-        s.timing = self.timing;
-        s.e_fric_threshold = j7(&self.e_fric_threshold);
-        s.wake_latency = Histogram {
-            count: h.count,
-            min_ns: h.min_ns,
-            max_ns: h.max_ns,
-            sum_ns: h.sum_ns,
-            buckets,
-        };
-        Ok(s)
-    }
-}
-
-/// The streams the plots read.
-#[derive(Clone, Copy, PartialEq)]
-enum Kind {
-    Telemetry,
-    Truth,
-    Stats,
-    Other,
-}
 
 /// Reads the MCAP file `path` (see the module docs).
 pub fn load(path: &Path) -> Result<Run, PlotError> {
@@ -159,95 +32,30 @@ pub fn load(path: &Path) -> Result<Run, PlotError> {
 }
 
 /// Reads an MCAP recording held in `bytes`; `source` names it in the titles. Errors: not MCAP,
-/// a damaged record before the first message, or a message of a plotted channel that is not
-/// the recorder's JSON.
+/// a damaged record before the first message, or a message of a plotted topic that is not the
+/// recorder's JSON.
 pub fn from_mcap(bytes: &[u8], source: &str) -> Result<Run, String> {
-    if !bytes.starts_with(mcap::MAGIC) {
-        return Err("not an MCAP file (it does not start with the MCAP magic)".into());
-    }
-    let records = mcap::read::ChunkFlattener::new_with_options(
-        bytes,
-        mcap::read::Options::IgnoreEndMagic.into(),
-    )
-    .map_err(|e| format!("not a readable MCAP file: {e}"))?;
+    let rec = Recording::from_mcap(bytes, &[Topic::Telemetry, Topic::SimTruth, Topic::Stats])
+        .map_err(|e| e.to_string())?;
     let mut run = Run {
         source: source.into(),
+        robot: rec.robot.clone(),
+        config_rate_hz: rec
+            .metadata(frictiond_record::DAEMON_METADATA)
+            .filter_map(|m| m.get("config"))
+            .filter_map(|c| frictiond_model::config::from_toml(c).ok())
+            .map(|c| c.timing.rate_hz)
+            .last(),
         ..Run::default()
     };
-    let mut channels: std::collections::HashMap<u16, (Kind, String)> = Default::default();
-    let mut last_stats: Option<Vec<u8>> = None;
-    let mut messages = 0u64;
-    for record in records {
-        let record = match record {
-            Ok(r) => r,
-            // A recording cut short: keep what came before.
-            Err(_) if messages > 0 => break,
-            Err(e) => return Err(format!("damaged MCAP file: {e}")),
-        };
-        match record {
-            Record::Channel(c) => {
-                let mut parts = c.topic.rsplitn(2, '/');
-                let kind = match parts.next() {
-                    Some("telemetry") => Kind::Telemetry,
-                    Some("sim-truth") => Kind::Truth,
-                    Some("stats") => Kind::Stats,
-                    _ => Kind::Other,
-                };
-                if kind != Kind::Other && c.message_encoding == "json" {
-                    let robot = parts.next().and_then(|p| p.strip_prefix("frictiond/"));
-                    if let (true, Some(r)) = (run.robot.is_empty(), robot) {
-                        run.robot = r.into();
-                    }
-                    channels.insert(c.id, (kind, c.topic.clone()));
-                }
-            }
-            Record::Metadata(m) => match m.name.as_str() {
-                "frictionmon" => {
-                    if let Some(r) = m.metadata.get("robot") {
-                        run.robot = r.clone();
-                    }
-                }
-                "frictiond" => {
-                    run.config_rate_hz = m
-                        .metadata
-                        .get("config")
-                        .and_then(|c| frictiond_shared::config::from_toml(c).ok())
-                        .map(|c| c.timing.rate_hz);
-                }
-                _ => {}
-            },
-            Record::Message { header, data } => {
-                messages += 1;
-                let Some((kind, topic)) = channels.get(&header.channel_id) else {
-                    continue;
-                };
-                let bad =
-                    |e: &dyn std::fmt::Display| format!("{topic} message {}: {e}", header.sequence);
-                match kind {
-                    Kind::Telemetry => run.telemetry.push(
-                        serde_json::from_slice::<TelemetryJson>(&data)
-                            .map_err(|e| bad(&e))?
-                            .payload(),
-                    ),
-                    Kind::Truth => run.truth.push(
-                        serde_json::from_slice::<TruthJson>(&data)
-                            .map_err(|e| bad(&e))?
-                            .payload(),
-                    ),
-                    // Only the last one is plotted: parsed at the end.
-                    Kind::Stats => last_stats = Some(data.into_owned()),
-                    Kind::Other => {}
-                }
-            }
+    for m in rec.messages {
+        match m.payload {
+            Payload::Telemetry(t) => run.telemetry.push(t),
+            Payload::SimTruth(t) => run.truth.push(t),
+            // Only the last one is plotted.
+            Payload::Stats(s) => run.stats = Some(s),
             _ => {}
         }
-    }
-    if let Some(data) = last_stats {
-        let s = serde_json::from_slice::<StatsJson>(&data)
-            .map_err(|e| e.to_string())
-            .and_then(|s| s.payload())
-            .map_err(|e| format!("the last LoopStats message: {e}"))?;
-        run.stats = Some(Box::new(s));
     }
     Ok(run)
 }
@@ -258,14 +66,14 @@ mod tests {
 
     use std::io::Cursor;
 
-    use frictiond_shared::contract::{TELEMETRY_NO_STEP, TIMING_LOCKSTEP};
-    use frictiond_shared::histogram::record;
+    use frictiond_contract::histogram::record;
+    use frictiond_contract::{LoopStats, SimTruth, Telemetry, TELEMETRY_NO_STEP, TIMING_LOCKSTEP};
 
     use super::*;
     use crate::record::{McapRecorder, Payload, Received};
 
     fn recording(payloads: Vec<Payload>) -> Vec<u8> {
-        let mut rec = McapRecorder::new(Cursor::new(Vec::new()), "loadtest", 1).unwrap();
+        let mut rec = McapRecorder::new(Cursor::new(Vec::new()), "loadtest", 1, "test").unwrap();
         for (k, payload) in payloads.into_iter().enumerate() {
             rec.write(&Received {
                 recv_ns: k as u64,

@@ -9,7 +9,7 @@
 //! - [`lines`], [`panels`], [`histogram`]: the workspace's one plotting helper.
 //!
 //! ```
-//! use frictiond_shared::contract::{Telemetry, LoopStats};
+//! use frictiond_contract::{Telemetry, LoopStats};
 //! use frictionmon::plot::{render, Run};
 //! let mut stats = LoopStats::zeroed();
 //! stats.period_ns = 333_333;

@@ -2,7 +2,7 @@
 //! from an MCAP file ([`super::load`]) or from a test's own subscribers (the experiment
 //! report), and what the titles say about it.
 
-use frictiond_shared::contract::{LoopStats, SimTruth, Telemetry, MAX_JOINTS};
+use frictiond_contract::{LoopStats, SimTruth, Telemetry, MAX_JOINTS};
 
 use crate::names::{compensation_name, timing_name};
 

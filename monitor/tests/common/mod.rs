@@ -1,5 +1,5 @@
 //! What only the monitor's tests need beside the shared harness (`frictiond-tests`): a fake
-//! daemon publishing LoopStats.
+//! daemon publishing LoopStats through the daemon's own ports.
 
 #![allow(dead_code)]
 
@@ -7,8 +7,9 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
-use frictiond_shared::contract::{LoopStats, STATE_ACTIVE};
-use frictiond_shared::services::open_publish_subscribe;
+use frictiond_contract::{LoopStats, STATE_ACTIVE};
+use frictiond_ipc::controller::ControllerPorts;
+use frictiond_ipc::services::open_publish_subscribe;
 use frictiond_tests::node;
 use frictionmon::now_ns;
 use iceoryx2::prelude::*;
@@ -30,8 +31,11 @@ impl FakeDaemon {
         let (robot, flag, subs) = (robot.to_string(), stop.clone(), subscribers.clone());
         let handle = std::thread::spawn(move || {
             let n = node();
+            let ports = ControllerPorts::builder()
+                .open(&n, &robot)
+                .expect("controller ports");
+            // For the subscriber count only.
             let service = open_publish_subscribe::<LoopStats>(&n, &robot).expect("service");
-            let publisher = service.publisher_builder().create().expect("publisher");
             let mut s = LoopStats::zeroed();
             s.n_joints = 7;
             s.period_ns = 333_333;
@@ -43,7 +47,7 @@ impl FakeDaemon {
                 s.seq += 1;
                 s.stamp_ns = stamp;
                 s.cycles = (stamp - s.start_ns) / s.period_ns;
-                publisher.send_copy(*s).expect("send");
+                assert!(ports.publish_stats(s), "stats sent");
             };
             if !fresh {
                 publish(&mut s, now_ns() - 10_000_000_000);

@@ -1,0 +1,245 @@
+//! `frictiond`: the real-time friction-observer control daemon.
+//!
+//! Exit codes of `run`: 0 stopped by SIGINT, SIGTERM, SIGHUP or SIGQUIT (after the shutdown ramp
+//! and a final HOLD); 1 runtime failure (iceoryx2 setup, another daemon for the robot, real-time
+//! setup with `timing.require_rt`); 2 bad usage or configuration; 3 the control loop panicked
+//! (HOLD was published first). Of `replay`: 0 bit-exact, 1 diverged, 2 unreadable recording or
+//! configuration.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use clap::{Parser, Subcommand};
+use frictiond_model::config::{self, CompensationMode, TimingMode};
+
+mod daemon;
+mod instance;
+mod io;
+mod loop_alloc;
+mod rt;
+mod run;
+mod status;
+mod summary;
+
+#[global_allocator]
+static ALLOCATOR: loop_alloc::LoopAllocator = loop_alloc::LoopAllocator;
+
+/// Exit code for bad usage or configuration.
+const EXIT_CONFIG: u8 = 2;
+/// Exit code for every other failure.
+const EXIT_FAILURE: u8 = 1;
+/// Exit code after a panic of the control loop (HOLD was published).
+const EXIT_PANIC: u8 = 3;
+
+#[derive(Parser)]
+#[command(
+    name = "frictiond",
+    version,
+    about = "Real-time friction-observer control daemon"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run the control loop.
+    Run {
+        /// The TOML configuration file.
+        #[arg(long)]
+        config: PathBuf,
+        /// Robot name (overrides robot.name, and so every service name).
+        #[arg(long)]
+        robot: Option<String>,
+        /// Compensation mode (overrides compensation.mode).
+        #[arg(long, value_parser = ["none", "model", "observer"])]
+        compensation: Option<String>,
+        /// Timing mode (overrides timing.mode).
+        #[arg(long, value_parser = ["period", "sample", "lockstep"])]
+        timing: Option<String>,
+        /// Print a status line every second (from a thread of its own, not the loop).
+        #[arg(long)]
+        status: bool,
+        /// Test-only fault hook: panic on the loop thread after N cycles.
+        #[arg(long, hide = true, value_name = "N")]
+        test_panic_after: Option<u64>,
+    },
+    /// Validate a configuration file and print its summary; creates nothing.
+    CheckConfig {
+        /// The TOML configuration file.
+        file: PathBuf,
+    },
+    /// Feed a `frictionmon record` file through the control loop's step offline and compare
+    /// every command and telemetry field: exit 0 when bit-exact, 1 at the first divergence.
+    Replay {
+        /// The MCAP recording.
+        file: PathBuf,
+        /// Configuration to replay with, instead of the one stored in the recording.
+        #[arg(long)]
+        config: Option<PathBuf>,
+    },
+}
+
+fn main() -> ExitCode {
+    match Cli::parse().command {
+        Command::CheckConfig { file } => check_config(&file),
+        Command::Replay { file, config } => replay(&file, config.as_deref()),
+        Command::Run {
+            config,
+            robot,
+            compensation,
+            timing,
+            status,
+            test_panic_after,
+        } => run(
+            &config,
+            robot,
+            compensation,
+            timing,
+            status,
+            run::RunOptions {
+                panic_after_cycles: test_panic_after,
+            },
+        ),
+    }
+}
+
+fn config_error(file: &Path, lines: &[String]) -> ExitCode {
+    eprintln!("frictiond: invalid configuration {}:", file.display());
+    for line in lines {
+        eprintln!("  {line}");
+    }
+    ExitCode::from(EXIT_CONFIG)
+}
+
+fn check_config(file: &Path) -> ExitCode {
+    match config::load(file) {
+        Ok(valid) => {
+            print!("{}", summary::summary(file, &valid));
+            ExitCode::SUCCESS
+        }
+        Err(e) => config_error(file, &e.messages()),
+    }
+}
+
+fn replay(file: &Path, config_file: Option<&Path>) -> ExitCode {
+    use frictiond::replay::{replay, Outcome, Recording};
+    let bytes = match std::fs::read(file) {
+        Ok(b) => b,
+        Err(e) => {
+            eprintln!("frictiond: cannot read {}: {e}", file.display());
+            return ExitCode::from(EXIT_CONFIG);
+        }
+    };
+    let fail = |e: &dyn std::fmt::Display| {
+        eprintln!("frictiond: {}: {e}", file.display());
+        ExitCode::from(EXIT_CONFIG)
+    };
+    let rec = match Recording::parse(&bytes) {
+        Ok(r) => r,
+        Err(e) => return fail(&e),
+    };
+    let valid = match (config_file, &rec.config) {
+        (Some(f), _) => config::load(f).map_err(|e| (f.to_path_buf(), e)),
+        (None, Some(text)) => config::parse(text).map_err(|e| (file.to_path_buf(), e)),
+        (None, None) => return fail(&frictiond::replay::ReplayError::NoConfig),
+    };
+    let valid = match valid {
+        Ok(v) => v,
+        Err((f, e)) => return config_error(&f, &e.messages()),
+    };
+    match replay(&valid, &rec) {
+        Ok(outcome) => {
+            println!("{outcome}");
+            match outcome {
+                Outcome::BitExact { .. } => ExitCode::SUCCESS,
+                Outcome::Diverged(_) => ExitCode::from(EXIT_FAILURE),
+            }
+        }
+        Err(e) => fail(&e),
+    }
+}
+
+fn run(
+    file: &Path,
+    robot: Option<String>,
+    compensation: Option<String>,
+    timing: Option<String>,
+    status: bool,
+    options: run::RunOptions,
+) -> ExitCode {
+    let mut c = match config::read(file) {
+        Ok(c) => c,
+        Err(e) => return config_error(file, &e.messages()),
+    };
+    if let Some(r) = robot {
+        c.robot.name = r;
+    }
+    if let Some(m) = compensation
+        .as_deref()
+        .and_then(CompensationMode::from_name)
+    {
+        c.compensation.mode = m;
+    }
+    if let Some(t) = timing.as_deref().and_then(TimingMode::from_name) {
+        c.timing.mode = t;
+    }
+    let valid = match config::validate(c) {
+        Ok(v) => v,
+        Err(e) => return config_error(file, &e.messages()),
+    };
+    for w in &valid.warnings {
+        eprintln!("frictiond: warning: {w}");
+    }
+    let lock = match instance::acquire(&valid.config.robot.name) {
+        Ok(l) => l,
+        Err(e) => {
+            eprintln!("frictiond: {e}");
+            return ExitCode::from(EXIT_FAILURE);
+        }
+    };
+    let effective = format!(
+        "# Effective configuration of frictiond {} (pid {}), for recordings and replay.\n{}",
+        env!("CARGO_PKG_VERSION"),
+        std::process::id(),
+        toml::to_string(&valid.config).unwrap_or_default()
+    );
+    if let Err(e) = lock.publish_config(&effective) {
+        eprintln!("frictiond: warning: cannot write the effective configuration: {e}");
+    }
+    let shutdown = Arc::new(AtomicBool::new(false));
+    let flag = shutdown.clone();
+    // SIGINT, SIGTERM and SIGHUP (ctrlc's "termination"), and SIGQUIT: each one stops the loop
+    // through the shutdown ramp and a final HOLD.
+    if let Err(e) = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)) {
+        eprintln!("frictiond: cannot install the SIGINT/SIGTERM/SIGHUP handler: {e}");
+        return ExitCode::from(EXIT_FAILURE);
+    }
+    if let Err(e) = signal_hook::flag::register(signal_hook::consts::SIGQUIT, shutdown.clone()) {
+        eprintln!("frictiond: cannot install the SIGQUIT handler: {e}");
+        return ExitCode::from(EXIT_FAILURE);
+    }
+    let shared = Arc::new(status::Shared::default());
+    if status {
+        status::spawn(shared.clone(), shutdown.clone());
+    }
+    match run::run(&valid, &shutdown, shared, options) {
+        Ok(summary) => {
+            for line in summary {
+                eprintln!("frictiond: {line}");
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e @ run::RunError::Panicked(_)) => {
+            eprintln!("frictiond: {e}");
+            ExitCode::from(EXIT_PANIC)
+        }
+        Err(e) => {
+            eprintln!("frictiond: {e}");
+            ExitCode::from(EXIT_FAILURE)
+        }
+    }
+}

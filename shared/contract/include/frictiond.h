@@ -1,0 +1,537 @@
+/*
+ * frictiond contract, ABI v5: payloads, constants, iceoryx2 type names, service names
+ * and QoS, for bridges written in C or C++ (the static assertions need C11 or C++11).
+ *
+ * GENERATED FILE, DO NOT EDIT. cbindgen generates the structs and constants from
+ * shared/contract/src/payloads.rs; shared/contract/tests/c_header.rs appends the trailer from
+ * the Rust values of the frictiond-contract crate. After changing the contract, regenerate
+ * with
+ *
+ *     FRICTIOND_UPDATE_GENERATED=1 cargo test -p frictiond-contract
+ *
+ * and check the result in. Units are SI (rad, rad/s, Nm, J, s); times are CLOCK_MONOTONIC
+ * nanoseconds. Field order is layout order; the static assertions at the end of this file let
+ * the compiler check the layout.
+ */
+
+#ifndef FRICTIOND_H
+#define FRICTIOND_H
+
+#include <stdint.h>
+
+// Contract version carried in every payload's `abi_version`.
+#define FRICTIOND_ABI_VERSION 5
+
+// Capacity of every per-joint array.
+#define FRICTIOND_MAX_JOINTS 7
+
+// Number of reject reasons counted in `LoopStats::rejected` (room for future reasons).
+#define FRICTIOND_REJECT_REASONS 8
+
+// Number of buckets of every `Histogram`; the edges are given in docs/CONTRACT.md.
+#define FRICTIOND_HIST_BUCKETS 336
+
+// `SensorSample::applied_seq` when no ACTIVE command acted over the interval (sample seqs
+// start at 1).
+#define FRICTIOND_APPLIED_NONE 0
+
+// `SensorSample::status` bit: brakes engaged.
+#define FRICTIOND_STATUS_BRAKES (1 << 0)
+
+// `SensorSample::status` bit: e-stop pressed.
+#define FRICTIOND_STATUS_ESTOP (1 << 1)
+
+// `SensorSample::status` bit: drive fault.
+#define FRICTIOND_STATUS_DRIVE_FAULT (1 << 2)
+
+// `TorqueCommand::mode`: no torque authority, keep the brakes engaged.
+#define FRICTIOND_MODE_HOLD 0
+
+// `TorqueCommand::mode`: apply `u_m`.
+#define FRICTIOND_MODE_ACTIVE 1
+
+// `TorqueCommand::mode`: safe stop, brakes.
+#define FRICTIOND_MODE_FAULT 2
+
+// `TorqueCommand::fault` bit: no new sample for `safety.stale_cycles` cycles.
+#define FRICTIOND_FAULT_STALE (1 << 0)
+
+// `TorqueCommand::fault` bit: `safety.reject_limit` rejected samples in a row.
+#define FRICTIOND_FAULT_REJECT_LIMIT (1 << 1)
+
+// `TorqueCommand::fault` bit: non-finite internal state or output.
+#define FRICTIOND_FAULT_NON_FINITE (1 << 2)
+
+// `TorqueCommand::fault` bit: the bridge reported e-stop pressed.
+#define FRICTIOND_FAULT_ESTOP (1 << 3)
+
+// `TorqueCommand::fault` bit: the bridge reported a drive fault.
+#define FRICTIOND_FAULT_DRIVE (1 << 4)
+
+// `TorqueCommand::fault` bit: `safety.publish_fail_limit` command publishes in a row failed.
+#define FRICTIOND_FAULT_PUBLISH (1 << 5)
+
+// `Telemetry::state` / `LoopStats::state`: no valid sample yet, or recovering.
+#define FRICTIOND_STATE_INIT 0
+
+// Daemon state: controlling.
+#define FRICTIOND_STATE_ACTIVE 1
+
+// Daemon state: fault, zero torque.
+#define FRICTIOND_STATE_FAULT 2
+
+// Compensation mode code: no friction compensation.
+#define FRICTIOND_COMPENSATION_NONE 0
+
+// Compensation mode code: model-based f_c sgn(v) + f_v v with nominal Table I values.
+#define FRICTIOND_COMPENSATION_MODEL 1
+
+// Compensation mode code: friction observer, eqs. (5)-(8).
+#define FRICTIOND_COMPENSATION_OBSERVER 2
+
+// Timing mode code: fixed absolute-time grid, newest sample.
+#define FRICTIOND_TIMING_PERIOD 0
+
+// Timing mode code: wait on the sensor event with a 1.5-period deadline.
+#define FRICTIOND_TIMING_SAMPLE 1
+
+// Timing mode code: one command per sample, time from sample stamps (simulation).
+#define FRICTIOND_TIMING_LOCKSTEP 2
+
+// `Telemetry::pacing` / `LoopStats::pacing`: the cycle is not phase locked (a free-running
+// period grid, or the sample and lockstep modes, where the sample itself paces the cycle).
+#define FRICTIOND_PACING_FREE 0
+
+// Pacing: period mode's grid is phase locked to the bridge's sample stamps.
+#define FRICTIOND_PACING_LOCKED 1
+
+// `Telemetry::flags` bit: the controller did not run on a new sample this cycle (none arrived,
+// or it was rejected, or the daemon is not ACTIVE). While ACTIVE, q_d, q_err, tau_f_hat,
+// tau_f_model, e_fric, rho and u_m then repeat those of the last cycle that ran it (u_m is what
+// still acts); outside ACTIVE they are 0, as no compensation acts.
+#define FRICTIOND_TELEMETRY_NO_STEP (1 << 0)
+
+// `LoopStats::rt_dma_latency_us` when the PM QoS latency target is not held.
+#define FRICTIOND_DMA_LATENCY_NOT_HELD -1
+
+// `LoopStats::rt_policy`: SCHED_OTHER (no real-time priority).
+#define FRICTIOND_POLICY_OTHER 0
+
+// `LoopStats::rt_policy`: SCHED_FIFO.
+#define FRICTIOND_POLICY_FIFO 1
+
+// `LoopStats::rt_degraded` bit: mlockall failed.
+#define FRICTIOND_DEGRADED_NO_MLOCK (1 << 0)
+
+// `LoopStats::rt_degraded` bit: CPU pinning failed.
+#define FRICTIOND_DEGRADED_NO_PIN (1 << 1)
+
+// `LoopStats::rt_degraded` bit: SCHED_FIFO could not be set.
+#define FRICTIOND_DEGRADED_NO_FIFO (1 << 2)
+
+// `SimTruth::status` bit: the simulated brakes are engaged.
+#define FRICTIOND_SIM_BRAKED (1 << 0)
+
+// `SimTruth::status` bit: the command watchdog has fired.
+#define FRICTIOND_SIM_WATCHDOG (1 << 1)
+
+// `SimTruth::status` bit: a fault injection is active.
+#define FRICTIOND_SIM_INJECTING (1 << 2)
+
+// One hardware cycle of measurements, written by the bridge (or hal-sim).
+typedef struct frictiond_SensorSample {
+  // Contract version, `ABI_VERSION`.
+  uint32_t abi_version;
+  // Active joints.
+  uint32_t n_joints;
+  // +1 per hardware cycle; a gap means lost samples.
+  uint64_t seq;
+  // Acquisition time [ns, CLOCK_MONOTONIC] (simulated time in lockstep).
+  uint64_t stamp_ns;
+  // `seq` of the ACTIVE `TorqueCommand` whose `u_m` acted on the motors over the interval that
+  // ended at this acquisition (from the previous sample to this one), `APPLIED_NONE` when no
+  // ACTIVE command acted (brakes, zero torque). The observer and the energy monitor pair each
+  // interval with the torque that really acted, whatever the bridge's actuation delay.
+  uint64_t applied_seq;
+  // Motor positions theta_m, motor coordinates (after the gear, before the coupling) [rad].
+  double theta_m[FRICTIOND_MAX_JOINTS];
+  // Elastic joint torques tau from the strain gauges, link coordinates [Nm], eq. (23).
+  double tau[FRICTIOND_MAX_JOINTS];
+  // `STATUS_*` bits.
+  uint32_t status;
+  // Always 0.
+  uint32_t reserved;
+} frictiond_SensorSample;
+
+// Motor torques computed from one `SensorSample`, written by frictiond.
+typedef struct frictiond_TorqueCommand {
+  // Contract version, `ABI_VERSION`.
+  uint32_t abi_version;
+  // Active joints.
+  uint32_t n_joints;
+  // `seq` of the sample this command was computed from.
+  uint64_t seq;
+  // Publish time [ns].
+  uint64_t stamp_ns;
+  // Motor torques u_m, motor coordinates [Nm], eq. (8).
+  double u_m[FRICTIOND_MAX_JOINTS];
+  // `MODE_*`.
+  uint32_t mode;
+  // `FAULT_*` bits.
+  uint32_t fault;
+} frictiond_TorqueCommand;
+
+// Per-cycle telemetry, written by frictiond every cycle.
+typedef struct frictiond_Telemetry {
+  // Contract version, `ABI_VERSION`.
+  uint32_t abi_version;
+  // Active joints.
+  uint32_t n_joints;
+  // `seq` of the sample used this cycle.
+  uint64_t seq;
+  // Publish time [ns].
+  uint64_t stamp_ns;
+  // Cycle index since the loop started.
+  uint64_t cycle;
+  // Actual minus scheduled wake time [ns].
+  int64_t wake_latency_ns;
+  // Time from wake to publish [ns].
+  int64_t compute_ns;
+  // Command publish time minus sample stamp [ns].
+  int64_t sample_age_ns;
+  // `STATE_*`.
+  uint32_t state;
+  // `COMPENSATION_*`.
+  uint32_t compensation;
+  // `FAULT_*` bits of the command.
+  uint32_t fault;
+  // `MODE_*` of the command.
+  uint32_t mode;
+  // `PACING_*` of this cycle.
+  uint32_t pacing;
+  // Period mode: this wake minus where the phase lock aims it (the newest sample's stamp plus
+  // `timing.phase_lead_us`), wrapped into half a period either side [ns]; 0 in the other modes
+  // and before the first sample.
+  int32_t phase_error_ns;
+  // `TELEMETRY_*` bits.
+  uint32_t flags;
+  // Always 0.
+  uint32_t reserved;
+  // Desired link position q_d, link coordinates [rad].
+  double q_d[FRICTIOND_MAX_JOINTS];
+  // Position error q_d - q, link coordinates [rad], q = theta - K^-1 tau.
+  double q_err[FRICTIOND_MAX_JOINTS];
+  // Observer estimate tau_f_hat, motor coordinates [Nm], eq. (6).
+  double tau_f_hat[FRICTIOND_MAX_JOINTS];
+  // Model friction f_c sgn(theta_m') + f_v theta_m', motor coordinates [Nm], eq. (4).
+  double tau_f_model[FRICTIOND_MAX_JOINTS];
+  // Friction energy per motor [J], eq. (19): what friction and compensation generated over the
+  // worst interval ending now within the monitor window, >= 0 (daemon/src/energy.rs).
+  double e_fric[FRICTIOND_MAX_JOINTS];
+  // Compensation scale rho, 0 to 1, per motor [1].
+  double rho[FRICTIOND_MAX_JOINTS];
+  // Commanded motor torques u_m [Nm].
+  double u_m[FRICTIOND_MAX_JOINTS];
+} frictiond_Telemetry;
+
+// A fixed-bucket histogram of nanosecond durations, cumulative since the loop started.
+//
+// Bucket edges: docs/CONTRACT.md (`frictiond_contract::histogram::bucket_lower_ns`). Negative values
+// count in bucket 0.
+typedef struct frictiond_Histogram {
+  // Number of recorded values.
+  uint64_t count;
+  // Smallest value [ns] (0 when empty).
+  int64_t min_ns;
+  // Largest value [ns] (0 when empty).
+  int64_t max_ns;
+  // Sum of all values [ns], for the mean.
+  int64_t sum_ns;
+  // Counts per bucket.
+  uint64_t buckets[FRICTIOND_HIST_BUCKETS];
+} frictiond_Histogram;
+
+// Loop statistics, written by frictiond at 10 Hz or more.
+typedef struct frictiond_LoopStats {
+  // Contract version, `ABI_VERSION`.
+  uint32_t abi_version;
+  // Active joints.
+  uint32_t n_joints;
+  // +1 per published LoopStats.
+  uint64_t seq;
+  // Publish time [ns].
+  uint64_t stamp_ns;
+  // Control period [ns].
+  uint64_t period_ns;
+  // Time the loop started [ns].
+  uint64_t start_ns;
+  // Cycles since the loop started.
+  uint64_t cycles;
+  // Cycles that ended after the next deadline.
+  uint64_t overruns;
+  // Samples lost, from gaps in `seq`.
+  uint64_t missed_samples;
+  // Times the sample stream went stale (`safety.stale_cycles`).
+  uint64_t stale_episodes;
+  // Entries into FAULT.
+  uint64_t faults;
+  // Heap allocations on the loop thread since the loop started, outside iceoryx2's connection
+  // updates (0 is the design).
+  uint64_t allocations;
+  // Heap allocations iceoryx2 made on the loop thread to connect ports that appeared after
+  // the loop started (a monitor or a restarted bridge), counted apart.
+  uint64_t port_allocations;
+  // Sensor streams started: the first sample, a new publisher (a restarted or another
+  // bridge), or a sample after a stale episode.
+  uint64_t streams;
+  // iceoryx2 receive failures (sensor, setpoint).
+  uint64_t receive_errors;
+  // iceoryx2 loan, send or notify failures (command, telemetry, stats).
+  uint64_t send_errors;
+  // iceoryx2 failures to connect a port that appeared (`update_connections`).
+  uint64_t connect_errors;
+  // Rejected samples by reason, indexed by reject reason (docs/CONTRACT.md).
+  uint64_t rejected[FRICTIOND_REJECT_REASONS];
+  // CPU the loop is pinned to, -1 if not pinned.
+  int32_t rt_cpu;
+  // `POLICY_*` obtained.
+  uint32_t rt_policy;
+  // Real-time priority obtained (0 for SCHED_OTHER).
+  int32_t rt_priority;
+  // 1 when mlockall succeeded.
+  uint32_t rt_memory_locked;
+  // `DEGRADED_*` bits; 0 means fully real-time.
+  uint32_t rt_degraded;
+  // `STATE_*` at publish time.
+  uint32_t state;
+  // `COMPENSATION_*`.
+  uint32_t compensation;
+  // `TIMING_*`.
+  uint32_t timing;
+  // PM QoS CPU latency target held open on /dev/cpu_dma_latency for the daemon's lifetime
+  // [us]; `DMA_LATENCY_NOT_HELD` (-1) when it could not be opened.
+  int32_t rt_dma_latency_us;
+  // `PACING_*` at publish time.
+  uint32_t pacing;
+  // Energy monitor threshold per motor [J].
+  double e_fric_threshold[FRICTIOND_MAX_JOINTS];
+  // Wake latency: actual minus scheduled wake time.
+  struct frictiond_Histogram wake_latency;
+  // Compute time: wake to publish.
+  struct frictiond_Histogram compute;
+  // Sample age: command publish time minus sample stamp.
+  struct frictiond_Histogram sample_age;
+} frictiond_LoopStats;
+
+// An external reference, written by a planner (optional).
+typedef struct frictiond_Setpoint {
+  // Contract version, `ABI_VERSION`.
+  uint32_t abi_version;
+  // Active joints.
+  uint32_t n_joints;
+  // +1 per setpoint.
+  uint64_t seq;
+  // Time the setpoint was written [ns].
+  uint64_t stamp_ns;
+  // Desired link position q_d, link coordinates [rad].
+  double q_d[FRICTIOND_MAX_JOINTS];
+  // Desired link velocity, link coordinates [rad/s].
+  double qd_dot[FRICTIOND_MAX_JOINTS];
+  // The setpoint expires this long after `stamp_ns`; frictiond then holds the last one [ns].
+  uint64_t valid_for_ns;
+} frictiond_Setpoint;
+
+// Ground truth of the simulation, written by hal-sim only.
+typedef struct frictiond_SimTruth {
+  // Contract version, `ABI_VERSION`.
+  uint32_t abi_version;
+  // Active joints.
+  uint32_t n_joints;
+  // `seq` of the sensor sample taken at this state.
+  uint64_t seq;
+  // Simulated time [ns].
+  uint64_t stamp_ns;
+  // Link positions q [rad].
+  double q[FRICTIOND_MAX_JOINTS];
+  // Link velocities q' [rad/s].
+  double q_dot[FRICTIOND_MAX_JOINTS];
+  // True motor positions theta_m, motor coordinates [rad] (before quantisation).
+  double theta_m[FRICTIOND_MAX_JOINTS];
+  // True motor velocities theta_m', motor coordinates [rad/s].
+  double theta_m_dot[FRICTIOND_MAX_JOINTS];
+  // True elastic joint torque tau, link coordinates [Nm] (before sensor noise).
+  double tau[FRICTIOND_MAX_JOINTS];
+  // True motor friction tau_fm, motor coordinates, the mean over the period that ended at this
+  // sample [Nm].
+  double tau_f[FRICTIOND_MAX_JOINTS];
+  // Friction model state: LuGre bristle deflection z [rad], 0 for the static models.
+  double friction_state[FRICTIOND_MAX_JOINTS];
+  // Bit i set: motor i is sticking.
+  uint32_t stuck;
+  // `SIM_*` bits.
+  uint32_t status;
+} frictiond_SimTruth;
+
+#endif  /* FRICTIOND_H */
+
+/* ---- Generated by shared/contract/tests/c_header.rs from the Rust values. ---- */
+/* cbindgen closes its include guard before the trailer, so the trailer has its own. */
+#ifndef FRICTIOND_H_TRAILER
+#define FRICTIOND_H_TRAILER
+
+/* Static assertions, active in C11 and C++11 and later. */
+#if defined(__cplusplus)
+#define FRICTIOND_STATIC_ASSERT(cond, msg) static_assert(cond, msg)
+#define FRICTIOND_ALIGNOF(type) alignof(type)
+#elif defined(__STDC_VERSION__) && __STDC_VERSION__ >= 201112L
+#define FRICTIOND_STATIC_ASSERT(cond, msg) _Static_assert(cond, msg)
+#define FRICTIOND_ALIGNOF(type) _Alignof(type)
+#else
+#define FRICTIOND_STATIC_ASSERT(cond, msg)
+#endif
+
+/* iceoryx2 payload type names: a bridge declares exactly these, with the size and
+ * alignment below (C: iox2_service_builder_pub_sub_set_payload_type_details; C++: a static
+ * IOX2_TYPE_NAME member), or iceoryx2 refuses to connect it to frictiond. */
+#define FRICTIOND_SENSOR_SAMPLE_TYPE_NAME "frictiond::SensorSample"
+#define FRICTIOND_TORQUE_COMMAND_TYPE_NAME "frictiond::TorqueCommand"
+#define FRICTIOND_TELEMETRY_TYPE_NAME "frictiond::Telemetry"
+#define FRICTIOND_HISTOGRAM_TYPE_NAME "frictiond::Histogram"
+#define FRICTIOND_LOOP_STATS_TYPE_NAME "frictiond::LoopStats"
+#define FRICTIOND_SETPOINT_TYPE_NAME "frictiond::Setpoint"
+#define FRICTIOND_SIM_TRUTH_TYPE_NAME "frictiond::SimTruth"
+
+/* Size and alignment of each struct [bytes], ABI v5. */
+#define FRICTIOND_SENSOR_SAMPLE_SIZE 152
+#define FRICTIOND_SENSOR_SAMPLE_ALIGN 8
+#define FRICTIOND_TORQUE_COMMAND_SIZE 88
+#define FRICTIOND_TORQUE_COMMAND_ALIGN 8
+#define FRICTIOND_TELEMETRY_SIZE 480
+#define FRICTIOND_TELEMETRY_ALIGN 8
+#define FRICTIOND_HISTOGRAM_SIZE 2720
+#define FRICTIOND_HISTOGRAM_ALIGN 8
+#define FRICTIOND_LOOP_STATS_SIZE 8448
+#define FRICTIOND_LOOP_STATS_ALIGN 8
+#define FRICTIOND_SETPOINT_SIZE 144
+#define FRICTIOND_SETPOINT_ALIGN 8
+#define FRICTIOND_SIM_TRUTH_SIZE 424
+#define FRICTIOND_SIM_TRUTH_ALIGN 8
+
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_SensorSample) == FRICTIOND_SENSOR_SAMPLE_SIZE, "size of frictiond_SensorSample differs from ABI v5");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SensorSample) == FRICTIOND_SENSOR_SAMPLE_ALIGN, "alignment of frictiond_SensorSample differs from ABI v5");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_TorqueCommand) == FRICTIOND_TORQUE_COMMAND_SIZE, "size of frictiond_TorqueCommand differs from ABI v5");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_TorqueCommand) == FRICTIOND_TORQUE_COMMAND_ALIGN, "alignment of frictiond_TorqueCommand differs from ABI v5");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Telemetry) == FRICTIOND_TELEMETRY_SIZE, "size of frictiond_Telemetry differs from ABI v5");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Telemetry) == FRICTIOND_TELEMETRY_ALIGN, "alignment of frictiond_Telemetry differs from ABI v5");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Histogram) == FRICTIOND_HISTOGRAM_SIZE, "size of frictiond_Histogram differs from ABI v5");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Histogram) == FRICTIOND_HISTOGRAM_ALIGN, "alignment of frictiond_Histogram differs from ABI v5");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_LoopStats) == FRICTIOND_LOOP_STATS_SIZE, "size of frictiond_LoopStats differs from ABI v5");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_LoopStats) == FRICTIOND_LOOP_STATS_ALIGN, "alignment of frictiond_LoopStats differs from ABI v5");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Setpoint) == FRICTIOND_SETPOINT_SIZE, "size of frictiond_Setpoint differs from ABI v5");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Setpoint) == FRICTIOND_SETPOINT_ALIGN, "alignment of frictiond_Setpoint differs from ABI v5");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_SimTruth) == FRICTIOND_SIM_TRUTH_SIZE, "size of frictiond_SimTruth differs from ABI v5");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SimTruth) == FRICTIOND_SIM_TRUTH_ALIGN, "alignment of frictiond_SimTruth differs from ABI v5");
+
+/* Service names: "frictiond/<robot>/<suffix>", e.g. "frictiond/sim/sensor".
+ * FRICTIOND_SERVICE_NAME("sim", FRICTIOND_SENSOR_SERVICE_SUFFIX) builds one from string literals. */
+#define FRICTIOND_SERVICE_ROOT "frictiond"
+#define FRICTIOND_SERVICE_NAME(robot, suffix) FRICTIOND_SERVICE_ROOT "/" robot "/" suffix
+#define FRICTIOND_SENSOR_SERVICE_SUFFIX "sensor"
+#define FRICTIOND_COMMAND_SERVICE_SUFFIX "command"
+#define FRICTIOND_TELEMETRY_SERVICE_SUFFIX "telemetry"
+#define FRICTIOND_STATS_SERVICE_SUFFIX "stats"
+#define FRICTIOND_SETPOINT_SERVICE_SUFFIX "setpoint"
+#define FRICTIOND_SIM_TRUTH_SERVICE_SUFFIX "sim-truth"
+
+/* Publish-subscribe services: payload and QoS. A port opens the existing service without
+ * requirements and creates it with exactly these values when it does not exist yet. */
+/* sensor: frictiond_SensorSample */
+#define FRICTIOND_SENSOR_PAYLOAD frictiond_SensorSample
+#define FRICTIOND_SENSOR_PAYLOAD_TYPE_NAME FRICTIOND_SENSOR_SAMPLE_TYPE_NAME
+#define FRICTIOND_SENSOR_HISTORY_SIZE 1
+#define FRICTIOND_SENSOR_SUBSCRIBER_MAX_BUFFER_SIZE 1024
+#define FRICTIOND_SENSOR_SUBSCRIBER_MAX_BORROWED_SAMPLES 2
+#define FRICTIOND_SENSOR_MAX_PUBLISHERS 1
+#define FRICTIOND_SENSOR_MAX_SUBSCRIBERS 8
+#define FRICTIOND_SENSOR_MAX_NODES 20
+#define FRICTIOND_SENSOR_ENABLE_SAFE_OVERFLOW 1
+#define FRICTIOND_SENSOR_HAS_EVENT 1
+/* command: frictiond_TorqueCommand */
+#define FRICTIOND_COMMAND_PAYLOAD frictiond_TorqueCommand
+#define FRICTIOND_COMMAND_PAYLOAD_TYPE_NAME FRICTIOND_TORQUE_COMMAND_TYPE_NAME
+#define FRICTIOND_COMMAND_HISTORY_SIZE 1
+#define FRICTIOND_COMMAND_SUBSCRIBER_MAX_BUFFER_SIZE 1024
+#define FRICTIOND_COMMAND_SUBSCRIBER_MAX_BORROWED_SAMPLES 2
+#define FRICTIOND_COMMAND_MAX_PUBLISHERS 1
+#define FRICTIOND_COMMAND_MAX_SUBSCRIBERS 8
+#define FRICTIOND_COMMAND_MAX_NODES 20
+#define FRICTIOND_COMMAND_ENABLE_SAFE_OVERFLOW 1
+#define FRICTIOND_COMMAND_HAS_EVENT 1
+/* telemetry: frictiond_Telemetry */
+#define FRICTIOND_TELEMETRY_PAYLOAD frictiond_Telemetry
+#define FRICTIOND_TELEMETRY_PAYLOAD_TYPE_NAME FRICTIOND_TELEMETRY_TYPE_NAME
+#define FRICTIOND_TELEMETRY_HISTORY_SIZE 1
+#define FRICTIOND_TELEMETRY_SUBSCRIBER_MAX_BUFFER_SIZE 1024
+#define FRICTIOND_TELEMETRY_SUBSCRIBER_MAX_BORROWED_SAMPLES 2
+#define FRICTIOND_TELEMETRY_MAX_PUBLISHERS 1
+#define FRICTIOND_TELEMETRY_MAX_SUBSCRIBERS 8
+#define FRICTIOND_TELEMETRY_MAX_NODES 20
+#define FRICTIOND_TELEMETRY_ENABLE_SAFE_OVERFLOW 1
+#define FRICTIOND_TELEMETRY_HAS_EVENT 0
+/* stats: frictiond_LoopStats */
+#define FRICTIOND_STATS_PAYLOAD frictiond_LoopStats
+#define FRICTIOND_STATS_PAYLOAD_TYPE_NAME FRICTIOND_LOOP_STATS_TYPE_NAME
+#define FRICTIOND_STATS_HISTORY_SIZE 1
+#define FRICTIOND_STATS_SUBSCRIBER_MAX_BUFFER_SIZE 64
+#define FRICTIOND_STATS_SUBSCRIBER_MAX_BORROWED_SAMPLES 2
+#define FRICTIOND_STATS_MAX_PUBLISHERS 1
+#define FRICTIOND_STATS_MAX_SUBSCRIBERS 8
+#define FRICTIOND_STATS_MAX_NODES 20
+#define FRICTIOND_STATS_ENABLE_SAFE_OVERFLOW 1
+#define FRICTIOND_STATS_HAS_EVENT 0
+/* setpoint: frictiond_Setpoint */
+#define FRICTIOND_SETPOINT_PAYLOAD frictiond_Setpoint
+#define FRICTIOND_SETPOINT_PAYLOAD_TYPE_NAME FRICTIOND_SETPOINT_TYPE_NAME
+#define FRICTIOND_SETPOINT_HISTORY_SIZE 1
+#define FRICTIOND_SETPOINT_SUBSCRIBER_MAX_BUFFER_SIZE 1024
+#define FRICTIOND_SETPOINT_SUBSCRIBER_MAX_BORROWED_SAMPLES 2
+#define FRICTIOND_SETPOINT_MAX_PUBLISHERS 1
+#define FRICTIOND_SETPOINT_MAX_SUBSCRIBERS 8
+#define FRICTIOND_SETPOINT_MAX_NODES 20
+#define FRICTIOND_SETPOINT_ENABLE_SAFE_OVERFLOW 1
+#define FRICTIOND_SETPOINT_HAS_EVENT 0
+/* sim-truth: frictiond_SimTruth */
+#define FRICTIOND_SIM_TRUTH_PAYLOAD frictiond_SimTruth
+#define FRICTIOND_SIM_TRUTH_PAYLOAD_TYPE_NAME FRICTIOND_SIM_TRUTH_TYPE_NAME
+#define FRICTIOND_SIM_TRUTH_HISTORY_SIZE 1
+#define FRICTIOND_SIM_TRUTH_SUBSCRIBER_MAX_BUFFER_SIZE 1024
+#define FRICTIOND_SIM_TRUTH_SUBSCRIBER_MAX_BORROWED_SAMPLES 2
+#define FRICTIOND_SIM_TRUTH_MAX_PUBLISHERS 1
+#define FRICTIOND_SIM_TRUTH_MAX_SUBSCRIBERS 8
+#define FRICTIOND_SIM_TRUTH_MAX_NODES 20
+#define FRICTIOND_SIM_TRUTH_ENABLE_SAFE_OVERFLOW 1
+#define FRICTIOND_SIM_TRUTH_HAS_EVENT 0
+
+/* Event services, same names as their streams (sensor, command), all with this QoS. */
+#define FRICTIOND_EVENT_MAX_NOTIFIERS 4
+#define FRICTIOND_EVENT_MAX_LISTENERS 8
+#define FRICTIOND_EVENT_MAX_NODES 20
+#define FRICTIOND_EVENT_ID_MAX_VALUE 1
+/* Event id notified after each sensor sample and after each command. */
+#define FRICTIOND_EVENT_NEW_SAMPLE 1
+
+/* Buffer size real-time subscribers request (frictiond on sensor and setpoint, bridges on
+ * command): they only ever want the newest sample. */
+#define FRICTIOND_REALTIME_SUBSCRIBER_BUFFER 1
+
+/* Indices into frictiond_LoopStats.rejected, by reject reason (room for FRICTIOND_REJECT_REASONS). */
+#define FRICTIOND_REJECT_ABI_VERSION 0
+#define FRICTIOND_REJECT_JOINT_COUNT 1
+#define FRICTIOND_REJECT_NON_FINITE 2
+#define FRICTIOND_REJECT_OUT_OF_RANGE 3
+#define FRICTIOND_REJECT_SEQ_NOT_INCREASING 4
+#define FRICTIOND_REJECT_STAMP_INCONSISTENT 5
+#define FRICTIOND_REJECT_THETA_JUMP 6
+#define FRICTIOND_REJECT_UNKNOWN_STATUS 7
+
+#endif  /* FRICTIOND_H_TRAILER */

@@ -1,0 +1,548 @@
+//! The contract between processes, ABI v5 (`docs/CONTRACT.md`).
+//!
+//! Every payload is `#[repr(C)]`, fixed-size, pointer-free and `ZeroCopySend`, with the iceoryx2
+//! type name a C, C++ or Python bridge must declare. Field order is layout order. Units are SI
+//! (rad, rad/s, Nm, J, s); times are CLOCK_MONOTONIC nanoseconds. `n_joints` tells how many of the
+//! `MAX_JOINTS` entries are active; unused entries are 0.
+//!
+//! ```
+//! use frictiond_contract::{SensorSample, ABI_VERSION};
+//! let mut s = SensorSample::zeroed();
+//! s.n_joints = 7;
+//! s.theta_m[0] = 0.1;
+//! assert_eq!(s.abi_version, ABI_VERSION);
+//! assert_eq!(core::mem::size_of::<SensorSample>(), 152);
+//! ```
+
+use frictiond_contract_derive::Table;
+use iceoryx2_bb_derive_macros::ZeroCopySend;
+
+use crate::fields::{Described, Table};
+use crate::reject::RejectReason;
+use crate::ZeroCopySend;
+
+/// Contract version carried in every payload's `abi_version`.
+pub const ABI_VERSION: u32 = 5;
+/// Capacity of every per-joint array.
+pub const MAX_JOINTS: usize = 7;
+/// Number of reject reasons counted in `LoopStats::rejected` (room for future reasons).
+pub const REJECT_REASONS: usize = 8;
+/// Number of buckets of every `Histogram`; the edges are given in docs/CONTRACT.md.
+pub const HIST_BUCKETS: usize = 336;
+
+/// `SensorSample::applied_seq` when no ACTIVE command acted over the interval (sample seqs
+/// start at 1).
+pub const APPLIED_NONE: u64 = 0;
+
+/// `SensorSample::status` bit: brakes engaged.
+pub const STATUS_BRAKES: u32 = 1 << 0;
+/// `SensorSample::status` bit: e-stop pressed.
+pub const STATUS_ESTOP: u32 = 1 << 1;
+/// `SensorSample::status` bit: drive fault.
+pub const STATUS_DRIVE_FAULT: u32 = 1 << 2;
+
+/// `TorqueCommand::mode`: no torque authority, keep the brakes engaged.
+pub const MODE_HOLD: u32 = 0;
+/// `TorqueCommand::mode`: apply `u_m`.
+pub const MODE_ACTIVE: u32 = 1;
+/// `TorqueCommand::mode`: safe stop, brakes.
+pub const MODE_FAULT: u32 = 2;
+
+/// `TorqueCommand::fault` bit: no new sample for `safety.stale_cycles` cycles.
+pub const FAULT_STALE: u32 = 1 << 0;
+/// `TorqueCommand::fault` bit: `safety.reject_limit` rejected samples in a row.
+pub const FAULT_REJECT_LIMIT: u32 = 1 << 1;
+/// `TorqueCommand::fault` bit: non-finite internal state or output.
+pub const FAULT_NON_FINITE: u32 = 1 << 2;
+/// `TorqueCommand::fault` bit: the bridge reported e-stop pressed.
+pub const FAULT_ESTOP: u32 = 1 << 3;
+/// `TorqueCommand::fault` bit: the bridge reported a drive fault.
+pub const FAULT_DRIVE: u32 = 1 << 4;
+/// `TorqueCommand::fault` bit: `safety.publish_fail_limit` command publishes in a row failed.
+pub const FAULT_PUBLISH: u32 = 1 << 5;
+
+/// `Telemetry::state` / `LoopStats::state`: no valid sample yet, or recovering.
+pub const STATE_INIT: u32 = 0;
+/// Daemon state: controlling.
+pub const STATE_ACTIVE: u32 = 1;
+/// Daemon state: fault, zero torque.
+pub const STATE_FAULT: u32 = 2;
+
+/// Compensation mode code: no friction compensation.
+pub const COMPENSATION_NONE: u32 = 0;
+/// Compensation mode code: model-based f_c sgn(v) + f_v v with nominal Table I values.
+pub const COMPENSATION_MODEL: u32 = 1;
+/// Compensation mode code: friction observer, eqs. (5)-(8).
+pub const COMPENSATION_OBSERVER: u32 = 2;
+
+/// Timing mode code: fixed absolute-time grid, newest sample.
+pub const TIMING_PERIOD: u32 = 0;
+/// Timing mode code: wait on the sensor event with a 1.5-period deadline.
+pub const TIMING_SAMPLE: u32 = 1;
+/// Timing mode code: one command per sample, time from sample stamps (simulation).
+pub const TIMING_LOCKSTEP: u32 = 2;
+
+/// `Telemetry::pacing` / `LoopStats::pacing`: the cycle is not phase locked (a free-running
+/// period grid, or the sample and lockstep modes, where the sample itself paces the cycle).
+pub const PACING_FREE: u32 = 0;
+/// Pacing: period mode's grid is phase locked to the bridge's sample stamps.
+pub const PACING_LOCKED: u32 = 1;
+
+/// `Telemetry::flags` bit: the controller did not run on a new sample this cycle (none arrived,
+/// or it was rejected, or the daemon is not ACTIVE). While ACTIVE, q_d, q_err, tau_f_hat,
+/// tau_f_model, e_fric, rho and u_m then repeat those of the last cycle that ran it (u_m is what
+/// still acts); outside ACTIVE they are 0, as no compensation acts.
+pub const TELEMETRY_NO_STEP: u32 = 1 << 0;
+
+/// `LoopStats::rt_dma_latency_us` when the PM QoS latency target is not held.
+pub const DMA_LATENCY_NOT_HELD: i32 = -1;
+
+/// `LoopStats::rt_policy`: SCHED_OTHER (no real-time priority).
+pub const POLICY_OTHER: u32 = 0;
+/// `LoopStats::rt_policy`: SCHED_FIFO.
+pub const POLICY_FIFO: u32 = 1;
+
+/// `LoopStats::rt_degraded` bit: mlockall failed.
+pub const DEGRADED_NO_MLOCK: u32 = 1 << 0;
+/// `LoopStats::rt_degraded` bit: CPU pinning failed.
+pub const DEGRADED_NO_PIN: u32 = 1 << 1;
+/// `LoopStats::rt_degraded` bit: SCHED_FIFO could not be set.
+pub const DEGRADED_NO_FIFO: u32 = 1 << 2;
+
+/// `SimTruth::status` bit: the simulated brakes are engaged.
+pub const SIM_BRAKED: u32 = 1 << 0;
+/// `SimTruth::status` bit: the command watchdog has fired.
+pub const SIM_WATCHDOG: u32 = 1 << 1;
+/// `SimTruth::status` bit: a fault injection is active.
+pub const SIM_INJECTING: u32 = 1 << 2;
+
+/// One hardware cycle of measurements, written by the bridge (or hal-sim).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Table)]
+#[type_name("frictiond::SensorSample")]
+#[repr(C)]
+pub struct SensorSample {
+    /// Contract version, `ABI_VERSION`.
+    pub abi_version: u32,
+    /// Active joints.
+    pub n_joints: u32,
+    /// +1 per hardware cycle; a gap means lost samples.
+    pub seq: u64,
+    /// Acquisition time [ns, CLOCK_MONOTONIC] (simulated time in lockstep).
+    pub stamp_ns: u64,
+    /// `seq` of the ACTIVE `TorqueCommand` whose `u_m` acted on the motors over the interval that
+    /// ended at this acquisition (from the previous sample to this one), `APPLIED_NONE` when no
+    /// ACTIVE command acted (brakes, zero torque). The observer and the energy monitor pair each
+    /// interval with the torque that really acted, whatever the bridge's actuation delay.
+    pub applied_seq: u64,
+    /// Motor positions theta_m, motor coordinates (after the gear, before the coupling) [rad].
+    pub theta_m: [f64; MAX_JOINTS],
+    /// Elastic joint torques tau from the strain gauges, link coordinates [Nm], eq. (23).
+    pub tau: [f64; MAX_JOINTS],
+    /// `STATUS_*` bits.
+    pub status: u32,
+    /// Always 0.
+    pub reserved: u32,
+}
+
+/// Motor torques computed from one `SensorSample`, written by frictiond.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Table)]
+#[type_name("frictiond::TorqueCommand")]
+#[repr(C)]
+pub struct TorqueCommand {
+    /// Contract version, `ABI_VERSION`.
+    pub abi_version: u32,
+    /// Active joints.
+    pub n_joints: u32,
+    /// `seq` of the sample this command was computed from.
+    pub seq: u64,
+    /// Publish time [ns].
+    pub stamp_ns: u64,
+    /// Motor torques u_m, motor coordinates [Nm], eq. (8).
+    pub u_m: [f64; MAX_JOINTS],
+    /// `MODE_*`.
+    pub mode: u32,
+    /// `FAULT_*` bits.
+    pub fault: u32,
+}
+
+/// Per-cycle telemetry, written by frictiond every cycle.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Table)]
+#[type_name("frictiond::Telemetry")]
+#[repr(C)]
+pub struct Telemetry {
+    /// Contract version, `ABI_VERSION`.
+    pub abi_version: u32,
+    /// Active joints.
+    pub n_joints: u32,
+    /// `seq` of the sample used this cycle.
+    pub seq: u64,
+    /// Publish time [ns].
+    pub stamp_ns: u64,
+    /// Cycle index since the loop started.
+    pub cycle: u64,
+    /// Actual minus scheduled wake time [ns].
+    pub wake_latency_ns: i64,
+    /// Time from wake to publish [ns].
+    pub compute_ns: i64,
+    /// Command publish time minus sample stamp [ns].
+    pub sample_age_ns: i64,
+    /// `STATE_*`.
+    pub state: u32,
+    /// `COMPENSATION_*`.
+    pub compensation: u32,
+    /// `FAULT_*` bits of the command.
+    pub fault: u32,
+    /// `MODE_*` of the command.
+    pub mode: u32,
+    /// `PACING_*` of this cycle.
+    pub pacing: u32,
+    /// Period mode: this wake minus where the phase lock aims it (the newest sample's stamp plus
+    /// `timing.phase_lead_us`), wrapped into half a period either side [ns]; 0 in the other modes
+    /// and before the first sample.
+    pub phase_error_ns: i32,
+    /// `TELEMETRY_*` bits.
+    pub flags: u32,
+    /// Always 0.
+    pub reserved: u32,
+    /// Desired link position q_d, link coordinates [rad].
+    pub q_d: [f64; MAX_JOINTS],
+    /// Position error q_d - q, link coordinates [rad], q = theta - K^-1 tau.
+    pub q_err: [f64; MAX_JOINTS],
+    /// Observer estimate tau_f_hat, motor coordinates [Nm], eq. (6).
+    pub tau_f_hat: [f64; MAX_JOINTS],
+    /// Model friction f_c sgn(theta_m') + f_v theta_m', motor coordinates [Nm], eq. (4).
+    pub tau_f_model: [f64; MAX_JOINTS],
+    /// Friction energy per motor [J], eq. (19): what friction and compensation generated over the
+    /// worst interval ending now within the monitor window, >= 0 (daemon/src/energy.rs).
+    pub e_fric: [f64; MAX_JOINTS],
+    /// Compensation scale rho, 0 to 1, per motor [1].
+    pub rho: [f64; MAX_JOINTS],
+    /// Commanded motor torques u_m [Nm].
+    pub u_m: [f64; MAX_JOINTS],
+}
+
+/// A fixed-bucket histogram of nanosecond durations, cumulative since the loop started.
+///
+/// Bucket edges: docs/CONTRACT.md (`frictiond_contract::histogram::bucket_lower_ns`). Negative values
+/// count in bucket 0.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Table)]
+#[type_name("frictiond::Histogram")]
+#[repr(C)]
+pub struct Histogram {
+    /// Number of recorded values.
+    pub count: u64,
+    /// Smallest value [ns] (0 when empty).
+    pub min_ns: i64,
+    /// Largest value [ns] (0 when empty).
+    pub max_ns: i64,
+    /// Sum of all values [ns], for the mean.
+    pub sum_ns: i64,
+    /// Counts per bucket.
+    pub buckets: [u64; HIST_BUCKETS],
+}
+
+/// Loop statistics, written by frictiond at 10 Hz or more.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Table)]
+#[type_name("frictiond::LoopStats")]
+#[repr(C)]
+pub struct LoopStats {
+    /// Contract version, `ABI_VERSION`.
+    pub abi_version: u32,
+    /// Active joints.
+    pub n_joints: u32,
+    /// +1 per published LoopStats.
+    pub seq: u64,
+    /// Publish time [ns].
+    pub stamp_ns: u64,
+    /// Control period [ns].
+    pub period_ns: u64,
+    /// Time the loop started [ns].
+    pub start_ns: u64,
+    /// Cycles since the loop started.
+    #[field(counter = "normal")]
+    pub cycles: u64,
+    /// Cycles that ended after the next deadline.
+    #[field(counter)]
+    pub overruns: u64,
+    /// Samples lost, from gaps in `seq`.
+    #[field(counter)]
+    pub missed_samples: u64,
+    /// Times the sample stream went stale (`safety.stale_cycles`).
+    #[field(counter)]
+    pub stale_episodes: u64,
+    /// Entries into FAULT.
+    #[field(counter)]
+    pub faults: u64,
+    /// Heap allocations on the loop thread since the loop started, outside iceoryx2's connection
+    /// updates (0 is the design).
+    #[field(counter)]
+    pub allocations: u64,
+    /// Heap allocations iceoryx2 made on the loop thread to connect ports that appeared after
+    /// the loop started (a monitor or a restarted bridge), counted apart.
+    #[field(counter = "normal")]
+    pub port_allocations: u64,
+    /// Sensor streams started: the first sample, a new publisher (a restarted or another
+    /// bridge), or a sample after a stale episode.
+    #[field(counter = "normal")]
+    pub streams: u64,
+    /// iceoryx2 receive failures (sensor, setpoint).
+    #[field(counter)]
+    pub receive_errors: u64,
+    /// iceoryx2 loan, send or notify failures (command, telemetry, stats).
+    #[field(counter)]
+    pub send_errors: u64,
+    /// iceoryx2 failures to connect a port that appeared (`update_connections`).
+    #[field(counter)]
+    pub connect_errors: u64,
+    /// Rejected samples by reason, indexed by reject reason (docs/CONTRACT.md).
+    #[field(counter, names = RejectReason::NAMES)]
+    pub rejected: [u64; REJECT_REASONS],
+    /// CPU the loop is pinned to, -1 if not pinned.
+    pub rt_cpu: i32,
+    /// `POLICY_*` obtained.
+    pub rt_policy: u32,
+    /// Real-time priority obtained (0 for SCHED_OTHER).
+    pub rt_priority: i32,
+    /// 1 when mlockall succeeded.
+    pub rt_memory_locked: u32,
+    /// `DEGRADED_*` bits; 0 means fully real-time.
+    pub rt_degraded: u32,
+    /// `STATE_*` at publish time.
+    pub state: u32,
+    /// `COMPENSATION_*`.
+    pub compensation: u32,
+    /// `TIMING_*`.
+    pub timing: u32,
+    /// PM QoS CPU latency target held open on /dev/cpu_dma_latency for the daemon's lifetime
+    /// [us]; `DMA_LATENCY_NOT_HELD` (-1) when it could not be opened.
+    pub rt_dma_latency_us: i32,
+    /// `PACING_*` at publish time.
+    pub pacing: u32,
+    /// Energy monitor threshold per motor [J].
+    pub e_fric_threshold: [f64; MAX_JOINTS],
+    /// Wake latency: actual minus scheduled wake time.
+    pub wake_latency: Histogram,
+    /// Compute time: wake to publish.
+    pub compute: Histogram,
+    /// Sample age: command publish time minus sample stamp.
+    pub sample_age: Histogram,
+}
+
+/// An external reference, written by a planner (optional).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Table)]
+#[type_name("frictiond::Setpoint")]
+#[repr(C)]
+pub struct Setpoint {
+    /// Contract version, `ABI_VERSION`.
+    pub abi_version: u32,
+    /// Active joints.
+    pub n_joints: u32,
+    /// +1 per setpoint.
+    pub seq: u64,
+    /// Time the setpoint was written [ns].
+    pub stamp_ns: u64,
+    /// Desired link position q_d, link coordinates [rad].
+    pub q_d: [f64; MAX_JOINTS],
+    /// Desired link velocity, link coordinates [rad/s].
+    pub qd_dot: [f64; MAX_JOINTS],
+    /// The setpoint expires this long after `stamp_ns`; frictiond then holds the last one [ns].
+    pub valid_for_ns: u64,
+}
+
+/// Ground truth of the simulation, written by hal-sim only.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Table)]
+#[type_name("frictiond::SimTruth")]
+#[repr(C)]
+pub struct SimTruth {
+    /// Contract version, `ABI_VERSION`.
+    pub abi_version: u32,
+    /// Active joints.
+    pub n_joints: u32,
+    /// `seq` of the sensor sample taken at this state.
+    pub seq: u64,
+    /// Simulated time [ns].
+    pub stamp_ns: u64,
+    /// Link positions q [rad].
+    pub q: [f64; MAX_JOINTS],
+    /// Link velocities q' [rad/s].
+    pub q_dot: [f64; MAX_JOINTS],
+    /// True motor positions theta_m, motor coordinates [rad] (before quantisation).
+    pub theta_m: [f64; MAX_JOINTS],
+    /// True motor velocities theta_m', motor coordinates [rad/s].
+    pub theta_m_dot: [f64; MAX_JOINTS],
+    /// True elastic joint torque tau, link coordinates [Nm] (before sensor noise).
+    pub tau: [f64; MAX_JOINTS],
+    /// True motor friction tau_fm, motor coordinates, the mean over the period that ended at this
+    /// sample [Nm].
+    pub tau_f: [f64; MAX_JOINTS],
+    /// Friction model state: LuGre bristle deflection z [rad], 0 for the static models.
+    pub friction_state: [f64; MAX_JOINTS],
+    /// Bit i set: motor i is sticking.
+    pub stuck: u32,
+    /// `SIM_*` bits.
+    pub status: u32,
+}
+
+macro_rules! zeroed_with_abi {
+    ($($t:ident),*) => {$(
+        impl $t {
+            /// All fields 0 except `abi_version` = `ABI_VERSION`.
+            pub const fn zeroed() -> Self {
+                // SAFETY: every field is an integer, a float or an array or struct of them; the
+                // all-zero bit pattern is a valid value of each.
+                let mut v: Self = unsafe { core::mem::zeroed() };
+                v.abi_version = ABI_VERSION;
+                v
+            }
+        }
+        impl Default for $t {
+            fn default() -> Self {
+                Self::zeroed()
+            }
+        }
+    )*};
+}
+zeroed_with_abi!(
+    SensorSample,
+    TorqueCommand,
+    Telemetry,
+    LoopStats,
+    Setpoint,
+    SimTruth
+);
+
+impl Histogram {
+    /// An empty histogram.
+    pub const fn zeroed() -> Self {
+        Self {
+            count: 0,
+            min_ns: 0,
+            max_ns: 0,
+            sum_ns: 0,
+            buckets: [0; HIST_BUCKETS],
+        }
+    }
+}
+
+impl Default for Histogram {
+    fn default() -> Self {
+        Self::zeroed()
+    }
+}
+
+/// Every struct of the contract with the size and alignment the ABI fixes for it (checked at
+/// compile time below); the C header, the Python mirror and their checks walk this list.
+pub const LAYOUT: [(&Table, usize, usize); 7] = [
+    (SensorSample::TABLE, 152, 8),
+    (TorqueCommand::TABLE, 88, 8),
+    (Telemetry::TABLE, 480, 8),
+    (Histogram::TABLE, 32 + 8 * HIST_BUCKETS, 8),
+    (LoopStats::TABLE, 288 + 3 * (32 + 8 * HIST_BUCKETS), 8),
+    (Setpoint::TABLE, 144, 8),
+    (SimTruth::TABLE, 424, 8),
+];
+
+const _: () = {
+    let mut i = 0;
+    while i < LAYOUT.len() {
+        assert!(
+            LAYOUT[i].0.size == LAYOUT[i].1,
+            "an ABI size changed: update LAYOUT and ABI_VERSION"
+        );
+        assert!(LAYOUT[i].0.align == LAYOUT[i].2, "an ABI alignment changed");
+        i += 1;
+    }
+};
+
+/// Lists scalar constants with their values, for the generated mirrors (the C header's macros
+/// come from cbindgen, the Python module from this list).
+macro_rules! constant_list {
+    ($($c:ident),* $(,)?) => {
+        /// Every scalar constant of the contract with its value, in source order (checked
+        /// against this file by `tests/c_header.rs`).
+        #[allow(clippy::unnecessary_cast)] // some are i64 already
+        pub const CONSTANTS: &[(&str, i64)] = &[$((stringify!($c), $c as i64)),*];
+    };
+}
+constant_list!(
+    ABI_VERSION,
+    MAX_JOINTS,
+    REJECT_REASONS,
+    HIST_BUCKETS,
+    APPLIED_NONE,
+    STATUS_BRAKES,
+    STATUS_ESTOP,
+    STATUS_DRIVE_FAULT,
+    MODE_HOLD,
+    MODE_ACTIVE,
+    MODE_FAULT,
+    FAULT_STALE,
+    FAULT_REJECT_LIMIT,
+    FAULT_NON_FINITE,
+    FAULT_ESTOP,
+    FAULT_DRIVE,
+    FAULT_PUBLISH,
+    STATE_INIT,
+    STATE_ACTIVE,
+    STATE_FAULT,
+    COMPENSATION_NONE,
+    COMPENSATION_MODEL,
+    COMPENSATION_OBSERVER,
+    TIMING_PERIOD,
+    TIMING_SAMPLE,
+    TIMING_LOCKSTEP,
+    PACING_FREE,
+    PACING_LOCKED,
+    TELEMETRY_NO_STEP,
+    DMA_LATENCY_NOT_HELD,
+    POLICY_OTHER,
+    POLICY_FIFO,
+    DEGRADED_NO_MLOCK,
+    DEGRADED_NO_PIN,
+    DEGRADED_NO_FIFO,
+    SIM_BRAKED,
+    SIM_WATCHDOG,
+    SIM_INJECTING,
+);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn type_names_match_the_contract() {
+        // SAFETY: type_name only returns the literal given to the derive.
+        unsafe {
+            assert_eq!(SensorSample::type_name(), "frictiond::SensorSample");
+            assert_eq!(TorqueCommand::type_name(), "frictiond::TorqueCommand");
+            assert_eq!(Telemetry::type_name(), "frictiond::Telemetry");
+            assert_eq!(LoopStats::type_name(), "frictiond::LoopStats");
+            assert_eq!(Setpoint::type_name(), "frictiond::Setpoint");
+            assert_eq!(SimTruth::type_name(), "frictiond::SimTruth");
+        }
+    }
+
+    #[test]
+    fn sensor_sample_field_offsets_follow_the_spec_order() {
+        use core::mem::offset_of;
+        assert_eq!(offset_of!(SensorSample, abi_version), 0);
+        assert_eq!(offset_of!(SensorSample, n_joints), 4);
+        assert_eq!(offset_of!(SensorSample, seq), 8);
+        assert_eq!(offset_of!(SensorSample, stamp_ns), 16);
+        assert_eq!(offset_of!(SensorSample, applied_seq), 24);
+        assert_eq!(offset_of!(SensorSample, theta_m), 32);
+        assert_eq!(offset_of!(SensorSample, tau), 88);
+        assert_eq!(offset_of!(SensorSample, status), 144);
+        assert_eq!(offset_of!(SensorSample, reserved), 148);
+        assert_eq!(offset_of!(TorqueCommand, u_m), 24);
+        assert_eq!(offset_of!(TorqueCommand, mode), 80);
+        assert_eq!(offset_of!(TorqueCommand, fault), 84);
+    }
+
+    #[test]
+    fn zeroed_payloads_carry_the_abi_version() {
+        assert_eq!(SensorSample::zeroed().abi_version, ABI_VERSION);
+        assert_eq!(LoopStats::default().abi_version, ABI_VERSION);
+        assert_eq!(SimTruth::zeroed().theta_m, [0.0; MAX_JOINTS]);
+    }
+}

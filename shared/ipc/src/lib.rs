@@ -1,0 +1,12 @@
+//! frictiond over iceoryx2: the contract's services opened with its QoS ([`services`]), the
+//! ports of both sides of a robot ([`bridge`], [`controller`]), the monotonic clock every stamp
+//! is on ([`clock`]), the runtime directory of the instance lock ([`rundir`]), and the workaround
+//! for the files iceoryx2 0.10 leaves after a kill -9 ([`leftovers`]), with its threads.
+
+pub mod bridge;
+pub mod clock;
+pub mod controller;
+pub mod leftovers;
+pub mod port;
+pub mod rundir;
+pub mod services;

@@ -1,0 +1,10 @@
+//! frictiond's model of the robot and of its configuration: the configuration schema, its
+//! loading and every rule it must satisfy, the coupling transforms and the rigid-body dynamics
+//! that the controller and the simulator share. Pure and allocation-free after construction.
+
+pub mod config;
+pub mod config_rules;
+pub mod coupling;
+pub mod dynamics;
+pub mod robot;
+pub mod trig;

@@ -1,0 +1,108 @@
+//! One received message of any topic, and the time a recording files it under.
+
+use frictiond_contract::fields::Fields;
+use frictiond_contract::topic::Topic;
+use frictiond_contract::{LoopStats, SensorSample, Setpoint, SimTruth, Telemetry, TorqueCommand};
+
+/// A stamp within this of the receive time [ns] is taken as this host's CLOCK_MONOTONIC.
+pub const CLOCK_MATCH_NS: u64 = 10_000_000_000;
+
+/// A payload of any topic.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Payload {
+    /// From `sensor`.
+    Sensor(SensorSample),
+    /// From `command`.
+    Command(TorqueCommand),
+    /// From `telemetry`.
+    Telemetry(Telemetry),
+    /// From `stats` (boxed: 8 KiB).
+    Stats(Box<LoopStats>),
+    /// From `setpoint`.
+    Setpoint(Setpoint),
+    /// From `sim-truth`.
+    SimTruth(SimTruth),
+}
+
+impl Payload {
+    /// An all-zero payload of `topic` (abi_version set), to decode into.
+    pub fn zeroed(topic: Topic) -> Self {
+        match topic {
+            Topic::Sensor => Payload::Sensor(SensorSample::zeroed()),
+            Topic::Command => Payload::Command(TorqueCommand::zeroed()),
+            Topic::Telemetry => Payload::Telemetry(Telemetry::zeroed()),
+            Topic::Stats => Payload::Stats(Box::new(LoopStats::zeroed())),
+            Topic::Setpoint => Payload::Setpoint(Setpoint::zeroed()),
+            Topic::SimTruth => Payload::SimTruth(SimTruth::zeroed()),
+        }
+    }
+
+    /// Its topic.
+    pub fn topic(&self) -> Topic {
+        match self {
+            Payload::Sensor(_) => Topic::Sensor,
+            Payload::Command(_) => Topic::Command,
+            Payload::Telemetry(_) => Topic::Telemetry,
+            Payload::Stats(_) => Topic::Stats,
+            Payload::Setpoint(_) => Topic::Setpoint,
+            Payload::SimTruth(_) => Topic::SimTruth,
+        }
+    }
+
+    /// Its fields.
+    pub fn fields(&self) -> &dyn Fields {
+        match self {
+            Payload::Sensor(p) => p,
+            Payload::Command(p) => p,
+            Payload::Telemetry(p) => p,
+            Payload::Stats(p) => p.as_ref(),
+            Payload::Setpoint(p) => p,
+            Payload::SimTruth(p) => p,
+        }
+    }
+
+    /// Its fields, writable.
+    pub fn fields_mut(&mut self) -> &mut dyn Fields {
+        match self {
+            Payload::Sensor(p) => p,
+            Payload::Command(p) => p,
+            Payload::Telemetry(p) => p,
+            Payload::Stats(p) => p.as_mut(),
+            Payload::Setpoint(p) => p,
+            Payload::SimTruth(p) => p,
+        }
+    }
+
+    /// The payload's `stamp_ns`.
+    pub fn stamp_ns(&self) -> u64 {
+        match self {
+            Payload::Sensor(p) => p.stamp_ns,
+            Payload::Command(p) => p.stamp_ns,
+            Payload::Telemetry(p) => p.stamp_ns,
+            Payload::Stats(p) => p.stamp_ns,
+            Payload::Setpoint(p) => p.stamp_ns,
+            Payload::SimTruth(p) => p.stamp_ns,
+        }
+    }
+}
+
+/// A payload and when it was received [ns, CLOCK_MONOTONIC].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Received {
+    /// Receive time [ns].
+    pub recv_ns: u64,
+    /// The payload.
+    pub payload: Payload,
+}
+
+/// The MCAP `log_time` of a message stamped `stamp_ns` and received at `recv_ns`: the stamp when
+/// it is on this host's CLOCK_MONOTONIC (within [`CLOCK_MATCH_NS`] of the receive time), else the
+/// receive time (in lockstep hal-sim stamps simulated time, which would otherwise put its
+/// channels decades away from the daemon's on the timeline).
+pub fn log_time(stamp_ns: u64, recv_ns: u64) -> u64 {
+    if stamp_ns.abs_diff(recv_ns) <= CLOCK_MATCH_NS {
+        stamp_ns
+    } else {
+        recv_ns
+    }
+}
