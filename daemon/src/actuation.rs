@@ -152,6 +152,10 @@ impl CommandHistory {
     }
 }
 
+crate::snapshot!(Acted { u_m, compensation });
+crate::snapshot!(CommandHistory { seqs, acted, next, rest, unmatched }
+    check |h| h.next < DEPTH, "a history position below DEPTH");
+
 #[cfg(test)]
 mod tests {
     use super::*;

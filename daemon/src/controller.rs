@@ -41,8 +41,8 @@
 //! ```
 
 use frictiond_contract::{
-    SensorSample, Setpoint, Telemetry, TorqueCommand, FAULT_NON_FINITE, MAX_JOINTS, MODE_ACTIVE,
-    MODE_FAULT, STATE_ACTIVE, STATE_FAULT,
+    SensorSample, Setpoint, SetpointReject, Telemetry, TorqueCommand, FAULT_NON_FINITE, MAX_JOINTS,
+    MODE_ACTIVE, MODE_FAULT, STATE_ACTIVE, STATE_FAULT,
 };
 use frictiond_model::config::{CompensationMode, Feedforward, TrajectoryConfig, ValidConfig};
 use frictiond_model::coupling::{Coupling, Paired};
@@ -79,27 +79,24 @@ pub struct Step {
 
 /// What a cycle needs besides the sample.
 #[derive(Debug, Clone, Copy)]
-pub struct StepInput<'a> {
+pub struct StepInput {
     /// Time since the previous sample [s] (a multiple of the period after lost samples).
     pub dt: f64,
     /// Time of this sample [s], on the clock `reset` was given.
     pub t: f64,
     /// CLOCK_MONOTONIC now [ns], for setpoint expiry.
     pub now_ns: u64,
-    /// A new external setpoint, if one arrived.
-    pub setpoint: Option<&'a Setpoint>,
     /// Overall compensation scale in [0, 1] (ramped to 0 on shutdown).
     pub compensation_scale: f64,
 }
 
-impl StepInput<'_> {
+impl StepInput {
     /// A plain cycle: no setpoint, full compensation.
     pub fn nominal(dt: f64, t: f64) -> Self {
         Self {
             dt,
             t,
             now_ns: 0,
-            setpoint: None,
             compensation_scale: 1.0,
         }
     }
@@ -369,10 +366,6 @@ impl Controller {
             return self.fault(cmd, tel);
         }
         self.t_last = Some(input.t);
-        if let Some(sp) = input.setpoint {
-            // A rejected setpoint leaves the previous one in force.
-            let _ = self.reference.offer_setpoint(sp);
-        }
         let law = &self.law;
         let c = &law.coupling;
         let dt = input.dt;
@@ -508,8 +501,27 @@ impl Controller {
         }
     }
 
+    /// Offers an external setpoint to the reference (a rejected one leaves the previous one in
+    /// force); the reason it was not taken.
+    pub fn offer_setpoint(&mut self, sp: &Setpoint) -> Result<(), SetpointReject> {
+        self.reference.offer_setpoint(sp)
+    }
+
     /// Whether a non-finite value was seen since the last successful `reset`.
     pub fn is_poisoned(&self) -> bool {
         self.poisoned
     }
 }
+crate::snapshot!(Controller {
+    velocity,
+    torque_rate,
+    net_torque,
+    observer,
+    energy,
+    reference,
+    history,
+    tau_am_prev,
+    tau_d_prev,
+    poisoned,
+    t_last,
+});

@@ -31,14 +31,17 @@
 //! assert_eq!(modes[11], MODE_ACTIVE);
 //! ```
 
+use frictiond_contract::fields::Field;
 use frictiond_contract::histogram::record;
 use frictiond_contract::{
-    LoopStats, SensorSample, Setpoint, Telemetry, TorqueCommand, FAULT_PUBLISH, MAX_JOINTS,
-    MODE_HOLD, TELEMETRY_NO_STEP,
+    Keyframe, LoopStats, SensorSample, Setpoint, SetpointReject, Telemetry, TorqueCommand,
+    FAULT_PUBLISH, KEYFRAME_WORDS, MAX_JOINTS, MODE_HOLD, TELEMETRY_NO_STEP,
+    TELEMETRY_PUBLISH_FAILED, TELEMETRY_SAMPLE, TELEMETRY_SETPOINT,
 };
 use frictiond_model::config::ValidConfig;
 
 use crate::controller::{Controller, ControllerParams, StepInput, StepOutcome};
+use crate::snapshot::{load_fields, save_fields, Reader, Snapshot, SnapshotError, Writer};
 use crate::stream::Stream;
 use crate::supervisor::{DaemonState, Observation, Supervisor, SupervisorConfig, Transition};
 use crate::timing::{rules_of, signed_gap, MissingSample, TimingRules, Wake};
@@ -63,6 +66,10 @@ pub struct CycleParams {
     pub publish_fail_limit: u32,
     /// Energy thresholds per motor, reported in `LoopStats` [J].
     pub e_fric_threshold: [f64; MAX_JOINTS],
+    /// A keyframe is due every this many cycles (`timing.keyframe_hz`).
+    pub keyframe_every: u64,
+    /// The run every message carries (the daemon's start time [ns]; 0 offline).
+    pub run_id: u64,
 }
 
 impl CycleParams {
@@ -83,6 +90,8 @@ impl CycleParams {
             stats_every: (c.timing.rate_hz / c.timing.stats_hz).floor().max(1.0) as u64,
             publish_fail_limit: c.safety.publish_fail_limit,
             e_fric_threshold: c.energy.threshold_j.0,
+            keyframe_every: (c.timing.rate_hz / c.timing.keyframe_hz).floor().max(1.0) as u64,
+            run_id: 0,
         }
     }
 }
@@ -143,6 +152,7 @@ pub struct Cycle {
     rules: TimingRules,
     period_ns: u64,
     stats_every: u64,
+    keyframe_every: u64,
     stats: LoopStats,
     last_published_seq: u64,
     publish_fail_limit: u32,
@@ -160,6 +170,7 @@ impl Cycle {
         stats.compensation = p.controller.mode.code();
         stats.timing = p.rules.code;
         stats.e_fric_threshold = p.e_fric_threshold;
+        stats.run_id = p.run_id;
         Self {
             controller: Controller::new(&p.controller),
             supervisor: Supervisor::new(p.supervisor),
@@ -168,6 +179,7 @@ impl Cycle {
             rules: p.rules,
             period_ns: p.period_ns,
             stats_every: p.stats_every,
+            keyframe_every: p.keyframe_every,
             stats,
             last_published_seq: 0,
             publish_fail_limit: p.publish_fail_limit,
@@ -205,6 +217,59 @@ impl Cycle {
     /// Whether the statistics are due after the cycles so far (`timing.stats_hz`).
     pub fn stats_due(&self) -> bool {
         self.stats.cycles.is_multiple_of(self.stats_every)
+    }
+
+    /// Whether a keyframe is due after the cycles so far (`timing.keyframe_hz`).
+    pub fn keyframe_due(&self) -> bool {
+        self.stats.cycles.is_multiple_of(self.keyframe_every)
+    }
+
+    /// Writes the whole state into `kf` (its stamp and seq left to the caller): a fresh cycle of
+    /// the same parameters that [`Cycle::restore`]s it continues exactly as this one. No
+    /// allocation.
+    pub fn save_keyframe(&self, kf: &mut Keyframe) -> Result<(), SnapshotError> {
+        let mut w = Writer::new(&mut kf.state);
+        self.save(&mut w);
+        kf.words = w.finish()? as u32;
+        kf.n_joints = MAX_JOINTS as u32;
+        kf.run_id = self.stats.run_id;
+        kf.cycle = self.stats.cycles;
+        Ok(())
+    }
+
+    /// Loads the state of `kf`, written by [`Cycle::save_keyframe`] of a cycle of the same
+    /// parameters (a recording's configuration); on an error the cycle is unchanged.
+    pub fn restore(&mut self, kf: &Keyframe) -> Result<(), SnapshotError> {
+        let words = kf
+            .state
+            .get(..kf.words as usize)
+            .ok_or(SnapshotError::Short(KEYFRAME_WORDS))?;
+        let mut loaded = self.clone();
+        let mut r = Reader::new(words);
+        loaded.load(&mut r)?;
+        r.finish()?;
+        if loaded.stats.cycles != kf.cycle {
+            return Err(SnapshotError::Invalid {
+                at: 0,
+                what: "the keyframe's cycle",
+            });
+        }
+        *self = loaded;
+        Ok(())
+    }
+
+    /// Offers a setpoint that came to the controller while ACTIVE, counting every one not taken
+    /// by reason (before ACTIVE there is no reference to take it).
+    fn offer_setpoint(&mut self, setpoint: Option<&Setpoint>) {
+        let Some(sp) = setpoint else { return };
+        let taken = if self.supervisor.state() == DaemonState::Active {
+            self.controller.offer_setpoint(sp)
+        } else {
+            Err(SetpointReject::Inactive)
+        };
+        if let Err(reason) = taken {
+            self.stats.rejected_setpoints[reason.index()] += 1;
+        }
     }
 
     fn count_transition(&mut self, t: Transition) {
@@ -247,12 +312,12 @@ impl Cycle {
                         // Bumpless: start at this sample, and answer it already (at rest).
                         self.controller.reset(s, t);
                     }
+                    self.offer_setpoint(input.setpoint);
                     if self.supervisor.state() == DaemonState::Active {
                         let step = StepInput {
                             dt: accepted.steps as f64 * self.period_ns as f64 * 1e-9,
                             t,
                             now_ns: input.wake.at_ns,
-                            setpoint: input.setpoint,
                             compensation_scale: input.compensation_scale,
                         };
                         let out = self.controller.step(s, &step);
@@ -267,6 +332,7 @@ impl Cycle {
                     }
                 }
                 Err(reason) => {
+                    self.offer_setpoint(input.setpoint);
                     self.stats.rejected[reason.index()] += 1;
                     let tr = self.supervisor.observe(Observation::Sample {
                         valid: false,
@@ -276,6 +342,7 @@ impl Cycle {
                 }
             }
         } else {
+            self.offer_setpoint(input.setpoint);
             let tr = match self.rules.missing_sample {
                 MissingSample::StreamLost => self.supervisor.stream_lost(),
                 MissingSample::Silent => self.supervisor.observe(Observation::NoSample),
@@ -305,6 +372,17 @@ impl Cycle {
             }
         }
         tel.state = state.code();
+        // What came in, so that a recording replays every input of the cycle.
+        tel.run_id = self.stats.run_id;
+        tel.wake_ns = input.wake.at_ns;
+        tel.compensation_scale = input.compensation_scale;
+        if input.sample.is_some() {
+            tel.flags |= TELEMETRY_SAMPLE;
+        }
+        if let Some(sp) = input.setpoint {
+            tel.flags |= TELEMETRY_SETPOINT;
+            tel.setpoint_seq = sp.seq;
+        }
         Decision {
             command: answered.then_some(cmd),
             telemetry: tel,
@@ -327,6 +405,7 @@ impl Cycle {
             if p.ok {
                 self.publish_fail_run = 0;
             } else {
+                tel.flags |= TELEMETRY_PUBLISH_FAILED;
                 self.publish_fail_run = self.publish_fail_run.saturating_add(1);
                 let faulted = self.supervisor.fault_bits() & FAULT_PUBLISH != 0;
                 if self.publish_fail_run >= self.publish_fail_limit && !faulted {
@@ -365,6 +444,34 @@ impl Cycle {
         cmd.seq = self.last_published_seq;
         cmd.mode = MODE_HOLD;
         cmd
+    }
+}
+
+/// The fields of the cycle's `LoopStats` that it counts itself (the others come from the
+/// configuration, or are timing the shell adds, or histograms replay does not compare).
+fn counted(f: &Field) -> bool {
+    f.counter.is_some() || matches!(f.name, "state" | "pacing")
+}
+
+impl Snapshot for Cycle {
+    fn save(&self, w: &mut Writer) {
+        self.controller.save(w);
+        self.supervisor.save(w);
+        self.stream.save(w);
+        save_fields(&self.stats, &counted, w);
+        self.last_published_seq.save(w);
+        self.publish_fail_run.save(w);
+        self.last_step.save(w);
+    }
+
+    fn load(&mut self, r: &mut Reader) -> Result<(), SnapshotError> {
+        self.controller.load(r)?;
+        self.supervisor.load(r)?;
+        self.stream.load(r)?;
+        load_fields(&mut self.stats, &counted, r)?;
+        self.last_published_seq.load(r)?;
+        self.publish_fail_run.load(r)?;
+        self.last_step.load(r)
     }
 }
 
@@ -561,13 +668,19 @@ mod tests {
             s
         };
         let (_, init) = cycle_tel(&mut c, Some(&posed(1)));
-        assert_eq!((init.state, init.flags), (STATE_INIT, TELEMETRY_NO_STEP));
+        assert_eq!(
+            (init.state, init.flags),
+            (STATE_INIT, TELEMETRY_NO_STEP | TELEMETRY_SAMPLE)
+        );
         let n = u64::from(cfg.safety.init_cycles);
         for seq in 2..=n + 5 {
             cycle_tel(&mut c, Some(&posed(seq)));
         }
         let (_, stepped) = cycle_tel(&mut c, Some(&posed(n + 6)));
-        assert_eq!((stepped.state, stepped.flags), (STATE_ACTIVE, 0));
+        assert_eq!(
+            (stepped.state, stepped.flags),
+            (STATE_ACTIVE, TELEMETRY_SAMPLE)
+        );
         assert!(stepped.rho.iter().all(|&r| r == 1.0), "compensation on");
         assert!(stepped.u_m.iter().any(|&u| u != 0.0));
         let estimates = |t: &Telemetry| {
@@ -593,7 +706,10 @@ mod tests {
         s.status = STATUS_ESTOP;
         let (cmd, fault) = cycle_tel(&mut c, Some(&s));
         assert_eq!(cmd.map(|c| c.mode), Some(MODE_FAULT));
-        assert_eq!((fault.state, fault.flags), (STATE_FAULT, TELEMETRY_NO_STEP));
+        assert_eq!(
+            (fault.state, fault.flags),
+            (STATE_FAULT, TELEMETRY_NO_STEP | TELEMETRY_SAMPLE)
+        );
         assert_eq!(
             (fault.rho, fault.u_m),
             ([0.0; MAX_JOINTS], [0.0; MAX_JOINTS])
@@ -629,5 +745,136 @@ mod tests {
         let hold = c.hold();
         assert_eq!((hold.mode, hold.seq), (MODE_HOLD, 15));
         assert!(hold.u_m.iter().all(|u| *u == 0.0));
+    }
+
+    /// A keyframe holds the whole state: restored into a fresh cycle of the same parameters at
+    /// any point (INIT, ACTIVE with setpoints, after rejections, FAULT, a resumed trajectory),
+    /// the restored cycle is field for field the same (its Debug text: every field, floats to
+    /// the bit), and it then decides exactly as the original for the next cycles.
+    #[test]
+    fn a_keyframe_restores_the_whole_state_at_any_point() {
+        let (_, cfg) = cycle(TimingMode::Period, |_| {});
+        let mut cfg = cfg;
+        cfg.trajectory.kind = frictiond_model::config::TrajectoryKind::Setpoint;
+        let params = CycleParams {
+            run_id: 42,
+            ..CycleParams::of(&validate(cfg).unwrap())
+        };
+        let mut c = Cycle::new(&params);
+        let input_of = |k: u64| {
+            let mut s = sample(k);
+            s.theta_m = [0.1, 0.5, 0.4, -0.9, -1.1, 0.4, 0.6];
+            s.theta_m[0] += 1e-4 * (k as f64 * 0.1).sin();
+            s.tau = [0.5, -30.0, 2.0, 10.0, 1.0, -0.2, 0.1];
+            match k {
+                50 | 51 => s.tau[2] = f64::NAN, // rejected
+                120 => s.status = STATUS_ESTOP, // FAULT, then recovery
+                _ => {}
+            }
+            let mut sp = Setpoint::zeroed();
+            sp.n_joints = 7;
+            sp.seq = k;
+            sp.stamp_ns = s.stamp_ns;
+            sp.valid_for_ns = 1_000_000;
+            sp.q_d = [0.01; 7];
+            (s, sp)
+        };
+        let step = |c: &mut Cycle, k: u64| {
+            let (s, sp) = input_of(k);
+            let input = CycleInput {
+                sample: (!k.is_multiple_of(13)).then_some((&s, 7)),
+                setpoint: (k.is_multiple_of(5)).then_some(&sp),
+                wake: Wake {
+                    at_ns: s.stamp_ns + 1_000,
+                    ..Wake::default()
+                },
+                compensation_scale: if k > 250 { 0.5 } else { 1.0 },
+            };
+            let d = c.decide(&input);
+            let cmd = d.command;
+            let published = cmd.map(|_| Published {
+                at_ns: s.stamp_ns + 2_000,
+                ok: !k.is_multiple_of(31),
+            });
+            (cmd, c.finish(d, published, s.stamp_ns + 3_000))
+        };
+        let mut kf = Keyframe::zeroed();
+        for k in 1..=300u64 {
+            step(&mut c, k);
+            if k % 37 == 0 {
+                c.save_keyframe(&mut kf).unwrap();
+                assert!(kf.words as usize <= KEYFRAME_WORDS);
+                let mut restored = Cycle::new(&params);
+                restored.restore(&kf).unwrap();
+                assert_eq!(
+                    format!("{restored:?}"),
+                    format!("{:?}", without_histograms(&c)),
+                    "cycle {k}"
+                );
+                let mut original = c.clone();
+                for j in k + 1..k + 40 {
+                    let (a, ta) = step(&mut original, j);
+                    let (b, tb) = step(&mut restored, j);
+                    assert_eq!(format!("{a:?}{ta:?}"), format!("{b:?}{tb:?}"), "cycle {j}");
+                }
+            }
+        }
+        assert!(c.stats().faults >= 1 && c.stats().rejected_setpoints.iter().sum::<u64>() > 0);
+        println!("keyframe: {} of {KEYFRAME_WORDS} words", kf.words);
+    }
+
+    #[test]
+    fn a_keyframe_of_garbage_is_refused_and_leaves_the_cycle_as_it_was() {
+        let (mut c, _) = cycle(TimingMode::Lockstep, |_| {});
+        for seq in 1..=30 {
+            run(&mut c, Some(&sample(seq)), 7, true);
+        }
+        let before = format!("{:?}", without_histograms(&c));
+        let mut kf = Keyframe::zeroed();
+        c.save_keyframe(&mut kf).unwrap();
+        let fresh = || cycle(TimingMode::Lockstep, |_| {}).0;
+        for (what, edit) in [
+            (
+                "too short",
+                Box::new(|k: &mut Keyframe| k.words -= 1) as Box<dyn Fn(&mut Keyframe)>,
+            ),
+            ("too long", Box::new(|k: &mut Keyframe| k.words += 1)),
+            (
+                "past the end",
+                Box::new(|k: &mut Keyframe| k.words = u32::MAX),
+            ),
+            (
+                "a bad state code",
+                Box::new(|k: &mut Keyframe| {
+                    k.state.iter_mut().for_each(|w| {
+                        if *w == 1 {
+                            *w = 9
+                        }
+                    })
+                }),
+            ),
+            ("another cycle", Box::new(|k: &mut Keyframe| k.cycle += 1)),
+        ] {
+            let mut bad = kf;
+            edit(&mut bad);
+            let mut f = fresh();
+            let untouched = format!("{f:?}");
+            assert!(f.restore(&bad).is_err(), "{what}");
+            assert_eq!(format!("{f:?}"), untouched, "{what}: unchanged");
+        }
+        let mut f = fresh();
+        f.restore(&kf).unwrap();
+        assert_eq!(format!("{f:?}"), before);
+    }
+
+    /// `c` with empty histograms: keyframes leave them out, as replay does not compare
+    /// `LoopStats`.
+    fn without_histograms(c: &Cycle) -> Cycle {
+        let mut c = c.clone();
+        let zero = LoopStats::zeroed();
+        c.stats.wake_latency = zero.wake_latency;
+        c.stats.compute = zero.compute;
+        c.stats.sample_age = zero.sample_age;
+        c
     }
 }

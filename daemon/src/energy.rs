@@ -92,7 +92,7 @@ pub struct EnergyMonitor {
     /// Cumulative energy since `reset`, eq. (19) from the reset on [J].
     total: V7,
     /// Smallest `total` of each of the last [`BLOCKS`] blocks of the window, oldest at `head`.
-    block_min: Box<[V7]>,
+    block_min: [V7; BLOCKS],
     head: usize,
     /// Cycles per block, and cycles so far in the current block.
     block_len: usize,
@@ -121,7 +121,7 @@ impl EnergyMonitor {
             phi_nominal: p.l.map(|l| (-l * dt).exp()),
             dt_nominal: dt,
             total: V7::zeros(),
-            block_min: vec![V7::zeros(); BLOCKS].into_boxed_slice(),
+            block_min: [V7::zeros(); BLOCKS],
             head: 0,
             block_len: p.window.max(1).div_ceil(BLOCKS),
             in_block: 0,
@@ -236,6 +236,11 @@ impl EnergyMonitor {
         &self.rho
     }
 }
+
+crate::snapshot!(EnergyMonitor {
+    total, block_min, head, in_block, current_min, blocks_lowest, e_fric, nu, s_prev, theta_prev,
+    tau_am_prev, rho, tripped, e_peak,
+} check |m| m.head < BLOCKS && m.in_block < m.block_len, "a window position inside the window");
 
 #[cfg(test)]
 mod tests {

@@ -92,6 +92,9 @@ impl FilteredDerivative {
     }
 }
 
+crate::snapshot!(LowPass { y });
+crate::snapshot!(FilteredDerivative { lp, prev });
+
 #[cfg(test)]
 mod tests {
     use super::*;

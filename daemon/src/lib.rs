@@ -1,6 +1,7 @@
 //! The control core of frictiond: the paper's equations as pure, allocation-free step functions
-//! on fixed-size nalgebra types. No I/O, no clocks, no threads: the daemon, the tests, the
-//! benchmarks and offline replay all call [`controller::Controller::step`].
+//! on fixed-size nalgebra types. No I/O of its own, no threads: the daemon, the tests, the
+//! benchmarks and offline replay all call [`controller::Controller::step`]; the timing modes
+//! wait through the [`timing::LoopIo`] the shell gives them.
 //!
 //! | module | what | paper |
 //! |---|---|---|
@@ -16,6 +17,7 @@
 //! | [`step_bench`] | the step the benchmarks time | |
 //! | [`shutdown`] | the compensation ramp after a stop request | |
 //! | [`replay`] | a recording fed through [`cycle`], compared field by field | |
+//! | [`snapshot`] | the cycle's state as words, for keyframes | |
 //! | [`cycle`] | one cycle's decisions: stream, supervisor, step, what to publish, counters | |
 //! | [`validate`] | the rules a sensor sample must pass | |
 
@@ -29,6 +31,7 @@ pub mod observer;
 pub mod reference;
 pub mod replay;
 pub mod shutdown;
+pub mod snapshot;
 pub mod step_bench;
 pub mod stream;
 pub mod supervisor;

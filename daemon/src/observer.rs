@@ -122,6 +122,12 @@ impl FrictionObserver {
     }
 }
 
+crate::snapshot!(FrictionObserver {
+    z,
+    v_prev,
+    linear_prev
+});
+
 #[cfg(test)]
 mod tests {
     use super::*;

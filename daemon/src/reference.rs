@@ -19,7 +19,7 @@
 //! assert_eq!(d.q_d_dot, V7::zeros());
 //! ```
 
-use frictiond_contract::{Setpoint, ABI_VERSION, MAX_JOINTS};
+use frictiond_contract::{Setpoint, SetpointReject, ABI_VERSION, MAX_JOINTS};
 use frictiond_model::config::{Joints, TrajectoryConfig, TrajectoryKind};
 use frictiond_model::dynamics::V7;
 use frictiond_model::trig;
@@ -57,7 +57,7 @@ pub struct Reference {
 }
 
 /// A blend from a measured pose onto the built-in trajectory.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 struct Rejoin {
     from: V7,
     /// Trajectory time the blend starts at [s].
@@ -66,26 +66,12 @@ struct Rejoin {
 }
 
 /// The newest accepted setpoint.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 struct Active {
     seq: u64,
     q_d: V7,
     qd_dot: V7,
     expires_ns: u64,
-}
-
-/// Why a setpoint was not accepted.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
-pub enum SetpointError {
-    /// Wrong `abi_version` or `n_joints`.
-    #[error("setpoint abi_version or n_joints differs from the configuration")]
-    Mismatch,
-    /// NaN or infinite value.
-    #[error("setpoint holds a non-finite value")]
-    NonFinite,
-    /// Not newer than the one in use.
-    #[error("setpoint seq does not increase")]
-    Stale,
 }
 
 fn v7(j: &Joints) -> V7 {
@@ -184,17 +170,20 @@ impl Reference {
         self.setpoint = None;
     }
 
-    /// Offers an external setpoint (trajectory kind `setpoint`); the newest valid one is used
-    /// until it expires.
-    pub fn offer_setpoint(&mut self, sp: &Setpoint) -> Result<(), SetpointError> {
+    /// Offers an external setpoint; with trajectory kind `setpoint` the newest valid one is
+    /// used until it expires, otherwise it is not taken (`Unused`).
+    pub fn offer_setpoint(&mut self, sp: &Setpoint) -> Result<(), SetpointReject> {
         if sp.abi_version != ABI_VERSION || sp.n_joints as usize != MAX_JOINTS {
-            return Err(SetpointError::Mismatch);
+            return Err(SetpointReject::Mismatch);
         }
         if !sp.q_d.iter().chain(&sp.qd_dot).all(|v| v.is_finite()) {
-            return Err(SetpointError::NonFinite);
+            return Err(SetpointReject::NonFinite);
         }
         if self.setpoint.is_some_and(|a| sp.seq <= a.seq) {
-            return Err(SetpointError::Stale);
+            return Err(SetpointReject::Stale);
+        }
+        if self.kind != TrajectoryKind::Setpoint {
+            return Err(SetpointReject::Unused);
         }
         self.setpoint = Some(Active {
             seq: sp.seq,
@@ -303,6 +292,24 @@ impl Reference {
         }
     }
 }
+
+crate::snapshot!(Rejoin {
+    from,
+    tau,
+    duration_s
+});
+crate::snapshot!(Active {
+    seq,
+    q_d,
+    qd_dot,
+    expires_ns
+});
+crate::snapshot!(Reference {
+    q0,
+    t0,
+    rejoin,
+    setpoint
+});
 
 #[cfg(test)]
 mod tests {
@@ -470,12 +477,12 @@ mod tests {
         assert_eq!(r.at(1.0, 1_200).q_d_dot, V7::repeat(0.1));
         let held = Desired::at_rest(V7::repeat(0.7));
         assert_eq!(r.at(1.0, 2_000), held, "expired: hold still");
-        assert_eq!(r.offer_setpoint(&sp), Err(SetpointError::Stale));
+        assert_eq!(r.offer_setpoint(&sp), Err(SetpointReject::Stale));
         sp.seq = 4;
         sp.q_d[2] = f64::NAN;
-        assert_eq!(r.offer_setpoint(&sp), Err(SetpointError::NonFinite));
+        assert_eq!(r.offer_setpoint(&sp), Err(SetpointReject::NonFinite));
         sp.q_d[2] = 0.0;
         sp.abi_version = 9;
-        assert_eq!(r.offer_setpoint(&sp), Err(SetpointError::Mismatch));
+        assert_eq!(r.offer_setpoint(&sp), Err(SetpointReject::Mismatch));
     }
 }

@@ -114,6 +114,13 @@ impl Stream {
     }
 }
 
+crate::snapshot!(Stream {
+    publisher,
+    last,
+    ended,
+    relational_run
+});
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -251,6 +251,31 @@ impl Supervisor {
     }
 }
 
+impl crate::snapshot::Snapshot for DaemonState {
+    fn save(&self, w: &mut crate::snapshot::Writer) {
+        w.word(u64::from(self.code()));
+    }
+    fn load(
+        &mut self,
+        r: &mut crate::snapshot::Reader,
+    ) -> Result<(), crate::snapshot::SnapshotError> {
+        let code = r.word()?;
+        *self = [DaemonState::Init, DaemonState::Active, DaemonState::Fault]
+            .into_iter()
+            .find(|s| u64::from(s.code()) == code)
+            .ok_or_else(|| r.invalid("a daemon state"))?;
+        Ok(())
+    }
+}
+
+crate::snapshot!(Supervisor {
+    state,
+    fault_bits,
+    valid_run,
+    reject_run,
+    stale_run
+});
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -71,7 +71,7 @@ pub const THETA_JUMP_FLOOR: f64 = 1e-3;
 const THETA_JUMP_HORIZON_S: f64 = 10.0;
 
 /// What the checks need of the last accepted sample of the stream.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Last {
     /// Its seq.
     pub seq: u64,
@@ -155,6 +155,12 @@ pub fn validate_sample(
     }
     Ok(())
 }
+
+crate::snapshot!(Last {
+    seq,
+    stamp_ns,
+    theta_m
+});
 
 #[cfg(test)]
 mod tests {

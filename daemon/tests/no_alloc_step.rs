@@ -41,8 +41,8 @@ fn step_does_not_allocate() {
             }
             sp.seq = k;
             sp.q_d = [1e-4 * k as f64; 7];
+            let _ = ctl.offer_setpoint(&sp);
             let input = StepInput {
-                setpoint: Some(&sp),
                 now_ns: k,
                 ..StepInput::nominal(dt, k as f64 * dt)
             };

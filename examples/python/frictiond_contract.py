@@ -1,4 +1,4 @@
-"""The frictiond contract, ABI v5, for Python bridges and tools: payloads, codes, services, QoS.
+"""The frictiond contract, ABI v6, for Python bridges and tools: payloads, codes, services, QoS.
 
 GENERATED FILE, DO NOT EDIT. shared/contract/tests/python_mirror.rs writes it from the field
 tables of the contract (shared/contract/src/payloads.rs, the source of truth, like
@@ -15,9 +15,12 @@ returns.
 import ctypes
 
 # Codes (frictiond.h: FRICTIOND_<NAME>).
-ABI_VERSION = 5
+ABI_VERSION = 6
 MAX_JOINTS = 7
 REJECT_REASONS = 8
+SETPOINT_REJECT_REASONS = 8
+KEYFRAME_WORDS = 1024
+CONFIG_TEXT_BYTES = 16384
 HIST_BUCKETS = 336
 APPLIED_NONE = 0
 STATUS_BRAKES = 1
@@ -44,6 +47,9 @@ TIMING_LOCKSTEP = 2
 PACING_FREE = 0
 PACING_LOCKED = 1
 TELEMETRY_NO_STEP = 1
+TELEMETRY_SAMPLE = 2
+TELEMETRY_SETPOINT = 4
+TELEMETRY_PUBLISH_FAILED = 8
 DMA_LATENCY_NOT_HELD = -1
 POLICY_OTHER = 0
 POLICY_FIFO = 1
@@ -128,12 +134,18 @@ class Telemetry(ctypes.Structure):
         ("stamp_ns", ctypes.c_uint64),
         # Cycle index since the loop started.
         ("cycle", ctypes.c_uint64),
+        # The daemon run: its start time, the same in every message of one run [ns].
+        ("run_id", ctypes.c_uint64),
+        # When the cycle woke, CLOCK_MONOTONIC [ns].
+        ("wake_ns", ctypes.c_uint64),
         # Actual minus scheduled wake time [ns].
         ("wake_latency_ns", ctypes.c_int64),
-        # Time from wake to publish [ns].
+        # Time from wake to the command's publish [ns]; 0 without a command.
         ("compute_ns", ctypes.c_int64),
-        # Command publish time minus sample stamp [ns].
+        # Command publish time minus sample stamp [ns]; 0 in lockstep (simulated stamps).
         ("sample_age_ns", ctypes.c_int64),
+        # `seq` of the setpoint that arrived this cycle (with `TELEMETRY_SETPOINT`), else 0.
+        ("setpoint_seq", ctypes.c_uint64),
         # `STATE_*`.
         ("state", ctypes.c_uint32),
         # `COMPENSATION_*`.
@@ -152,6 +164,8 @@ class Telemetry(ctypes.Structure):
         ("flags", ctypes.c_uint32),
         # Always 0.
         ("reserved", ctypes.c_uint32),
+        # The shutdown ramp's compensation scale, 1 outside it, 0 to 1 [1].
+        ("compensation_scale", ctypes.c_double),
         # Desired link position q_d, link coordinates [rad].
         ("q_d", ctypes.c_double * MAX_JOINTS),
         # Position error q_d - q, link coordinates [rad], q = theta - K^-1 tau.
@@ -238,6 +252,10 @@ class LoopStats(ctypes.Structure):
         ("connect_errors", ctypes.c_uint64),
         # Rejected samples by reason, indexed by reject reason (docs/CONTRACT.md).
         ("rejected", ctypes.c_uint64 * 8),
+        # Setpoints not taken, by reason, indexed by setpoint reject reason (docs/CONTRACT.md).
+        ("rejected_setpoints", ctypes.c_uint64 * 8),
+        # The daemon run: its start time, the same in every message of one run [ns].
+        ("run_id", ctypes.c_uint64),
         # CPU the loop is pinned to, -1 if not pinned.
         ("rt_cpu", ctypes.c_int32),
         # `POLICY_*` obtained.
@@ -338,16 +356,71 @@ class SimTruth(ctypes.Structure):
         return "frictiond::SimTruth"
 
 
+class Keyframe(ctypes.Structure):
+    """frictiond_Keyframe: The whole state of frictiond's cycle at one instant, as words, for replay from any point of a recording (written by frictiond every `timing.keyframe_hz`; daemon/src/snapshot.rs)."""
+
+    _fields_ = [
+        # Contract version, `ABI_VERSION`.
+        ("abi_version", ctypes.c_uint32),
+        # Active joints.
+        ("n_joints", ctypes.c_uint32),
+        # +1 per keyframe of the run.
+        ("seq", ctypes.c_uint64),
+        # Publish time [ns].
+        ("stamp_ns", ctypes.c_uint64),
+        # The daemon run: its start time, the same in every message of one run [ns].
+        ("run_id", ctypes.c_uint64),
+        # The state is the one before this cycle ran (after cycle - 1 finished).
+        ("cycle", ctypes.c_uint64),
+        # Words of `state` in use.
+        ("words", ctypes.c_uint32),
+        # Always 0.
+        ("reserved", ctypes.c_uint32),
+        # The state, in the daemon's own order (only the build and configuration that wrote it
+        # read it back).
+        ("state", ctypes.c_uint64 * 1024),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "frictiond::Keyframe"
+
+
+class DaemonConfig(ctypes.Structure):
+    """frictiond_DaemonConfig: frictiond's effective configuration (TOML), published once per run before its first cycle and kept for late readers (history 1), so a recording can be replayed with it."""
+
+    _fields_ = [
+        # Contract version, `ABI_VERSION`.
+        ("abi_version", ctypes.c_uint32),
+        # Active joints.
+        ("n_joints", ctypes.c_uint32),
+        # +1 per configuration published by the run (1).
+        ("seq", ctypes.c_uint64),
+        # Publish time [ns].
+        ("stamp_ns", ctypes.c_uint64),
+        # The daemon run: its start time, the same in every message of one run [ns].
+        ("run_id", ctypes.c_uint64),
+        # The configuration as TOML, UTF-8, NUL-padded.
+        ("text", ctypes.c_uint8 * 16384),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "frictiond::DaemonConfig"
+
+
 # Layout check (frictiond.h has the same static assertions): size, alignment and every
 # field's offset.
 _LAYOUT = {
     SensorSample: (152, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "applied_seq": 24, "theta_m": 32, "tau": 88, "status": 144, "reserved": 148}),
     TorqueCommand: (88, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "u_m": 24, "mode": 80, "fault": 84}),
-    Telemetry: (480, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "cycle": 24, "wake_latency_ns": 32, "compute_ns": 40, "sample_age_ns": 48, "state": 56, "compensation": 60, "fault": 64, "mode": 68, "pacing": 72, "phase_error_ns": 76, "flags": 80, "reserved": 84, "q_d": 88, "q_err": 144, "tau_f_hat": 200, "tau_f_model": 256, "e_fric": 312, "rho": 368, "u_m": 424}),
+    Telemetry: (512, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "cycle": 24, "run_id": 32, "wake_ns": 40, "wake_latency_ns": 48, "compute_ns": 56, "sample_age_ns": 64, "setpoint_seq": 72, "state": 80, "compensation": 84, "fault": 88, "mode": 92, "pacing": 96, "phase_error_ns": 100, "flags": 104, "reserved": 108, "compensation_scale": 112, "q_d": 120, "q_err": 176, "tau_f_hat": 232, "tau_f_model": 288, "e_fric": 344, "rho": 400, "u_m": 456}),
     Histogram: (2720, 8, {"count": 0, "min_ns": 8, "max_ns": 16, "sum_ns": 24, "buckets": 32}),
-    LoopStats: (8448, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "period_ns": 24, "start_ns": 32, "cycles": 40, "overruns": 48, "missed_samples": 56, "stale_episodes": 64, "faults": 72, "allocations": 80, "port_allocations": 88, "streams": 96, "receive_errors": 104, "send_errors": 112, "connect_errors": 120, "rejected": 128, "rt_cpu": 192, "rt_policy": 196, "rt_priority": 200, "rt_memory_locked": 204, "rt_degraded": 208, "state": 212, "compensation": 216, "timing": 220, "rt_dma_latency_us": 224, "pacing": 228, "e_fric_threshold": 232, "wake_latency": 288, "compute": 3008, "sample_age": 5728}),
+    LoopStats: (8520, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "period_ns": 24, "start_ns": 32, "cycles": 40, "overruns": 48, "missed_samples": 56, "stale_episodes": 64, "faults": 72, "allocations": 80, "port_allocations": 88, "streams": 96, "receive_errors": 104, "send_errors": 112, "connect_errors": 120, "rejected": 128, "rejected_setpoints": 192, "run_id": 256, "rt_cpu": 264, "rt_policy": 268, "rt_priority": 272, "rt_memory_locked": 276, "rt_degraded": 280, "state": 284, "compensation": 288, "timing": 292, "rt_dma_latency_us": 296, "pacing": 300, "e_fric_threshold": 304, "wake_latency": 360, "compute": 3080, "sample_age": 5800}),
     Setpoint: (144, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "q_d": 24, "qd_dot": 80, "valid_for_ns": 136}),
     SimTruth: (424, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "q": 24, "q_dot": 80, "theta_m": 136, "theta_m_dot": 192, "tau": 248, "tau_f": 304, "friction_state": 360, "stuck": 416, "status": 420}),
+    Keyframe: (8240, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "run_id": 24, "cycle": 32, "words": 40, "reserved": 44, "state": 48}),
+    DaemonConfig: (16416, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "run_id": 24, "text": 32}),
 }
 for _t, (_size, _align, _offsets) in _LAYOUT.items():
     assert ctypes.sizeof(_t) == _size, f"sizeof({_t.__name__}) = {ctypes.sizeof(_t)}, not {_size}"
@@ -371,11 +444,13 @@ TOPIC_QOS = {
     "stats": dict(history_size=1, subscriber_max_buffer_size=64, subscriber_max_borrowed_samples=2, max_publishers=1, max_subscribers=8, max_nodes=20, enable_safe_overflow=True),
     "setpoint": dict(history_size=1, subscriber_max_buffer_size=1024, subscriber_max_borrowed_samples=2, max_publishers=1, max_subscribers=8, max_nodes=20, enable_safe_overflow=True),
     "sim-truth": dict(history_size=1, subscriber_max_buffer_size=1024, subscriber_max_borrowed_samples=2, max_publishers=1, max_subscribers=8, max_nodes=20, enable_safe_overflow=True),
+    "keyframe": dict(history_size=1, subscriber_max_buffer_size=64, subscriber_max_borrowed_samples=2, max_publishers=1, max_subscribers=8, max_nodes=20, enable_safe_overflow=True),
+    "config": dict(history_size=1, subscriber_max_buffer_size=4, subscriber_max_borrowed_samples=2, max_publishers=1, max_subscribers=8, max_nodes=20, enable_safe_overflow=True),
 }
 STREAM_QOS = TOPIC_QOS["sensor"]  # of the control streams, sensor and command
 EVENT_QOS = dict(max_notifiers=4, max_listeners=8, max_nodes=20, event_id_max_value=1)
 
 
 def service_name(robot: str, topic: str) -> str:
-    """`frictiond/<robot>/<topic>`, topic one of sensor, command, telemetry, stats, setpoint, sim-truth."""
+    """`frictiond/<robot>/<topic>`, topic one of sensor, command, telemetry, stats, setpoint, sim-truth, keyframe, config."""
     return f"frictiond/{robot}/{topic}"

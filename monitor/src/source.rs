@@ -7,7 +7,9 @@
 //! may start before or after the daemon and keeps its subscribers across daemon restarts.
 
 use frictiond_contract::topic::{Message, Topic};
-use frictiond_contract::{LoopStats, SensorSample, Setpoint, SimTruth, Telemetry, TorqueCommand};
+use frictiond_contract::{
+    DaemonConfig, Keyframe, LoopStats, SensorSample, Setpoint, SimTruth, Telemetry, TorqueCommand,
+};
 use frictiond_ipc::leftovers::{StartupGuard, STARTUP_LIMIT};
 use frictiond_ipc::services::{create_node, open_publish_subscribe, OpenServiceError};
 use frictiond_record::Payload;
@@ -48,6 +50,10 @@ pub struct Source {
     pub truth: Option<Sub<SimTruth>>,
     /// `Setpoint`, if asked for.
     pub setpoint: Option<Sub<Setpoint>>,
+    /// `Keyframe`, if asked for.
+    pub keyframe: Option<Sub<Keyframe>>,
+    /// `DaemonConfig`, if asked for.
+    pub config: Option<Sub<DaemonConfig>>,
     _node: Node<ipc::Service>,
 }
 
@@ -88,21 +94,37 @@ impl Source {
             setpoint: want(Topic::Setpoint)
                 .then(|| subscribe(&node, robot))
                 .transpose()?,
+            keyframe: want(Topic::Keyframe)
+                .then(|| subscribe(&node, robot))
+                .transpose()?,
+            config: want(Topic::Config)
+                .then(|| subscribe(&node, robot))
+                .transpose()?,
             _node: node,
         })
     }
 }
 
 impl Source {
-    /// Hands every pending sample of every opened topic to `f`, as a [`Payload`]; returns how
-    /// many.
-    pub fn drain_all(&self, mut f: impl FnMut(Payload)) -> usize {
-        let mut n = drain(&self.stats, |s| f(Payload::Stats(Box::new(*s))));
-        n += drain_opt(&self.sensor, |s| f(Payload::Sensor(*s)));
-        n += drain_opt(&self.command, |s| f(Payload::Command(*s)));
-        n += drain_opt(&self.telemetry, |s| f(Payload::Telemetry(*s)));
-        n += drain_opt(&self.setpoint, |s| f(Payload::Setpoint(*s)));
-        n += drain_opt(&self.truth, |s| f(Payload::SimTruth(*s)));
+    /// Hands every pending sample of every opened topic to `f`, as a [`Payload`] with the id
+    /// of its publisher for a sensor sample; returns how many.
+    pub fn drain_all(&self, mut f: impl FnMut(Payload, Option<u128>)) -> usize {
+        let mut n = drain(&self.stats, |s| f(Payload::Stats(Box::new(*s)), None));
+        if let Some(sub) = &self.sensor {
+            while let Ok(Some(s)) = sub.receive() {
+                f(
+                    Payload::Sensor(*s.payload()),
+                    Some(s.header().publisher_id().value()),
+                );
+                n += 1;
+            }
+        }
+        n += drain_opt(&self.command, |s| f(Payload::Command(*s), None));
+        n += drain_opt(&self.telemetry, |s| f(Payload::Telemetry(*s), None));
+        n += drain_opt(&self.setpoint, |s| f(Payload::Setpoint(*s), None));
+        n += drain_opt(&self.truth, |s| f(Payload::SimTruth(*s), None));
+        n += drain_opt(&self.keyframe, |s| f(Payload::Keyframe(Box::new(*s)), None));
+        n += drain_opt(&self.config, |s| f(Payload::Config(Box::new(*s)), None));
         n
     }
 }

@@ -268,6 +268,7 @@ fn synthetic_recording(path: &Path, telemetry: u64) {
         rec.write(&Received {
             recv_ns: t.stamp_ns,
             payload: Payload::Telemetry(t),
+            publisher: None,
         })
         .unwrap();
     }

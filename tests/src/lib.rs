@@ -339,15 +339,12 @@ impl<M: Message + Send> Drop for Recorder<M> {
     }
 }
 
-/// Removes what a SIGKILLed frictiond of `robot` left beside its instance lock (the lock file
-/// and its effective configuration: a daemon that exits removes the configuration, one killed
-/// cannot), so tests under unique robot names leave nothing in the runtime directory. Call it
+/// Removes the instance lock file a frictiond of `robot` left (the kernel released the lock
+/// itself), so tests under unique robot names leave nothing in the runtime directory. Call it
 /// once no daemon of `robot` runs any more.
 pub fn forget_killed_daemon(robot: &str) {
     let dir = frictiond_ipc::rundir::run_dir();
-    for ext in ["toml", "lock"] {
-        let _ = std::fs::remove_file(dir.join(format!("{robot}.{ext}")));
-    }
+    let _ = std::fs::remove_file(dir.join(format!("{robot}.lock")));
 }
 
 /// A temporary file path, removed when dropped.

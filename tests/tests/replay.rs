@@ -90,5 +90,5 @@ fn a_recorded_lockstep_run_replays_bit_exact_and_a_changed_gain_diverges() {
     });
     let (code, log) = replay(&out, &["--config", changed.path()]);
     assert_eq!(code, 1, "{log}");
-    assert!(log.contains("diverges at cycle"), "{log}");
+    assert!(log.contains("diverges in run"), "{log}");
 }

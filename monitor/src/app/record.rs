@@ -50,7 +50,13 @@ fn receive_all(
         let finishing = shared.finish.load(Ordering::Acquire);
         let before = batch.len();
         let recv_ns = now_ns();
-        source.drain_all(|payload| batch.push(Received { recv_ns, payload }));
+        source.drain_all(|payload, publisher| {
+            batch.push(Received {
+                recv_ns,
+                payload,
+                publisher,
+            })
+        });
         let got = batch.len() - before;
         // Few, large batches: every hand-over wakes the writer.
         if !batch.is_empty()
@@ -106,19 +112,13 @@ pub fn record(
 ) -> Result<(), AppError> {
     let file = File::create(path).map_err(|e| file_error(path, e))?;
     let started_ns = now_ns();
-    let mut rec = McapRecorder::new(
+    let rec = McapRecorder::new(
         BufWriter::with_capacity(1 << 20, file),
         robot,
         started_ns,
         concat!("frictionmon ", env!("CARGO_PKG_VERSION")),
     )
     .map_err(|e| file_error(path, e))?;
-    // The daemon's effective configuration, for `frictiond replay` (absent when no daemon
-    // runs, or it runs as another user).
-    if let Ok(config) = std::fs::read_to_string(frictiond_ipc::rundir::effective_config_path(robot))
-    {
-        rec.write_config(&config).map_err(|e| file_error(path, e))?;
-    }
     let shared = Arc::new(Shared {
         finish: AtomicBool::new(false),
         pending: AtomicUsize::new(0),

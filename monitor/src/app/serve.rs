@@ -99,7 +99,7 @@ fn forward(
     while !stop.load(Ordering::Relaxed) {
         let recv_ns = now_ns();
         let wall_recv = (i128::from(recv_ns) + offset).max(0) as u64;
-        let mut send = |payload: Payload| {
+        let mut send = |payload: Payload, publisher: Option<u128>| {
             let stream = payload.topic().index();
             if let Payload::Stats(s) = &payload {
                 liveness.observe(s, recv_ns);
@@ -114,7 +114,7 @@ fn forward(
             } else {
                 wall_recv
             };
-            let text = encoder.encode(&payload);
+            let text = encoder.encode(&payload, publisher);
             if channels[stream].has_sinks() {
                 channels[stream].log_with_meta(
                     text.as_bytes(),

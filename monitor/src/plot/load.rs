@@ -1,6 +1,6 @@
 //! Reading a `frictionmon record` file back into a [`Run`]: the `telemetry`, `sim-truth` and
 //! `stats` messages (decoded by the recording format's one decoder,
-//! [`frictiond_record::read`]) and the metadata (the robot; the daemon's configuration, for its
+//! [`frictiond_record::read`]), the robot, and the daemon's configuration (`config`, for its
 //! rate). A file cut short (a recorder killed before it finished) is read up to where it ends.
 
 use std::path::Path;
@@ -35,17 +35,16 @@ pub fn load(path: &Path) -> Result<Run, PlotError> {
 /// a damaged record before the first message, or a message of a plotted topic that is not the
 /// recorder's JSON.
 pub fn from_mcap(bytes: &[u8], source: &str) -> Result<Run, String> {
-    let rec = Recording::from_mcap(bytes, &[Topic::Telemetry, Topic::SimTruth, Topic::Stats])
-        .map_err(|e| e.to_string())?;
+    let topics = [
+        Topic::Telemetry,
+        Topic::SimTruth,
+        Topic::Stats,
+        Topic::Config,
+    ];
+    let rec = Recording::from_mcap(bytes, &topics).map_err(|e| e.to_string())?;
     let mut run = Run {
         source: source.into(),
         robot: rec.robot.clone(),
-        config_rate_hz: rec
-            .metadata(frictiond_record::DAEMON_METADATA)
-            .filter_map(|m| m.get("config"))
-            .filter_map(|c| frictiond_model::config::from_toml(c).ok())
-            .map(|c| c.timing.rate_hz)
-            .last(),
         ..Run::default()
     };
     for m in rec.messages {
@@ -54,6 +53,12 @@ pub fn from_mcap(bytes: &[u8], source: &str) -> Result<Run, String> {
             Payload::SimTruth(t) => run.truth.push(t),
             // Only the last one is plotted.
             Payload::Stats(s) => run.stats = Some(s),
+            Payload::Config(c) => {
+                run.config_rate_hz = frictiond_record::config_text(&c)
+                    .and_then(|t| frictiond_model::config::from_toml(t).ok())
+                    .map(|c| c.timing.rate_hz)
+                    .or(run.config_rate_hz);
+            }
             _ => {}
         }
     }
@@ -78,6 +83,7 @@ mod tests {
             rec.write(&Received {
                 recv_ns: k as u64,
                 payload,
+                publisher: None,
             })
             .unwrap();
         }

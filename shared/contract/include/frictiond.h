@@ -1,5 +1,5 @@
 /*
- * frictiond contract, ABI v5: payloads, constants, iceoryx2 type names, service names
+ * frictiond contract, ABI v6: payloads, constants, iceoryx2 type names, service names
  * and QoS, for bridges written in C or C++ (the static assertions need C11 or C++11).
  *
  * GENERATED FILE, DO NOT EDIT. cbindgen generates the structs and constants from
@@ -20,13 +20,23 @@
 #include <stdint.h>
 
 // Contract version carried in every payload's `abi_version`.
-#define FRICTIOND_ABI_VERSION 5
+#define FRICTIOND_ABI_VERSION 6
 
 // Capacity of every per-joint array.
 #define FRICTIOND_MAX_JOINTS 7
 
 // Number of reject reasons counted in `LoopStats::rejected` (room for future reasons).
 #define FRICTIOND_REJECT_REASONS 8
+
+// Number of setpoint reject reasons counted in `LoopStats::rejected_setpoints` (room for
+// future reasons).
+#define FRICTIOND_SETPOINT_REJECT_REASONS 8
+
+// Words of state a `Keyframe` holds.
+#define FRICTIOND_KEYFRAME_WORDS 1024
+
+// Bytes of the effective configuration text a `DaemonConfig` holds (UTF-8, NUL-padded).
+#define FRICTIOND_CONFIG_TEXT_BYTES 16384
 
 // Number of buckets of every `Histogram`; the edges are given in docs/CONTRACT.md.
 #define FRICTIOND_HIST_BUCKETS 336
@@ -111,6 +121,15 @@
 // still acts); outside ACTIVE they are 0, as no compensation acts.
 #define FRICTIOND_TELEMETRY_NO_STEP (1 << 0)
 
+// `Telemetry::flags` bit: a sensor sample arrived this cycle (accepted or not).
+#define FRICTIOND_TELEMETRY_SAMPLE (1 << 1)
+
+// `Telemetry::flags` bit: a setpoint arrived this cycle; its seq is `setpoint_seq`.
+#define FRICTIOND_TELEMETRY_SETPOINT (1 << 2)
+
+// `Telemetry::flags` bit: this cycle's command could not be published.
+#define FRICTIOND_TELEMETRY_PUBLISH_FAILED (1 << 3)
+
 // `LoopStats::rt_dma_latency_us` when the PM QoS latency target is not held.
 #define FRICTIOND_DMA_LATENCY_NOT_HELD -1
 
@@ -193,12 +212,18 @@ typedef struct frictiond_Telemetry {
   uint64_t stamp_ns;
   // Cycle index since the loop started.
   uint64_t cycle;
+  // The daemon run: its start time, the same in every message of one run [ns].
+  uint64_t run_id;
+  // When the cycle woke, CLOCK_MONOTONIC [ns].
+  uint64_t wake_ns;
   // Actual minus scheduled wake time [ns].
   int64_t wake_latency_ns;
-  // Time from wake to publish [ns].
+  // Time from wake to the command's publish [ns]; 0 without a command.
   int64_t compute_ns;
-  // Command publish time minus sample stamp [ns].
+  // Command publish time minus sample stamp [ns]; 0 in lockstep (simulated stamps).
   int64_t sample_age_ns;
+  // `seq` of the setpoint that arrived this cycle (with `TELEMETRY_SETPOINT`), else 0.
+  uint64_t setpoint_seq;
   // `STATE_*`.
   uint32_t state;
   // `COMPENSATION_*`.
@@ -217,6 +242,8 @@ typedef struct frictiond_Telemetry {
   uint32_t flags;
   // Always 0.
   uint32_t reserved;
+  // The shutdown ramp's compensation scale, 1 outside it, 0 to 1 [1].
+  double compensation_scale;
   // Desired link position q_d, link coordinates [rad].
   double q_d[FRICTIOND_MAX_JOINTS];
   // Position error q_d - q, link coordinates [rad], q = theta - K^-1 tau.
@@ -292,6 +319,10 @@ typedef struct frictiond_LoopStats {
   uint64_t connect_errors;
   // Rejected samples by reason, indexed by reject reason (docs/CONTRACT.md).
   uint64_t rejected[FRICTIOND_REJECT_REASONS];
+  // Setpoints not taken, by reason, indexed by setpoint reject reason (docs/CONTRACT.md).
+  uint64_t rejected_setpoints[FRICTIOND_SETPOINT_REJECT_REASONS];
+  // The daemon run: its start time, the same in every message of one run [ns].
+  uint64_t run_id;
   // CPU the loop is pinned to, -1 if not pinned.
   int32_t rt_cpu;
   // `POLICY_*` obtained.
@@ -372,6 +403,47 @@ typedef struct frictiond_SimTruth {
   uint32_t status;
 } frictiond_SimTruth;
 
+// The whole state of frictiond's cycle at one instant, as words, for replay from any point of
+// a recording (written by frictiond every `timing.keyframe_hz`; daemon/src/snapshot.rs).
+typedef struct frictiond_Keyframe {
+  // Contract version, `ABI_VERSION`.
+  uint32_t abi_version;
+  // Active joints.
+  uint32_t n_joints;
+  // +1 per keyframe of the run.
+  uint64_t seq;
+  // Publish time [ns].
+  uint64_t stamp_ns;
+  // The daemon run: its start time, the same in every message of one run [ns].
+  uint64_t run_id;
+  // The state is the one before this cycle ran (after cycle - 1 finished).
+  uint64_t cycle;
+  // Words of `state` in use.
+  uint32_t words;
+  // Always 0.
+  uint32_t reserved;
+  // The state, in the daemon's own order (only the build and configuration that wrote it
+  // read it back).
+  uint64_t state[FRICTIOND_KEYFRAME_WORDS];
+} frictiond_Keyframe;
+
+// frictiond's effective configuration (TOML), published once per run before its first cycle
+// and kept for late readers (history 1), so a recording can be replayed with it.
+typedef struct frictiond_DaemonConfig {
+  // Contract version, `ABI_VERSION`.
+  uint32_t abi_version;
+  // Active joints.
+  uint32_t n_joints;
+  // +1 per configuration published by the run (1).
+  uint64_t seq;
+  // Publish time [ns].
+  uint64_t stamp_ns;
+  // The daemon run: its start time, the same in every message of one run [ns].
+  uint64_t run_id;
+  // The configuration as TOML, UTF-8, NUL-padded.
+  uint8_t text[FRICTIOND_CONFIG_TEXT_BYTES];
+} frictiond_DaemonConfig;
+
 #endif  /* FRICTIOND_H */
 
 /* ---- Generated by shared/contract/tests/c_header.rs from the Rust values. ---- */
@@ -400,37 +472,47 @@ typedef struct frictiond_SimTruth {
 #define FRICTIOND_LOOP_STATS_TYPE_NAME "frictiond::LoopStats"
 #define FRICTIOND_SETPOINT_TYPE_NAME "frictiond::Setpoint"
 #define FRICTIOND_SIM_TRUTH_TYPE_NAME "frictiond::SimTruth"
+#define FRICTIOND_KEYFRAME_TYPE_NAME "frictiond::Keyframe"
+#define FRICTIOND_DAEMON_CONFIG_TYPE_NAME "frictiond::DaemonConfig"
 
-/* Size and alignment of each struct [bytes], ABI v5. */
+/* Size and alignment of each struct [bytes], ABI v6. */
 #define FRICTIOND_SENSOR_SAMPLE_SIZE 152
 #define FRICTIOND_SENSOR_SAMPLE_ALIGN 8
 #define FRICTIOND_TORQUE_COMMAND_SIZE 88
 #define FRICTIOND_TORQUE_COMMAND_ALIGN 8
-#define FRICTIOND_TELEMETRY_SIZE 480
+#define FRICTIOND_TELEMETRY_SIZE 512
 #define FRICTIOND_TELEMETRY_ALIGN 8
 #define FRICTIOND_HISTOGRAM_SIZE 2720
 #define FRICTIOND_HISTOGRAM_ALIGN 8
-#define FRICTIOND_LOOP_STATS_SIZE 8448
+#define FRICTIOND_LOOP_STATS_SIZE 8520
 #define FRICTIOND_LOOP_STATS_ALIGN 8
 #define FRICTIOND_SETPOINT_SIZE 144
 #define FRICTIOND_SETPOINT_ALIGN 8
 #define FRICTIOND_SIM_TRUTH_SIZE 424
 #define FRICTIOND_SIM_TRUTH_ALIGN 8
+#define FRICTIOND_KEYFRAME_SIZE 8240
+#define FRICTIOND_KEYFRAME_ALIGN 8
+#define FRICTIOND_DAEMON_CONFIG_SIZE 16416
+#define FRICTIOND_DAEMON_CONFIG_ALIGN 8
 
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_SensorSample) == FRICTIOND_SENSOR_SAMPLE_SIZE, "size of frictiond_SensorSample differs from ABI v5");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SensorSample) == FRICTIOND_SENSOR_SAMPLE_ALIGN, "alignment of frictiond_SensorSample differs from ABI v5");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_TorqueCommand) == FRICTIOND_TORQUE_COMMAND_SIZE, "size of frictiond_TorqueCommand differs from ABI v5");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_TorqueCommand) == FRICTIOND_TORQUE_COMMAND_ALIGN, "alignment of frictiond_TorqueCommand differs from ABI v5");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Telemetry) == FRICTIOND_TELEMETRY_SIZE, "size of frictiond_Telemetry differs from ABI v5");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Telemetry) == FRICTIOND_TELEMETRY_ALIGN, "alignment of frictiond_Telemetry differs from ABI v5");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Histogram) == FRICTIOND_HISTOGRAM_SIZE, "size of frictiond_Histogram differs from ABI v5");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Histogram) == FRICTIOND_HISTOGRAM_ALIGN, "alignment of frictiond_Histogram differs from ABI v5");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_LoopStats) == FRICTIOND_LOOP_STATS_SIZE, "size of frictiond_LoopStats differs from ABI v5");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_LoopStats) == FRICTIOND_LOOP_STATS_ALIGN, "alignment of frictiond_LoopStats differs from ABI v5");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Setpoint) == FRICTIOND_SETPOINT_SIZE, "size of frictiond_Setpoint differs from ABI v5");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Setpoint) == FRICTIOND_SETPOINT_ALIGN, "alignment of frictiond_Setpoint differs from ABI v5");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_SimTruth) == FRICTIOND_SIM_TRUTH_SIZE, "size of frictiond_SimTruth differs from ABI v5");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SimTruth) == FRICTIOND_SIM_TRUTH_ALIGN, "alignment of frictiond_SimTruth differs from ABI v5");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_SensorSample) == FRICTIOND_SENSOR_SAMPLE_SIZE, "size of frictiond_SensorSample differs from ABI v6");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SensorSample) == FRICTIOND_SENSOR_SAMPLE_ALIGN, "alignment of frictiond_SensorSample differs from ABI v6");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_TorqueCommand) == FRICTIOND_TORQUE_COMMAND_SIZE, "size of frictiond_TorqueCommand differs from ABI v6");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_TorqueCommand) == FRICTIOND_TORQUE_COMMAND_ALIGN, "alignment of frictiond_TorqueCommand differs from ABI v6");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Telemetry) == FRICTIOND_TELEMETRY_SIZE, "size of frictiond_Telemetry differs from ABI v6");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Telemetry) == FRICTIOND_TELEMETRY_ALIGN, "alignment of frictiond_Telemetry differs from ABI v6");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Histogram) == FRICTIOND_HISTOGRAM_SIZE, "size of frictiond_Histogram differs from ABI v6");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Histogram) == FRICTIOND_HISTOGRAM_ALIGN, "alignment of frictiond_Histogram differs from ABI v6");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_LoopStats) == FRICTIOND_LOOP_STATS_SIZE, "size of frictiond_LoopStats differs from ABI v6");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_LoopStats) == FRICTIOND_LOOP_STATS_ALIGN, "alignment of frictiond_LoopStats differs from ABI v6");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Setpoint) == FRICTIOND_SETPOINT_SIZE, "size of frictiond_Setpoint differs from ABI v6");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Setpoint) == FRICTIOND_SETPOINT_ALIGN, "alignment of frictiond_Setpoint differs from ABI v6");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_SimTruth) == FRICTIOND_SIM_TRUTH_SIZE, "size of frictiond_SimTruth differs from ABI v6");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SimTruth) == FRICTIOND_SIM_TRUTH_ALIGN, "alignment of frictiond_SimTruth differs from ABI v6");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Keyframe) == FRICTIOND_KEYFRAME_SIZE, "size of frictiond_Keyframe differs from ABI v6");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Keyframe) == FRICTIOND_KEYFRAME_ALIGN, "alignment of frictiond_Keyframe differs from ABI v6");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_DaemonConfig) == FRICTIOND_DAEMON_CONFIG_SIZE, "size of frictiond_DaemonConfig differs from ABI v6");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_DaemonConfig) == FRICTIOND_DAEMON_CONFIG_ALIGN, "alignment of frictiond_DaemonConfig differs from ABI v6");
 
 /* Service names: "frictiond/<robot>/<suffix>", e.g. "frictiond/sim/sensor".
  * FRICTIOND_SERVICE_NAME("sim", FRICTIOND_SENSOR_SERVICE_SUFFIX) builds one from string literals. */
@@ -442,6 +524,8 @@ FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SimTruth) == FRICTIOND_SIM_T
 #define FRICTIOND_STATS_SERVICE_SUFFIX "stats"
 #define FRICTIOND_SETPOINT_SERVICE_SUFFIX "setpoint"
 #define FRICTIOND_SIM_TRUTH_SERVICE_SUFFIX "sim-truth"
+#define FRICTIOND_KEYFRAME_SERVICE_SUFFIX "keyframe"
+#define FRICTIOND_CONFIG_SERVICE_SUFFIX "config"
 
 /* Publish-subscribe services: payload and QoS. A port opens the existing service without
  * requirements and creates it with exactly these values when it does not exist yet. */
@@ -511,6 +595,28 @@ FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SimTruth) == FRICTIOND_SIM_T
 #define FRICTIOND_SIM_TRUTH_MAX_NODES 20
 #define FRICTIOND_SIM_TRUTH_ENABLE_SAFE_OVERFLOW 1
 #define FRICTIOND_SIM_TRUTH_HAS_EVENT 0
+/* keyframe: frictiond_Keyframe */
+#define FRICTIOND_KEYFRAME_PAYLOAD frictiond_Keyframe
+#define FRICTIOND_KEYFRAME_PAYLOAD_TYPE_NAME FRICTIOND_KEYFRAME_TYPE_NAME
+#define FRICTIOND_KEYFRAME_HISTORY_SIZE 1
+#define FRICTIOND_KEYFRAME_SUBSCRIBER_MAX_BUFFER_SIZE 64
+#define FRICTIOND_KEYFRAME_SUBSCRIBER_MAX_BORROWED_SAMPLES 2
+#define FRICTIOND_KEYFRAME_MAX_PUBLISHERS 1
+#define FRICTIOND_KEYFRAME_MAX_SUBSCRIBERS 8
+#define FRICTIOND_KEYFRAME_MAX_NODES 20
+#define FRICTIOND_KEYFRAME_ENABLE_SAFE_OVERFLOW 1
+#define FRICTIOND_KEYFRAME_HAS_EVENT 0
+/* config: frictiond_DaemonConfig */
+#define FRICTIOND_CONFIG_PAYLOAD frictiond_DaemonConfig
+#define FRICTIOND_CONFIG_PAYLOAD_TYPE_NAME FRICTIOND_DAEMON_CONFIG_TYPE_NAME
+#define FRICTIOND_CONFIG_HISTORY_SIZE 1
+#define FRICTIOND_CONFIG_SUBSCRIBER_MAX_BUFFER_SIZE 4
+#define FRICTIOND_CONFIG_SUBSCRIBER_MAX_BORROWED_SAMPLES 2
+#define FRICTIOND_CONFIG_MAX_PUBLISHERS 1
+#define FRICTIOND_CONFIG_MAX_SUBSCRIBERS 8
+#define FRICTIOND_CONFIG_MAX_NODES 20
+#define FRICTIOND_CONFIG_ENABLE_SAFE_OVERFLOW 1
+#define FRICTIOND_CONFIG_HAS_EVENT 0
 
 /* Event services, same names as their streams (sensor, command), all with this QoS. */
 #define FRICTIOND_EVENT_MAX_NOTIFIERS 4

@@ -18,15 +18,22 @@ use frictiond_contract_derive::Table;
 use iceoryx2_bb_derive_macros::ZeroCopySend;
 
 use crate::fields::{Described, Table};
-use crate::reject::RejectReason;
+use crate::reject::{RejectReason, SetpointReject};
 use crate::ZeroCopySend;
 
 /// Contract version carried in every payload's `abi_version`.
-pub const ABI_VERSION: u32 = 5;
+pub const ABI_VERSION: u32 = 6;
 /// Capacity of every per-joint array.
 pub const MAX_JOINTS: usize = 7;
 /// Number of reject reasons counted in `LoopStats::rejected` (room for future reasons).
 pub const REJECT_REASONS: usize = 8;
+/// Number of setpoint reject reasons counted in `LoopStats::rejected_setpoints` (room for
+/// future reasons).
+pub const SETPOINT_REJECT_REASONS: usize = 8;
+/// Words of state a `Keyframe` holds.
+pub const KEYFRAME_WORDS: usize = 1024;
+/// Bytes of the effective configuration text a `DaemonConfig` holds (UTF-8, NUL-padded).
+pub const CONFIG_TEXT_BYTES: usize = 16384;
 /// Number of buckets of every `Histogram`; the edges are given in docs/CONTRACT.md.
 pub const HIST_BUCKETS: usize = 336;
 
@@ -93,6 +100,12 @@ pub const PACING_LOCKED: u32 = 1;
 /// tau_f_model, e_fric, rho and u_m then repeat those of the last cycle that ran it (u_m is what
 /// still acts); outside ACTIVE they are 0, as no compensation acts.
 pub const TELEMETRY_NO_STEP: u32 = 1 << 0;
+/// `Telemetry::flags` bit: a sensor sample arrived this cycle (accepted or not).
+pub const TELEMETRY_SAMPLE: u32 = 1 << 1;
+/// `Telemetry::flags` bit: a setpoint arrived this cycle; its seq is `setpoint_seq`.
+pub const TELEMETRY_SETPOINT: u32 = 1 << 2;
+/// `Telemetry::flags` bit: this cycle's command could not be published.
+pub const TELEMETRY_PUBLISH_FAILED: u32 = 1 << 3;
 
 /// `LoopStats::rt_dma_latency_us` when the PM QoS latency target is not held.
 pub const DMA_LATENCY_NOT_HELD: i32 = -1;
@@ -180,12 +193,18 @@ pub struct Telemetry {
     pub stamp_ns: u64,
     /// Cycle index since the loop started.
     pub cycle: u64,
+    /// The daemon run: its start time, the same in every message of one run [ns].
+    pub run_id: u64,
+    /// When the cycle woke, CLOCK_MONOTONIC [ns].
+    pub wake_ns: u64,
     /// Actual minus scheduled wake time [ns].
     pub wake_latency_ns: i64,
-    /// Time from wake to publish [ns].
+    /// Time from wake to the command's publish [ns]; 0 without a command.
     pub compute_ns: i64,
-    /// Command publish time minus sample stamp [ns].
+    /// Command publish time minus sample stamp [ns]; 0 in lockstep (simulated stamps).
     pub sample_age_ns: i64,
+    /// `seq` of the setpoint that arrived this cycle (with `TELEMETRY_SETPOINT`), else 0.
+    pub setpoint_seq: u64,
     /// `STATE_*`.
     pub state: u32,
     /// `COMPENSATION_*`.
@@ -204,6 +223,8 @@ pub struct Telemetry {
     pub flags: u32,
     /// Always 0.
     pub reserved: u32,
+    /// The shutdown ramp's compensation scale, 1 outside it, 0 to 1 [1].
+    pub compensation_scale: f64,
     /// Desired link position q_d, link coordinates [rad].
     pub q_d: [f64; MAX_JOINTS],
     /// Position error q_d - q, link coordinates [rad], q = theta - K^-1 tau.
@@ -297,6 +318,11 @@ pub struct LoopStats {
     /// Rejected samples by reason, indexed by reject reason (docs/CONTRACT.md).
     #[field(counter, names = RejectReason::NAMES)]
     pub rejected: [u64; REJECT_REASONS],
+    /// Setpoints not taken, by reason, indexed by setpoint reject reason (docs/CONTRACT.md).
+    #[field(counter, names = SetpointReject::NAMES)]
+    pub rejected_setpoints: [u64; SETPOINT_REJECT_REASONS],
+    /// The daemon run: its start time, the same in every message of one run [ns].
+    pub run_id: u64,
     /// CPU the loop is pinned to, -1 if not pinned.
     pub rt_cpu: i32,
     /// `POLICY_*` obtained.
@@ -383,6 +409,53 @@ pub struct SimTruth {
     pub status: u32,
 }
 
+/// The whole state of frictiond's cycle at one instant, as words, for replay from any point of
+/// a recording (written by frictiond every `timing.keyframe_hz`; daemon/src/snapshot.rs).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Table)]
+#[type_name("frictiond::Keyframe")]
+#[repr(C)]
+pub struct Keyframe {
+    /// Contract version, `ABI_VERSION`.
+    pub abi_version: u32,
+    /// Active joints.
+    pub n_joints: u32,
+    /// +1 per keyframe of the run.
+    pub seq: u64,
+    /// Publish time [ns].
+    pub stamp_ns: u64,
+    /// The daemon run: its start time, the same in every message of one run [ns].
+    pub run_id: u64,
+    /// The state is the one before this cycle ran (after cycle - 1 finished).
+    pub cycle: u64,
+    /// Words of `state` in use.
+    pub words: u32,
+    /// Always 0.
+    pub reserved: u32,
+    /// The state, in the daemon's own order (only the build and configuration that wrote it
+    /// read it back).
+    pub state: [u64; KEYFRAME_WORDS],
+}
+
+/// frictiond's effective configuration (TOML), published once per run before its first cycle
+/// and kept for late readers (history 1), so a recording can be replayed with it.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Table)]
+#[type_name("frictiond::DaemonConfig")]
+#[repr(C)]
+pub struct DaemonConfig {
+    /// Contract version, `ABI_VERSION`.
+    pub abi_version: u32,
+    /// Active joints.
+    pub n_joints: u32,
+    /// +1 per configuration published by the run (1).
+    pub seq: u64,
+    /// Publish time [ns].
+    pub stamp_ns: u64,
+    /// The daemon run: its start time, the same in every message of one run [ns].
+    pub run_id: u64,
+    /// The configuration as TOML, UTF-8, NUL-padded.
+    pub text: [u8; CONFIG_TEXT_BYTES],
+}
+
 macro_rules! zeroed_with_abi {
     ($($t:ident),*) => {$(
         impl $t {
@@ -408,7 +481,9 @@ zeroed_with_abi!(
     Telemetry,
     LoopStats,
     Setpoint,
-    SimTruth
+    SimTruth,
+    Keyframe,
+    DaemonConfig
 );
 
 impl Histogram {
@@ -432,14 +507,16 @@ impl Default for Histogram {
 
 /// Every struct of the contract with the size and alignment the ABI fixes for it (checked at
 /// compile time below); the C header, the Python mirror and their checks walk this list.
-pub const LAYOUT: [(&Table, usize, usize); 7] = [
+pub const LAYOUT: [(&Table, usize, usize); 9] = [
     (SensorSample::TABLE, 152, 8),
     (TorqueCommand::TABLE, 88, 8),
-    (Telemetry::TABLE, 480, 8),
+    (Telemetry::TABLE, 512, 8),
     (Histogram::TABLE, 32 + 8 * HIST_BUCKETS, 8),
-    (LoopStats::TABLE, 288 + 3 * (32 + 8 * HIST_BUCKETS), 8),
+    (LoopStats::TABLE, 360 + 3 * (32 + 8 * HIST_BUCKETS), 8),
     (Setpoint::TABLE, 144, 8),
     (SimTruth::TABLE, 424, 8),
+    (Keyframe::TABLE, 48 + 8 * KEYFRAME_WORDS, 8),
+    (DaemonConfig::TABLE, 32 + CONFIG_TEXT_BYTES, 8),
 ];
 
 const _: () = {
@@ -468,6 +545,9 @@ constant_list!(
     ABI_VERSION,
     MAX_JOINTS,
     REJECT_REASONS,
+    SETPOINT_REJECT_REASONS,
+    KEYFRAME_WORDS,
+    CONFIG_TEXT_BYTES,
     HIST_BUCKETS,
     APPLIED_NONE,
     STATUS_BRAKES,
@@ -494,6 +574,9 @@ constant_list!(
     PACING_FREE,
     PACING_LOCKED,
     TELEMETRY_NO_STEP,
+    TELEMETRY_SAMPLE,
+    TELEMETRY_SETPOINT,
+    TELEMETRY_PUBLISH_FAILED,
     DMA_LATENCY_NOT_HELD,
     POLICY_OTHER,
     POLICY_FIFO,

@@ -84,3 +84,64 @@ impl RejectReason {
 }
 
 const _: () = assert!(RejectReason::ALL.len() <= REJECT_REASONS);
+
+/// Why a setpoint was not taken; the discriminant indexes `LoopStats::rejected_setpoints`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[repr(u8)]
+pub enum SetpointReject {
+    /// Wrong `abi_version` or `n_joints`.
+    #[error("setpoint abi_version or n_joints differs from the configuration")]
+    Mismatch = 0,
+    /// A NaN or infinite value.
+    #[error("setpoint holds a non-finite value")]
+    NonFinite = 1,
+    /// `seq` not greater than that of the setpoint in use.
+    #[error("setpoint seq does not increase")]
+    Stale = 2,
+    /// The daemon was not ACTIVE: no reference to take it.
+    #[error("the daemon was not ACTIVE")]
+    Inactive = 3,
+    /// The reference is not `trajectory.kind = "setpoint"`: taken, and ignored.
+    #[error("trajectory.kind is not setpoint")]
+    Unused = 4,
+}
+
+impl SetpointReject {
+    /// All reasons, in index order.
+    pub const ALL: [SetpointReject; 5] = [
+        SetpointReject::Mismatch,
+        SetpointReject::NonFinite,
+        SetpointReject::Stale,
+        SetpointReject::Inactive,
+        SetpointReject::Unused,
+    ];
+
+    /// Every reason's [`SetpointReject::name`], in index order.
+    pub const NAMES: &'static [&'static str] = &{
+        let mut names = [""; Self::ALL.len()];
+        let mut i = 0;
+        while i < names.len() {
+            names[i] = Self::ALL[i].name();
+            i += 1;
+        }
+        names
+    };
+
+    /// Index into `LoopStats::rejected_setpoints`.
+    pub const fn index(self) -> usize {
+        self as usize
+    }
+
+    /// Short stable name, used in the monitor and JSON output.
+    pub const fn name(self) -> &'static str {
+        match self {
+            SetpointReject::Mismatch => "mismatch",
+            SetpointReject::NonFinite => "non_finite",
+            SetpointReject::Stale => "stale",
+            SetpointReject::Inactive => "inactive",
+            SetpointReject::Unused => "unused",
+        }
+    }
+}
+
+const _: () = assert!(SetpointReject::ALL.len() <= crate::payloads::SETPOINT_REJECT_REASONS);

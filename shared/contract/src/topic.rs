@@ -8,7 +8,9 @@
 //! ```
 
 use crate::fields::{Described, Table};
-use crate::payloads::{LoopStats, SensorSample, Setpoint, SimTruth, Telemetry, TorqueCommand};
+use crate::payloads::{
+    DaemonConfig, Keyframe, LoopStats, SensorSample, Setpoint, SimTruth, Telemetry, TorqueCommand,
+};
 
 /// Every service name starts with this.
 pub const SERVICE_ROOT: &str = "frictiond";
@@ -28,6 +30,10 @@ pub enum Topic {
     Setpoint,
     /// `SimTruth`, hal-sim -> monitor, tests.
     SimTruth,
+    /// `Keyframe`, frictiond -> recorders.
+    Keyframe,
+    /// `DaemonConfig`, frictiond -> recorders, once per run.
+    Config,
 }
 
 /// QoS of a publish-subscribe service, applied when the service is created.
@@ -93,13 +99,15 @@ pub const EVENT_NEW_SAMPLE: usize = 1;
 
 impl Topic {
     /// All topics, in contract order.
-    pub const ALL: [Topic; 6] = [
+    pub const ALL: [Topic; 8] = [
         Topic::Sensor,
         Topic::Command,
         Topic::Telemetry,
         Topic::Stats,
         Topic::Setpoint,
         Topic::SimTruth,
+        Topic::Keyframe,
+        Topic::Config,
     ];
 
     /// Position in [`Topic::ALL`].
@@ -116,6 +124,8 @@ impl Topic {
             Topic::Stats => "stats",
             Topic::Setpoint => "setpoint",
             Topic::SimTruth => "sim-truth",
+            Topic::Keyframe => "keyframe",
+            Topic::Config => "config",
         }
     }
 
@@ -127,9 +137,15 @@ impl Topic {
     /// QoS of this service.
     pub const fn qos(self) -> PubSubQos {
         match self {
-            // Large: LoopStats is ~8 KiB and arrives at 10 Hz; 64 covers seconds of reader stall.
-            Topic::Stats => PubSubQos {
+            // Large: LoopStats and Keyframe are ~8 KiB and arrive at 4 to 20 Hz; 64 covers
+            // seconds of reader stall.
+            Topic::Stats | Topic::Keyframe => PubSubQos {
                 subscriber_max_buffer_size: 64,
+                ..STREAM_QOS
+            },
+            // One per daemon run, 16 KiB; history 1 keeps the running daemon's for late readers.
+            Topic::Config => PubSubQos {
+                subscriber_max_buffer_size: 4,
                 ..STREAM_QOS
             },
             _ => STREAM_QOS,
@@ -199,7 +215,9 @@ messages!(
     Telemetry => Telemetry,
     LoopStats => Stats,
     Setpoint => Setpoint,
-    SimTruth => SimTruth
+    SimTruth => SimTruth,
+    Keyframe => Keyframe,
+    DaemonConfig => Config
 );
 
 #[cfg(test)]
@@ -220,7 +238,9 @@ mod tests {
                 "frictiond/arm-1/telemetry",
                 "frictiond/arm-1/stats",
                 "frictiond/arm-1/setpoint",
-                "frictiond/arm-1/sim-truth"
+                "frictiond/arm-1/sim-truth",
+                "frictiond/arm-1/keyframe",
+                "frictiond/arm-1/config"
             ]
         );
         for (i, t) in Topic::ALL.into_iter().enumerate() {

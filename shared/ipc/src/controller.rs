@@ -3,7 +3,7 @@
 //!
 //! It reads `SensorSample` (newest only, by default) and `Setpoint`, waits on the sensor event,
 //! and is the one writer of `TorqueCommand` (raising the command event after each) and of the
-//! daemon's own streams. After the ports are open every call is allocation-free, except
+//! daemon's own streams (`Telemetry`, `LoopStats`, `Keyframe`, `DaemonConfig`). After the ports are open every call is allocation-free, except
 //! connecting peers that appeared since the last call: iceoryx2 allocates doing so, and the
 //! owner can count those allocations apart by handing in a connect scope
 //! ([`ControllerPortsBuilder::connect_scope`]; frictiond's allocator counts them as
@@ -26,7 +26,9 @@ use core::cell::Cell;
 use core::time::Duration;
 
 use frictiond_contract::topic::{Topic, REALTIME_SUBSCRIBER_BUFFER};
-use frictiond_contract::{LoopStats, SensorSample, Setpoint, Telemetry, TorqueCommand};
+use frictiond_contract::{
+    DaemonConfig, Keyframe, LoopStats, SensorSample, Setpoint, Telemetry, TorqueCommand,
+};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -101,6 +103,8 @@ impl ControllerPortsBuilder {
         let command = open_publish_subscribe::<TorqueCommand>(node, robot)?;
         let telemetry = open_publish_subscribe::<Telemetry>(node, robot)?;
         let stats = open_publish_subscribe::<LoopStats>(node, robot)?;
+        let keyframe = open_publish_subscribe::<Keyframe>(node, robot)?;
+        let config = open_publish_subscribe::<DaemonConfig>(node, robot)?;
         let sensor_event = open_event(node, robot, Topic::Sensor)?;
         let command_event = open_event(node, robot, Topic::Command)?;
         Ok(ControllerPorts {
@@ -129,6 +133,8 @@ impl ControllerPortsBuilder {
             )?,
             telemetry: create_writer(node, &telemetry)?,
             stats: create_writer(node, &stats)?,
+            keyframe: create_writer(node, &keyframe)?,
+            config: create_writer(node, &config)?,
             errors: Cell::default(),
             connect_scope: self.connect_scope,
         })
@@ -145,6 +151,8 @@ pub struct ControllerPorts {
     command_event: Notifier<ipc::Service>,
     telemetry: Pub<Telemetry>,
     stats: Pub<LoopStats>,
+    keyframe: Pub<Keyframe>,
+    config: Pub<DaemonConfig>,
     errors: Cell<IpcErrors>,
     connect_scope: ConnectScope,
 }
@@ -179,6 +187,8 @@ impl ControllerPorts {
                 self.command_event.update_connections().is_err(),
                 self.telemetry.update_connections().is_err(),
                 self.stats.update_connections().is_err(),
+                self.keyframe.update_connections().is_err(),
+                self.config.update_connections().is_err(),
             ]
             .iter()
             .filter(|f| **f)
@@ -260,6 +270,16 @@ impl ControllerPorts {
     /// Publishes the loop statistics (a refusal is counted).
     pub fn publish_stats(&self, stats: &LoopStats) -> bool {
         self.publish(&self.stats, stats)
+    }
+
+    /// Publishes a keyframe of the loop's state (a refusal is counted).
+    pub fn publish_keyframe(&self, kf: &Keyframe) -> bool {
+        self.publish(&self.keyframe, kf)
+    }
+
+    /// Publishes the effective configuration; it stays for readers that come later (history 1).
+    pub fn publish_config(&self, config: &DaemonConfig) -> bool {
+        self.publish(&self.config, config)
     }
 
     /// The failures counted so far.

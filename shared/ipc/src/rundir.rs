@@ -1,6 +1,4 @@
-//! Where frictiond keeps its per-robot runtime files: the instance lock and the effective
-//! configuration of the running daemon (read by `frictionmon record`, so a recording can be
-//! replayed with the configuration it ran).
+//! Where frictiond keeps its per-robot runtime files: the instance lock.
 //!
 //! The directory is one that no environment variable moves and nobody else can write:
 //! `/run/frictiond` for root, `/tmp/frictiond-<uid>` otherwise (created owner-only by the
@@ -16,9 +14,4 @@ pub fn run_dir() -> PathBuf {
     } else {
         PathBuf::from(format!("/tmp/frictiond-{}", uid.as_raw()))
     }
-}
-
-/// The effective configuration (TOML) of the daemon running for `robot`.
-pub fn effective_config_path(robot: &str) -> PathBuf {
-    run_dir().join(format!("{robot}.toml"))
 }

@@ -572,6 +572,15 @@ fn check_timing(r: &mut Rules, c: &Config) {
             t.rate_hz,
             " (LoopStats at 10 Hz or more, at most once per cycle)",
         );
+        r.range(
+            "timing.keyframe_hz",
+            t.keyframe_hz,
+            1.0,
+            true,
+            t.rate_hz,
+            " (a keyframe at least every second, so a recording replays from within 1 s of \
+             its start; at most once per cycle)",
+        );
     }
     if let Some(cpu) = t.cpu {
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());

@@ -42,8 +42,13 @@ fn bad(field: String, reason: impl Into<String>) -> DecodeError {
 /// The payload of `topic` from the JSON text `bytes`.
 pub fn decode(topic: Topic, bytes: &[u8]) -> Result<Payload, DecodeError> {
     let v: Value = serde_json::from_slice(bytes).map_err(|e| DecodeError::Json(e.to_string()))?;
+    decode_value(topic, &v)
+}
+
+/// The payload of `topic` from the JSON value `v`.
+pub fn decode_value(topic: Topic, v: &Value) -> Result<Payload, DecodeError> {
     let mut p = Payload::zeroed(topic);
-    decode_into(p.fields_mut(), &v, "")?;
+    decode_into(p.fields_mut(), v, "")?;
     Ok(p)
 }
 

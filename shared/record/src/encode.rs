@@ -181,10 +181,20 @@ pub struct Encoder {
 }
 
 impl Encoder {
-    /// The JSON text of `payload` (valid until the next call).
-    pub fn encode(&mut self, payload: &Payload) -> &str {
+    /// The JSON text of `payload` (valid until the next call); a sensor sample also carries
+    /// `publisher_id`, the iceoryx2 id of its publisher (null when not known).
+    pub fn encode(&mut self, payload: &Payload, publisher: Option<u128>) -> &str {
         self.buf.clear();
         match payload {
+            Payload::Sensor(p) => {
+                let mut o = Obj::new(&mut self.buf);
+                o.fields(p, "", &|_, _, _| {});
+                match publisher {
+                    Some(id) => o.str(extras::PUBLISHER_ID, &format!("{id:032x}")),
+                    None => o.null(extras::PUBLISHER_ID),
+                }
+                o.end();
+            }
             Payload::Stats(p) => {
                 let prev = self
                     .prev_stats

@@ -6,10 +6,18 @@
 use frictiond_contract::fields::{values, Described, Elem, Fields, Table, Value};
 use frictiond_contract::histogram::{difference, dist, mean_ns, percentile_ns};
 use frictiond_contract::names::{compensation_name, state_name, timing_name};
-use frictiond_contract::{Histogram, LoopStats};
+use frictiond_contract::{Histogram, LoopStats, SensorSample};
 use serde_json::{json, Value as Json};
 
 use crate::encode::Obj;
+
+/// The key of a sensor sample's publisher id: 32 hexadecimal digits, or null.
+pub(crate) const PUBLISHER_ID: &str = "publisher_id";
+
+/// The publisher id of the hexadecimal text `s`.
+pub(crate) fn parse_publisher_id(s: &str) -> Option<u128> {
+    u128::from_str_radix(s, 16).ok()
+}
 
 /// Whether `s` belongs to another daemon run than `prev` (a restart).
 pub fn is_new_run(prev: &LoopStats, s: &LoopStats) -> bool {
@@ -122,6 +130,17 @@ fn object(props: Vec<(String, Json)>, desc: &str, nullable: bool) -> Json {
 /// The schemas of the derived keys of the object of `table` at `path` within `root`, in the
 /// order [`stats`] writes them.
 pub(crate) fn schema(path: &str, table: &Table, root: &Table) -> Vec<(String, Json)> {
+    if path.is_empty() && table.name == SensorSample::TABLE.name {
+        return vec![(
+            PUBLISHER_ID.into(),
+            json!({
+                "type": ["string", "null"],
+                "description": "Derived: the iceoryx2 id of the sample's publisher (32 hexadecimal \
+                    digits, from the sample's header; null when not known): one publisher is one \
+                    sensor stream."
+            }),
+        )];
+    }
     if table.name == Histogram::TABLE.name {
         return vec![
             (

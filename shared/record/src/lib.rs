@@ -44,7 +44,5 @@ mod writer;
 
 pub use encode::Encoder;
 pub use extras::is_new_run;
-pub use payload::{log_time, Payload, Received, CLOCK_MATCH_NS};
-pub use writer::{
-    counts_line, Counts, McapRecorder, RecordError, DAEMON_METADATA, RECORDER_METADATA,
-};
+pub use payload::{config_text, log_time, Payload, Received, CLOCK_MATCH_NS};
+pub use writer::{counts_line, Counts, McapRecorder, RecordError, RECORDER_METADATA};

@@ -2,7 +2,9 @@
 
 use frictiond_contract::fields::Fields;
 use frictiond_contract::topic::Topic;
-use frictiond_contract::{LoopStats, SensorSample, Setpoint, SimTruth, Telemetry, TorqueCommand};
+use frictiond_contract::{
+    DaemonConfig, Keyframe, LoopStats, SensorSample, Setpoint, SimTruth, Telemetry, TorqueCommand,
+};
 
 /// A stamp within this of the receive time [ns] is taken as this host's CLOCK_MONOTONIC.
 pub const CLOCK_MATCH_NS: u64 = 10_000_000_000;
@@ -22,6 +24,10 @@ pub enum Payload {
     Setpoint(Setpoint),
     /// From `sim-truth`.
     SimTruth(SimTruth),
+    /// From `keyframe` (boxed: 8 KiB).
+    Keyframe(Box<Keyframe>),
+    /// From `config` (boxed: 16 KiB).
+    Config(Box<DaemonConfig>),
 }
 
 impl Payload {
@@ -34,6 +40,8 @@ impl Payload {
             Topic::Stats => Payload::Stats(Box::new(LoopStats::zeroed())),
             Topic::Setpoint => Payload::Setpoint(Setpoint::zeroed()),
             Topic::SimTruth => Payload::SimTruth(SimTruth::zeroed()),
+            Topic::Keyframe => Payload::Keyframe(Box::new(Keyframe::zeroed())),
+            Topic::Config => Payload::Config(Box::new(DaemonConfig::zeroed())),
         }
     }
 
@@ -46,6 +54,8 @@ impl Payload {
             Payload::Stats(_) => Topic::Stats,
             Payload::Setpoint(_) => Topic::Setpoint,
             Payload::SimTruth(_) => Topic::SimTruth,
+            Payload::Keyframe(_) => Topic::Keyframe,
+            Payload::Config(_) => Topic::Config,
         }
     }
 
@@ -58,6 +68,8 @@ impl Payload {
             Payload::Stats(p) => p.as_ref(),
             Payload::Setpoint(p) => p,
             Payload::SimTruth(p) => p,
+            Payload::Keyframe(p) => p.as_ref(),
+            Payload::Config(p) => p.as_ref(),
         }
     }
 
@@ -70,6 +82,8 @@ impl Payload {
             Payload::Stats(p) => p.as_mut(),
             Payload::Setpoint(p) => p,
             Payload::SimTruth(p) => p,
+            Payload::Keyframe(p) => p.as_mut(),
+            Payload::Config(p) => p.as_mut(),
         }
     }
 
@@ -82,17 +96,23 @@ impl Payload {
             Payload::Stats(p) => p.stamp_ns,
             Payload::Setpoint(p) => p.stamp_ns,
             Payload::SimTruth(p) => p.stamp_ns,
+            Payload::Keyframe(p) => p.stamp_ns,
+            Payload::Config(p) => p.stamp_ns,
         }
     }
 }
 
-/// A payload and when it was received [ns, CLOCK_MONOTONIC].
+/// A payload, when it was received [ns, CLOCK_MONOTONIC], and the iceoryx2 id of the publisher
+/// that sent it (from the sample's header, when the receiver has it): a sensor stream is one
+/// publisher, so replay needs it to tell a restarted bridge from a running one.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Received {
     /// Receive time [ns].
     pub recv_ns: u64,
     /// The payload.
     pub payload: Payload,
+    /// The publisher's id.
+    pub publisher: Option<u128>,
 }
 
 /// The MCAP `log_time` of a message stamped `stamp_ns` and received at `recv_ns`: the stamp when
@@ -105,4 +125,10 @@ pub fn log_time(stamp_ns: u64, recv_ns: u64) -> u64 {
     } else {
         recv_ns
     }
+}
+
+/// The configuration text of a `DaemonConfig`: its bytes up to the first NUL, if UTF-8.
+pub fn config_text(c: &DaemonConfig) -> Option<&str> {
+    let end = c.text.iter().position(|b| *b == 0).unwrap_or(c.text.len());
+    std::str::from_utf8(&c.text[..end]).ok()
 }

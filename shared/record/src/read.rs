@@ -8,7 +8,7 @@
 //! let mut rec = McapRecorder::new(std::io::Cursor::new(Vec::new()), "sim", 0, "doc").unwrap();
 //! let mut t = Telemetry::zeroed();
 //! t.cycle = 4;
-//! rec.write(&Received { recv_ns: 1, payload: Payload::Telemetry(t) }).unwrap();
+//! rec.write(&Received { recv_ns: 1, payload: Payload::Telemetry(t), publisher: None }).unwrap();
 //! let bytes = rec.finish().unwrap().into_inner();
 //! let r = Recording::from_mcap(&bytes, &Topic::ALL).unwrap();
 //! assert_eq!(r.robot, "sim");
@@ -20,7 +20,8 @@ use std::collections::{BTreeMap, HashMap};
 use frictiond_contract::topic::{Topic, SERVICE_ROOT};
 use mcap::records::Record;
 
-use crate::decode::{decode, DecodeError};
+use crate::decode::{decode_value, DecodeError};
+use crate::extras::{parse_publisher_id, PUBLISHER_ID};
 use crate::payload::Payload;
 use crate::writer::RECORDER_METADATA;
 
@@ -52,6 +53,8 @@ pub struct Recorded {
     pub log_time: u64,
     /// The payload.
     pub payload: Payload,
+    /// The iceoryx2 id of the sensor sample's publisher, when recorded.
+    pub publisher: Option<u128>,
 }
 
 /// What a recording holds.
@@ -120,14 +123,22 @@ impl Recording {
                     let Some((topic, name)) = channels.get(&header.channel_id) else {
                         continue;
                     };
-                    let payload = decode(*topic, &data).map_err(|error| ReadError::Message {
+                    let fail = |error| ReadError::Message {
                         topic: name.clone(),
                         index: header.sequence,
                         error,
-                    })?;
+                    };
+                    let v: serde_json::Value = serde_json::from_slice(&data)
+                        .map_err(|e| fail(DecodeError::Json(e.to_string())))?;
+                    let payload = decode_value(*topic, &v).map_err(fail)?;
+                    let publisher = v
+                        .get(PUBLISHER_ID)
+                        .and_then(serde_json::Value::as_str)
+                        .and_then(parse_publisher_id);
                     rec.messages.push(Recorded {
                         log_time: header.log_time,
                         payload,
+                        publisher,
                     });
                 }
                 Record::Footer(_) => ended = true,

@@ -13,8 +13,6 @@ use crate::schema::schema;
 
 /// Name of the metadata record of the recorder (`robot`, `abi_version`, ...).
 pub const RECORDER_METADATA: &str = "frictionmon";
-/// Name of the metadata record holding a daemon's effective configuration (`config`).
-pub const DAEMON_METADATA: &str = "frictiond";
 
 /// Why the file could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -79,18 +77,9 @@ impl<W: Write + Seek> McapRecorder<W> {
         })
     }
 
-    /// Stores a daemon's effective configuration (TOML), for `frictiond replay`.
-    pub fn write_config(&mut self, config: &str) -> Result<(), RecordError> {
-        self.mcap.write_metadata(&mcap::records::Metadata {
-            name: DAEMON_METADATA.into(),
-            metadata: BTreeMap::from([("config".to_string(), config.to_string())]),
-        })?;
-        Ok(())
-    }
-
     /// Writes one received message.
     pub fn write(&mut self, r: &Received) -> Result<(), RecordError> {
-        let text = self.encoder.encode(&r.payload);
+        let text = self.encoder.encode(&r.payload, r.publisher);
         let topic = r.payload.topic().index();
         let stamp = r.payload.stamp_ns();
         let header = mcap::records::MessageHeader {

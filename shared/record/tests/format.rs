@@ -11,7 +11,8 @@ use frictiond_contract::fields::{Elem, Fields, Table, ValueMut};
 use frictiond_contract::histogram::record;
 use frictiond_contract::topic::Topic;
 use frictiond_contract::{
-    LoopStats, SensorSample, Setpoint, SimTruth, Telemetry, TorqueCommand, HIST_BUCKETS,
+    DaemonConfig, Keyframe, LoopStats, SensorSample, Setpoint, SimTruth, Telemetry, TorqueCommand,
+    HIST_BUCKETS,
 };
 use frictiond_record::compare::first_difference;
 use frictiond_record::decode::decode;
@@ -181,7 +182,9 @@ fn encoded(stream: Topic) -> Vec<String> {
         out.push(s);
     };
     match stream {
-        Topic::Sensor => one(&|s| encode(s, &sensor())),
+        Topic::Sensor => {
+            one(&|s| s.push_str(Encoder::default().encode(&Payload::Sensor(sensor()), Some(5))))
+        }
         Topic::Command => one(&|s| encode(s, &command())),
         Topic::Telemetry => one(&|s| encode(s, &telemetry())),
         Topic::Stats => {
@@ -190,8 +193,26 @@ fn encoded(stream: Topic) -> Vec<String> {
         }
         Topic::Setpoint => one(&|s| encode(s, &setpoint())),
         Topic::SimTruth => one(&|s| encode(s, &truth())),
+        Topic::Keyframe => one(&|s| encode(s, &keyframe())),
+        Topic::Config => one(&|s| encode(s, &config("[robot]\nname = \"x\"\n"))),
     }
     out
+}
+
+fn keyframe() -> Keyframe {
+    let mut k = Keyframe::zeroed();
+    k.run_id = 77;
+    k.cycle = 1200;
+    k.words = 3;
+    k.state[..3].copy_from_slice(&[u64::MAX, 0, 1]);
+    k
+}
+
+fn config(text: &str) -> DaemonConfig {
+    let mut c = DaemonConfig::zeroed();
+    c.run_id = 77;
+    c.text[..text.len()].copy_from_slice(text.as_bytes());
+    c
 }
 
 #[test]
@@ -336,10 +357,11 @@ fn every_field_reaches_the_encoder_schema_decoder_and_comparer() {
         for (i, f) in table.fields.iter().enumerate() {
             let mut p = Payload::zeroed(topic);
             set_field(p.fields_mut(), i, 3 + i as u64);
-            let text = Encoder::default().encode(&p).to_string();
+            let text = Encoder::default().encode(&p, None).to_string();
             let v: Value = serde_json::from_str(&text).unwrap();
             let zero: Value =
-                serde_json::from_str(Encoder::default().encode(&Payload::zeroed(topic))).unwrap();
+                serde_json::from_str(Encoder::default().encode(&Payload::zeroed(topic), None))
+                    .unwrap();
             assert_ne!(
                 v[f.name], zero[f.name],
                 "{}.{}: not in the encoding",
@@ -432,10 +454,11 @@ fn an_mcap_written_in_memory_reads_back_with_the_mcap_crate() {
         rec.write(&Received {
             recv_ns: recv,
             payload: p.clone(),
+            publisher: None,
         })
         .unwrap();
     }
-    assert_eq!(rec.counts(), [2, 1, 3000, 2, 1, 1]);
+    assert_eq!(rec.counts(), [2, 1, 3000, 2, 1, 1, 0, 0]);
     let bytes = rec.finish().unwrap().into_inner();
 
     let summary = mcap::Summary::read(&bytes)
@@ -502,37 +525,47 @@ fn an_mcap_written_in_memory_reads_back_with_the_mcap_crate() {
 #[test]
 fn a_recording_reads_back_payload_by_payload_and_cut_short_up_to_its_end() {
     let mut rec = McapRecorder::new(Cursor::new(Vec::new()), "arm-2", 1, "test").unwrap();
-    rec.write_config("[robot]\nname = \"arm-2\"\n").unwrap();
     let mut written = Vec::new();
     for k in 0..20_000u64 {
         let mut t = telemetry();
         t.cycle = k;
-        let p = if k % 1000 == 0 {
-            Payload::Stats(Box::new(stats(k / 1000 + 1, k)))
-        } else {
-            Payload::Telemetry(t)
+        let (p, publisher) = match k % 1000 {
+            0 => (Payload::Stats(Box::new(stats(k / 1000 + 1, k))), None),
+            1 => (
+                Payload::Config(Box::new(config("[robot]\nname = \"arm-2\"\n"))),
+                None,
+            ),
+            2 => (Payload::Sensor(sensor()), Some(u128::MAX - k as u128)),
+            3 => (Payload::Keyframe(Box::new(keyframe())), None),
+            _ => (Payload::Telemetry(t), None),
         };
         rec.write(&Received {
             recv_ns: k,
             payload: p.clone(),
+            publisher,
         })
         .unwrap();
-        written.push(p);
+        written.push((p, publisher));
     }
     let bytes = rec.finish().unwrap().into_inner();
     let r = Recording::from_mcap(&bytes, &Topic::ALL).unwrap();
     assert_eq!(r.robot, "arm-2");
     assert!(!r.truncated);
-    assert_eq!(
-        r.metadata(frictiond_record::DAEMON_METADATA)
-            .next()
-            .unwrap()["config"],
-        "[robot]\nname = \"arm-2\"\n"
-    );
     assert_eq!(r.messages.len(), written.len());
-    for (m, w) in r.messages.iter().zip(&written) {
+    for (m, (w, publisher)) in r.messages.iter().zip(&written) {
         assert!(first_difference(m.payload.fields(), w.fields(), &[]).is_none());
+        assert_eq!(m.publisher, *publisher);
     }
+    let configs: Vec<&str> = r
+        .messages
+        .iter()
+        .filter_map(|m| match &m.payload {
+            Payload::Config(c) => frictiond_record::config_text(c),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(configs.len(), 20);
+    assert!(configs.iter().all(|c| *c == "[robot]\nname = \"arm-2\"\n"));
     let cut = Recording::from_mcap(&bytes[..bytes.len() * 2 / 3], &[Topic::Telemetry]).unwrap();
     assert!(cut.truncated);
     let cycles: Vec<u64> = cut

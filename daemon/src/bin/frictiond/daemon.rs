@@ -1,13 +1,14 @@
 //! The loop's state, all of it allocated before the first cycle: the robot's ports, the pure
 //! cycle, the real-time setup and the counters only the shell knows. [`Daemon::serve`] is one
-//! cycle's I/O around [`Cycle::decide`] and [`Cycle::finish`].
+//! cycle's I/O around [`Cycle::decide`] and [`Cycle::finish`], with the statistics and the
+//! keyframes when they are due.
 
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
 
 use frictiond::cycle::{Cycle, CycleInput, Published};
 use frictiond::timing::Wake;
-use frictiond_contract::{LoopStats, SensorSample};
+use frictiond_contract::{Keyframe, LoopStats, SensorSample};
 use frictiond_ipc::clock::now_ns;
 use frictiond_ipc::controller::ControllerPorts;
 
@@ -29,6 +30,8 @@ pub struct Daemon {
     start_ns: u64,
     /// The statistics as last published (their seq counts publishes).
     last_stats: LoopStats,
+    /// The keyframe being written (8 KiB, allocated before the loop).
+    keyframe: Box<Keyframe>,
 }
 
 impl Daemon {
@@ -42,6 +45,7 @@ impl Daemon {
             alloc_base: (0, 0),
             start_ns: 0,
             last_stats: LoopStats::zeroed(),
+            keyframe: Box::new(Keyframe::zeroed()),
         }
     }
 
@@ -73,6 +77,20 @@ impl Daemon {
         self.ports.publish_telemetry(&tel);
         if self.cycle.stats_due() {
             self.publish_stats();
+        }
+        if self.cycle.keyframe_due() {
+            self.publish_keyframe();
+        }
+    }
+
+    /// The cycle's whole state, for replay from here (a few microseconds, every
+    /// `timing.keyframe_hz`). A state that does not fit is not published (the tests prove the
+    /// shipped one fits).
+    fn publish_keyframe(&mut self) {
+        if self.cycle.save_keyframe(&mut self.keyframe).is_ok() {
+            self.keyframe.seq += 1;
+            self.keyframe.stamp_ns = now_ns();
+            self.ports.publish_keyframe(&self.keyframe);
         }
     }
 

@@ -5,10 +5,6 @@
 //! `/run/frictiond` for root, `/tmp/frictiond-<uid>` otherwise, created owner-only (0700) and
 //! refused when it is a symbolic link, belongs to another user or is writable by others. The
 //! file is opened with `O_NOFOLLOW`.
-//!
-//! Beside the lock, the holder keeps its effective configuration
-//! ([`InstanceLock::publish_config`]) for `frictionmon record`, which stores it in the recording
-//! so `frictiond replay` can rerun the same daemon.
 
 use std::fs::File;
 use std::io::{Read, Seek, Write};
@@ -20,30 +16,6 @@ use rustix::fs::{flock, FlockOperation};
 /// Held for the life of the daemon.
 pub struct InstanceLock {
     _file: File,
-    config: std::path::PathBuf,
-}
-
-impl InstanceLock {
-    /// Writes the effective configuration `toml` beside the lock (atomically: a reader sees the
-    /// old file or the new one); it is removed when the lock is dropped.
-    pub fn publish_config(&self, toml: &str) -> std::io::Result<()> {
-        let tmp = self.config.with_extension("toml.tmp");
-        let mut f = std::fs::OpenOptions::new()
-            .write(true)
-            .create(true)
-            .truncate(true)
-            .mode(0o600)
-            .custom_flags(rustix::fs::OFlags::NOFOLLOW.bits() as i32)
-            .open(&tmp)?;
-        f.write_all(toml.as_bytes())?;
-        std::fs::rename(&tmp, &self.config)
-    }
-}
-
-impl Drop for InstanceLock {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.config);
-    }
 }
 
 /// Why the lock could not be taken.
@@ -143,10 +115,7 @@ fn acquire_in(dir: &Path, robot: &str) -> Result<InstanceLock, InstanceError> {
     file.set_len(0).map_err(io)?;
     file.rewind().map_err(io)?;
     writeln!(file, "{}", std::process::id()).map_err(io)?;
-    Ok(InstanceLock {
-        _file: file,
-        config: dir.join(format!("{robot}.toml")),
-    })
+    Ok(InstanceLock { _file: file })
 }
 
 #[cfg(test)]

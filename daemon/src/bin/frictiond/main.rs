@@ -142,20 +142,16 @@ fn replay(file: &Path, config_file: Option<&Path>) -> ExitCode {
         Ok(r) => r,
         Err(e) => return fail(&e),
     };
-    let valid = match (config_file, &rec.config) {
-        (Some(f), _) => config::load(f).map_err(|e| (f.to_path_buf(), e)),
-        (None, Some(text)) => config::parse(text).map_err(|e| (file.to_path_buf(), e)),
-        (None, None) => return fail(&frictiond::replay::ReplayError::NoConfig),
+    let valid = match config_file.map(config::load) {
+        None => None,
+        Some(Ok(v)) => Some(v),
+        Some(Err(e)) => return config_error(config_file.unwrap_or(file), &e.messages()),
     };
-    let valid = match valid {
-        Ok(v) => v,
-        Err((f, e)) => return config_error(&f, &e.messages()),
-    };
-    match replay(&valid, &rec) {
+    match replay(valid.as_ref(), &rec) {
         Ok(outcome) => {
             println!("{outcome}");
             match outcome {
-                Outcome::BitExact { .. } => ExitCode::SUCCESS,
+                Outcome::BitExact(_) => ExitCode::SUCCESS,
                 Outcome::Diverged(_) => ExitCode::from(EXIT_FAILURE),
             }
         }
@@ -194,22 +190,13 @@ fn run(
     for w in &valid.warnings {
         eprintln!("frictiond: warning: {w}");
     }
-    let lock = match instance::acquire(&valid.config.robot.name) {
+    let _lock = match instance::acquire(&valid.config.robot.name) {
         Ok(l) => l,
         Err(e) => {
             eprintln!("frictiond: {e}");
             return ExitCode::from(EXIT_FAILURE);
         }
     };
-    let effective = format!(
-        "# Effective configuration of frictiond {} (pid {}), for recordings and replay.\n{}",
-        env!("CARGO_PKG_VERSION"),
-        std::process::id(),
-        toml::to_string(&valid.config).unwrap_or_default()
-    );
-    if let Err(e) = lock.publish_config(&effective) {
-        eprintln!("frictiond: warning: cannot write the effective configuration: {e}");
-    }
     let shutdown = Arc::new(AtomicBool::new(false));
     let flag = shutdown.clone();
     // SIGINT, SIGTERM and SIGHUP (ctrlc's "termination"), and SIGQUIT: each one stops the loop

@@ -7,10 +7,10 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
-use frictiond::cycle::Cycle;
+use frictiond::cycle::{Cycle, CycleParams};
 use frictiond::shutdown::ShutdownRamp;
 use frictiond::timing;
-use frictiond_contract::RejectReason;
+use frictiond_contract::{DaemonConfig, RejectReason, MAX_JOINTS};
 use frictiond_ipc::clock::now_ns;
 use frictiond_ipc::controller::ControllerPorts;
 use frictiond_ipc::leftovers::{self, StartupGuard, STARTUP_LIMIT};
@@ -34,12 +34,40 @@ pub enum RunError {
     /// A service, port or writer could not be set up.
     #[error(transparent)]
     Ports(#[from] PortError),
+    /// The effective configuration could not be published.
+    #[error("cannot publish the effective configuration: {0}")]
+    Config(String),
     /// `timing.require_rt` is set and the real-time setup failed.
     #[error("timing.require_rt is set but the real-time setup failed: {0}")]
     RealTime(String),
     /// The loop panicked; HOLD was published before returning.
     #[error("the control loop panicked ({0}); HOLD was published")]
     Panicked(String),
+}
+
+/// The `DaemonConfig` of run `run_id`: the configuration as TOML, with a header line.
+fn effective_config(valid: &ValidConfig, run_id: u64) -> Result<Box<DaemonConfig>, RunError> {
+    let toml = toml::to_string(&valid.config)
+        .map_err(|e| RunError::Config(format!("cannot write it as TOML: {e}")))?;
+    let text = format!(
+        "# Effective configuration of frictiond {} (pid {}, run {run_id}), for recordings and replay.\n{toml}",
+        env!("CARGO_PKG_VERSION"),
+        std::process::id(),
+    );
+    let mut config = Box::new(DaemonConfig::zeroed());
+    if text.len() >= config.text.len() {
+        return Err(RunError::Config(format!(
+            "it is {} bytes as TOML, more than the {} a DaemonConfig holds",
+            text.len(),
+            config.text.len() - 1
+        )));
+    }
+    config.text[..text.len()].copy_from_slice(text.as_bytes());
+    config.n_joints = MAX_JOINTS as u32;
+    config.seq = 1;
+    config.run_id = run_id;
+    config.stamp_ns = now_ns();
+    Ok(config)
 }
 
 /// Options of a run that are not configuration.
@@ -68,6 +96,15 @@ pub fn run(
         .connect_scope(loop_alloc::connect_scope)
         .open(&node, &c.robot.name)?;
     drop(guard);
+    // The run's id: its start time. The effective configuration goes out first and stays for
+    // recorders that come later (history 1), so every recording can be replayed.
+    let run_id = now_ns();
+    let config = effective_config(valid, run_id)?;
+    if !ports.publish_config(&config) {
+        return Err(RunError::Config(
+            "iceoryx2 refused the config message".into(),
+        ));
+    }
     let mut removed = Vec::new();
     if cleaned > 0 {
         removed.push(format!("{cleaned} dead node(s) cleaned up"));
@@ -97,7 +134,11 @@ pub fn run(
     if rt.degraded != 0 && c.timing.require_rt {
         return Err(RunError::RealTime(rt.failure_summary()));
     }
-    let mut d = Daemon::new(ports, Cycle::of(valid), rt, shared);
+    let params = CycleParams {
+        run_id,
+        ..CycleParams::of(valid)
+    };
+    let mut d = Daemon::new(ports, Cycle::new(&params), rt, shared);
     d.ports.update_connections();
     let looped = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         run_loop(&mut d, valid, shutdown, options)

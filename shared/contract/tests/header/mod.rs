@@ -8,7 +8,7 @@ use std::path::PathBuf;
 
 use frictiond_contract::fields::{Elem, Field};
 use frictiond_contract::topic::{
-    Message, Topic, EVENT_NEW_SAMPLE, EVENT_QOS, REALTIME_SUBSCRIBER_BUFFER, SERVICE_ROOT,
+    Topic, EVENT_NEW_SAMPLE, EVENT_QOS, REALTIME_SUBSCRIBER_BUFFER, SERVICE_ROOT,
 };
 use frictiond_contract::RejectReason;
 use frictiond_contract::*;
@@ -175,32 +175,9 @@ pub fn constants_in_contract_source() -> Vec<String> {
         .collect()
 }
 
-/// The payload type name of each topic, from [`Message::TOPIC`].
+/// The payload struct name of each topic ([`Topic::table`]).
 pub fn topic_payloads() -> Vec<(Topic, &'static str)> {
-    pub fn entry<M: Message>() -> (Topic, &'static str) {
-        let name = core::any::type_name::<M>();
-        (M::TOPIC, name.rsplit("::").next().unwrap_or(name))
-    }
-    let messages = [
-        entry::<SensorSample>(),
-        entry::<TorqueCommand>(),
-        entry::<Telemetry>(),
-        entry::<LoopStats>(),
-        entry::<Setpoint>(),
-        entry::<SimTruth>(),
-    ];
-    Topic::ALL
-        .iter()
-        .map(|topic| {
-            let matching: Vec<_> = messages.iter().filter(|(t, _)| t == topic).collect();
-            assert_eq!(
-                matching.len(),
-                1,
-                "topic {topic:?} must have exactly one payload type in topic_payloads()"
-            );
-            *matching[0]
-        })
-        .collect()
+    Topic::ALL.iter().map(|t| (*t, t.table().name)).collect()
 }
 
 // ---------------------------------------------------------------------------------------------

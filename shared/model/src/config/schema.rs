@@ -465,6 +465,9 @@ pub struct TimingConfig {
     pub lockstep_timeout_s: f64,
     /// LoopStats publish rate [Hz], at least 10.
     pub stats_hz: f64,
+    /// Keyframe publish rate [Hz], at least 1: a recording replays from its first keyframe
+    /// (docs/DESIGN.md, "Replay").
+    pub keyframe_hz: f64,
 }
 
 impl Default for TimingConfig {
@@ -481,6 +484,7 @@ impl Default for TimingConfig {
             phase_slew_us: 2.0,
             lockstep_timeout_s: 1.0,
             stats_hz: 20.0,
+            keyframe_hz: 4.0,
         }
     }
 }
