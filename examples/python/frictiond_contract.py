@@ -67,24 +67,23 @@ class SensorSample(ctypes.Structure):
     _fields_ = [
         # Contract version, `ABI_VERSION`.
         ("abi_version", ctypes.c_uint32),
-        # Active joints.
+        # Active joints (7 for the shipped robot); unused entries are 0.
         ("n_joints", ctypes.c_uint32),
-        # +1 per hardware cycle; a gap means lost samples.
+        # +1 per hardware cycle, from 1; a gap means lost samples.
         ("seq", ctypes.c_uint64),
-        # Acquisition time [ns, CLOCK_MONOTONIC] (simulated time in lockstep).
+        # Acquisition time [ns, CLOCK_MONOTONIC; simulated time in lockstep].
         ("stamp_ns", ctypes.c_uint64),
-        # `seq` of the ACTIVE `TorqueCommand` whose `u_m` acted on the motors over the interval
-        # that ended at this acquisition (from the previous sample to this one), `APPLIED_NONE`
-        # when no ACTIVE command acted (brakes, zero torque). The observer and the energy
-        # monitor pair each interval with the torque that really acted, whatever the bridge's
-        # actuation delay.
+        # `seq` of the ACTIVE command whose `u_m` acted over the interval from the previous
+        # sample to this one; `APPLIED_NONE` (0) when none did (brakes, zero torque). See
+        # "Actuation".
         ("applied_seq", ctypes.c_uint64),
         # Motor positions theta_m, motor coordinates (after the gear, before the coupling)
         # [rad].
         ("theta_m", ctypes.c_double * MAX_JOINTS),
-        # Elastic joint torques tau from the strain gauges, link coordinates [Nm], eq. (23).
+        # Elastic joint torques tau from the strain gauges, link coordinates, eq. (23) [Nm].
         ("tau", ctypes.c_double * MAX_JOINTS),
-        # `STATUS_*` bits.
+        # `STATUS_*` bits: 0 brakes engaged, 1 e-stop pressed, 2 drive fault; other bits must be
+        # 0.
         ("status", ctypes.c_uint32),
         # Always 0.
         ("reserved", ctypes.c_uint32),
@@ -103,15 +102,15 @@ class TorqueCommand(ctypes.Structure):
         ("abi_version", ctypes.c_uint32),
         # Active joints.
         ("n_joints", ctypes.c_uint32),
-        # `seq` of the sample this command was computed from.
+        # `seq` of the `SensorSample` it was computed from.
         ("seq", ctypes.c_uint64),
         # Publish time [ns].
         ("stamp_ns", ctypes.c_uint64),
-        # Motor torques u_m, motor coordinates [Nm], eq. (8).
+        # Motor torques u_m, motor coordinates, eq. (8) [Nm].
         ("u_m", ctypes.c_double * MAX_JOINTS),
-        # `MODE_*`.
+        # `MODE_*`: 0 HOLD, 1 ACTIVE, 2 FAULT.
         ("mode", ctypes.c_uint32),
-        # `FAULT_*` bits.
+        # `FAULT_*` bits (table below).
         ("fault", ctypes.c_uint32),
     ]
 
@@ -128,7 +127,7 @@ class Telemetry(ctypes.Structure):
         ("abi_version", ctypes.c_uint32),
         # Active joints.
         ("n_joints", ctypes.c_uint32),
-        # `seq` of the sample used this cycle.
+        # `seq` of the sample used this cycle (or of the last one answered).
         ("seq", ctypes.c_uint64),
         # Publish time [ns].
         ("stamp_ns", ctypes.c_uint64),
@@ -140,44 +139,46 @@ class Telemetry(ctypes.Structure):
         ("wake_ns", ctypes.c_uint64),
         # Actual minus scheduled wake time [ns].
         ("wake_latency_ns", ctypes.c_int64),
-        # Time from wake to the command's publish [ns]; 0 without a command.
+        # Wake to the command's publish (`wake_ns + compute_ns` is the command's stamp); 0
+        # without a command [ns].
         ("compute_ns", ctypes.c_int64),
-        # Command publish time minus sample stamp [ns]; 0 in lockstep (simulated stamps).
+        # Command publish time minus sample stamp; 0 in lockstep (simulated stamps) [ns].
         ("sample_age_ns", ctypes.c_int64),
         # `seq` of the setpoint that arrived this cycle (with `TELEMETRY_SETPOINT`), else 0.
         ("setpoint_seq", ctypes.c_uint64),
-        # `STATE_*`.
+        # `STATE_*`: 0 INIT, 1 ACTIVE, 2 FAULT.
         ("state", ctypes.c_uint32),
-        # `COMPENSATION_*`.
+        # `COMPENSATION_*`: 0 none, 1 model, 2 observer.
         ("compensation", ctypes.c_uint32),
         # `FAULT_*` bits of the command.
         ("fault", ctypes.c_uint32),
         # `MODE_*` of the command.
         ("mode", ctypes.c_uint32),
-        # `PACING_*` of this cycle.
+        # `PACING_*`: 0 free (a free-running period grid, or the sample and lockstep modes), 1
+        # period mode's grid phase locked to the sample stamps.
         ("pacing", ctypes.c_uint32),
-        # Period mode: this wake minus where the phase lock aims it (the newest sample's stamp
-        # plus `timing.phase_lead_us`), wrapped into half a period either side [ns]; 0 in the
-        # other modes and before the first sample.
+        # Period mode: this wake minus the phase lock's aim (the newest sample's stamp plus
+        # `timing.phase_lead_us`), wrapped into half a period either side; 0 in the other modes
+        # and before the first sample [ns].
         ("phase_error_ns", ctypes.c_int32),
-        # `TELEMETRY_*` bits.
+        # `TELEMETRY_*` bits (table below).
         ("flags", ctypes.c_uint32),
         # Always 0.
         ("reserved", ctypes.c_uint32),
-        # The shutdown ramp's compensation scale, 1 outside it, 0 to 1 [1].
+        # The shutdown ramp's scale of the compensation, 1 outside it, 0 to 1 [1].
         ("compensation_scale", ctypes.c_double),
         # Desired link position q_d, link coordinates [rad].
         ("q_d", ctypes.c_double * MAX_JOINTS),
-        # Position error q_d - q, link coordinates [rad], q = theta - K^-1 tau.
+        # Position error q_d - q, link coordinates, q = theta - K^-1 tau [rad].
         ("q_err", ctypes.c_double * MAX_JOINTS),
-        # Observer estimate tau_f_hat, motor coordinates [Nm], eq. (6).
+        # Observer friction estimate tau_f_hat, motor coordinates, eq. (6) [Nm].
         ("tau_f_hat", ctypes.c_double * MAX_JOINTS),
-        # Model friction f_c sgn(theta_m') + f_v theta_m', motor coordinates [Nm], eq. (4).
+        # Model friction f_c sgn(theta_m') + f_v theta_m', motor coordinates, eq. (4) [Nm].
         ("tau_f_model", ctypes.c_double * MAX_JOINTS),
-        # Friction energy per motor [J], eq. (19): what friction and compensation generated over
-        # the worst interval ending now within the monitor window, >= 0 (daemon/src/energy.rs).
+        # Friction energy per motor, eq. (19): generated by friction and compensation over the
+        # worst interval ending now within `energy.window_s`, >= 0 [J].
         ("e_fric", ctypes.c_double * MAX_JOINTS),
-        # Compensation scale rho, 0 to 1, per motor [1].
+        # Compensation scale rho per motor, 0 to 1 [1].
         ("rho", ctypes.c_double * MAX_JOINTS),
         # Commanded motor torques u_m [Nm].
         ("u_m", ctypes.c_double * MAX_JOINTS),
@@ -192,15 +193,15 @@ class Histogram(ctypes.Structure):
     """frictiond_Histogram: A fixed-bucket histogram of nanosecond durations, cumulative since the loop started. Bucket edges: docs/CONTRACT.md (`frictiond_contract::histogram::bucket_lower_ns`). Negative values count in bucket 0."""
 
     _fields_ = [
-        # Number of recorded values.
+        # Values recorded since the loop started.
         ("count", ctypes.c_uint64),
-        # Smallest value [ns] (0 when empty).
+        # Smallest value; 0 when empty [ns].
         ("min_ns", ctypes.c_int64),
-        # Largest value [ns] (0 when empty).
+        # Largest value; 0 when empty [ns].
         ("max_ns", ctypes.c_int64),
-        # Sum of all values [ns], for the mean.
+        # Sum of all values, for the mean [ns].
         ("sum_ns", ctypes.c_int64),
-        # Counts per bucket.
+        # Counts per bucket (edges below).
         ("buckets", ctypes.c_uint64 * 336),
     ]
 
@@ -217,17 +218,17 @@ class LoopStats(ctypes.Structure):
         ("abi_version", ctypes.c_uint32),
         # Active joints.
         ("n_joints", ctypes.c_uint32),
-        # +1 per published LoopStats.
+        # +1 per LoopStats.
         ("seq", ctypes.c_uint64),
         # Publish time [ns].
         ("stamp_ns", ctypes.c_uint64),
         # Control period [ns].
         ("period_ns", ctypes.c_uint64),
-        # Time the loop started [ns].
+        # Loop start [ns].
         ("start_ns", ctypes.c_uint64),
         # Cycles since the loop started.
         ("cycles", ctypes.c_uint64),
-        # Cycles that ended after the next deadline.
+        # Cycles that ended after the next deadline (skipped to the next grid point).
         ("overruns", ctypes.c_uint64),
         # Samples lost, from gaps in `seq`.
         ("missed_samples", ctypes.c_uint64),
@@ -236,52 +237,52 @@ class LoopStats(ctypes.Structure):
         # Entries into FAULT.
         ("faults", ctypes.c_uint64),
         # Heap allocations on the loop thread since the loop started, outside iceoryx2's
-        # connection updates (0 is the design).
+        # connection updates (0 by design).
         ("allocations", ctypes.c_uint64),
         # Heap allocations iceoryx2 made on the loop thread to connect ports that appeared after
-        # the loop started (a monitor or a restarted bridge), counted apart.
+        # the start (a monitor, a restarted bridge), counted apart.
         ("port_allocations", ctypes.c_uint64),
-        # Sensor streams started: the first sample, a new publisher (a restarted or another
-        # bridge), or a sample after a stale episode.
+        # Sensor streams started: the first, each new publisher (a restarted or another bridge),
+        # each after a stale episode.
         ("streams", ctypes.c_uint64),
         # iceoryx2 receive failures (sensor, setpoint).
         ("receive_errors", ctypes.c_uint64),
-        # iceoryx2 loan, send or notify failures (command, telemetry, stats).
+        # iceoryx2 loan, send or notify failures (command, telemetry, stats, keyframe).
         ("send_errors", ctypes.c_uint64),
         # iceoryx2 failures to connect a port that appeared (`update_connections`).
         ("connect_errors", ctypes.c_uint64),
-        # Rejected samples by reason, indexed by reject reason (docs/CONTRACT.md).
+        # Rejected samples by reason index (reject table above).
         ("rejected", ctypes.c_uint64 * 8),
-        # Setpoints not taken, by reason, indexed by setpoint reject reason (docs/CONTRACT.md).
+        # Setpoints not taken, by reason index (setpoint table below).
         ("rejected_setpoints", ctypes.c_uint64 * 8),
-        # The daemon run: its start time, the same in every message of one run [ns].
+        # The daemon run: its start time, as in Telemetry [ns].
         ("run_id", ctypes.c_uint64),
         # CPU the loop is pinned to, -1 if not pinned.
         ("rt_cpu", ctypes.c_int32),
-        # `POLICY_*` obtained.
+        # `POLICY_*` obtained: 0 SCHED_OTHER, 1 SCHED_FIFO.
         ("rt_policy", ctypes.c_uint32),
         # Real-time priority obtained (0 for SCHED_OTHER).
         ("rt_priority", ctypes.c_int32),
         # 1 when mlockall succeeded.
         ("rt_memory_locked", ctypes.c_uint32),
-        # `DEGRADED_*` bits; 0 means fully real-time.
+        # `DEGRADED_*` bits: 0 no mlock, 1 not pinned, 2 no SCHED_FIFO; 0 means fully real-time.
         ("rt_degraded", ctypes.c_uint32),
         # `STATE_*` at publish time.
         ("state", ctypes.c_uint32),
         # `COMPENSATION_*`.
         ("compensation", ctypes.c_uint32),
-        # `TIMING_*`.
+        # `TIMING_*`: 0 period, 1 sample, 2 lockstep.
         ("timing", ctypes.c_uint32),
-        # PM QoS CPU latency target held open on /dev/cpu_dma_latency for the daemon's lifetime
-        # [us]; `DMA_LATENCY_NOT_HELD` (-1) when it could not be opened.
+        # PM QoS CPU latency target held on /dev/cpu_dma_latency for the daemon's lifetime (0:
+        # no deep idle states); `DMA_LATENCY_NOT_HELD` (-1) when not held [us].
         ("rt_dma_latency_us", ctypes.c_int32),
-        # `PACING_*` at publish time.
+        # `PACING_*` at publish time, as in Telemetry.
         ("pacing", ctypes.c_uint32),
         # Energy monitor threshold per motor [J].
         ("e_fric_threshold", ctypes.c_double * MAX_JOINTS),
         # Wake latency: actual minus scheduled wake time.
         ("wake_latency", Histogram),
-        # Compute time: wake to publish.
+        # Compute time: wake to the command's publish.
         ("compute", Histogram),
         # Sample age: command publish time minus sample stamp.
         ("sample_age", Histogram),
@@ -302,14 +303,14 @@ class Setpoint(ctypes.Structure):
         ("n_joints", ctypes.c_uint32),
         # +1 per setpoint.
         ("seq", ctypes.c_uint64),
-        # Time the setpoint was written [ns].
+        # Write time [ns].
         ("stamp_ns", ctypes.c_uint64),
         # Desired link position q_d, link coordinates [rad].
         ("q_d", ctypes.c_double * MAX_JOINTS),
         # Desired link velocity, link coordinates [rad/s].
         ("qd_dot", ctypes.c_double * MAX_JOINTS),
-        # The setpoint expires this long after `stamp_ns`; frictiond then holds the last one
-        # [ns].
+        # The setpoint expires this long after `stamp_ns`; frictiond then holds the last
+        # position [ns].
         ("valid_for_ns", ctypes.c_uint64),
     ]
 
@@ -334,20 +335,20 @@ class SimTruth(ctypes.Structure):
         ("q", ctypes.c_double * MAX_JOINTS),
         # Link velocities q' [rad/s].
         ("q_dot", ctypes.c_double * MAX_JOINTS),
-        # True motor positions theta_m, motor coordinates [rad] (before quantisation).
+        # True motor positions theta_m, motor coordinates, before quantisation [rad].
         ("theta_m", ctypes.c_double * MAX_JOINTS),
         # True motor velocities theta_m', motor coordinates [rad/s].
         ("theta_m_dot", ctypes.c_double * MAX_JOINTS),
-        # True elastic joint torque tau, link coordinates [Nm] (before sensor noise).
+        # True elastic joint torque tau, link coordinates, before sensor noise [Nm].
         ("tau", ctypes.c_double * MAX_JOINTS),
         # True motor friction tau_fm, motor coordinates, the mean over the period that ended at
         # this sample [Nm].
         ("tau_f", ctypes.c_double * MAX_JOINTS),
-        # Friction model state: LuGre bristle deflection z [rad], 0 for the static models.
+        # LuGre bristle deflection z; 0 for the static models [rad].
         ("friction_state", ctypes.c_double * MAX_JOINTS),
-        # Bit i set: motor i is sticking.
+        # Bit i: motor i sticking.
         ("stuck", ctypes.c_uint32),
-        # `SIM_*` bits.
+        # `SIM_*` bits: 0 braked, 1 watchdog fired, 2 fault injection active.
         ("status", ctypes.c_uint32),
     ]
 
@@ -368,16 +369,16 @@ class Keyframe(ctypes.Structure):
         ("seq", ctypes.c_uint64),
         # Publish time [ns].
         ("stamp_ns", ctypes.c_uint64),
-        # The daemon run: its start time, the same in every message of one run [ns].
+        # The daemon run, as in Telemetry [ns].
         ("run_id", ctypes.c_uint64),
-        # The state is the one before this cycle ran (after cycle - 1 finished).
+        # The state is the one before this cycle ran.
         ("cycle", ctypes.c_uint64),
         # Words of `state` in use.
         ("words", ctypes.c_uint32),
         # Always 0.
         ("reserved", ctypes.c_uint32),
-        # The state, in the daemon's own order (only the build and configuration that wrote it
-        # read it back).
+        # The state, in frictiond's own order (daemon/src/snapshot.rs): only the build and
+        # configuration that wrote it read it back.
         ("state", ctypes.c_uint64 * 1024),
     ]
 
@@ -394,11 +395,11 @@ class DaemonConfig(ctypes.Structure):
         ("abi_version", ctypes.c_uint32),
         # Active joints.
         ("n_joints", ctypes.c_uint32),
-        # +1 per configuration published by the run (1).
+        # +1 per configuration the run publishes (1).
         ("seq", ctypes.c_uint64),
         # Publish time [ns].
         ("stamp_ns", ctypes.c_uint64),
-        # The daemon run: its start time, the same in every message of one run [ns].
+        # The daemon run, as in Telemetry [ns].
         ("run_id", ctypes.c_uint64),
         # The configuration as TOML, UTF-8, NUL-padded.
         ("text", ctypes.c_uint8 * 16384),

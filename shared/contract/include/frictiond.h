@@ -161,22 +161,20 @@
 typedef struct frictiond_SensorSample {
   // Contract version, `ABI_VERSION`.
   uint32_t abi_version;
-  // Active joints.
+  // Active joints (7 for the shipped robot); unused entries are 0.
   uint32_t n_joints;
-  // +1 per hardware cycle; a gap means lost samples.
+  // +1 per hardware cycle, from 1; a gap means lost samples.
   uint64_t seq;
-  // Acquisition time [ns, CLOCK_MONOTONIC] (simulated time in lockstep).
+  // Acquisition time [ns, CLOCK_MONOTONIC; simulated time in lockstep].
   uint64_t stamp_ns;
-  // `seq` of the ACTIVE `TorqueCommand` whose `u_m` acted on the motors over the interval that
-  // ended at this acquisition (from the previous sample to this one), `APPLIED_NONE` when no
-  // ACTIVE command acted (brakes, zero torque). The observer and the energy monitor pair each
-  // interval with the torque that really acted, whatever the bridge's actuation delay.
+  // `seq` of the ACTIVE command whose `u_m` acted over the interval from the previous sample to
+  // this one; `APPLIED_NONE` (0) when none did (brakes, zero torque). See "Actuation".
   uint64_t applied_seq;
   // Motor positions theta_m, motor coordinates (after the gear, before the coupling) [rad].
   double theta_m[FRICTIOND_MAX_JOINTS];
-  // Elastic joint torques tau from the strain gauges, link coordinates [Nm], eq. (23).
+  // Elastic joint torques tau from the strain gauges, link coordinates, eq. (23) [Nm].
   double tau[FRICTIOND_MAX_JOINTS];
-  // `STATUS_*` bits.
+  // `STATUS_*` bits: 0 brakes engaged, 1 e-stop pressed, 2 drive fault; other bits must be 0.
   uint32_t status;
   // Always 0.
   uint32_t reserved;
@@ -188,15 +186,15 @@ typedef struct frictiond_TorqueCommand {
   uint32_t abi_version;
   // Active joints.
   uint32_t n_joints;
-  // `seq` of the sample this command was computed from.
+  // `seq` of the `SensorSample` it was computed from.
   uint64_t seq;
   // Publish time [ns].
   uint64_t stamp_ns;
-  // Motor torques u_m, motor coordinates [Nm], eq. (8).
+  // Motor torques u_m, motor coordinates, eq. (8) [Nm].
   double u_m[FRICTIOND_MAX_JOINTS];
-  // `MODE_*`.
+  // `MODE_*`: 0 HOLD, 1 ACTIVE, 2 FAULT.
   uint32_t mode;
-  // `FAULT_*` bits.
+  // `FAULT_*` bits (table below).
   uint32_t fault;
 } frictiond_TorqueCommand;
 
@@ -206,7 +204,7 @@ typedef struct frictiond_Telemetry {
   uint32_t abi_version;
   // Active joints.
   uint32_t n_joints;
-  // `seq` of the sample used this cycle.
+  // `seq` of the sample used this cycle (or of the last one answered).
   uint64_t seq;
   // Publish time [ns].
   uint64_t stamp_ns;
@@ -218,44 +216,46 @@ typedef struct frictiond_Telemetry {
   uint64_t wake_ns;
   // Actual minus scheduled wake time [ns].
   int64_t wake_latency_ns;
-  // Time from wake to the command's publish [ns]; 0 without a command.
+  // Wake to the command's publish (`wake_ns + compute_ns` is the command's stamp); 0 without a
+  // command [ns].
   int64_t compute_ns;
-  // Command publish time minus sample stamp [ns]; 0 in lockstep (simulated stamps).
+  // Command publish time minus sample stamp; 0 in lockstep (simulated stamps) [ns].
   int64_t sample_age_ns;
   // `seq` of the setpoint that arrived this cycle (with `TELEMETRY_SETPOINT`), else 0.
   uint64_t setpoint_seq;
-  // `STATE_*`.
+  // `STATE_*`: 0 INIT, 1 ACTIVE, 2 FAULT.
   uint32_t state;
-  // `COMPENSATION_*`.
+  // `COMPENSATION_*`: 0 none, 1 model, 2 observer.
   uint32_t compensation;
   // `FAULT_*` bits of the command.
   uint32_t fault;
   // `MODE_*` of the command.
   uint32_t mode;
-  // `PACING_*` of this cycle.
+  // `PACING_*`: 0 free (a free-running period grid, or the sample and lockstep modes), 1 period
+  // mode's grid phase locked to the sample stamps.
   uint32_t pacing;
-  // Period mode: this wake minus where the phase lock aims it (the newest sample's stamp plus
-  // `timing.phase_lead_us`), wrapped into half a period either side [ns]; 0 in the other modes
-  // and before the first sample.
+  // Period mode: this wake minus the phase lock's aim (the newest sample's stamp plus
+  // `timing.phase_lead_us`), wrapped into half a period either side; 0 in the other modes and
+  // before the first sample [ns].
   int32_t phase_error_ns;
-  // `TELEMETRY_*` bits.
+  // `TELEMETRY_*` bits (table below).
   uint32_t flags;
   // Always 0.
   uint32_t reserved;
-  // The shutdown ramp's compensation scale, 1 outside it, 0 to 1 [1].
+  // The shutdown ramp's scale of the compensation, 1 outside it, 0 to 1 [1].
   double compensation_scale;
   // Desired link position q_d, link coordinates [rad].
   double q_d[FRICTIOND_MAX_JOINTS];
-  // Position error q_d - q, link coordinates [rad], q = theta - K^-1 tau.
+  // Position error q_d - q, link coordinates, q = theta - K^-1 tau [rad].
   double q_err[FRICTIOND_MAX_JOINTS];
-  // Observer estimate tau_f_hat, motor coordinates [Nm], eq. (6).
+  // Observer friction estimate tau_f_hat, motor coordinates, eq. (6) [Nm].
   double tau_f_hat[FRICTIOND_MAX_JOINTS];
-  // Model friction f_c sgn(theta_m') + f_v theta_m', motor coordinates [Nm], eq. (4).
+  // Model friction f_c sgn(theta_m') + f_v theta_m', motor coordinates, eq. (4) [Nm].
   double tau_f_model[FRICTIOND_MAX_JOINTS];
-  // Friction energy per motor [J], eq. (19): what friction and compensation generated over the
-  // worst interval ending now within the monitor window, >= 0 (daemon/src/energy.rs).
+  // Friction energy per motor, eq. (19): generated by friction and compensation over the worst
+  // interval ending now within `energy.window_s`, >= 0 [J].
   double e_fric[FRICTIOND_MAX_JOINTS];
-  // Compensation scale rho, 0 to 1, per motor [1].
+  // Compensation scale rho per motor, 0 to 1 [1].
   double rho[FRICTIOND_MAX_JOINTS];
   // Commanded motor torques u_m [Nm].
   double u_m[FRICTIOND_MAX_JOINTS];
@@ -266,15 +266,15 @@ typedef struct frictiond_Telemetry {
 // Bucket edges: docs/CONTRACT.md (`frictiond_contract::histogram::bucket_lower_ns`). Negative values
 // count in bucket 0.
 typedef struct frictiond_Histogram {
-  // Number of recorded values.
+  // Values recorded since the loop started.
   uint64_t count;
-  // Smallest value [ns] (0 when empty).
+  // Smallest value; 0 when empty [ns].
   int64_t min_ns;
-  // Largest value [ns] (0 when empty).
+  // Largest value; 0 when empty [ns].
   int64_t max_ns;
-  // Sum of all values [ns], for the mean.
+  // Sum of all values, for the mean [ns].
   int64_t sum_ns;
-  // Counts per bucket.
+  // Counts per bucket (edges below).
   uint64_t buckets[FRICTIOND_HIST_BUCKETS];
 } frictiond_Histogram;
 
@@ -284,17 +284,17 @@ typedef struct frictiond_LoopStats {
   uint32_t abi_version;
   // Active joints.
   uint32_t n_joints;
-  // +1 per published LoopStats.
+  // +1 per LoopStats.
   uint64_t seq;
   // Publish time [ns].
   uint64_t stamp_ns;
   // Control period [ns].
   uint64_t period_ns;
-  // Time the loop started [ns].
+  // Loop start [ns].
   uint64_t start_ns;
   // Cycles since the loop started.
   uint64_t cycles;
-  // Cycles that ended after the next deadline.
+  // Cycles that ended after the next deadline (skipped to the next grid point).
   uint64_t overruns;
   // Samples lost, from gaps in `seq`.
   uint64_t missed_samples;
@@ -303,52 +303,52 @@ typedef struct frictiond_LoopStats {
   // Entries into FAULT.
   uint64_t faults;
   // Heap allocations on the loop thread since the loop started, outside iceoryx2's connection
-  // updates (0 is the design).
+  // updates (0 by design).
   uint64_t allocations;
-  // Heap allocations iceoryx2 made on the loop thread to connect ports that appeared after
-  // the loop started (a monitor or a restarted bridge), counted apart.
+  // Heap allocations iceoryx2 made on the loop thread to connect ports that appeared after the
+  // start (a monitor, a restarted bridge), counted apart.
   uint64_t port_allocations;
-  // Sensor streams started: the first sample, a new publisher (a restarted or another
-  // bridge), or a sample after a stale episode.
+  // Sensor streams started: the first, each new publisher (a restarted or another bridge), each
+  // after a stale episode.
   uint64_t streams;
   // iceoryx2 receive failures (sensor, setpoint).
   uint64_t receive_errors;
-  // iceoryx2 loan, send or notify failures (command, telemetry, stats).
+  // iceoryx2 loan, send or notify failures (command, telemetry, stats, keyframe).
   uint64_t send_errors;
   // iceoryx2 failures to connect a port that appeared (`update_connections`).
   uint64_t connect_errors;
-  // Rejected samples by reason, indexed by reject reason (docs/CONTRACT.md).
+  // Rejected samples by reason index (reject table above).
   uint64_t rejected[FRICTIOND_REJECT_REASONS];
-  // Setpoints not taken, by reason, indexed by setpoint reject reason (docs/CONTRACT.md).
+  // Setpoints not taken, by reason index (setpoint table below).
   uint64_t rejected_setpoints[FRICTIOND_SETPOINT_REJECT_REASONS];
-  // The daemon run: its start time, the same in every message of one run [ns].
+  // The daemon run: its start time, as in Telemetry [ns].
   uint64_t run_id;
   // CPU the loop is pinned to, -1 if not pinned.
   int32_t rt_cpu;
-  // `POLICY_*` obtained.
+  // `POLICY_*` obtained: 0 SCHED_OTHER, 1 SCHED_FIFO.
   uint32_t rt_policy;
   // Real-time priority obtained (0 for SCHED_OTHER).
   int32_t rt_priority;
   // 1 when mlockall succeeded.
   uint32_t rt_memory_locked;
-  // `DEGRADED_*` bits; 0 means fully real-time.
+  // `DEGRADED_*` bits: 0 no mlock, 1 not pinned, 2 no SCHED_FIFO; 0 means fully real-time.
   uint32_t rt_degraded;
   // `STATE_*` at publish time.
   uint32_t state;
   // `COMPENSATION_*`.
   uint32_t compensation;
-  // `TIMING_*`.
+  // `TIMING_*`: 0 period, 1 sample, 2 lockstep.
   uint32_t timing;
-  // PM QoS CPU latency target held open on /dev/cpu_dma_latency for the daemon's lifetime
-  // [us]; `DMA_LATENCY_NOT_HELD` (-1) when it could not be opened.
+  // PM QoS CPU latency target held on /dev/cpu_dma_latency for the daemon's lifetime (0: no deep
+  // idle states); `DMA_LATENCY_NOT_HELD` (-1) when not held [us].
   int32_t rt_dma_latency_us;
-  // `PACING_*` at publish time.
+  // `PACING_*` at publish time, as in Telemetry.
   uint32_t pacing;
   // Energy monitor threshold per motor [J].
   double e_fric_threshold[FRICTIOND_MAX_JOINTS];
   // Wake latency: actual minus scheduled wake time.
   struct frictiond_Histogram wake_latency;
-  // Compute time: wake to publish.
+  // Compute time: wake to the command's publish.
   struct frictiond_Histogram compute;
   // Sample age: command publish time minus sample stamp.
   struct frictiond_Histogram sample_age;
@@ -362,13 +362,14 @@ typedef struct frictiond_Setpoint {
   uint32_t n_joints;
   // +1 per setpoint.
   uint64_t seq;
-  // Time the setpoint was written [ns].
+  // Write time [ns].
   uint64_t stamp_ns;
   // Desired link position q_d, link coordinates [rad].
   double q_d[FRICTIOND_MAX_JOINTS];
   // Desired link velocity, link coordinates [rad/s].
   double qd_dot[FRICTIOND_MAX_JOINTS];
-  // The setpoint expires this long after `stamp_ns`; frictiond then holds the last one [ns].
+  // The setpoint expires this long after `stamp_ns`; frictiond then holds the last position
+  // [ns].
   uint64_t valid_for_ns;
 } frictiond_Setpoint;
 
@@ -386,20 +387,20 @@ typedef struct frictiond_SimTruth {
   double q[FRICTIOND_MAX_JOINTS];
   // Link velocities q' [rad/s].
   double q_dot[FRICTIOND_MAX_JOINTS];
-  // True motor positions theta_m, motor coordinates [rad] (before quantisation).
+  // True motor positions theta_m, motor coordinates, before quantisation [rad].
   double theta_m[FRICTIOND_MAX_JOINTS];
   // True motor velocities theta_m', motor coordinates [rad/s].
   double theta_m_dot[FRICTIOND_MAX_JOINTS];
-  // True elastic joint torque tau, link coordinates [Nm] (before sensor noise).
+  // True elastic joint torque tau, link coordinates, before sensor noise [Nm].
   double tau[FRICTIOND_MAX_JOINTS];
   // True motor friction tau_fm, motor coordinates, the mean over the period that ended at this
   // sample [Nm].
   double tau_f[FRICTIOND_MAX_JOINTS];
-  // Friction model state: LuGre bristle deflection z [rad], 0 for the static models.
+  // LuGre bristle deflection z; 0 for the static models [rad].
   double friction_state[FRICTIOND_MAX_JOINTS];
-  // Bit i set: motor i is sticking.
+  // Bit i: motor i sticking.
   uint32_t stuck;
-  // `SIM_*` bits.
+  // `SIM_*` bits: 0 braked, 1 watchdog fired, 2 fault injection active.
   uint32_t status;
 } frictiond_SimTruth;
 
@@ -414,16 +415,16 @@ typedef struct frictiond_Keyframe {
   uint64_t seq;
   // Publish time [ns].
   uint64_t stamp_ns;
-  // The daemon run: its start time, the same in every message of one run [ns].
+  // The daemon run, as in Telemetry [ns].
   uint64_t run_id;
-  // The state is the one before this cycle ran (after cycle - 1 finished).
+  // The state is the one before this cycle ran.
   uint64_t cycle;
   // Words of `state` in use.
   uint32_t words;
   // Always 0.
   uint32_t reserved;
-  // The state, in the daemon's own order (only the build and configuration that wrote it
-  // read it back).
+  // The state, in frictiond's own order (daemon/src/snapshot.rs): only the build and
+  // configuration that wrote it read it back.
   uint64_t state[FRICTIOND_KEYFRAME_WORDS];
 } frictiond_Keyframe;
 
@@ -434,11 +435,11 @@ typedef struct frictiond_DaemonConfig {
   uint32_t abi_version;
   // Active joints.
   uint32_t n_joints;
-  // +1 per configuration published by the run (1).
+  // +1 per configuration the run publishes (1).
   uint64_t seq;
   // Publish time [ns].
   uint64_t stamp_ns;
-  // The daemon run: its start time, the same in every message of one run [ns].
+  // The daemon run, as in Telemetry [ns].
   uint64_t run_id;
   // The configuration as TOML, UTF-8, NUL-padded.
   uint8_t text[FRICTIOND_CONFIG_TEXT_BYTES];

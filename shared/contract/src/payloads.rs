@@ -136,22 +136,20 @@ pub const SIM_INJECTING: u32 = 1 << 2;
 pub struct SensorSample {
     /// Contract version, `ABI_VERSION`.
     pub abi_version: u32,
-    /// Active joints.
+    /// Active joints (7 for the shipped robot); unused entries are 0.
     pub n_joints: u32,
-    /// +1 per hardware cycle; a gap means lost samples.
+    /// +1 per hardware cycle, from 1; a gap means lost samples.
     pub seq: u64,
-    /// Acquisition time [ns, CLOCK_MONOTONIC] (simulated time in lockstep).
+    /// Acquisition time [ns, CLOCK_MONOTONIC; simulated time in lockstep].
     pub stamp_ns: u64,
-    /// `seq` of the ACTIVE `TorqueCommand` whose `u_m` acted on the motors over the interval that
-    /// ended at this acquisition (from the previous sample to this one), `APPLIED_NONE` when no
-    /// ACTIVE command acted (brakes, zero torque). The observer and the energy monitor pair each
-    /// interval with the torque that really acted, whatever the bridge's actuation delay.
+    /// `seq` of the ACTIVE command whose `u_m` acted over the interval from the previous sample to
+    /// this one; `APPLIED_NONE` (0) when none did (brakes, zero torque). See "Actuation".
     pub applied_seq: u64,
     /// Motor positions theta_m, motor coordinates (after the gear, before the coupling) [rad].
     pub theta_m: [f64; MAX_JOINTS],
-    /// Elastic joint torques tau from the strain gauges, link coordinates [Nm], eq. (23).
+    /// Elastic joint torques tau from the strain gauges, link coordinates, eq. (23) [Nm].
     pub tau: [f64; MAX_JOINTS],
-    /// `STATUS_*` bits.
+    /// `STATUS_*` bits: 0 brakes engaged, 1 e-stop pressed, 2 drive fault; other bits must be 0.
     pub status: u32,
     /// Always 0.
     pub reserved: u32,
@@ -166,15 +164,15 @@ pub struct TorqueCommand {
     pub abi_version: u32,
     /// Active joints.
     pub n_joints: u32,
-    /// `seq` of the sample this command was computed from.
+    /// `seq` of the `SensorSample` it was computed from.
     pub seq: u64,
     /// Publish time [ns].
     pub stamp_ns: u64,
-    /// Motor torques u_m, motor coordinates [Nm], eq. (8).
+    /// Motor torques u_m, motor coordinates, eq. (8) [Nm].
     pub u_m: [f64; MAX_JOINTS],
-    /// `MODE_*`.
+    /// `MODE_*`: 0 HOLD, 1 ACTIVE, 2 FAULT.
     pub mode: u32,
-    /// `FAULT_*` bits.
+    /// `FAULT_*` bits (table below).
     pub fault: u32,
 }
 
@@ -187,7 +185,7 @@ pub struct Telemetry {
     pub abi_version: u32,
     /// Active joints.
     pub n_joints: u32,
-    /// `seq` of the sample used this cycle.
+    /// `seq` of the sample used this cycle (or of the last one answered).
     pub seq: u64,
     /// Publish time [ns].
     pub stamp_ns: u64,
@@ -199,44 +197,46 @@ pub struct Telemetry {
     pub wake_ns: u64,
     /// Actual minus scheduled wake time [ns].
     pub wake_latency_ns: i64,
-    /// Time from wake to the command's publish [ns]; 0 without a command.
+    /// Wake to the command's publish (`wake_ns + compute_ns` is the command's stamp); 0 without a
+    /// command [ns].
     pub compute_ns: i64,
-    /// Command publish time minus sample stamp [ns]; 0 in lockstep (simulated stamps).
+    /// Command publish time minus sample stamp; 0 in lockstep (simulated stamps) [ns].
     pub sample_age_ns: i64,
     /// `seq` of the setpoint that arrived this cycle (with `TELEMETRY_SETPOINT`), else 0.
     pub setpoint_seq: u64,
-    /// `STATE_*`.
+    /// `STATE_*`: 0 INIT, 1 ACTIVE, 2 FAULT.
     pub state: u32,
-    /// `COMPENSATION_*`.
+    /// `COMPENSATION_*`: 0 none, 1 model, 2 observer.
     pub compensation: u32,
     /// `FAULT_*` bits of the command.
     pub fault: u32,
     /// `MODE_*` of the command.
     pub mode: u32,
-    /// `PACING_*` of this cycle.
+    /// `PACING_*`: 0 free (a free-running period grid, or the sample and lockstep modes), 1 period
+    /// mode's grid phase locked to the sample stamps.
     pub pacing: u32,
-    /// Period mode: this wake minus where the phase lock aims it (the newest sample's stamp plus
-    /// `timing.phase_lead_us`), wrapped into half a period either side [ns]; 0 in the other modes
-    /// and before the first sample.
+    /// Period mode: this wake minus the phase lock's aim (the newest sample's stamp plus
+    /// `timing.phase_lead_us`), wrapped into half a period either side; 0 in the other modes and
+    /// before the first sample [ns].
     pub phase_error_ns: i32,
-    /// `TELEMETRY_*` bits.
+    /// `TELEMETRY_*` bits (table below).
     pub flags: u32,
     /// Always 0.
     pub reserved: u32,
-    /// The shutdown ramp's compensation scale, 1 outside it, 0 to 1 [1].
+    /// The shutdown ramp's scale of the compensation, 1 outside it, 0 to 1 [1].
     pub compensation_scale: f64,
     /// Desired link position q_d, link coordinates [rad].
     pub q_d: [f64; MAX_JOINTS],
-    /// Position error q_d - q, link coordinates [rad], q = theta - K^-1 tau.
+    /// Position error q_d - q, link coordinates, q = theta - K^-1 tau [rad].
     pub q_err: [f64; MAX_JOINTS],
-    /// Observer estimate tau_f_hat, motor coordinates [Nm], eq. (6).
+    /// Observer friction estimate tau_f_hat, motor coordinates, eq. (6) [Nm].
     pub tau_f_hat: [f64; MAX_JOINTS],
-    /// Model friction f_c sgn(theta_m') + f_v theta_m', motor coordinates [Nm], eq. (4).
+    /// Model friction f_c sgn(theta_m') + f_v theta_m', motor coordinates, eq. (4) [Nm].
     pub tau_f_model: [f64; MAX_JOINTS],
-    /// Friction energy per motor [J], eq. (19): what friction and compensation generated over the
-    /// worst interval ending now within the monitor window, >= 0 (daemon/src/energy.rs).
+    /// Friction energy per motor, eq. (19): generated by friction and compensation over the worst
+    /// interval ending now within `energy.window_s`, >= 0 [J].
     pub e_fric: [f64; MAX_JOINTS],
-    /// Compensation scale rho, 0 to 1, per motor [1].
+    /// Compensation scale rho per motor, 0 to 1 [1].
     pub rho: [f64; MAX_JOINTS],
     /// Commanded motor torques u_m [Nm].
     pub u_m: [f64; MAX_JOINTS],
@@ -250,15 +250,15 @@ pub struct Telemetry {
 #[type_name("frictiond::Histogram")]
 #[repr(C)]
 pub struct Histogram {
-    /// Number of recorded values.
+    /// Values recorded since the loop started.
     pub count: u64,
-    /// Smallest value [ns] (0 when empty).
+    /// Smallest value; 0 when empty [ns].
     pub min_ns: i64,
-    /// Largest value [ns] (0 when empty).
+    /// Largest value; 0 when empty [ns].
     pub max_ns: i64,
-    /// Sum of all values [ns], for the mean.
+    /// Sum of all values, for the mean [ns].
     pub sum_ns: i64,
-    /// Counts per bucket.
+    /// Counts per bucket (edges below).
     pub buckets: [u64; HIST_BUCKETS],
 }
 
@@ -271,18 +271,18 @@ pub struct LoopStats {
     pub abi_version: u32,
     /// Active joints.
     pub n_joints: u32,
-    /// +1 per published LoopStats.
+    /// +1 per LoopStats.
     pub seq: u64,
     /// Publish time [ns].
     pub stamp_ns: u64,
     /// Control period [ns].
     pub period_ns: u64,
-    /// Time the loop started [ns].
+    /// Loop start [ns].
     pub start_ns: u64,
     /// Cycles since the loop started.
     #[field(counter = "normal")]
     pub cycles: u64,
-    /// Cycles that ended after the next deadline.
+    /// Cycles that ended after the next deadline (skipped to the next grid point).
     #[field(counter)]
     pub overruns: u64,
     /// Samples lost, from gaps in `seq`.
@@ -295,60 +295,60 @@ pub struct LoopStats {
     #[field(counter)]
     pub faults: u64,
     /// Heap allocations on the loop thread since the loop started, outside iceoryx2's connection
-    /// updates (0 is the design).
+    /// updates (0 by design).
     #[field(counter)]
     pub allocations: u64,
-    /// Heap allocations iceoryx2 made on the loop thread to connect ports that appeared after
-    /// the loop started (a monitor or a restarted bridge), counted apart.
+    /// Heap allocations iceoryx2 made on the loop thread to connect ports that appeared after the
+    /// start (a monitor, a restarted bridge), counted apart.
     #[field(counter = "normal")]
     pub port_allocations: u64,
-    /// Sensor streams started: the first sample, a new publisher (a restarted or another
-    /// bridge), or a sample after a stale episode.
+    /// Sensor streams started: the first, each new publisher (a restarted or another bridge), each
+    /// after a stale episode.
     #[field(counter = "normal")]
     pub streams: u64,
     /// iceoryx2 receive failures (sensor, setpoint).
     #[field(counter)]
     pub receive_errors: u64,
-    /// iceoryx2 loan, send or notify failures (command, telemetry, stats).
+    /// iceoryx2 loan, send or notify failures (command, telemetry, stats, keyframe).
     #[field(counter)]
     pub send_errors: u64,
     /// iceoryx2 failures to connect a port that appeared (`update_connections`).
     #[field(counter)]
     pub connect_errors: u64,
-    /// Rejected samples by reason, indexed by reject reason (docs/CONTRACT.md).
+    /// Rejected samples by reason index (reject table above).
     #[field(counter, names = RejectReason::NAMES)]
     pub rejected: [u64; REJECT_REASONS],
-    /// Setpoints not taken, by reason, indexed by setpoint reject reason (docs/CONTRACT.md).
+    /// Setpoints not taken, by reason index (setpoint table below).
     #[field(counter, names = SetpointReject::NAMES)]
     pub rejected_setpoints: [u64; SETPOINT_REJECT_REASONS],
-    /// The daemon run: its start time, the same in every message of one run [ns].
+    /// The daemon run: its start time, as in Telemetry [ns].
     pub run_id: u64,
     /// CPU the loop is pinned to, -1 if not pinned.
     pub rt_cpu: i32,
-    /// `POLICY_*` obtained.
+    /// `POLICY_*` obtained: 0 SCHED_OTHER, 1 SCHED_FIFO.
     pub rt_policy: u32,
     /// Real-time priority obtained (0 for SCHED_OTHER).
     pub rt_priority: i32,
     /// 1 when mlockall succeeded.
     pub rt_memory_locked: u32,
-    /// `DEGRADED_*` bits; 0 means fully real-time.
+    /// `DEGRADED_*` bits: 0 no mlock, 1 not pinned, 2 no SCHED_FIFO; 0 means fully real-time.
     pub rt_degraded: u32,
     /// `STATE_*` at publish time.
     pub state: u32,
     /// `COMPENSATION_*`.
     pub compensation: u32,
-    /// `TIMING_*`.
+    /// `TIMING_*`: 0 period, 1 sample, 2 lockstep.
     pub timing: u32,
-    /// PM QoS CPU latency target held open on /dev/cpu_dma_latency for the daemon's lifetime
-    /// [us]; `DMA_LATENCY_NOT_HELD` (-1) when it could not be opened.
+    /// PM QoS CPU latency target held on /dev/cpu_dma_latency for the daemon's lifetime (0: no deep
+    /// idle states); `DMA_LATENCY_NOT_HELD` (-1) when not held [us].
     pub rt_dma_latency_us: i32,
-    /// `PACING_*` at publish time.
+    /// `PACING_*` at publish time, as in Telemetry.
     pub pacing: u32,
     /// Energy monitor threshold per motor [J].
     pub e_fric_threshold: [f64; MAX_JOINTS],
     /// Wake latency: actual minus scheduled wake time.
     pub wake_latency: Histogram,
-    /// Compute time: wake to publish.
+    /// Compute time: wake to the command's publish.
     pub compute: Histogram,
     /// Sample age: command publish time minus sample stamp.
     pub sample_age: Histogram,
@@ -365,13 +365,14 @@ pub struct Setpoint {
     pub n_joints: u32,
     /// +1 per setpoint.
     pub seq: u64,
-    /// Time the setpoint was written [ns].
+    /// Write time [ns].
     pub stamp_ns: u64,
     /// Desired link position q_d, link coordinates [rad].
     pub q_d: [f64; MAX_JOINTS],
     /// Desired link velocity, link coordinates [rad/s].
     pub qd_dot: [f64; MAX_JOINTS],
-    /// The setpoint expires this long after `stamp_ns`; frictiond then holds the last one [ns].
+    /// The setpoint expires this long after `stamp_ns`; frictiond then holds the last position
+    /// [ns].
     pub valid_for_ns: u64,
 }
 
@@ -392,20 +393,20 @@ pub struct SimTruth {
     pub q: [f64; MAX_JOINTS],
     /// Link velocities q' [rad/s].
     pub q_dot: [f64; MAX_JOINTS],
-    /// True motor positions theta_m, motor coordinates [rad] (before quantisation).
+    /// True motor positions theta_m, motor coordinates, before quantisation [rad].
     pub theta_m: [f64; MAX_JOINTS],
     /// True motor velocities theta_m', motor coordinates [rad/s].
     pub theta_m_dot: [f64; MAX_JOINTS],
-    /// True elastic joint torque tau, link coordinates [Nm] (before sensor noise).
+    /// True elastic joint torque tau, link coordinates, before sensor noise [Nm].
     pub tau: [f64; MAX_JOINTS],
     /// True motor friction tau_fm, motor coordinates, the mean over the period that ended at this
     /// sample [Nm].
     pub tau_f: [f64; MAX_JOINTS],
-    /// Friction model state: LuGre bristle deflection z [rad], 0 for the static models.
+    /// LuGre bristle deflection z; 0 for the static models [rad].
     pub friction_state: [f64; MAX_JOINTS],
-    /// Bit i set: motor i is sticking.
+    /// Bit i: motor i sticking.
     pub stuck: u32,
-    /// `SIM_*` bits.
+    /// `SIM_*` bits: 0 braked, 1 watchdog fired, 2 fault injection active.
     pub status: u32,
 }
 
@@ -423,16 +424,16 @@ pub struct Keyframe {
     pub seq: u64,
     /// Publish time [ns].
     pub stamp_ns: u64,
-    /// The daemon run: its start time, the same in every message of one run [ns].
+    /// The daemon run, as in Telemetry [ns].
     pub run_id: u64,
-    /// The state is the one before this cycle ran (after cycle - 1 finished).
+    /// The state is the one before this cycle ran.
     pub cycle: u64,
     /// Words of `state` in use.
     pub words: u32,
     /// Always 0.
     pub reserved: u32,
-    /// The state, in the daemon's own order (only the build and configuration that wrote it
-    /// read it back).
+    /// The state, in frictiond's own order (daemon/src/snapshot.rs): only the build and
+    /// configuration that wrote it read it back.
     pub state: [u64; KEYFRAME_WORDS],
 }
 
@@ -446,11 +447,11 @@ pub struct DaemonConfig {
     pub abi_version: u32,
     /// Active joints.
     pub n_joints: u32,
-    /// +1 per configuration published by the run (1).
+    /// +1 per configuration the run publishes (1).
     pub seq: u64,
     /// Publish time [ns].
     pub stamp_ns: u64,
-    /// The daemon run: its start time, the same in every message of one run [ns].
+    /// The daemon run, as in Telemetry [ns].
     pub run_id: u64,
     /// The configuration as TOML, UTF-8, NUL-padded.
     pub text: [u8; CONFIG_TEXT_BYTES],
