@@ -2,7 +2,7 @@
 //! last `LoopStats` received (both cumulative, so the window is their difference), as text or
 //! as stable JSON.
 //!
-//! The JSON (schema `frictionmon.stats/1`) is documented field by field in `monitor/README.md`
+//! The JSON (schema `frictionmon.stats/2`) is documented field by field in `monitor/README.md`
 //! ("stats --json"); a test checks that every documented key is emitted and nothing else.
 //! Fields are only ever added under a new schema version; durations are integer nanoseconds
 //! (`_ns`), rates Hz, energies J; a value that cannot be computed (an empty window) is `null`.
@@ -18,7 +18,7 @@
 //! assert_eq!(s.window.duration_s, 5.0);
 //! assert_eq!(s.window_counts.get("cycles"), 15_000);
 //! assert_eq!(s.totals.get("overruns"), 2);
-//! assert!(frictionmon::stats::to_json(&s).contains("\"schema\": \"frictionmon.stats/1\""));
+//! assert!(frictionmon::stats::to_json(&s).contains("\"schema\": \"frictionmon.stats/2\""));
 //! ```
 
 use std::collections::BTreeMap;
@@ -35,7 +35,7 @@ use crate::names::{
 };
 
 /// Schema identifier of the JSON output.
-pub const SCHEMA: &str = "frictionmon.stats/1";
+pub const SCHEMA: &str = "frictionmon.stats/2";
 
 /// The whole summary; serialises to the documented JSON.
 #[derive(Debug, Clone, PartialEq, Serialize)]

@@ -4,6 +4,7 @@
 
 use std::collections::BTreeMap;
 
+use frictiond_contract::fields::Described;
 use frictiond_contract::histogram::record;
 use frictiond_contract::{LoopStats, DEGRADED_NO_PIN, POLICY_FIFO, STATE_FAULT};
 use frictionmon::stats::{summarize, to_json, to_text, SCHEMA};
@@ -44,8 +45,22 @@ fn flatten(v: &Value, path: &str, out: &mut BTreeMap<String, Vec<&'static str>>)
                 p = format!("{to}{rest}");
             }
         }
-        if let Some(i) = p.find(".rejected.") {
-            p = format!("{}.rejected.<reason>", &p[..i]);
+        // Counters are the contract's LoopStats counters, by field name: a new one needs no
+        // line of its own in the README.
+        if let Some(rest) = p.strip_prefix("<counters>.") {
+            let mut parts = rest.splitn(2, '.');
+            let name = parts.next().unwrap_or_default();
+            let field = |n: &str| LoopStats::TABLE.field(n).map(|(_, f)| f);
+            p = match (field(name), parts.next()) {
+                (Some(f), None) if f.counter.is_some() && f.len == 0 => {
+                    "<counters>.<counter>".into()
+                }
+                (Some(f), Some(_)) if f.counter.is_some() => "<counters>.<array>.<reason>".into(),
+                (None, None) if name.strip_suffix("_total").and_then(field).is_some() => {
+                    "<counters>.<array>_total".into()
+                }
+                _ => p,
+            };
         }
         p
     };

@@ -11,7 +11,7 @@ mod header;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
-use frictiond_contract::fields::{Elem, Field, Table};
+use frictiond_contract::fields::{Counter, Elem, Field, Table};
 use frictiond_contract::LAYOUT;
 use header::check_generated;
 
@@ -44,9 +44,14 @@ fn block(t: &Table) -> String {
     let _ = writeln!(o, "{} bytes, alignment {}:\n", t.size, t.align);
     let _ = writeln!(o, "| offset | field | type | meaning |\n|---|---|---|---|");
     for f in t.fields {
+        let counter = match f.counter {
+            Some(Counter::Anomaly) => "Counter (an anomaly): ",
+            Some(Counter::Normal) => "Counter: ",
+            None => "",
+        };
         let _ = writeln!(
             o,
-            "| {} | `{}` | {} | {} |",
+            "| {} | `{}` | {} | {counter}{} |",
             f.offset,
             f.name,
             type_of(f),
