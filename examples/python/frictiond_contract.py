@@ -251,6 +251,8 @@ class LoopStats(ctypes.Structure):
         ("send_errors", ctypes.c_uint64),
         # iceoryx2 failures to connect a port that appeared (`update_connections`).
         ("connect_errors", ctypes.c_uint64),
+        # iceoryx2 failures to wait on, or take, the sensor event.
+        ("wait_errors", ctypes.c_uint64),
         # Rejected samples by reason index (reject table above).
         ("rejected", ctypes.c_uint64 * 8),
         # Setpoints not taken, by reason index (setpoint table below).
@@ -417,7 +419,7 @@ _LAYOUT = {
     TorqueCommand: (88, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "u_m": 24, "mode": 80, "fault": 84}),
     Telemetry: (512, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "cycle": 24, "run_id": 32, "wake_ns": 40, "wake_latency_ns": 48, "compute_ns": 56, "sample_age_ns": 64, "setpoint_seq": 72, "state": 80, "compensation": 84, "fault": 88, "mode": 92, "pacing": 96, "phase_error_ns": 100, "flags": 104, "reserved": 108, "compensation_scale": 112, "q_d": 120, "q_err": 176, "tau_f_hat": 232, "tau_f_model": 288, "e_fric": 344, "rho": 400, "u_m": 456}),
     Histogram: (2720, 8, {"count": 0, "min_ns": 8, "max_ns": 16, "sum_ns": 24, "buckets": 32}),
-    LoopStats: (8520, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "period_ns": 24, "start_ns": 32, "cycles": 40, "overruns": 48, "missed_samples": 56, "stale_episodes": 64, "faults": 72, "allocations": 80, "port_allocations": 88, "streams": 96, "receive_errors": 104, "send_errors": 112, "connect_errors": 120, "rejected": 128, "rejected_setpoints": 192, "run_id": 256, "rt_cpu": 264, "rt_policy": 268, "rt_priority": 272, "rt_memory_locked": 276, "rt_degraded": 280, "state": 284, "compensation": 288, "timing": 292, "rt_dma_latency_us": 296, "pacing": 300, "e_fric_threshold": 304, "wake_latency": 360, "compute": 3080, "sample_age": 5800}),
+    LoopStats: (8528, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "period_ns": 24, "start_ns": 32, "cycles": 40, "overruns": 48, "missed_samples": 56, "stale_episodes": 64, "faults": 72, "allocations": 80, "port_allocations": 88, "streams": 96, "receive_errors": 104, "send_errors": 112, "connect_errors": 120, "wait_errors": 128, "rejected": 136, "rejected_setpoints": 200, "run_id": 264, "rt_cpu": 272, "rt_policy": 276, "rt_priority": 280, "rt_memory_locked": 284, "rt_degraded": 288, "state": 292, "compensation": 296, "timing": 300, "rt_dma_latency_us": 304, "pacing": 308, "e_fric_threshold": 312, "wake_latency": 368, "compute": 3088, "sample_age": 5808}),
     Setpoint: (144, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "q_d": 24, "qd_dot": 80, "valid_for_ns": 136}),
     SimTruth: (424, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "q": 24, "q_dot": 80, "theta_m": 136, "theta_m_dot": 192, "tau": 248, "tau_f": 304, "friction_state": 360, "stuck": 416, "status": 420}),
     Keyframe: (8240, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "run_id": 24, "cycle": 32, "words": 40, "reserved": 44, "state": 48}),

@@ -317,6 +317,8 @@ typedef struct frictiond_LoopStats {
   uint64_t send_errors;
   // iceoryx2 failures to connect a port that appeared (`update_connections`).
   uint64_t connect_errors;
+  // iceoryx2 failures to wait on, or take, the sensor event.
+  uint64_t wait_errors;
   // Rejected samples by reason index (reject table above).
   uint64_t rejected[FRICTIOND_REJECT_REASONS];
   // Setpoints not taken, by reason index (setpoint table below).
@@ -485,7 +487,7 @@ typedef struct frictiond_DaemonConfig {
 #define FRICTIOND_TELEMETRY_ALIGN 8
 #define FRICTIOND_HISTOGRAM_SIZE 2720
 #define FRICTIOND_HISTOGRAM_ALIGN 8
-#define FRICTIOND_LOOP_STATS_SIZE 8520
+#define FRICTIOND_LOOP_STATS_SIZE 8528
 #define FRICTIOND_LOOP_STATS_ALIGN 8
 #define FRICTIOND_SETPOINT_SIZE 144
 #define FRICTIOND_SETPOINT_ALIGN 8

@@ -315,6 +315,9 @@ pub struct LoopStats {
     /// iceoryx2 failures to connect a port that appeared (`update_connections`).
     #[field(counter)]
     pub connect_errors: u64,
+    /// iceoryx2 failures to wait on, or take, the sensor event.
+    #[field(counter)]
+    pub wait_errors: u64,
     /// Rejected samples by reason index (reject table above).
     #[field(counter, names = RejectReason::NAMES)]
     pub rejected: [u64; REJECT_REASONS],
@@ -513,7 +516,7 @@ pub const LAYOUT: [(&Table, usize, usize); 9] = [
     (TorqueCommand::TABLE, 88, 8),
     (Telemetry::TABLE, 512, 8),
     (Histogram::TABLE, 32 + 8 * HIST_BUCKETS, 8),
-    (LoopStats::TABLE, 360 + 3 * (32 + 8 * HIST_BUCKETS), 8),
+    (LoopStats::TABLE, 368 + 3 * (32 + 8 * HIST_BUCKETS), 8),
     (Setpoint::TABLE, 144, 8),
     (SimTruth::TABLE, 424, 8),
     (Keyframe::TABLE, 48 + 8 * KEYFRAME_WORDS, 8),

@@ -103,6 +103,7 @@ impl Daemon {
         stats.receive_errors = errors.receive;
         stats.send_errors = errors.send;
         stats.connect_errors = errors.connect;
+        stats.wait_errors = errors.wait;
         stats.rt_cpu = self.rt.cpu.map_or(-1, |c| c as i32);
         stats.rt_policy = self.rt.policy;
         stats.rt_priority = self.rt.priority;
