@@ -251,7 +251,7 @@ class LoopStats(ctypes.Structure):
         ("send_errors", ctypes.c_uint64),
         # iceoryx2 failures to connect a port that appeared (`update_connections`).
         ("connect_errors", ctypes.c_uint64),
-        # iceoryx2 failures to wait on, or take, the sensor event.
+        # Failed waits: on or for the sensor event (iceoryx2), or the loop's sleep (the kernel).
         ("wait_errors", ctypes.c_uint64),
         # Rejected samples by reason index (reject table above).
         ("rejected", ctypes.c_uint64 * 8),

@@ -317,7 +317,7 @@ typedef struct frictiond_LoopStats {
   uint64_t send_errors;
   // iceoryx2 failures to connect a port that appeared (`update_connections`).
   uint64_t connect_errors;
-  // iceoryx2 failures to wait on, or take, the sensor event.
+  // Failed waits: on or for the sensor event (iceoryx2), or the loop's sleep (the kernel).
   uint64_t wait_errors;
   // Rejected samples by reason index (reject table above).
   uint64_t rejected[FRICTIOND_REJECT_REASONS];

@@ -315,7 +315,7 @@ pub struct LoopStats {
     /// iceoryx2 failures to connect a port that appeared (`update_connections`).
     #[field(counter)]
     pub connect_errors: u64,
-    /// iceoryx2 failures to wait on, or take, the sensor event.
+    /// Failed waits: on or for the sensor event (iceoryx2), or the loop's sleep (the kernel).
     #[field(counter)]
     pub wait_errors: u64,
     /// Rejected samples by reason index (reject table above).
@@ -534,6 +534,10 @@ const _: () = {
         i += 1;
     }
 };
+
+// Every reason has its slot.
+const _: () = assert!(RejectReason::ALL.len() <= REJECT_REASONS);
+const _: () = assert!(SetpointReject::ALL.len() <= SETPOINT_REJECT_REASONS);
 
 /// Lists scalar constants with their values, for the generated mirrors (the C header's macros
 /// come from cbindgen, the Python module from this list).

@@ -1,5 +1,6 @@
 //! Why a sensor sample is rejected: the reasons `LoopStats::rejected` counts, by index
-//! (docs/CONTRACT.md, the reject table). The rules themselves are frictiond's.
+//! (docs/CONTRACT.md, the reject table), and why a setpoint is not taken
+//! (`LoopStats::rejected_setpoints`). The rules themselves are frictiond's.
 //!
 //! ```
 //! use frictiond_contract::RejectReason;
@@ -7,14 +8,12 @@
 //! assert_eq!(RejectReason::NonFinite.name(), "non_finite");
 //! ```
 
-use crate::payloads::{ABI_VERSION, REJECT_REASONS};
-
 /// Why a sample was rejected; the discriminant indexes `LoopStats::rejected`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 #[repr(u8)]
 pub enum RejectReason {
-    /// `abi_version` differs from [`ABI_VERSION`].
-    #[error("abi_version differs from {ABI_VERSION}")]
+    /// `abi_version` differs from the contract's `ABI_VERSION`.
+    #[error("abi_version differs from the contract's")]
     AbiVersion = 0,
     /// `n_joints` differs from the configuration.
     #[error("n_joints differs from the configuration")]
@@ -83,8 +82,6 @@ impl RejectReason {
     }
 }
 
-const _: () = assert!(RejectReason::ALL.len() <= REJECT_REASONS);
-
 /// Why a setpoint was not taken; the discriminant indexes `LoopStats::rejected_setpoints`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 #[repr(u8)]
@@ -143,5 +140,3 @@ impl SetpointReject {
         }
     }
 }
-
-const _: () = assert!(SetpointReject::ALL.len() <= crate::payloads::SETPOINT_REJECT_REASONS);

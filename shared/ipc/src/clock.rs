@@ -21,14 +21,18 @@ pub fn now_ns() -> u64 {
 
 /// Sleeps until CLOCK_MONOTONIC reaches `t_ns` (clock_nanosleep TIMER_ABSTIME: a fixed grid that
 /// does not drift). A signal resumes the same sleep, unless `stop` is given and set by then.
-pub fn sleep_until_ns(t_ns: u64, stop: Option<&AtomicBool>) {
+/// False when the kernel refused the sleep (it then returned at once).
+pub fn sleep_until_ns(t_ns: u64, stop: Option<&AtomicBool>) -> bool {
     let ts = Timespec {
         tv_sec: (t_ns / 1_000_000_000) as _,
         tv_nsec: (t_ns % 1_000_000_000) as _,
     };
-    while let Err(rustix::io::Errno::INTR) = clock_nanosleep_absolute(SleepClock::Monotonic, &ts) {
-        if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
-            return;
+    loop {
+        match clock_nanosleep_absolute(SleepClock::Monotonic, &ts) {
+            Ok(()) => return true,
+            Err(rustix::io::Errno::INTR) if !stop.is_some_and(|s| s.load(Ordering::Relaxed)) => {}
+            Err(rustix::io::Errno::INTR) => return true,
+            Err(_) => return false,
         }
     }
 }

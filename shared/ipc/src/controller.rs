@@ -58,7 +58,7 @@ pub struct IpcErrors {
     pub send: u64,
     /// Failed connection updates.
     pub connect: u64,
-    /// Failed waits on, or takes of, the sensor event.
+    /// Failed waits on, or takes of, the sensor event, and sleeps the kernel refused.
     pub wait: u64,
 }
 
@@ -298,6 +298,11 @@ impl ControllerPorts {
             self.count(|e| e.wait += 1);
         }
         got
+    }
+
+    /// Counts a failed wait of the owner's own (a refused sleep of the loop).
+    pub fn count_wait_error(&self) {
+        self.count(|e| e.wait += 1);
     }
 
     /// Drops pending sensor events (after a sample was taken by polling). A failure is counted.

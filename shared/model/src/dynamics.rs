@@ -33,17 +33,11 @@
 
 use core::f64::consts::FRAC_PI_2;
 
-use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::trig;
-
-/// Number of joints.
-pub const N: usize = 7;
-/// A joint-space vector (q \[rad\], q' [rad/s], q'' [rad/s^2], tau \[Nm\]).
-pub type V7 = SVector<f64, 7>;
-/// A joint-space matrix (M [kg m^2], C [kg m^2/s], ...).
-pub type M7 = SMatrix<f64, 7, 7>;
+pub use crate::vector::{M7, N, V7};
 
 /// Parameters of one joint and the link it moves.
 ///

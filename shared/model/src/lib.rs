@@ -3,8 +3,8 @@
 //! that the controller and the simulator share. Pure and allocation-free after construction.
 
 pub mod config;
-pub mod config_rules;
 pub mod coupling;
 pub mod dynamics;
 pub mod robot;
 pub mod trig;
+pub mod vector;

@@ -4,7 +4,7 @@
 //! libm `sin_cos` call does.
 //!
 //! ```
-//! use frictiond_model::dynamics::V7;
+//! use frictiond_model::vector::V7;
 //! let x = V7::from_column_slice(&[0.0, 0.5, -1.0, 2.0, -3.0, 10.0, 1e-9]);
 //! let (s, c) = frictiond_model::trig::sin_cos(&x);
 //! for i in 0..7 {
@@ -15,7 +15,7 @@
 
 use wide::f64x4;
 
-use crate::dynamics::V7;
+use crate::vector::V7;
 
 /// (sin x, cos x) per element, within an ulp or two of libm's for |x| < 1e5 rad.
 #[inline]

@@ -9,7 +9,7 @@ use frictiond_contract::names::{compensation_name, state_name, timing_name};
 use frictiond_contract::{Histogram, LoopStats, SensorSample};
 use serde_json::{json, Value as Json};
 
-use crate::encode::Obj;
+use crate::json::Obj;
 
 /// The key of a sensor sample's publisher id: 32 hexadecimal digits, or null.
 pub(crate) const PUBLISHER_ID: &str = "publisher_id";

@@ -37,6 +37,7 @@ pub mod compare;
 pub mod decode;
 pub mod encode;
 mod extras;
+mod json;
 mod payload;
 pub mod read;
 pub mod schema;

@@ -17,7 +17,9 @@ impl LoopIo for Io<'_> {
     }
 
     fn sleep_until_ns(&self, t_ns: u64) {
-        sleep_until_ns(t_ns, None)
+        if !sleep_until_ns(t_ns, None) {
+            self.0.count_wait_error();
+        }
     }
 
     fn newest_sample(&self) -> Option<(SensorSample, u128)> {

@@ -3,8 +3,8 @@
 use std::fmt::Write;
 use std::path::Path;
 
+use frictiond_model::config::rules::condition_38_margin;
 use frictiond_model::config::ValidConfig;
-use frictiond_model::config_rules::condition_38_margin;
 use frictiond_model::dynamics::V7;
 
 fn list(v: impl IntoIterator<Item = f64>, prec: usize) -> String {

@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::config_rules::{self, ConfigIssue};
+use super::rules::{self, ConfigIssue};
 use crate::robot::RobotModel;
 
 use super::*;
@@ -89,7 +89,7 @@ pub fn parse(text: &str) -> Result<ValidConfig, ConfigError> {
 
 /// Validates a parsed configuration (also after command-line overrides).
 pub fn validate(config: Config) -> Result<ValidConfig, ConfigError> {
-    let (derived, issues, warnings) = config_rules::check(&config);
+    let (derived, issues, warnings) = rules::check(&config);
     match derived {
         Some((model, beta)) if issues.is_empty() => Ok(ValidConfig {
             config,

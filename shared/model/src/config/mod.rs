@@ -1,6 +1,6 @@
 //! The configuration schema (TOML, unknown keys rejected) and its loading.
 //!
-//! [`load`] parses and validates a file; every rule lives in [`crate::config_rules`]. A parse
+//! [`load`] parses and validates a file; every rule lives in [`rules`]. A parse
 //! error names the key it happened at, a validation error names the key and the rule broken.
 //! Per-joint values are written as 7 numbers or as one number for all joints.
 //!
@@ -13,6 +13,7 @@
 //! ```
 
 mod load;
+pub mod rules;
 mod schema;
 
 pub use load::*;

@@ -7,7 +7,7 @@
 
 use std::fmt;
 
-use crate::config::{Config, Gain, Joints, TrajectoryKind};
+use super::{Config, Gain, Joints, TrajectoryKind};
 use crate::coupling::Coupling;
 use crate::dynamics::{ArmModel, Link, M7, N, V7};
 use crate::robot::{MotorParams, RobotModel};
@@ -674,7 +674,7 @@ mod tests {
     use crate::config::{parse, validate, ConfigError};
 
     fn shipped() -> Config {
-        toml::from_str(include_str!("../../../config/dlr-medical.toml")).unwrap()
+        toml::from_str(include_str!("../../../../config/dlr-medical.toml")).unwrap()
     }
 
     fn issues(c: Config) -> Vec<ConfigIssue> {
@@ -687,8 +687,8 @@ mod tests {
     #[test]
     fn both_shipped_configurations_are_valid() {
         for text in [
-            include_str!("../../../config/dlr-medical.toml"),
-            include_str!("../../../config/dlr-medical-1khz.toml"),
+            include_str!("../../../../config/dlr-medical.toml"),
+            include_str!("../../../../config/dlr-medical-1khz.toml"),
         ] {
             let v = parse(text).unwrap();
             assert!(v.warnings.is_empty(), "{:?}", v.warnings);
