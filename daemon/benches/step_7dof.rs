@@ -1,14 +1,17 @@
 //! One full 7-DOF control step (observer + energy monitor + controller + gravity) on the shipped
-//! DLR configuration: `cargo bench -p frictiond --bench step_7dof`.
+//! DLR configuration, and the keyframe of the cycle's whole state the daemon writes every
+//! `timing.keyframe_hz`: `cargo bench -p frictiond --bench step_7dof`.
 
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use frictiond::step_bench::StepBench;
+use frictiond::step_bench::{KeyframeBench, StepBench};
 
 fn step_7dof(c: &mut Criterion) {
     let mut bench = StepBench::shipped();
     c.bench_function("step_7dof", |b| b.iter(|| black_box(bench.step())));
+    let mut keyframe = KeyframeBench::shipped();
+    c.bench_function("keyframe_save", |b| b.iter(|| black_box(keyframe.save())));
 }
 
 criterion_group!(benches, step_7dof);

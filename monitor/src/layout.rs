@@ -4,13 +4,13 @@
 //! Left: tracking error q_d - q per joint, and wake latency (every cycle, and the p99 of each
 //! LoopStats interval). Right, one tab per joint: tau_f_hat vs the model vs the simulation's
 //! truth, E_fric vs its threshold, and rho. The estimates are drawn from the cycles that ran the
-//! controller only (message path filter `{flags==0}`: `TELEMETRY_NO_STEP` is the only flag of
-//! ABI v5), as the monitor's joint table shows them.
+//! controller only (message path filter `{stepped==true}`, the recording's derived key for
+//! `TELEMETRY_NO_STEP` clear), as the monitor's joint table shows them.
 //!
 //! ```
 //! let layout = frictionmon::layout::layout("sim");
 //! let paths = frictionmon::layout::paths(&layout);
-//! assert!(paths.contains(&"frictiond/sim/telemetry{flags==0}.q_err[0]".to_string()));
+//! assert!(paths.contains(&"frictiond/sim/telemetry{stepped==true}.q_err[0]".to_string()));
 //! assert!(paths.iter().all(|p| frictionmon::layout::resolves(p, "sim")));
 //! ```
 
@@ -22,7 +22,7 @@ use frictiond_contract::topic::Topic;
 use crate::record::schema::schema;
 
 /// Foxglove's message path filter for the Telemetry of cycles that ran the controller.
-const STEPPED: &str = "{flags==0}";
+const STEPPED: &str = "{stepped==true}";
 
 const COLOURS: [&str; 7] = [
     "#4e98e2", "#f5774d", "#a0d468", "#ed5565", "#ac92ec", "#ffce54", "#48cfad",
@@ -182,7 +182,7 @@ pub fn paths(layout: &Value) -> Vec<String> {
         .collect()
 }
 
-/// Whether message path `path` (`<topic>[{<field>==<integer>}].<field>[.<field>][[index]]`)
+/// Whether message path `path` (`<topic>[{<field>==<integer or boolean>}].<field>[.<field>][[index]]`)
 /// names a number that robot `robot`'s streams carry, by the topic's JSON Schema.
 pub fn resolves(path: &str, robot: &str) -> bool {
     let Some((topic, rest)) = Topic::ALL.iter().find_map(|&t| {
@@ -201,10 +201,12 @@ pub fn resolves(path: &str, robot: &str) -> bool {
             let Some((filter, rest)) = filtered.split_once('}') else {
                 return false;
             };
-            let integer = filter.split_once("==").is_some_and(|(name, value)| {
-                value.parse::<u64>().is_ok() && has(&root["properties"][name], "integer")
+            let literal = filter.split_once("==").is_some_and(|(name, value)| {
+                let prop = &root["properties"][name];
+                (value.parse::<u64>().is_ok() && has(prop, "integer"))
+                    || (matches!(value, "true" | "false") && has(prop, "boolean"))
             });
-            if !integer {
+            if !literal {
                 return false;
             }
             rest

@@ -35,7 +35,7 @@ fn every_series_names_a_field_of_the_streams() {
     assert_eq!(all.len(), 7 * 7 + 2);
     let stepped = all
         .iter()
-        .filter(|p| p.contains("/telemetry{flags==0}."))
+        .filter(|p| p.contains("/telemetry{stepped==true}."))
         .count();
     assert_eq!(
         stepped,
@@ -55,7 +55,8 @@ fn every_series_names_a_field_of_the_streams() {
         "frictiond/arm-2/unknown.q_err[0]",
         "frictiond/arm-2/telemetry{nothing==0}.q_err[0]",
         "frictiond/arm-2/telemetry{flags==x}.q_err[0]",
-        "frictiond/arm-2/telemetry{flags==0.q_err[0]",
+        "frictiond/arm-2/telemetry{stepped==true.q_err[0]",
+        "frictiond/arm-2/telemetry{stepped==2}.q_err[0]",
         "frictiond/arm-2/telemetryq_err[0]",
     ] {
         assert!(!resolves(bad, "arm-2"), "{bad}");

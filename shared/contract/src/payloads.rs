@@ -1,4 +1,4 @@
-//! The contract between processes, ABI v5 (`docs/CONTRACT.md`).
+//! The contract between processes (`docs/CONTRACT.md`), ABI version `ABI_VERSION`.
 //!
 //! Every payload is `#[repr(C)]`, fixed-size, pointer-free and `ZeroCopySend`, with the iceoryx2
 //! type name a C, C++ or Python bridge must declare. Field order is layout order. Units are SI

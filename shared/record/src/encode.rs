@@ -43,7 +43,8 @@ pub struct Encoder {
 
 impl Encoder {
     /// The JSON text of `payload` (valid until the next call); a sensor sample also carries
-    /// `publisher_id`, the iceoryx2 id of its publisher (null when not known).
+    /// `publisher_id`, the iceoryx2 id of its publisher (null when not known), a telemetry
+    /// `stepped`.
     pub fn encode(&mut self, payload: &Payload, publisher: Option<u128>) -> &str {
         self.buf.clear();
         match payload {
@@ -54,6 +55,12 @@ impl Encoder {
                     Some(id) => o.str(extras::PUBLISHER_ID, &format!("{id:032x}")),
                     None => o.null(extras::PUBLISHER_ID),
                 }
+                o.end();
+            }
+            Payload::Telemetry(t) => {
+                let mut o = Obj::new(&mut self.buf);
+                o.fields(t, "", &|_, _, _| {});
+                o.bool(extras::STEPPED, extras::stepped(t));
                 o.end();
             }
             Payload::Stats(p) => {

@@ -6,7 +6,7 @@
 use frictiond_contract::fields::{values, Described, Elem, Fields, Table, Value};
 use frictiond_contract::histogram::{difference, dist, mean_ns, percentile_ns};
 use frictiond_contract::names::{compensation_name, state_name, timing_name};
-use frictiond_contract::{Histogram, LoopStats, SensorSample};
+use frictiond_contract::{Histogram, LoopStats, SensorSample, Telemetry, TELEMETRY_NO_STEP};
 use serde_json::{json, Value as Json};
 
 use crate::json::Obj;
@@ -17,6 +17,15 @@ pub(crate) const PUBLISHER_ID: &str = "publisher_id";
 /// The publisher id of the hexadecimal text `s`.
 pub(crate) fn parse_publisher_id(s: &str) -> Option<u128> {
     u128::from_str_radix(s, 16).ok()
+}
+
+/// The key of a telemetry's `stepped`: the controller ran this cycle (`TELEMETRY_NO_STEP`
+/// clear), for a filter Foxglove can write (`{stepped==true}`) whatever the other flags.
+pub(crate) const STEPPED: &str = "stepped";
+
+/// Whether the controller ran in the cycle of `t`.
+pub(crate) fn stepped(t: &Telemetry) -> bool {
+    t.flags & TELEMETRY_NO_STEP == 0
 }
 
 /// Whether `s` belongs to another daemon run than `prev` (a restart).
@@ -138,6 +147,16 @@ pub(crate) fn schema(path: &str, table: &Table, root: &Table) -> Vec<(String, Js
                 "description": "Derived: the iceoryx2 id of the sample's publisher (32 hexadecimal \
                     digits, from the sample's header; null when not known): one publisher is one \
                     sensor stream."
+            }),
+        )];
+    }
+    if path.is_empty() && table.name == Telemetry::TABLE.name {
+        return vec![(
+            STEPPED.into(),
+            json!({
+                "type": "boolean",
+                "description": "Derived: the controller ran on a new sample this cycle \
+                    (TELEMETRY_NO_STEP clear in flags)."
             }),
         )];
     }

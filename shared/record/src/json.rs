@@ -54,6 +54,11 @@ impl<'a> Obj<'a> {
         o.end();
     }
 
+    pub(crate) fn bool(&mut self, k: &str, v: bool) {
+        self.key(k);
+        self.out.push_str(if v { "true" } else { "false" });
+    }
+
     pub(crate) fn null(&mut self, k: &str) {
         self.key(k);
         self.out.push_str("null");
