@@ -186,9 +186,9 @@ fn encoded(stream: Topic) -> Vec<String> {
             one(&|s| s.push_str(Encoder::default().encode(&Payload::Sensor(sensor()), Some(5))))
         }
         Topic::Command => one(&|s| encode(s, &command())),
-        Topic::Telemetry => one(&|s| {
-            s.push_str(Encoder::default().encode(&Payload::Telemetry(telemetry()), None))
-        }),
+        Topic::Telemetry => {
+            one(&|s| s.push_str(Encoder::default().encode(&Payload::Telemetry(telemetry()), None)))
+        }
         Topic::Stats => {
             one(&|s| encode_stats(s, &stats(1, 100), None));
             one(&|s| encode_stats(s, &stats(2, 300), Some(&stats(1, 100))));
