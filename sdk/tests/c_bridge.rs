@@ -7,7 +7,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::sync::OnceLock;
+use std::sync::{Mutex, OnceLock};
 use std::time::Duration;
 
 use frictiond_contract::{LoopStats, SensorSample, REJECT_REASONS, STATE_ACTIVE, TIMING_SAMPLE};
@@ -15,6 +15,9 @@ use frictiond_tests::example_bridge::{number, summary, LockstepRun};
 use frictiond_tests::{config, unique_robot, Proc, Recorder};
 
 const CYCLES: u64 = 3000;
+
+/// The lockstep run keeps both CPUs busy; the real-time run must not share them with it.
+static ONE_RUN_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 /// The two example builds: (shared-library build, static build), made once per test binary.
 fn bridges() -> &'static (PathBuf, PathBuf) {
@@ -75,6 +78,7 @@ fn assert_nothing_rejected(last: &LoopStats) {
 
 #[test]
 fn c_bridge_in_lockstep_gets_every_sample_answered() {
+    let _one = ONE_RUN_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let (_, static_build) = bridges();
     let cfg = config("dlr-medical.toml");
     let shipped = frictiond_model::config::read(&cfg).unwrap();
@@ -132,6 +136,7 @@ fn c_bridge_in_lockstep_gets_every_sample_answered() {
 
 #[test]
 fn c_bridge_in_real_time_is_served_without_a_loop_allocation() {
+    let _one = ONE_RUN_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let (shared_build, _) = bridges();
     let cfg = config("dlr-medical.toml");
     let rate = frictiond_model::config::read(&cfg).unwrap().timing.rate_hz;

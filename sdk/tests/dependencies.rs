@@ -3,33 +3,18 @@
 //! none of frictiond's model, so a vendor's bridge does not build the robot's mathematics.
 #![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
-use std::process::Command;
-
 #[test]
 fn the_sdk_depends_on_the_contract_and_ipc_only() {
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let out = Command::new(cargo)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args([
-            "tree",
-            "--offline",
-            "--package",
-            "frictiond-bridge",
-            "--edges",
-            "normal,build",
-            "--prefix",
-            "none",
-            "--format",
-            "{p}",
-        ])
-        .output()
-        .expect("cargo tree runs");
-    assert!(
-        out.status.success(),
-        "cargo tree: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let text = String::from_utf8_lossy(&out.stdout);
+    let text = frictiond_tests::cargo_tree(&[
+        "--package",
+        "frictiond-bridge",
+        "--edges",
+        "normal,build",
+        "--prefix",
+        "none",
+        "--format",
+        "{p}",
+    ]);
     let crates: std::collections::BTreeSet<&str> = text
         .lines()
         .filter_map(|l| l.split_whitespace().next())

@@ -524,3 +524,21 @@ pub fn iceoryx2_files() -> std::collections::BTreeSet<String> {
     }
     all
 }
+
+/// What `cargo tree --offline ARGS` prints for the workspace (the cargo that runs the tests);
+/// panics with cargo's words when it fails.
+pub fn cargo_tree(args: &[&str]) -> String {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let out = Command::new(cargo)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["tree", "--offline"])
+        .args(args)
+        .output()
+        .expect("cargo tree runs");
+    assert!(
+        out.status.success(),
+        "cargo tree: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}

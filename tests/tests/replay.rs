@@ -48,15 +48,7 @@ fn a_recorded_lockstep_run_replays_bit_exact_and_a_changed_gain_diverges() {
         "{}",
         daemon.log()
     );
-    let mut rec = Proc::spawn(
-        "frictionmon",
-        &["record", "--robot", &robot, "--wait", "10", &out],
-    );
-    assert!(
-        rec.wait_for_log("recording", Duration::from_secs(10)),
-        "recorder: {}",
-        rec.log()
-    );
+    let mut rec = recorder(&robot, &out, "10");
     let mut sim = Proc::spawn(
         "hal-sim",
         &[
@@ -174,6 +166,21 @@ fn planner(robot: String, stop: Arc<AtomicBool>) -> std::thread::JoinHandle<u64>
     })
 }
 
+/// `frictionmon record` of `robot` into `out`, waiting up to `wait` s for a daemon, once it is
+/// recording.
+fn recorder(robot: &str, out: &str, wait: &str) -> Proc {
+    let rec = Proc::spawn(
+        "frictionmon",
+        &["record", "--robot", robot, "--wait", wait, out],
+    );
+    assert!(
+        rec.wait_for_log("recording", Duration::from_secs(10)),
+        "recorder: {}",
+        rec.log()
+    );
+    rec
+}
+
 /// The recording's replay: exit 0 and its line.
 fn replay_bit_exact(out: &str) -> String {
     let (code, log) = replay(out, &[]);
@@ -190,15 +197,7 @@ fn a_recorder_started_before_the_daemon_replays_without_a_config_file() {
     let cfg = config(SHIPPED).display().to_string();
     let file = TempPath::new(".mcap");
     let out = file.0.display().to_string();
-    let mut rec = Proc::spawn(
-        "frictionmon",
-        &["record", "--robot", &robot, "--wait", "20", &out],
-    );
-    assert!(
-        rec.wait_for_log("recording", Duration::from_secs(10)),
-        "{}",
-        rec.log()
-    );
+    let mut rec = recorder(&robot, &out, "20");
     std::thread::sleep(Duration::from_secs(2));
     let mut daemon = Proc::spawn(
         "frictiond",
@@ -281,15 +280,7 @@ fn a_recorder_attached_mid_run_replays_setpoints_and_the_shutdown_from_its_first
     let stop = Arc::new(AtomicBool::new(false));
     let planner = planner(robot.clone(), stop.clone());
     std::thread::sleep(Duration::from_secs(2));
-    let mut rec = Proc::spawn(
-        "frictionmon",
-        &["record", "--robot", &robot, "--wait", "10", &out],
-    );
-    assert!(
-        rec.wait_for_log("recording", Duration::from_secs(10)),
-        "{}",
-        rec.log()
-    );
+    let mut rec = recorder(&robot, &out, "10");
     std::thread::sleep(Duration::from_secs(2));
     assert!(
         daemon.interrupt(Duration::from_secs(10)).success(),
@@ -361,15 +352,7 @@ fn a_recording_across_a_restart_with_a_changed_gain_replays_both_runs() {
     let second = TempConfig::new(SHIPPED, |c| c.controller.k_p.0[1] *= 1.05);
     let file = TempPath::new(".mcap");
     let out = file.0.display().to_string();
-    let mut rec = Proc::spawn(
-        "frictionmon",
-        &["record", "--robot", &robot, "--wait", "10", &out],
-    );
-    assert!(
-        rec.wait_for_log("recording", Duration::from_secs(10)),
-        "{}",
-        rec.log()
-    );
+    let mut rec = recorder(&robot, &out, "10");
     let mut sim = Proc::spawn(
         "hal-sim",
         &[
