@@ -157,9 +157,9 @@ class Telemetry(ctypes.Structure):
         # `PACING_*`: 0 free (a free-running period grid, or the sample and lockstep modes), 1
         # period mode's grid phase locked to the sample stamps.
         ("pacing", ctypes.c_uint32),
-        # Period mode: this wake minus the phase lock's aim (the newest sample's stamp plus
-        # `timing.phase_lead_us`), wrapped into half a period either side; 0 in the other modes
-        # and before the first sample [ns].
+        # Period mode: this wake minus the phase lock's aim (the newest sample's stamp, while
+        # locked the newest on the bridge's grid, plus `timing.phase_lead_us`), wrapped into
+        # half a period either side; 0 in the other modes and before the first sample [ns].
         ("phase_error_ns", ctypes.c_int32),
         # `TELEMETRY_*` bits (table below).
         ("flags", ctypes.c_uint32),

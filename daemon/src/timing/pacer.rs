@@ -70,6 +70,13 @@ impl Pacer {
 
 /// Regular samples in a row before the grid is steered.
 const LOCK_ACQUIRE: u32 = 16;
+/// Once locked, each regular gap adds one to the lock's score up to this; a stamp off the grid
+/// costs [`LOCK_OFF_GRID_COST`], and the lock lets go below [`LOCK_ACQUIRE`]. A bridge paused
+/// now and then keeps the lock; a stream at another rate, half of whose stamps are off the
+/// grid, loses it within a few samples.
+const LOCK_SCORE_MAX: u32 = 2 * LOCK_ACQUIRE;
+/// See [`LOCK_SCORE_MAX`].
+const LOCK_OFF_GRID_COST: u32 = LOCK_ACQUIRE / 2;
 /// Cycles in a row without a new sample after which the lock lets go.
 const LOCK_SILENT: u32 = 3;
 /// A sample gap counts as regular within this fraction of a period of a whole number (1 to
@@ -80,6 +87,10 @@ const LOCK_GAP_MAX: u64 = 3;
 /// The stream's rate error is averaged over this many gaps (an EMA of each gap's distance from
 /// whole periods: jitter cancels out of it, a different rate does not).
 const LOCK_RATE_DIV: i64 = 64;
+/// Each gap's distance enters the average clipped to this many slews: one late stamp (a
+/// pause of the host: +j, then -j on the next gap) moves it by at most slew / 4, below the
+/// limit, while a rate off by more than the slew still averages above it.
+const LOCK_RATE_CLIP: i64 = 16;
 /// The steering gain is 1 / this per cycle (a time constant of 8 cycles, which averages the
 /// wake jitter of both sides before the slew limit).
 const LOCK_GAIN_DIV: i64 = 8;
@@ -89,7 +100,8 @@ const LOCK_GAIN_DIV: i64 = 8;
 /// uniformly 0..T old. It regulates the measured wake (not the timer target), so the mean wake
 /// latency is absorbed. The grid is steered only while the stream is regular
 /// ([`LOCK_ACQUIRE`] regular gaps in a row: each a whole number of periods within a quarter
-/// period, and the averaged rate error below the slew, so the lock can follow it), and by at
+/// period, and the averaged rate error below the slew, so the lock can follow it; once locked,
+/// a stamp off the grid now and then is taken as a miss, [`LOCK_SCORE_MAX`]), and by at
 /// most `slew` per cycle; otherwise it runs free from wherever it is.
 ///
 /// ```
@@ -113,7 +125,8 @@ pub struct PhaseLock {
     lead_ns: u64,
     slew_ns: i64,
     newest_stamp: Option<u64>,
-    regular: u32,
+    /// Regular gaps, capped at [`LOCK_SCORE_MAX`], less the cost of stamps off the grid.
+    score: u32,
     silent: u32,
     rate_error_ns: i64,
 }
@@ -125,7 +138,8 @@ pub struct Steer {
     pub correction_ns: i64,
     /// `PACING_*`.
     pub pacing: u32,
-    /// Wake minus (newest stamp + lead), wrapped into +-T/2 [ns]; 0 before the first stamp.
+    /// Wake minus (reference stamp + lead), wrapped into +-T/2 [ns]; 0 before the first stamp.
+    /// The reference is the newest stamp, or while locked the newest on the bridge's grid.
     pub phase_error_ns: i32,
 }
 
@@ -137,7 +151,7 @@ impl PhaseLock {
             lead_ns,
             slew_ns: slew_ns.min(i64::MAX as u64) as i64,
             newest_stamp: None,
-            regular: 0,
+            score: 0,
             silent: 0,
             rate_error_ns: 0,
         }
@@ -145,7 +159,7 @@ impl PhaseLock {
 
     /// Whether the grid is being steered: the next wake should find a new sample.
     pub fn locked(&self) -> bool {
-        self.regular >= LOCK_ACQUIRE
+        self.score >= LOCK_ACQUIRE
     }
 
     /// A cycle woke at `at_ns` and took a new sample stamped `stamp_ns` (none: nothing new).
@@ -153,38 +167,37 @@ impl PhaseLock {
     pub fn observe(&mut self, at_ns: u64, stamp_ns: Option<u64>) -> Steer {
         let period = self.period_ns;
         match (stamp_ns, self.newest_stamp) {
-            (Some(st), Some(prev)) => {
-                let gap = st.wrapping_sub(prev);
-                let n = gap.saturating_add(period / 2) / period;
-                let whole = n.saturating_mul(period);
-                let mut regular = st > prev
-                    && (1..=LOCK_GAP_MAX).contains(&n)
-                    && gap.abs_diff(whole) <= period / LOCK_GAP_TOLERANCE;
-                if regular {
-                    // |gap - whole| <= period / 4 here, so the difference fits an i64.
-                    let off = gap as i64 - whole as i64;
+            (Some(st), Some(prev)) => match self.gap_offset(st, prev) {
+                Some(off) => {
                     self.rate_error_ns += (off - self.rate_error_ns) / LOCK_RATE_DIV;
-                    regular = self.rate_error_ns.abs() <= self.slew_ns;
-                } else {
-                    self.rate_error_ns = 0;
+                    // A rate the slew cannot follow: the average stays, the lock lets go.
+                    self.score = if self.rate_error_ns.abs() <= self.slew_ns {
+                        (self.score + 1).min(LOCK_SCORE_MAX)
+                    } else {
+                        0
+                    };
+                    self.adopt(st);
                 }
-                self.regular = if regular {
-                    self.regular.saturating_add(1)
-                } else {
-                    0
-                };
-            }
+                // Locked, a stamp off the bridge's grid (the bridge was paused, or late) is a
+                // miss: it neither steers nor becomes the reference, as long as the lock holds.
+                None if self.locked() => {
+                    self.score -= LOCK_OFF_GRID_COST;
+                    if self.silent_too_long() || !self.locked() {
+                        self.release();
+                        self.adopt(st);
+                    }
+                }
+                None => {
+                    self.release();
+                    self.adopt(st);
+                }
+            },
             (None, _) => {
-                self.silent = self.silent.saturating_add(1);
-                if self.silent >= LOCK_SILENT {
-                    self.regular = 0;
+                if self.silent_too_long() {
+                    self.release();
                 }
             }
-            (Some(_), None) => {}
-        }
-        if let Some(st) = stamp_ns {
-            self.newest_stamp = Some(st);
-            self.silent = 0;
+            (Some(st), None) => self.adopt(st),
         }
         let error = self.newest_stamp.map_or(0, |st| {
             let p = i128::from(period);
@@ -201,6 +214,40 @@ impl PhaseLock {
             pacing: if locked { PACING_LOCKED } else { PACING_FREE },
             phase_error_ns: error.clamp(i64::from(i32::MIN), i64::from(i32::MAX)) as i32,
         }
+    }
+
+    /// How far the gap from `prev` to `st` is from a whole number (1 to [`LOCK_GAP_MAX`]) of
+    /// periods, clipped for the rate average [ns]; none if it is not within a quarter period.
+    fn gap_offset(&self, st: u64, prev: u64) -> Option<i64> {
+        let period = self.period_ns;
+        let gap = st.checked_sub(prev).filter(|g| *g > 0)?;
+        let n = gap.saturating_add(period / 2) / period;
+        let whole = n.saturating_mul(period);
+        let regular =
+            (1..=LOCK_GAP_MAX).contains(&n) && gap.abs_diff(whole) <= period / LOCK_GAP_TOLERANCE;
+        // |gap - whole| <= period / 4 here, so the difference fits an i64.
+        let clip = self.slew_ns.saturating_mul(LOCK_RATE_CLIP);
+        regular.then(|| (gap as i64 - whole as i64).clamp(-clip, clip))
+    }
+
+    /// Counts a cycle without a regular sample: whether that makes [`LOCK_SILENT`] in a row,
+    /// after which the lock lets go.
+    fn silent_too_long(&mut self) -> bool {
+        self.silent = self.silent.saturating_add(1);
+        self.silent >= LOCK_SILENT
+    }
+
+    /// Lets go on an irregular stream: the next [`LOCK_ACQUIRE`] gaps and the rate average start
+    /// from scratch.
+    fn release(&mut self) {
+        self.score = 0;
+        self.rate_error_ns = 0;
+    }
+
+    /// `st` becomes the reference the next gaps are measured from.
+    fn adopt(&mut self, st: u64) {
+        self.newest_stamp = Some(st);
+        self.silent = 0;
     }
 }
 
@@ -364,6 +411,61 @@ mod tests {
             ages.len() >= 490 && ages.iter().all(|a| (3_000..=40_000).contains(a)),
             "{ages:?}"
         );
+    }
+
+    #[test]
+    fn a_late_stamp_now_and_then_keeps_the_lock() {
+        // A 1 kHz stream whose every 10th sample is stamped 150 us late and every 25th 500 us
+        // late, off the grid (the host paused the bridge): a late stamp makes one gap long
+        // and the next short. They begin once the lock has its full score.
+        let period = 1_000_000;
+        let mut lock = PhaseLock::new(period, 10_000, 2_000);
+        for k in 0..2_000u64 {
+            let late = match k {
+                _ if k < u64::from(LOCK_SCORE_MAX) => 0,
+                _ if k % 25 == 24 => 500_000,
+                _ if k % 10 == 9 => 150_000,
+                _ => 0,
+            };
+            let st = k * period + 500_000 + late;
+            let s = lock.observe(st + 10_000, Some(st));
+            assert!(
+                k < u64::from(LOCK_ACQUIRE) || s.pacing == PACING_LOCKED,
+                "released at cycle {k}"
+            );
+            if k > 100 && late == 0 {
+                assert_eq!(s.phase_error_ns, 0, "cycle {k}: steered by a late stamp");
+            }
+        }
+    }
+
+    #[test]
+    fn a_locked_grid_lets_go_of_a_stream_that_moves_or_changes_rate() {
+        let period = 1_000_000;
+        let lead = 10_000;
+        let locked_on = |stamps: &mut dyn Iterator<Item = u64>| {
+            let mut lock = PhaseLock::new(period, lead, 2_000);
+            for k in 0..100u64 {
+                lock.observe(k * period + lead, Some(k * period));
+            }
+            assert!(lock.locked());
+            stamps
+                .map(|st| lock.observe(st + lead, Some(st)).pacing)
+                .collect::<Vec<_>>()
+        };
+        // The bridge restarts 400 us later in the period: let go after LOCK_SILENT stamps off
+        // the grid, locked again LOCK_ACQUIRE gaps later.
+        let moved = locked_on(&mut (100..300u64).map(|k| k * period + 400_000));
+        let first_free = moved.iter().position(|p| *p == PACING_FREE);
+        assert_eq!(first_free, Some(LOCK_SILENT as usize - 1));
+        assert!(moved[first_free.unwrap() + LOCK_ACQUIRE as usize..]
+            .iter()
+            .all(|p| *p == PACING_LOCKED));
+        // The bridge slows to 2/3 of the rate: every other stamp is off the grid.
+        let slow = locked_on(&mut (0..300u64).map(|i| 100 * period + i * period * 3 / 2));
+        let first_free = slow.iter().position(|p| *p == PACING_FREE).unwrap();
+        assert!(first_free < 8, "let go after {first_free} stamps");
+        assert!(slow[first_free..].iter().all(|p| *p == PACING_FREE));
     }
 
     #[test]

@@ -234,9 +234,9 @@ typedef struct frictiond_Telemetry {
   // `PACING_*`: 0 free (a free-running period grid, or the sample and lockstep modes), 1 period
   // mode's grid phase locked to the sample stamps.
   uint32_t pacing;
-  // Period mode: this wake minus the phase lock's aim (the newest sample's stamp plus
-  // `timing.phase_lead_us`), wrapped into half a period either side; 0 in the other modes and
-  // before the first sample [ns].
+  // Period mode: this wake minus the phase lock's aim (the newest sample's stamp, while
+  // locked the newest on the bridge's grid, plus `timing.phase_lead_us`), wrapped into half a
+  // period either side; 0 in the other modes and before the first sample [ns].
   int32_t phase_error_ns;
   // `TELEMETRY_*` bits (table below).
   uint32_t flags;
