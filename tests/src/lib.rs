@@ -274,6 +274,22 @@ pub fn poll_until<T>(timeout: Duration, mut f: impl FnMut() -> Option<T>) -> Opt
     }
 }
 
+/// SCHED_FIFO priority of the [`Recorder`] threads: the lowest.
+pub const RECORDER_PRIORITY: u8 = 1;
+
+/// Makes the calling thread SCHED_FIFO `priority`; best effort (without the rights it stays as
+/// it was).
+pub fn fifo_current_thread(priority: u8) {
+    use thread_priority::{
+        set_thread_priority_and_policy, thread_native_id, RealtimeThreadSchedulePolicy,
+        ThreadPriority, ThreadSchedulePolicy,
+    };
+    if let Ok(p) = ThreadPriority::try_from(priority) {
+        let fifo = ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo);
+        let _ = set_thread_priority_and_policy(thread_native_id(), p, fifo);
+    }
+}
+
 /// Records every sample of `M` of a robot from a thread of its own, so that a fast lockstep run
 /// never overflows the subscriber buffer while the test waits on processes.
 pub struct Recorder<M: Message + Send> {
@@ -292,6 +308,10 @@ impl<M: Message + Send> Recorder<M> {
         let seen = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
         let count = seen.clone();
         let handle = std::thread::spawn(move || {
+            // Above every SCHED_OTHER process (where the rights allow it), below every real-time
+            // loop under test: a lockstep pair runs at tens of kHz and would otherwise overflow
+            // the subscriber's 1024 samples while a build or a parallel test holds the CPU.
+            fifo_current_thread(RECORDER_PRIORITY);
             let n = node();
             let sub = subscribe::<M>(&n, &robot);
             let _ = ready_tx.send(());

@@ -290,14 +290,7 @@ fn cyclictest(seconds: f64) -> Result<Dist, String> {
 /// Pins the calling thread and makes it SCHED_FIFO `priority` (best effort, as the binaries do).
 fn real_time_thread(cpu: usize, priority: u8) {
     let _ = pin_to_cpu(cpu);
-    use thread_priority::{
-        set_thread_priority_and_policy, thread_native_id, RealtimeThreadSchedulePolicy,
-        ThreadPriority, ThreadSchedulePolicy,
-    };
-    if let Ok(p) = ThreadPriority::try_from(priority) {
-        let fifo = ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo);
-        let _ = set_thread_priority_and_policy(thread_native_id(), p, fifo);
-    }
+    crate::fifo_current_thread(priority);
 }
 
 /// A round trip: the client side sends and waits for the echo; the server side echoes. Both

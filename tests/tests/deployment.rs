@@ -549,10 +549,17 @@ fn repeated_faults_and_recoveries_keep_the_robot_on_its_trajectory() {
             }
         }
     }
+    let lost: u64 = tel
+        .windows(2)
+        .map(|w| w[1].cycle.saturating_sub(w[0].cycle + 1))
+        .sum();
     assert_eq!(
         entries,
         ESTOPS + 1,
-        "the first start and one recovery per e-stop"
+        "the first start and one recovery per e-stop; {} telemetry recorded, {lost} cycles \
+         missing between them, the first in state {:?}",
+        tel.len(),
+        tel.first().map(|t| t.state)
     );
     let (q0, a) = (c.plant.initial_q.0, c.trajectory.periodic.amplitude.0);
     for s in &truth {
