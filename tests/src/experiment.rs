@@ -173,6 +173,9 @@ pub struct Recording {
 /// What a machine stall spoils of a real-time run [s]: from just before it until the loop has
 /// recovered from the FAULT it causes (INIT, and the blend back onto the trajectory, >= 0.5 s).
 const STALL_SPOILS_S: (f64, f64) = (0.05, 2.0);
+/// What a machine hiccup ([`crate::MACHINE_HICCUP_NS`]) spoils [s]: until the tracking error it
+/// caused has settled.
+const HICCUP_SPOILS_S: (f64, f64) = (0.05, 0.5);
 
 impl Recording {
     /// Every cycle in ACTIVE joined with the truth ([`Trace::from_recordings`]).
@@ -181,22 +184,28 @@ impl Recording {
     }
 
     /// The cycles in ACTIVE joined with the truth ([`Trace::from_recordings`]); in real time
-    /// without those a machine stall spoiled ([`crate::machine_stalls`], [`STALL_SPOILS_S`]):
-    /// they say nothing about the controller.
+    /// without those a machine stall or hiccup spoiled ([`crate::machine_stalls`],
+    /// [`STALL_SPOILS_S`], [`HICCUP_SPOILS_S`]): they say nothing about the controller.
     pub fn trace(&self) -> Trace {
         let mut trace = self.trace_all();
         if self.real_time {
             let rate = self.config.timing.rate_hz;
-            let stalled: Vec<f64> = crate::machine_stalls(&self.telemetry)
-                .iter()
-                .map(|&(seq, _)| seq.saturating_sub(1) as f64 / rate)
-                .collect();
-            let (before, after) = STALL_SPOILS_S;
-            trace.cycles.retain(|c| {
-                !stalled
+            let spoiled: Vec<(f64, f64)> =
+                crate::machine_stalls(&self.telemetry, crate::MACHINE_HICCUP_NS)
                     .iter()
-                    .any(|&t| c.t >= t - before && c.t <= t + after)
-            });
+                    .map(|&(seq, ns)| {
+                        let t = seq.saturating_sub(1) as f64 / rate;
+                        let (before, after) = if ns > crate::MACHINE_STALL_NS {
+                            STALL_SPOILS_S
+                        } else {
+                            HICCUP_SPOILS_S
+                        };
+                        (t - before, t + after)
+                    })
+                    .collect();
+            trace
+                .cycles
+                .retain(|c| !spoiled.iter().any(|&(a, b)| c.t >= a && c.t <= b));
         }
         trace
     }
@@ -238,7 +247,7 @@ pub fn record_without_stall(
     let mut notes = Vec::new();
     for attempt in 1..=attempts {
         let r = record(s)?;
-        let stalls = crate::machine_stalls(&r.telemetry);
+        let stalls = crate::machine_stalls(&r.telemetry, crate::MACHINE_STALL_NS);
         if stalls.is_empty() {
             return Ok((r, notes));
         }

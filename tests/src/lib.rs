@@ -320,8 +320,9 @@ impl<M: Message + Send> Recorder<M> {
                 let before = out.len();
                 drain(&sub, &mut out);
                 count.store(out.len(), Ordering::Relaxed);
+                // 1 ms: 30 samples of a 30 kHz lockstep run, of the buffer's 1024.
                 if out.len() == before {
-                    std::thread::sleep(Duration::from_micros(100));
+                    std::thread::sleep(Duration::from_millis(1));
                 }
             }
             drain(&sub, &mut out);
@@ -484,9 +485,16 @@ pub fn machine_stall_ns(telemetry: &[Telemetry]) -> (i64, i64) {
     (wake, gap)
 }
 
+/// A wake of frictiond's this late, or a gap this long between the bridge's samples [ns], is
+/// still the machine's but short of a stall: 3 periods at 3 kHz (cyclictest on an idle 2-vCPU
+/// VM of the CI's kind reaches 1.7 ms). No FAULT follows, but the robot is tracked worse for a
+/// while (a 1.4-2.7 ms one doubled E1's real-time max error on joint 1).
+pub const MACHINE_HICCUP_NS: i64 = 1_000_000;
+
 /// The samples (seq) of a real-time run at which the machine stalled, with how long [ns]: a wake
-/// or a gap between the acquisitions of two stepped samples above [`MACHINE_STALL_NS`].
-pub fn machine_stalls(telemetry: &[Telemetry]) -> Vec<(u64, i64)> {
+/// or a gap between the acquisitions of two stepped samples above `above_ns`
+/// ([`MACHINE_STALL_NS`], [`MACHINE_HICCUP_NS`]).
+pub fn machine_stalls(telemetry: &[Telemetry], above_ns: i64) -> Vec<(u64, i64)> {
     let mut stalls = Vec::new();
     let mut previous: Option<i64> = None;
     for t in telemetry {
@@ -498,7 +506,7 @@ pub fn machine_stalls(telemetry: &[Telemetry]) -> Vec<(u64, i64)> {
             }
             previous = Some(acquired);
         }
-        if worst > MACHINE_STALL_NS {
+        if worst > above_ns {
             stalls.push((t.seq, worst));
         }
     }

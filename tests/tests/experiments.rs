@@ -136,8 +136,8 @@ fn e1_in_real_time_is_within_1_5x_of_lockstep() {
         experiment::monitor_passive(c);
     })
     .real_time();
-    // A vCPU taken by the hypervisor for 20 ms says nothing about the control law: the cycles
-    // such a stall spoils are left out (`Recording::trace`).
+    // A vCPU taken by the hypervisor for 20 ms, or for 2 ms, says nothing about the control
+    // law: the cycles such a stall or hiccup spoils are left out (`Recording::trace`).
     let (recording, stalls) =
         experiment::record_without_stall(&scenario, 3).unwrap_or_else(|e| panic!("{e}"));
     for s in &stalls {
@@ -147,12 +147,15 @@ fn e1_in_real_time_is_within_1_5x_of_lockstep() {
     let (rt_max, rt_rms) = rt.tracking(E1_SKIP_S);
     let (wake, gap) = frictiond_tests::machine_stall_ns(&recording.telemetry);
     println!(
-        "real time: max {} RMS {}; worst wake {:.2} ms, samples up to {:.2} ms apart, {}",
+        "real time: max {} RMS {}; worst wake {:.2} ms, samples up to {:.2} ms apart, {}; {} of \
+         {} cycles left out after machine stalls and hiccups",
         mdeg(&rt_max),
         mdeg(&rt_rms),
         wake as f64 * 1e-6,
         gap as f64 * 1e-6,
-        recording.counters()
+        recording.counters(),
+        recording.trace_all().cycles.len() - rt.cycles.len(),
+        recording.trace_all().cycles.len()
     );
     // Period timing reads the newest sample on its own grid, which slips against hal-sim's
     // (issue 12): some samples are skipped. Measured: 94 %.
@@ -180,9 +183,12 @@ fn e1_in_real_time_is_within_1_5x_of_lockstep() {
     }
 }
 
-#[test]
-fn a_torque_step_in_real_time_gives_no_false_friction() {
-    let _machine = exclusive();
+/// A torque step's worst false friction estimate around it: (the step [Nm], its time [s],
+/// the estimate's largest distance from the true friction through the observer [Nm], f_c
+/// [Nm]). An error when the machine stalled around the step (a wake of frictiond's more than a
+/// period late, or two samples or more skipped in a row): the observer then integrates a stretch it did not see, and the transient
+/// (5 / L = 7 ms) says nothing about actuation.
+fn torque_step() -> Result<(f64, f64, f64, f64), String> {
     let robot = unique_robot("step");
     let cfg = TempConfig::new("dlr-medical.toml", |c| {
         c.trajectory.kind = TrajectoryKind::Setpoint;
@@ -236,7 +242,9 @@ fn a_torque_step_in_real_time_gives_no_false_friction() {
         "{}",
         daemon.log()
     );
-    let t = Trace::from_recordings(&truth_rec.finish(), &tel_rec.finish(), config);
+    let telemetry = tel_rec.finish();
+    let period_ns = (1e9 / config.timing.rate_hz) as i64;
+    let t = Trace::from_recordings(&truth_rec.finish(), &telemetry, config);
 
     // The step: the command cycle where u_m on motor 1 jumps most.
     let c = &t.cycles;
@@ -256,9 +264,33 @@ fn a_torque_step_in_real_time_gives_no_false_friction() {
     let expected = t.expected_estimate(0);
     let f_c = t.config.robot.f_c.0[0] * t.config.plant.drift_factor.0[0];
     // 10 ms before the step to 50 ms after it (the spike of a misaligned torque decays within
-    // 5 / L = 7 ms), on the cycles that follow their sample's predecessor: a stall of the
-    // machine that makes frictiond skip samples is a timing matter (issue 12), not actuation.
-    let window: Vec<usize> = (k.saturating_sub(30)..(k + 150).min(c.len()))
+    // 5 / L = 7 ms), on the cycles that follow their sample's predecessor: the period grid
+    // skips a sample now and then (issue 12).
+    let window = k.saturating_sub(30)..(k + 150).min(c.len());
+    let seqs = c[window.start].seq..=c[window.end - 1].seq;
+    if let Some(late) = telemetry
+        .iter()
+        .filter(|x| seqs.contains(&x.seq))
+        .find(|x| x.wake_latency_ns > period_ns)
+    {
+        return Err(format!(
+            "the machine stalled near the step: a wake {:.2} ms late (sample {})",
+            late.wake_latency_ns as f64 * 1e-6,
+            late.seq
+        ));
+    }
+    if let Some(i) = window
+        .clone()
+        .find(|&i| i > 0 && c[i].seq > c[i - 1].seq + 2)
+    {
+        return Err(format!(
+            "the bridge stalled {:.1} ms after the step: samples {}..={} skipped",
+            (c[i].t - c[k].t) * 1e3,
+            c[i - 1].seq + 1,
+            c[i].seq - 1
+        ));
+    }
+    let window: Vec<usize> = window
         .filter(|&i| i > 0 && c[i].seq == c[i - 1].seq + 1)
         .collect();
     assert!(
@@ -270,9 +302,28 @@ fn a_torque_step_in_real_time_gives_no_false_friction() {
         .iter()
         .map(|&i| (c[i].tau_f_hat[0] - expected[i]).abs())
         .fold(0.0f64, f64::max);
+    Ok((jump, c[k].t, false_friction, f_c))
+}
+
+#[test]
+fn a_torque_step_in_real_time_gives_no_false_friction() {
+    let _machine = exclusive();
+    // A stall of the machine that makes frictiond skip samples is a timing matter (issue 12),
+    // not actuation: up to 3 tries (a 3 kHz run on a VM with cyclictest max 1.7 ms: 3 of 16
+    // stalled near the step, wakes 0.4-1.8 ms late, with a false friction of 0.19-0.59 Nm).
+    let mut stalls = Vec::new();
+    let (jump, t, false_friction, f_c) = loop {
+        match torque_step() {
+            Ok(r) => break r,
+            Err(e) if stalls.len() < 2 => stalls.push(e),
+            Err(e) => panic!("3 tries, each stalled: {stalls:?}, {e}"),
+        }
+    };
+    for s in &stalls {
+        println!("torque step: {s}; tried again");
+    }
     println!(
-        "torque step {jump:.1} Nm at t = {:.3} s: false friction {false_friction:.3} Nm (f_c {f_c})",
-        c[k].t
+        "torque step {jump:.1} Nm at t = {t:.3} s: false friction {false_friction:.3} Nm (f_c {f_c})"
     );
     assert!(
         false_friction < 0.1 * f_c,
