@@ -265,7 +265,7 @@ fn torque_step() -> Result<(f64, f64, f64, f64), String> {
     let f_c = t.config.robot.f_c.0[0] * t.config.plant.drift_factor.0[0];
     // 10 ms before the step to 50 ms after it (the spike of a misaligned torque decays within
     // 5 / L = 7 ms), on the cycles that follow their sample's predecessor: the period grid
-    // skips a sample now and then (issue 12).
+    // skips a sample now and then (issue 12), 0.4-1.7 % of them on a VM.
     let window = k.saturating_sub(30)..(k + 150).min(c.len());
     let seqs = c[window.start].seq..=c[window.end - 1].seq;
     if let Some(late) = telemetry
@@ -290,14 +290,18 @@ fn torque_step() -> Result<(f64, f64, f64, f64), String> {
             c[i].seq - 1
         ));
     }
+    // A skipped sample is integrated over two periods: its transient (5 / L) is left out too.
+    let settle = (5.0 / t.config.observer.l.0[0] * t.config.timing.rate_hz).ceil() as usize;
+    let skipped = |i: usize| i > 0 && c[i].seq != c[i - 1].seq + 1;
     let window: Vec<usize> = window
-        .filter(|&i| i > 0 && c[i].seq == c[i - 1].seq + 1)
+        .filter(|&i| !(i.saturating_sub(settle)..=i).any(skipped))
         .collect();
-    assert!(
-        window.len() >= 150,
-        "only {} regular cycles around the step",
-        window.len()
-    );
+    if window.len() < 100 {
+        return Err(format!(
+            "only {} regular cycles around the step",
+            window.len()
+        ));
+    }
     let false_friction = window
         .iter()
         .map(|&i| (c[i].tau_f_hat[0] - expected[i]).abs())
