@@ -32,6 +32,7 @@
 #include "frictiond_bridge.h"
 
 #define LOCKSTEP_TIMEOUT_NS 1000000000ULL /* frictiond's timing.lockstep_timeout_s */
+#define STOP_POLL_NS 100000000ULL        /* how late a stop may be seen while waiting */
 #define WATCHDOG_PERIODS 20 /* real time: brake after this many periods without a command */
 
 static volatile sig_atomic_t stop;
@@ -116,12 +117,15 @@ static int run_lockstep(frictiond_bridge *b, robot *r, uint64_t cycles, tally *t
         int32_t st = frictiond_bridge_publish(b, &s);
         if (st != FRICTIOND_BRIDGE_OK) return failed("publish", st);
         t->samples++;
-        /* Until frictiond first answers there is no limit: it may start later. */
-        uint64_t timeout = t->answered ? LOCKSTEP_TIMEOUT_NS : FRICTIOND_BRIDGE_WAIT_FOREVER;
+        /* Until frictiond first answers there is no limit: it may start later. The wait is
+         * taken in slices of STOP_POLL_NS: a signal that lands between the check of `stop` and
+         * the SDK's blocking call interrupts nothing, and the next slice sees it. */
         frictiond_TorqueCommand c;
         do {
+            uint64_t timeout = t->answered ? LOCKSTEP_TIMEOUT_NS : STOP_POLL_NS;
             st = frictiond_bridge_wait_command(b, seq, timeout, &c);
-        } while (st == FRICTIOND_BRIDGE_INTERRUPTED && !stop);
+        } while ((st == FRICTIOND_BRIDGE_INTERRUPTED || (st == FRICTIOND_BRIDGE_TIMEOUT && !t->answered)) &&
+                 !stop);
         if (stop) break;
         if (st == FRICTIOND_BRIDGE_OK) {
             count(t, &c);
