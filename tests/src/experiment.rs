@@ -184,25 +184,35 @@ impl Recording {
     }
 
     /// The cycles in ACTIVE joined with the truth ([`Trace::from_recordings`]); in real time
-    /// without those a machine stall or hiccup spoiled ([`crate::machine_stalls`],
-    /// [`STALL_SPOILS_S`], [`HICCUP_SPOILS_S`]): they say nothing about the controller.
+    /// without those a machine stall spoiled ([`crate::machine_stalls`], [`STALL_SPOILS_S`]):
+    /// they say nothing about the controller.
     pub fn trace(&self) -> Trace {
+        self.trace_without(crate::MACHINE_STALL_NS)
+    }
+
+    /// [`Recording::trace`], also without what the machine's shorter hiccups spoiled
+    /// ([`crate::MACHINE_HICCUP_NS`], [`HICCUP_SPOILS_S`]): for the largest tracking error, which
+    /// one such hiccup moves (the RMS barely).
+    pub fn trace_calm(&self) -> Trace {
+        self.trace_without(crate::MACHINE_HICCUP_NS)
+    }
+
+    fn trace_without(&self, above_ns: i64) -> Trace {
         let mut trace = self.trace_all();
         if self.real_time {
             let rate = self.config.timing.rate_hz;
-            let spoiled: Vec<(f64, f64)> =
-                crate::machine_stalls(&self.telemetry, crate::MACHINE_HICCUP_NS)
-                    .iter()
-                    .map(|&(seq, ns)| {
-                        let t = seq.saturating_sub(1) as f64 / rate;
-                        let (before, after) = if ns > crate::MACHINE_STALL_NS {
-                            STALL_SPOILS_S
-                        } else {
-                            HICCUP_SPOILS_S
-                        };
-                        (t - before, t + after)
-                    })
-                    .collect();
+            let spoiled: Vec<(f64, f64)> = crate::machine_stalls(&self.telemetry, above_ns)
+                .iter()
+                .map(|&(seq, ns)| {
+                    let t = seq.saturating_sub(1) as f64 / rate;
+                    let (before, after) = if ns > crate::MACHINE_STALL_NS {
+                        STALL_SPOILS_S
+                    } else {
+                        HICCUP_SPOILS_S
+                    };
+                    (t - before, t + after)
+                })
+                .collect();
             trace
                 .cycles
                 .retain(|c| !spoiled.iter().any(|&(a, b)| c.t >= a && c.t <= b));

@@ -136,26 +136,37 @@ fn e1_in_real_time_is_within_1_5x_of_lockstep() {
         experiment::monitor_passive(c);
     })
     .real_time();
-    // A vCPU taken by the hypervisor for 20 ms, or for 2 ms, says nothing about the control
-    // law: the cycles such a stall or hiccup spoils are left out (`Recording::trace`).
+    // A vCPU taken by the hypervisor for 20 ms says nothing about the control law: the cycles
+    // such a stall spoils are left out (`Recording::trace`); for the max also those a hiccup of
+    // 1-5 ms spoils (`Recording::trace_calm`).
     let (recording, stalls) =
         experiment::record_without_stall(&scenario, 3).unwrap_or_else(|e| panic!("{e}"));
     for s in &stalls {
         println!("{s}");
     }
     let rt = recording.trace();
-    let (rt_max, rt_rms) = rt.tracking(E1_SKIP_S);
+    let calm = recording.trace_calm();
+    let (_, rt_rms) = rt.tracking(E1_SKIP_S);
+    let (rt_max, _) = calm.tracking(E1_SKIP_S);
+    assert!(
+        calm.cycles.len() * 4 >= recording.trace_all().cycles.len(),
+        "the machine hiccuped through most of the run: {} of {} cycles calm",
+        calm.cycles.len(),
+        recording.trace_all().cycles.len()
+    );
     let (wake, gap) = frictiond_tests::machine_stall_ns(&recording.telemetry);
     println!(
-        "real time: max {} RMS {}; worst wake {:.2} ms, samples up to {:.2} ms apart, {}; {} of \
-         {} cycles left out after machine stalls and hiccups",
+        "real time: max {} RMS {}; worst wake {:.2} ms, samples up to {:.2} ms apart, {}; of {} \
+         cycles, {} left out of the RMS after machine stalls, {} of the max after stalls and \
+         hiccups",
         mdeg(&rt_max),
         mdeg(&rt_rms),
         wake as f64 * 1e-6,
         gap as f64 * 1e-6,
         recording.counters(),
+        recording.trace_all().cycles.len(),
         recording.trace_all().cycles.len() - rt.cycles.len(),
-        recording.trace_all().cycles.len()
+        recording.trace_all().cycles.len() - calm.cycles.len(),
     );
     // Period timing reads the newest sample on its own grid, which slips against hal-sim's
     // (issue 12): some samples are skipped. Measured: 94 %.
