@@ -31,6 +31,36 @@ fn replay(file: &str, extra: &[&str]) -> (i32, String) {
     (st.code().unwrap_or(-1), p.log())
 }
 
+/// hal-sim in lockstep for 1 s of simulated time, to its clean exit.
+fn lockstep_sim(cfg: &str, robot: &str) {
+    let mut sim = Proc::spawn(
+        "hal-sim",
+        &[
+            "--config",
+            cfg,
+            "--robot",
+            robot,
+            "--lockstep",
+            "--duration",
+            "1",
+        ],
+    );
+    assert!(
+        sim.expect_exit(Duration::from_secs(60)).success(),
+        "{}",
+        sim.log()
+    );
+}
+
+/// SIGINT, and a clean exit within `secs`.
+fn interrupt_ok(p: &mut Proc, secs: u64) {
+    assert!(
+        p.interrupt(Duration::from_secs(secs)).success(),
+        "{}",
+        p.log()
+    );
+}
+
 #[test]
 fn a_recorded_lockstep_run_replays_bit_exact_and_a_changed_gain_diverges() {
     let robot = unique_robot("replay");
@@ -49,33 +79,9 @@ fn a_recorded_lockstep_run_replays_bit_exact_and_a_changed_gain_diverges() {
         daemon.log()
     );
     let mut rec = recorder(&robot, &out, "10");
-    let mut sim = Proc::spawn(
-        "hal-sim",
-        &[
-            "--config",
-            &cfg,
-            "--robot",
-            &robot,
-            "--lockstep",
-            "--duration",
-            "1",
-        ],
-    );
-    assert!(
-        sim.expect_exit(Duration::from_secs(60)).success(),
-        "{}",
-        sim.log()
-    );
-    assert!(
-        rec.interrupt(Duration::from_secs(20)).success(),
-        "{}",
-        rec.log()
-    );
-    assert!(
-        daemon.interrupt(Duration::from_secs(10)).success(),
-        "{}",
-        daemon.log()
-    );
+    lockstep_sim(&cfg, &robot);
+    interrupt_ok(&mut rec, 20);
+    interrupt_ok(&mut daemon, 10);
 
     let (code, log) = replay(&out, &[]);
     assert_eq!(code, 0, "{log}");
@@ -205,33 +211,9 @@ fn a_recorder_started_before_the_daemon_replays_without_a_config_file() {
             "run", "--config", &cfg, "--robot", &robot, "--timing", "lockstep",
         ],
     );
-    let mut sim = Proc::spawn(
-        "hal-sim",
-        &[
-            "--config",
-            &cfg,
-            "--robot",
-            &robot,
-            "--lockstep",
-            "--duration",
-            "1",
-        ],
-    );
-    assert!(
-        sim.expect_exit(Duration::from_secs(60)).success(),
-        "{}",
-        sim.log()
-    );
-    assert!(
-        daemon.interrupt(Duration::from_secs(10)).success(),
-        "{}",
-        daemon.log()
-    );
-    assert!(
-        rec.interrupt(Duration::from_secs(20)).success(),
-        "{}",
-        rec.log()
-    );
+    lockstep_sim(&cfg, &robot);
+    interrupt_ok(&mut daemon, 10);
+    interrupt_ok(&mut rec, 20);
     let r = read_back(&out);
     assert_eq!(r.configs, 1, "the daemon's configuration, once");
     assert_eq!(
@@ -282,17 +264,9 @@ fn a_recorder_attached_mid_run_replays_setpoints_and_the_shutdown_from_its_first
     std::thread::sleep(Duration::from_secs(2));
     let mut rec = recorder(&robot, &out, "10");
     std::thread::sleep(Duration::from_secs(2));
-    assert!(
-        daemon.interrupt(Duration::from_secs(10)).success(),
-        "{}",
-        daemon.log()
-    );
+    interrupt_ok(&mut daemon, 10);
     std::thread::sleep(Duration::from_millis(300));
-    assert!(
-        rec.interrupt(Duration::from_secs(20)).success(),
-        "{}",
-        rec.log()
-    );
+    interrupt_ok(&mut rec, 20);
     stop.store(true, Ordering::Relaxed);
     let setpoints_sent = planner.join().unwrap();
     sim.signal("INT");
@@ -375,18 +349,10 @@ fn a_recording_across_a_restart_with_a_changed_gain_replays_both_runs() {
             daemon.log()
         );
         std::thread::sleep(Duration::from_millis(1500));
-        assert!(
-            daemon.interrupt(Duration::from_secs(10)).success(),
-            "{}",
-            daemon.log()
-        );
+        interrupt_ok(&mut daemon, 10);
     }
     std::thread::sleep(Duration::from_millis(300));
-    assert!(
-        rec.interrupt(Duration::from_secs(20)).success(),
-        "{}",
-        rec.log()
-    );
+    interrupt_ok(&mut rec, 20);
     sim.signal("INT");
     sim.expect_exit(Duration::from_secs(10));
 
