@@ -197,8 +197,8 @@ fn e1_in_real_time_is_within_1_5x_of_lockstep() {
 /// A torque step's worst false friction estimate around it: (the step [Nm], its time [s],
 /// the estimate's largest distance from the true friction through the observer [Nm], f_c
 /// [Nm]). An error when the machine stalled around the step (a wake of frictiond's more than a
-/// period late, or two samples or more skipped in a row): the observer then integrates a stretch it did not see, and the transient
-/// (5 / L = 7 ms) says nothing about actuation.
+/// period late, or two samples or more skipped in a row): the observer then integrates a
+/// stretch it did not see, and the transient (5 / L = 7 ms) says nothing about actuation.
 fn torque_step() -> Result<(f64, f64, f64, f64), String> {
     let robot = unique_robot("step");
     let cfg = TempConfig::new("dlr-medical.toml", |c| {
