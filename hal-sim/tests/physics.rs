@@ -4,7 +4,7 @@
 
 use frictiond_contract::{SimTruth, TorqueCommand, MODE_ACTIVE};
 use frictiond_model::config::{self, FrictionModel, ValidConfig};
-use frictiond_model::dynamics::{ArmModel, V7};
+use frictiond_model::dynamics::V7;
 use frictiond_model::robot::{MotorParams, RobotModel};
 use hal_sim::friction::Friction;
 use hal_sim::plant::Plant;
@@ -39,7 +39,7 @@ fn robot(damping: f64, gravity: f64) -> RobotModel {
     RobotModel::new(
         valid.model.coupling,
         &motors,
-        ArmModel::new(valid.model.arm.links().to_owned(), g),
+        valid.model.arm.with_gravity(g),
     )
     .expect("K invertible")
 }

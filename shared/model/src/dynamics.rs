@@ -1,16 +1,16 @@
-//! Rigid-body dynamics of the 7-joint arm: the link equation
-//! tau = M(q) q'' + C(q, q') q' + g(q) (paper eq. (21)) and the gravity Lipschitz constant alpha of
-//! eq. (27).
+//! Rigid-body dynamics of a serial chain of 1 to 7 revolute joints ([`crate::chain`]): the link
+//! equation tau = M(q) q'' + C(q, q') q' + g(q) (paper eq. (21)) and the gravity Lipschitz
+//! constant alpha of eq. (27).
 //!
-//! The arm is described by standard (distal) Denavit-Hartenberg parameters, one [`Link`] per joint.
-//! Array index `i` (0-based) is joint `i + 1` of the DH table and of the paper. Frame 0 is the base,
-//! joint `i` turns about the z axis of frame `i`, and link `i` is rigidly attached to frame `i + 1`.
+//! Array index `i` (0-based) is joint `i + 1` of the chain and of the paper. Joint i's frame sits
+//! at its origin in link i-1's frame and turns by q_i about its axis; link i is attached to it.
 //!
-//! Algorithms: recursive Newton-Euler ([`ArmModel::rnea`]), the composite rigid body algorithm
-//! ([`ArmModel::mass_matrix`]), analytic partial derivatives of M for the Christoffel-symbol
-//! Coriolis matrix ([`ArmModel::coriolis_matrix`]), and an energy formulation of gravity
-//! ([`ArmModel::gravity`], [`ArmModel::potential_energy`]). Everything works on fixed-size
-//! nalgebra types on the stack: no function here allocates.
+//! Algorithms: recursive Newton-Euler in link frames ([`ArmModel::rnea`]), the composite rigid
+//! body algorithm ([`ArmModel::mass_matrix`]), analytic partial derivatives of M for the
+//! Christoffel-symbol Coriolis matrix ([`ArmModel::coriolis_matrix`]), and an energy formulation
+//! of gravity ([`ArmModel::gravity`], [`ArmModel::potential_energy`]). Everything works on
+//! fixed-size nalgebra types on the stack: no function here allocates. Joints past `n` are the
+//! chain's padding: M = I, g = 0 and C = 0 on their rows, so `rnea` returns q'' there.
 //!
 //! ```
 //! use frictiond_model::dynamics::{ArmModel, V7};
@@ -31,137 +31,44 @@
 // The recursions are written with explicit joint indices so that they read like the equations.
 #![allow(clippy::needless_range_loop)]
 
-use core::f64::consts::FRAC_PI_2;
-
 use nalgebra::{Matrix3, Vector3};
-use serde::{Deserialize, Serialize};
 
+use crate::chain::{Chain, ChainJoint};
+use crate::inertial::Inertial;
 use crate::trig;
 pub use crate::vector::{M7, N, V7};
 
-/// Parameters of one joint and the link it moves.
-///
-/// Kinematics are standard (distal) Denavit-Hartenberg: the transform from frame i-1 to frame i is
-/// A_i = Rot_z(q_i + theta_offset) Trans_z(d) Trans_x(a) Rot_x(alpha). Inertial parameters are those
-/// of link i, expressed in frame i (the frame at the distal end of the link).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Link {
-    /// DH link length a, along x_i \[m\].
-    pub a: f64,
-    /// DH link twist alpha, about x_i \[rad\].
-    pub alpha: f64,
-    /// DH link offset d, along z_{i-1} \[m\].
-    pub d: f64,
-    /// Constant added to the joint angle: theta = q + theta_offset \[rad\].
-    pub theta_offset: f64,
-    /// Link mass \[kg\].
-    pub mass: f64,
-    /// Centre of mass of the link in frame i \[m\].
-    pub com: [f64; 3],
-    /// Inertia tensor about the centre of mass, frame i axes, as
-    /// [Ixx, Iyy, Izz, Ixy, Ixz, Iyz] [kg m^2]. These are tensor elements (Ixy = -integral of x y dm),
-    /// so the tensor is [[Ixx, Ixy, Ixz], [Ixy, Iyy, Iyz], [Ixz, Iyz, Izz]].
-    pub inertia: [f64; 6],
-}
-
-impl Link {
-    fn com_vec(&self) -> Vector3<f64> {
-        Vector3::new(self.com[0], self.com[1], self.com[2])
-    }
-
-    fn inertia_tensor(&self) -> Matrix3<f64> {
-        let [ixx, iyy, izz, ixy, ixz, iyz] = self.inertia;
-        Matrix3::new(ixx, ixy, ixz, ixy, iyy, iyz, ixz, iyz, izz)
-    }
-
-    /// Rotation (frame i axes in frame i-1) and origin of frame i in frame i-1, from
-    /// `(st, ct)`, the sine and cosine of theta = q + theta_offset, and `(sa, ca)`, those of alpha.
-    fn transform(
-        &self,
-        (st, ct): (f64, f64),
-        (sa, ca): (f64, f64),
-    ) -> (Matrix3<f64>, Vector3<f64>) {
-        let r = Matrix3::new(ct, -st * ca, st * sa, st, ct * ca, -ct * sa, 0.0, sa, ca);
-        (r, Vector3::new(self.a * ct, self.a * st, self.d))
-    }
-
-    /// Vector from the origin of frame i-1 (on this joint's axis) to this link's centre of mass, in
-    /// frame i-1 axes rotated by -theta about z. Its norm and its distance from the joint axis do
-    /// not depend on q.
-    fn origin_to_com_unrotated(&self) -> Vector3<f64> {
-        let (sa, ca) = self.alpha.sin_cos();
-        let [x, y, z] = self.com;
-        Vector3::new(self.a + x, ca * y - sa * z, self.d + sa * y + ca * z)
-    }
-}
-
-/// Inertia [Ixx, Iyy, Izz, 0, 0, 0] about the centre of a uniform solid cylinder of mass `m` \[kg\],
-/// radius `r` \[m\] and length `l` \[m\] whose axis is frame axis `axis` (0 = x, 1 = y, 2 = z).
-fn cylinder_inertia(m: f64, r: f64, l: f64, axis: usize) -> [f64; 6] {
-    let along = 0.5 * m * r * r;
-    let across = m * (3.0 * r * r + l * l) / 12.0;
-    let mut i = [across, across, across, 0.0, 0.0, 0.0];
-    i[axis] = along;
-    i
-}
-
-/// sin and cos of each joint's theta = q + theta_offset.
+/// sin and cos of each joint angle.
 type Angles = [(f64, f64); N];
 
-/// What the recursions need of a link that does not depend on q, computed once.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct LinkKinematics {
-    /// sin and cos of the twist alpha.
-    sa: f64,
-    ca: f64,
-    /// The origin of frame i seen from that of frame i-1, in frame i: (a, d sin alpha,
-    /// d cos alpha) [m].
-    p_star: Vector3<f64>,
-    /// p_star plus the centre of mass: the COM seen from the origin of frame i-1 [m].
-    p_star_com: Vector3<f64>,
-    /// Centre of mass in frame i [m].
-    com: Vector3<f64>,
-    /// Inertia tensor about the centre of mass, frame i axes [kg m^2].
-    inertia: Matrix3<f64>,
+/// Rotation of link i's frame in link i-1's frame, R_i = R0_i Rot(axis_i, q_i) (Rodrigues), from
+/// the sine and cosine of q_i.
+#[inline(always)]
+fn joint_rotation(j: &ChainJoint, (s, c): (f64, f64)) -> Matrix3<f64> {
+    let a = &j.axis;
+    let t = 1.0 - c;
+    let turn = Matrix3::new(
+        c + a.x * a.x * t,
+        a.x * a.y * t - a.z * s,
+        a.x * a.z * t + a.y * s,
+        a.y * a.x * t + a.z * s,
+        c + a.y * a.y * t,
+        a.y * a.z * t - a.x * s,
+        a.z * a.x * t - a.y * s,
+        a.z * a.y * t + a.x * s,
+        c + a.z * a.z * t,
+    );
+    j.origin_rot * turn
 }
 
-impl LinkKinematics {
-    fn of(l: &Link) -> Self {
-        let (sa, ca) = l.alpha.sin_cos();
-        Self {
-            sa,
-            ca,
-            p_star: Vector3::new(l.a, l.d * sa, l.d * ca),
-            p_star_com: Vector3::new(l.a, l.d * sa, l.d * ca) + l.com_vec(),
-            com: l.com_vec(),
-            inertia: l.inertia_tensor(),
-        }
-    }
-
-    /// R^T v: a vector of frame i-1 in frame i, with R = Rot_z(theta) Rot_x(alpha) and
-    /// `(st, ct)` the sine and cosine of theta.
-    #[inline(always)]
-    fn child_from_parent(&self, (st, ct): (f64, f64), v: &Vector3<f64>) -> Vector3<f64> {
-        let (x, y) = (ct * v.x + st * v.y, ct * v.y - st * v.x);
-        Vector3::new(x, self.ca * y + self.sa * v.z, self.ca * v.z - self.sa * y)
-    }
-
-    /// R v: a vector of frame i in frame i-1.
-    #[inline(always)]
-    fn parent_from_child(&self, (st, ct): (f64, f64), v: &Vector3<f64>) -> Vector3<f64> {
-        let (y, z) = (self.ca * v.y - self.sa * v.z, self.sa * v.y + self.ca * v.z);
-        Vector3::new(ct * v.x - st * y, st * v.x + ct * y, z)
-    }
-}
-
-/// A 7-joint serial arm with revolute joints: kinematics, inertial parameters and gravity.
+/// A serial arm of revolute joints with its gravity, and the payload on its tip.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ArmModel {
-    links: [Link; 7],
+    /// The chain the dynamics use: `nominal` with the payload on its last link.
+    chain: Chain,
+    nominal: Chain,
+    payload: Inertial,
     gravity: Vector3<f64>,
-    /// What RNEA needs of each link that does not depend on q.
-    kinematics: [LinkKinematics; 7],
 }
 
 /// Spatial motion vector in base coordinates: angular velocity and the velocity of the body point
@@ -180,6 +87,11 @@ struct Force {
 }
 
 impl Motion {
+    const ZERO: Self = Self {
+        w: Vector3::new(0.0, 0.0, 0.0),
+        v: Vector3::new(0.0, 0.0, 0.0),
+    };
+
     /// Spatial cross product for motions, self x m.
     fn cross(&self, m: &Motion) -> Motion {
         Motion {
@@ -235,92 +147,61 @@ impl SpatialInertia {
     }
 }
 
-/// Frame orientations and origins in base coordinates, frames 0..=7.
+/// Link orientations and joint origins in base coordinates, one per joint.
 struct Frames {
-    rot: [Matrix3<f64>; N + 1],
-    org: [Vector3<f64>; N + 1],
-}
-
-impl Frames {
-    /// Unit axis of joint i in base coordinates.
-    fn axis(&self, i: usize) -> Vector3<f64> {
-        self.rot[i].column(2).into_owned()
-    }
+    rot: [Matrix3<f64>; N],
+    org: [Vector3<f64>; N],
 }
 
 impl ArmModel {
-    /// A model from its links and the gravity acceleration in base coordinates [m/s^2].
-    pub fn new(links: [Link; 7], gravity: [f64; 3]) -> Self {
+    /// A model of `chain` under the gravity acceleration `gravity` in base coordinates [m/s^2],
+    /// without payload.
+    pub fn new(chain: Chain, gravity: [f64; 3]) -> Self {
         Self {
-            kinematics: links.map(|l| LinkKinematics::of(&l)),
-            links,
-            gravity: Vector3::new(gravity[0], gravity[1], gravity[2]),
+            chain,
+            nominal: chain,
+            payload: Inertial::ZERO,
+            gravity: Vector3::from(gravity),
         }
     }
 
-    /// The KUKA LWR4+-class default arm ([`ArmModel::lwr_default_links`]), base z up, gravity
+    /// The KUKA LWR4+-class default arm ([`crate::dh::lwr_default_links`]), base z up, gravity
     /// [0, 0, -9.81] m/s^2.
     pub fn lwr_default() -> Self {
-        Self::new(Self::lwr_default_links(), [0.0, 0.0, -9.81])
+        let chain = crate::dh::to_chain(&crate::dh::lwr_default_links());
+        #[allow(clippy::expect_used)] // a constant table, checked by the tests
+        Self::new(chain.expect("the LWR table is a chain"), [0.0, 0.0, -9.81])
     }
 
-    /// Links of a KUKA LWR4+-class arm.
-    ///
-    /// Public numbers: the DH table (alpha = [pi/2, -pi/2, -pi/2, pi/2, pi/2, -pi/2, 0] rad,
-    /// d = [0.3105, 0, 0.4, 0, 0.39, 0, 0.078] m, a = 0, no offsets: KUKA LWR4+ public description)
-    /// and the link masses 4, 4, 3, 2.7, 1.7, 1.8, 0.3 kg (Corke's Robotics Toolbox LWR model,
-    /// after Gaz, Flacco, De Luca, "Identifying the dynamic model used by the KUKA LWR: a reverse
-    /// engineering approach", ICRA 2014).
-    ///
-    /// Derived by us, not published values: the centres of mass and the inertias. The COMs are put
-    /// on the link's own centre line, so with q = 0 (arm upright) every COM lies on the base z
-    /// axis: link 1 0.1 m below the shoulder; links 2 and 3 0.1 m above the shoulder and below the
-    /// elbow (the two halves of the 0.4 m upper arm); links 4 and 5 0.0975 m above the elbow and
-    /// below the wrist (the two halves of the 0.39 m forearm); link 6 at the wrist centre; link 7
-    /// 0.02 m below the flange. Inertias are those of uniform solid cylinders of the link's mass
-    /// along that centre line (radii 0.06, 0.06, 0.06, 0.055, 0.05, 0.05, 0.04 m; lengths 0.2, 0.2,
-    /// 0.2, 0.195, 0.195, 0.1, 0.04 m). Replace them with identified values for a real robot.
-    pub fn lwr_default_links() -> [Link; 7] {
-        const ALPHA: [f64; 7] = [
-            FRAC_PI_2, -FRAC_PI_2, -FRAC_PI_2, FRAC_PI_2, FRAC_PI_2, -FRAC_PI_2, 0.0,
-        ];
-        const D: [f64; 7] = [0.3105, 0.0, 0.4, 0.0, 0.39, 0.0, 0.078];
-        const MASS: [f64; 7] = [4.0, 4.0, 3.0, 2.7, 1.7, 1.8, 0.3];
-        // At q = 0 the y axis of frames 1 and 5 points up, that of frame 3 down, and the z axis of
-        // frames 2, 4, 6, 7 up: hence the signs.
-        const COM: [[f64; 3]; 7] = [
-            [0.0, -0.1, 0.0],
-            [0.0, 0.0, 0.1],
-            [0.0, 0.1, 0.0],
-            [0.0, 0.0, 0.0975],
-            [0.0, -0.0975, 0.0],
-            [0.0, 0.0, 0.0],
-            [0.0, 0.0, -0.02],
-        ];
-        // (radius [m], length [m], axis of the cylinder in the link frame)
-        const CYL: [(f64, f64, usize); 7] = [
-            (0.06, 0.2, 1),
-            (0.06, 0.2, 2),
-            (0.06, 0.2, 1),
-            (0.055, 0.195, 2),
-            (0.05, 0.195, 1),
-            (0.05, 0.1, 2),
-            (0.04, 0.04, 2),
-        ];
-        core::array::from_fn(|i| Link {
-            a: 0.0,
-            alpha: ALPHA[i],
-            d: D[i],
-            theta_offset: 0.0,
-            mass: MASS[i],
-            com: COM[i],
-            inertia: cylinder_inertia(MASS[i], CYL[i].0, CYL[i].1, CYL[i].2),
-        })
+    /// The same arm under another gravity [m/s^2].
+    pub fn with_gravity(&self, gravity: [f64; 3]) -> Self {
+        Self {
+            gravity: Vector3::from(gravity),
+            ..*self
+        }
     }
 
-    /// The links, index 0 = joint 1.
-    pub fn links(&self) -> &[Link; 7] {
-        &self.links
+    /// Number of joints, 1 to 7.
+    pub fn n(&self) -> usize {
+        self.chain.n()
+    }
+
+    /// The chain without payload.
+    pub fn nominal_chain(&self) -> &Chain {
+        &self.nominal
+    }
+
+    /// The payload on the tip frame the dynamics include.
+    pub fn payload(&self) -> &Inertial {
+        &self.payload
+    }
+
+    /// Puts `payload` (in the tip frame; checked by the caller, [`Inertial::physical`]) on the
+    /// tip in place of the one before. Allocation-free: a control loop may call it every cycle
+    /// to blend a payload in.
+    pub fn set_payload(&mut self, payload: &Inertial) {
+        self.payload = *payload;
+        self.chain = self.nominal.with_payload(payload);
     }
 
     /// Gravity acceleration in base coordinates [m/s^2].
@@ -337,18 +218,19 @@ impl ArmModel {
 
     /// Gravity torques g(q) = dU/dq \[Nm\] (eq. (21)), equal to `rnea(q, 0, 0)`. Computed from the
     /// first moments of the distal composite bodies: g_i = z_i . (g0 x (h_i - m_i o_i)), with
-    /// m_i, h_i the mass and first moment of links i..7 and z_i, o_i the axis and origin of joint i.
+    /// m_i, h_i the mass and first moment of links i..n and z_i, o_i the axis and origin of joint i.
     pub fn gravity(&self, q: &V7) -> V7 {
         let fr = self.forward(q);
+        let joints = self.chain.joints();
         let mut mass = 0.0;
         let mut h = Vector3::zeros();
         let mut tau = V7::zeros();
-        for i in (0..N).rev() {
-            let l = &self.links[i];
-            let c = fr.org[i + 1] + fr.rot[i + 1] * l.com_vec();
-            mass += l.mass;
-            h += l.mass * c;
-            tau[i] = fr.axis(i).dot(&self.gravity.cross(&(h - mass * fr.org[i])));
+        for i in (0..self.n()).rev() {
+            let b = &joints[i].body;
+            mass += b.mass;
+            h += b.mass * (fr.org[i] + fr.rot[i] * b.com);
+            let z = fr.rot[i] * joints[i].axis;
+            tau[i] = z.dot(&self.gravity.cross(&(h - mass * fr.org[i])));
         }
         tau
     }
@@ -361,7 +243,7 @@ impl ArmModel {
 
     /// Joint-space inertia matrix M(q) [kg m^2] (eq. (21)) by the composite rigid body algorithm:
     /// M_ij = s_i . (I^c_j s_j) for i <= j, with s_i the spatial axis of joint i and I^c_j the
-    /// spatial inertia of links j..7, all in base coordinates.
+    /// spatial inertia of links j..n, all in base coordinates.
     pub fn mass_matrix(&self, q: &V7) -> M7 {
         self.mass_matrix_at(&self.angles(q))
     }
@@ -376,18 +258,19 @@ impl ArmModel {
         )
     }
 
-    /// sin and cos of theta_i = q_i + theta_offset_i.
+    /// sin and cos of q_i.
     fn angles(&self, q: &V7) -> Angles {
-        let (s, c) = trig::sin_cos(&V7::from_fn(|i, _| q[i] + self.links[i].theta_offset));
+        let (s, c) = trig::sin_cos(q);
         core::array::from_fn(|i| (s[i], c[i]))
     }
 
     fn mass_matrix_at(&self, a: &Angles) -> M7 {
         let fr = self.forward_at(a);
-        let s = Self::joint_axes(&fr);
+        let s = self.joint_axes(&fr);
         let ic = self.composite_inertias(&fr);
-        let mut m = M7::zeros();
-        for j in 0..N {
+        let n = self.n();
+        let mut m = M7::identity();
+        for j in 0..n {
             let f = ic[j].apply(&s[j]);
             for i in 0..=j {
                 let v = s[i].dot(&f);
@@ -404,11 +287,12 @@ impl ArmModel {
     /// analytic (derivatives of the CRBA expressions), not finite differences.
     pub fn coriolis_matrix(&self, q: &V7, qd: &V7) -> M7 {
         let dm = self.mass_matrix_partials(q);
+        let n = self.n();
         let mut c = M7::zeros();
-        for i in 0..N {
-            for j in 0..N {
+        for i in 0..n {
+            for j in 0..n {
                 let mut acc = 0.0;
-                for k in 0..N {
+                for k in 0..n {
                     acc += (dm[k][(i, j)] + dm[j][(i, k)] - dm[i][(j, k)]) * qd[k];
                 }
                 c[(i, j)] = 0.5 * acc;
@@ -418,24 +302,25 @@ impl ArmModel {
     }
 
     /// Kinetic energy 1/2 q'^T M(q) q' \[J\], summed link by link from the centre-of-mass velocity
-    /// and angular velocity (independent of the CRBA).
+    /// and angular velocity (independent of the CRBA), plus the padding's 1/2 q'_i^2.
     pub fn kinetic_energy(&self, q: &V7, qd: &V7) -> f64 {
         let fr = self.forward(q);
-        let mut twist = Motion {
-            w: Vector3::zeros(),
-            v: Vector3::zeros(),
-        };
+        let joints = self.chain.joints();
+        let mut twist = Motion::ZERO;
         let mut ke = 0.0;
         for k in 0..N {
-            let z = fr.axis(k);
+            if k >= self.n() {
+                ke += 0.5 * qd[k] * qd[k];
+                continue;
+            }
+            let z = fr.rot[k] * joints[k].axis;
             twist.w += z * qd[k];
             twist.v += fr.org[k].cross(&z) * qd[k];
-            let l = &self.links[k];
-            let r = fr.rot[k + 1];
-            let c = fr.org[k + 1] + r * l.com_vec();
+            let b = &joints[k].body;
+            let c = fr.org[k] + fr.rot[k] * b.com;
             let vc = twist.v + twist.w.cross(&c);
-            let wl = r.transpose() * twist.w;
-            ke += 0.5 * l.mass * vc.norm_squared() + 0.5 * wl.dot(&(l.inertia_tensor() * wl));
+            let wl = fr.rot[k].transpose() * twist.w;
+            ke += 0.5 * b.mass * vc.norm_squared() + 0.5 * wl.dot(&(b.inertia * wl));
         }
         ke
     }
@@ -444,11 +329,11 @@ impl ArmModel {
     /// g(q) = dU_g/dq (eq. (21)).
     pub fn potential_energy(&self, q: &V7) -> f64 {
         let fr = self.forward(q);
+        let joints = self.chain.joints();
         let mut u = 0.0;
-        for k in 0..N {
-            let l = &self.links[k];
-            let c = fr.org[k + 1] + fr.rot[k + 1] * l.com_vec();
-            u -= l.mass * self.gravity.dot(&c);
+        for k in 0..self.n() {
+            let b = &joints[k].body;
+            u -= b.mass * self.gravity.dot(&(fr.org[k] + fr.rot[k] * b.com));
         }
         u
     }
@@ -462,35 +347,43 @@ impl ArmModel {
     ///   H_ij = -sum_{k >= j} m_k g0 . (z_i x (z_j x (c_k - o_j)))
     ///        = -sum_{k >= j} m_k (z_j x (c_k - o_j)) . (g0 x z_i).
     /// Hence |H_ij| <= F_i sum_{k >= j} m_k D_jk, where
-    /// - F_i = |g0 x z_0| (exact, z_0 is fixed in the base) for i = 0 and |g0| otherwise;
-    ///   for a base with z up, row and column 0 vanish, as they must (joint 1 is vertical);
+    /// - F_i = |g0 x z_1| (exact, joint 1's axis is fixed in the base) for i = 1 and |g0|
+    ///   otherwise; for a base with z up and a vertical joint 1, row and column 1 vanish;
     /// - D_jk >= |z_j x (c_k - o_j)|, the distance of COM k from axis j, over all q. Splitting
-    ///   c_k - o_j into the DH steps from frame j to frame k and the step from o_k to c_k: the
-    ///   step d_j z_j is along the axis and drops out, the step a_j x_{j+1} is perpendicular to it,
-    ///   each step between is at most hypot(a_l, d_l) long, and |c_k - o_k| is constant. So
-    ///   D_jj = distance of COM j from its own axis (exact, constant), and for k > j
-    ///   D_jk = |a_j| + sum_{l=j+1}^{k-1} hypot(a_l, d_l) + |c_k - o_k|.
+    ///   c_k - o_j into the steps o_{j+1} - o_j, ..., o_k - o_{k-1}, c_k - o_k: the first turns
+    ///   rigidly about axis j, so only its part across the axis counts, |a_j x p_{j+1}| with p the
+    ///   origin of the next joint in link j's frame; every other step is at most its constant
+    ///   length |p_l| or |com_k|. So D_jj = distance of COM j from its own axis (exact, constant),
+    ///   and for k > j D_jk = |a_j x p_{j+1}| + sum_{l=j+2}^{k} |p_l| + |com_k|. (For a DH table
+    ///   these are |a_j|, hypot(a_l, d_l) and the COM's distance from the previous frame's origin.)
     ///
-    /// This is the bound |g0| sum m_k R_jk with R_jk the sum of |a|, |d| and |com_k|, sharpened by
-    /// the three exact observations above; it is still rigorous. With B_ij = F_min(i,j)
-    /// sum_{k >= max(i,j)} m_k D_max(i,j),k, 0 <= |H| <= B entrywise, so
+    /// With B_ij = F_min(i,j) sum_{k >= max(i,j)} m_k D_max(i,j),k, 0 <= |H| <= B entrywise, so
     /// ||H||_2 <= || |H| ||_2 <= ||B||_2 = rho(B), the Perron root of the symmetric nonnegative B.
     /// rho(B) is bounded from above by the Collatz-Wielandt quotient max_i (B x)_i / x_i for a
     /// positive x, taken after power iteration (so it is nearly tight), times 1 + 1e-12 for
     /// rounding. Masses enter by absolute value.
     pub fn gravity_lipschitz_bound(&self) -> f64 {
+        let joints = self.chain.joints();
+        let n = self.n();
         let g_norm = self.gravity.norm();
-        let f0 = self.gravity.cross(&Vector3::z()).norm();
+        let f0 = self
+            .gravity
+            .cross(&(joints[0].origin_rot * joints[0].axis))
+            .norm();
         // s[j] = sum_{k >= j} |m_k| D_jk
         let mut s = [0.0; N];
-        for j in 0..N {
-            let e = self.links[j].origin_to_com_unrotated();
-            let mut acc = self.links[j].mass.abs() * e.x.hypot(e.y);
-            let mut reach = self.links[j].a.abs();
-            for k in j + 1..N {
-                let lk = &self.links[k];
-                acc += lk.mass.abs() * (reach + lk.origin_to_com_unrotated().norm());
-                reach += lk.a.hypot(lk.d);
+        for j in 0..n {
+            let a = &joints[j].axis;
+            let mut acc = joints[j].body.mass.abs() * a.cross(&joints[j].body.com).norm();
+            if j + 1 < n {
+                let mut reach = a.cross(&joints[j + 1].origin_xyz).norm();
+                for k in j + 1..n {
+                    if k > j + 1 {
+                        reach += joints[k].origin_xyz.norm();
+                    }
+                    let b = &joints[k].body;
+                    acc += b.mass.abs() * (reach + b.com.norm());
+                }
             }
             s[j] = acc;
         }
@@ -520,51 +413,53 @@ impl ArmModel {
         self.rnea_at(&self.angles(q), qd, qdd, base_accel)
     }
 
-    /// [`ArmModel::rnea_with`] at the joint angles' sines and cosines, in link frames. The rotation
-    /// of joint i is R_i = Rot_z(theta_i) Rot_x(alpha_i), applied factor by factor (8 products
-    /// instead of a matrix's 9 and no matrix to build), and the origin of frame i seen from frame
-    /// i-1, in frame i, is the constant R_i^T p_i = (a, d sin alpha, d cos alpha).
+    /// [`ArmModel::rnea_with`] at the joint angles' sines and cosines. Velocities and
+    /// accelerations are propagated out and forces back in, each in its link's frame, through
+    /// R_i of [`joint_rotation`] and the joint origins p_i (in link i-1's frame).
     fn rnea_at(&self, sc: &Angles, qd: &V7, qdd: &V7, base_accel: &Vector3<f64>) -> V7 {
+        let joints = self.chain.joints();
+        let n = self.n();
+        let mut rot = [Matrix3::identity(); N];
         let mut force = [Vector3::zeros(); N];
         let mut moment = [Vector3::zeros(); N];
         // Angular velocity and acceleration of link i and linear acceleration of the origin of
-        // frame i, all in frame i.
+        // joint i, all in link i's frame (the base's before the first joint).
         let mut w = Vector3::zeros();
         let mut wd = Vector3::zeros();
         let mut vd = *base_accel;
-        for i in 0..N {
-            let (l, k) = (&self.links[i], &self.kinematics[i]);
-            let ps = &k.p_star;
-            // w_prev + z q'_i and w_prev x z q'_i, with z the joint axis in frame i-1.
-            let w_in = Vector3::new(w.x, w.y, w.z + qd[i]);
-            let wd_in = Vector3::new(wd.x + w.y * qd[i], wd.y - w.x * qd[i], wd.z + qdd[i]);
-            w = k.child_from_parent(sc[i], &w_in);
-            wd = k.child_from_parent(sc[i], &wd_in);
-            vd = wd.cross(ps) + w.cross(&w.cross(ps)) + k.child_from_parent(sc[i], &vd);
-            let c = &k.com;
-            let vc = wd.cross(c) + w.cross(&w.cross(c)) + vd;
-            force[i] = l.mass * vc;
-            moment[i] = k.inertia * wd + w.cross(&(k.inertia * w));
+        for i in 0..n {
+            let j = &joints[i];
+            let r = joint_rotation(j, sc[i]);
+            rot[i] = r;
+            let p = &j.origin_xyz;
+            let vd_origin = vd + wd.cross(p) + w.cross(&w.cross(p));
+            let rt = r.transpose();
+            let w_in = rt * w;
+            let spin = j.axis * qd[i];
+            w = w_in + spin;
+            wd = rt * wd + j.axis * qdd[i] + w_in.cross(&spin);
+            vd = rt * vd_origin;
+            let b = &j.body;
+            let vc = vd + wd.cross(&b.com) + w.cross(&w.cross(&b.com));
+            force[i] = b.mass * vc;
+            moment[i] = b.inertia * wd + w.cross(&(b.inertia * w));
         }
-        // f, n: force on link i from link i-1 and its moment about o_i (joint i), in frame i+1.
+        // f, nm: force on link i from link i-1 and its moment about o_i (joint i), link i's frame.
         let mut f = Vector3::zeros();
-        let mut n = Vector3::zeros();
-        let mut tau = V7::zeros();
-        for i in (0..N).rev() {
-            let k = &self.kinematics[i];
-            let (f_out, n_out) = if i + 1 < N {
-                let next = &self.kinematics[i + 1];
-                (
-                    next.parent_from_child(sc[i + 1], &f),
-                    next.parent_from_child(sc[i + 1], &n),
-                )
+        let mut nm = Vector3::zeros();
+        let mut tau = *qdd;
+        for i in (0..n).rev() {
+            let j = &joints[i];
+            let (f_out, n_out) = if i + 1 < n {
+                let f_out = rot[i + 1] * f;
+                let n_out = rot[i + 1] * nm + joints[i + 1].origin_xyz.cross(&f_out);
+                (f_out, n_out)
             } else {
                 (Vector3::zeros(), Vector3::zeros())
             };
             f = force[i] + f_out;
-            n = moment[i] + k.p_star_com.cross(&force[i]) + n_out + k.p_star.cross(&f_out);
-            // z_i expressed in frame i+1 is R_i^T z = (0, sin alpha, cos alpha).
-            tau[i] = k.sa * n.y + k.ca * n.z;
+            nm = moment[i] + j.body.com.cross(&force[i]) + n_out;
+            tau[i] = j.axis.dot(&nm);
         }
         tau
     }
@@ -574,21 +469,27 @@ impl ArmModel {
     }
 
     fn forward_at(&self, a: &Angles) -> Frames {
-        let mut rot = [Matrix3::identity(); N + 1];
-        let mut org = [Vector3::zeros(); N + 1];
-        for i in 0..N {
-            let k = &self.kinematics[i];
-            let (r, p) = self.links[i].transform(a[i], (k.sa, k.ca));
-            org[i + 1] = org[i] + rot[i] * p;
-            rot[i + 1] = rot[i] * r;
+        let joints = self.chain.joints();
+        let mut rot = [Matrix3::identity(); N];
+        let mut org = [Vector3::zeros(); N];
+        let (mut r, mut o) = (Matrix3::identity(), Vector3::zeros());
+        for i in 0..self.n() {
+            o += r * joints[i].origin_xyz;
+            r *= joint_rotation(&joints[i], a[i]);
+            rot[i] = r;
+            org[i] = o;
         }
         Frames { rot, org }
     }
 
-    /// Spatial axes s_i = (z_i, o_i x z_i) of the joints in base coordinates.
-    fn joint_axes(fr: &Frames) -> [Motion; N] {
+    /// Spatial axes s_i = (z_i, o_i x z_i) of the joints in base coordinates (zero past n).
+    fn joint_axes(&self, fr: &Frames) -> [Motion; N] {
+        let joints = self.chain.joints();
         core::array::from_fn(|i| {
-            let z = fr.axis(i);
+            if i >= self.n() {
+                return Motion::ZERO;
+            }
+            let z = fr.rot[i] * joints[i].axis;
             Motion {
                 w: z,
                 v: fr.org[i].cross(&z),
@@ -596,39 +497,41 @@ impl ArmModel {
         })
     }
 
-    /// Spatial inertias of the composite bodies: element j holds links j..7.
+    /// Spatial inertias of the composite bodies: element j holds links j..n.
     fn composite_inertias(&self, fr: &Frames) -> [SpatialInertia; N] {
+        let joints = self.chain.joints();
         let mut ic = [SpatialInertia {
             m: 0.0,
             h: Vector3::zeros(),
             i: Matrix3::zeros(),
         }; N];
         let mut acc = ic[0];
-        for k in (0..N).rev() {
-            let l = &self.links[k];
-            let r = fr.rot[k + 1];
-            let c = fr.org[k + 1] + r * l.com_vec();
-            let icom = r * l.inertia_tensor() * r.transpose();
-            acc = acc.add(&SpatialInertia::from_body(l.mass, &c, &icom));
+        for k in (0..self.n()).rev() {
+            let b = &joints[k].body;
+            let r = fr.rot[k];
+            let c = fr.org[k] + r * b.com;
+            let icom = r * b.inertia * r.transpose();
+            acc = acc.add(&SpatialInertia::from_body(b.mass, &c, &icom));
             ic[k] = acc;
         }
         ic
     }
 
     /// dM/dq_k for every k, analytic. For i <= j with M_ij = s_i . (I^c_j s_j): turning joint k moves
-    /// the axes s_m with m > k (ds_m = s_k x s_m) and the bodies k..7 (dI = s_k x* I - I s_k x). The
+    /// the axes s_m with m > k (ds_m = s_k x s_m) and the bodies k..n (dI = s_k x* I - I s_k x). The
     /// inner product of quantities that all move rigidly together is invariant, so
     /// - k <= i: dM_ij/dq_k = 0;
     /// - i < k < j: dM_ij/dq_k = s_i . (s_k x* (I^c_j s_j));
-    /// - k >= j, k > i: only bodies k..7 move: dM_ij/dq_k = s_i . (s_k x* (I^c_k s_j) - I^c_k (s_k x s_j)).
+    /// - k >= j, k > i: only bodies k..n move: dM_ij/dq_k = s_i . (s_k x* (I^c_k s_j) - I^c_k (s_k x s_j)).
     fn mass_matrix_partials(&self, q: &V7) -> [M7; N] {
         let fr = self.forward(q);
-        let s = Self::joint_axes(&fr);
+        let s = self.joint_axes(&fr);
         let ic = self.composite_inertias(&fr);
+        let n = self.n();
         let fj: [Force; N] = core::array::from_fn(|j| ic[j].apply(&s[j]));
         let mut dm = [M7::zeros(); N];
-        for k in 1..N {
-            for j in 0..N {
+        for k in 1..n {
+            for j in 0..n {
                 for i in 0..=j.min(k - 1) {
                     let v = if k < j {
                         s[i].dot(&s[k].cross_force(&fj[j]))
@@ -652,15 +555,19 @@ mod tests {
     use core::f64::consts::PI;
     use proptest::prelude::*;
 
-    /// A deliberately irregular arm: nonzero a, offsets, off-axis COMs, products of inertia and a
-    /// tilted gravity, so that every term of the algorithms is exercised.
+    use crate::chain::rpy;
+    use crate::dh::{lwr_default_links, to_chain, Link};
+    use core::f64::consts::FRAC_PI_2;
+
+    /// A deliberately irregular DH arm: nonzero a, offsets, off-axis COMs, products of inertia
+    /// and a tilted gravity, so that every term of the algorithms is exercised.
     fn generic_arm() -> ArmModel {
         let a = [0.05, -0.1, 0.2, 0.0, 0.15, 0.03, 0.1];
         let alpha = [0.3, -FRAC_PI_2, 1.1, FRAC_PI_2, -0.7, 2.0, 0.4];
         let d = [0.3, 0.1, -0.25, 0.2, 0.35, -0.05, 0.08];
         let off = [0.1, -0.3, 0.7, 0.0, 1.2, -2.0, 0.5];
         let mass = [3.0, 2.5, 2.0, 1.5, 1.2, 0.8, 0.4];
-        let links = core::array::from_fn(|i| {
+        let links: [Link; 7] = core::array::from_fn(|i| {
             let f = i as f64;
             Link {
                 a: a[i],
@@ -679,11 +586,37 @@ mod tests {
                 ],
             }
         });
-        ArmModel::new(links, [1.0, -2.0, -9.5])
+        ArmModel::new(to_chain(&links).unwrap(), [1.0, -2.0, -9.5])
     }
 
-    fn arms() -> [ArmModel; 2] {
-        [ArmModel::lwr_default(), generic_arm()]
+    /// A chain no DH table describes: rpy origins, off-axis joint axes, `n` joints of 7.
+    fn urdf_like_arm(n: usize) -> ArmModel {
+        let joints: Vec<ChainJoint> = (0..n)
+            .map(|i| {
+                let f = i as f64;
+                ChainJoint::new(
+                    rpy(0.3 * f - 0.5, 0.7 - 0.2 * f, 1.1 * f),
+                    Vector3::new(0.05 * f, -0.08, 0.2 - 0.03 * f),
+                    Vector3::new(0.2 * f - 0.4, 0.6, 0.5 + 0.1 * f),
+                    Inertial::from_elements(
+                        2.5 - 0.3 * f,
+                        [0.03, -0.02 * f, 0.1],
+                        [0.04, 0.05, 0.03, 0.003, -0.002, 0.001],
+                    ),
+                )
+            })
+            .collect();
+        let chain = Chain::new(&joints, rpy(0.2, -0.1, 0.4), Vector3::new(0.0, 0.01, 0.07));
+        ArmModel::new(chain.unwrap(), [0.5, 1.0, -9.7])
+    }
+
+    fn arms() -> [ArmModel; 4] {
+        [
+            ArmModel::lwr_default(),
+            generic_arm(),
+            urdf_like_arm(7),
+            urdf_like_arm(3),
+        ]
     }
 
     /// SplitMix64: a small seeded generator for the loops that do not use proptest.
@@ -887,7 +820,7 @@ mod tests {
         // horizontal distance of COM k from the shoulder; the elbow axis (joint 4) is +y0 and
         // raising q4 lifts the forearm: tau_4 = +g0 sum_{k >= 4} m_k (r_k - d3).
         let arm = ArmModel::lwr_default();
-        let l = arm.links();
+        let l = lwr_default_links();
         let g0 = 9.81;
         let (d3, d5, d7) = (l[2].d, l[4].d, l[6].d);
         // Lever arms of links 2..7 along the arm, from the DH numbers and the COMs in their frames
@@ -952,22 +885,12 @@ mod tests {
 
     #[test]
     fn gravity_lipschitz_bound_scales_with_gravity() {
-        let links = ArmModel::lwr_default_links();
-        assert_eq!(
-            ArmModel::new(links, [0.0; 3]).gravity_lipschitz_bound(),
-            0.0
-        );
-        let a1 = ArmModel::new(links, [0.0, 0.0, -9.81]).gravity_lipschitz_bound();
-        let a2 = ArmModel::new(links, [0.0, 0.0, -19.62]).gravity_lipschitz_bound();
+        let arm = ArmModel::lwr_default();
+        assert_eq!(arm.with_gravity([0.0; 3]).gravity_lipschitz_bound(), 0.0);
+        let a1 = arm.gravity_lipschitz_bound();
+        let a2 = arm
+            .with_gravity([0.0, 0.0, -19.62])
+            .gravity_lipschitz_bound();
         assert!((a2 - 2.0 * a1).abs() < 1e-9 * a2);
-    }
-
-    #[test]
-    fn link_round_trips_through_toml_and_rejects_unknown_fields() {
-        let link = ArmModel::lwr_default_links()[2];
-        let text = toml::to_string(&link).unwrap();
-        assert_eq!(toml::from_str::<Link>(&text).unwrap(), link);
-        let bad = text + "\nlength = 1.0\n";
-        assert!(toml::from_str::<Link>(&bad).is_err());
     }
 }

@@ -2,9 +2,12 @@
 //! loading and every rule it must satisfy, the coupling transforms and the rigid-body dynamics
 //! that the controller and the simulator share. Pure and allocation-free after construction.
 
+pub mod chain;
 pub mod config;
 pub mod coupling;
+pub mod dh;
 pub mod dynamics;
+pub mod inertial;
 pub mod robot;
 pub mod trig;
 pub mod vector;

@@ -106,8 +106,8 @@ mod tests {
     #[test]
     fn shipped_links_are_the_documented_lwr_model() {
         assert_eq!(
-            shipped().arm.links(),
-            &crate::dynamics::ArmModel::lwr_default_links()
+            shipped().arm.nominal_chain(),
+            crate::dynamics::ArmModel::lwr_default().nominal_chain()
         );
     }
 

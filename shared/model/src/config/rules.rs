@@ -8,8 +8,10 @@
 use std::fmt;
 
 use super::{Config, Gain, Joints, TrajectoryKind};
+use crate::chain::Chain;
 use crate::coupling::Coupling;
-use crate::dynamics::{ArmModel, Link, M7, N, V7};
+use crate::dh::Link;
+use crate::dynamics::{ArmModel, M7, N, V7};
 use crate::robot::{MotorParams, RobotModel};
 use frictiond_contract::MAX_JOINTS;
 
@@ -266,7 +268,7 @@ pub fn robot_name_rule(name: &str) -> Result<(), ConfigIssue> {
     })
 }
 
-fn check_links(r: &mut Rules, links: &[Link]) -> Option<[Link; N]> {
+fn check_links(r: &mut Rules, links: &[Link]) -> Option<Chain> {
     let Ok(arr) = <[Link; N]>::try_from(links) else {
         r.fail(
             "robot.links",
@@ -304,7 +306,16 @@ fn check_links(r: &mut Rules, links: &[Link]) -> Option<[Link; N]> {
             ok = false;
         }
     }
-    ok.then_some(arr)
+    if !ok {
+        return None;
+    }
+    match crate::dh::to_chain(&arr) {
+        Ok(chain) => Some(chain),
+        Err(e) => {
+            r.fail("robot.links", e.to_string());
+            None
+        }
+    }
 }
 
 fn gain_matrix(g: &Gain) -> M7 {

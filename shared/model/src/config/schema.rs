@@ -5,7 +5,7 @@ use std::fmt;
 
 use serde::{Deserialize, Serialize};
 
-use crate::dynamics::Link;
+use crate::dh::Link;
 use frictiond_contract::MAX_JOINTS;
 
 /// One value per joint (or motor), written as 7 numbers or as one number for all.
@@ -620,5 +620,5 @@ fn default_gravity() -> [f64; 3] {
 }
 
 fn default_links() -> Vec<Link> {
-    crate::dynamics::ArmModel::lwr_default_links().to_vec()
+    crate::dh::lwr_default_links().to_vec()
 }
