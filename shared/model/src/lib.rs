@@ -10,4 +10,5 @@ pub mod dynamics;
 pub mod inertial;
 pub mod robot;
 pub mod trig;
+pub mod urdf;
 pub mod vector;
