@@ -19,6 +19,7 @@ pub mod example_bridge;
 pub mod experiment;
 pub mod perf;
 pub mod report;
+pub mod venv;
 
 /// A binary of the workspace (built by `cargo test --workspace`, next to the test's own deps, or
 /// next to a binary of this crate).

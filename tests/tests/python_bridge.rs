@@ -15,68 +15,22 @@ use std::time::Duration;
 
 use frictiond_contract::{LoopStats, SensorSample};
 use frictiond_tests::example_bridge::LockstepRun;
-use frictiond_tests::{bin, config, unique_robot, Proc, Recorder};
+use frictiond_tests::venv::{has_module, python_venv};
+use frictiond_tests::{config, unique_robot, Proc, Recorder};
 
 const CYCLES: u64 = 3000;
 const PACKAGE: &str = "iceoryx2==0.10.0";
 
-/// Whether `python` imports iceoryx2 0.10.
-fn has_iceoryx2(python: &Path) -> bool {
-    let check = "import importlib.metadata as m, iceoryx2; print(m.version('iceoryx2'))";
-    Command::new(python)
-        .args(["-c", check])
-        .output()
-        .is_ok_and(|o| {
-            o.status.success() && String::from_utf8_lossy(&o.stdout).starts_with("0.10.")
-        })
-}
-
-fn run(what: &str, cmd: &mut Command) {
-    let out = cmd
-        .output()
-        .unwrap_or_else(|e| panic!("cannot {what} ({e}): is python3 installed?"));
-    assert!(
-        out.status.success(),
-        "cannot {what}:\n{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
-
 /// A python3 with iceoryx2 0.10: the system's, or a virtual environment under target/ made for
-/// the tests (fails, not skips, when neither can be had).
+/// the tests.
 fn python() -> &'static Path {
     static PYTHON: OnceLock<PathBuf> = OnceLock::new();
     PYTHON.get_or_init(|| {
         let system = PathBuf::from("python3");
-        if has_iceoryx2(&system) {
+        if has_module(&system, "iceoryx2", "iceoryx2", "0.10.") {
             return system;
         }
-        // bin() is target/<profile>/<binary>: the environment lives beside the profiles.
-        let target = bin("frictiond")
-            .parent()
-            .and_then(Path::parent)
-            .expect("target/")
-            .to_path_buf();
-        let venv = target.join("py-iceoryx2");
-        let venv_python = venv.join("bin/python3");
-        if !has_iceoryx2(&venv_python) {
-            run(
-                "create a Python virtual environment",
-                Command::new("python3")
-                    .args(["-m", "venv", "--clear"])
-                    .arg(&venv),
-            );
-            run(
-                &format!("pip install {PACKAGE}"),
-                Command::new(&venv_python).args(["-m", "pip", "install", "--quiet", PACKAGE]),
-            );
-            assert!(
-                has_iceoryx2(&venv_python),
-                "{PACKAGE} installed but not importable"
-            );
-        }
-        venv_python
+        python_venv("py-iceoryx2", PACKAGE, "iceoryx2", "iceoryx2", "0.10.")
     })
 }
 

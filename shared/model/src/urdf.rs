@@ -138,6 +138,10 @@ pub enum UrdfError {
     },
 }
 
+/// A link still to visit: its name, the moving body it belongs to (`None`: fixed to the base)
+/// and its pose in that body's frame.
+type Pending<'a> = (&'a str, Option<usize>, Matrix3<f64>, Vector3<f64>);
+
 fn finite(v: &[f64]) -> bool {
     v.iter().all(|x| x.is_finite())
 }
@@ -182,7 +186,10 @@ pub fn parse(text: &str, base: &str, tip: &str) -> Result<UrdfRobot, UrdfError> 
         if let Some(other) = parent_joint.insert(&j.child.link, j) {
             return Err(UrdfError::Loop {
                 link: j.child.link.clone(),
-                rule: format!("child of both <joint name=\"{}\"> and <joint name=\"{}\">", other.name, j.name),
+                rule: format!(
+                    "child of both <joint name=\"{}\"> and <joint name=\"{}\">",
+                    other.name, j.name
+                ),
             });
         }
         children.entry(&j.parent.link).or_default().push(j);
@@ -237,8 +244,7 @@ pub fn parse(text: &str, base: &str, tip: &str) -> Result<UrdfRobot, UrdfError> 
     let mut bodies = [Inertial::ZERO; N];
     let mut merged = Vec::new();
     let mut tip_frame = (Matrix3::identity(), Vector3::zeros());
-    let mut stack: Vec<(&str, Option<usize>, Matrix3<f64>, Vector3<f64>)> =
-        vec![(base, None, Matrix3::identity(), Vector3::zeros())];
+    let mut stack: Vec<Pending> = vec![(base, None, Matrix3::identity(), Vector3::zeros())];
     let mut next_body = 0;
     let mut visited = 0;
     while let Some((name, body, rot, xyz)) = stack.pop() {
@@ -269,7 +275,12 @@ pub fn parse(text: &str, base: &str, tip: &str) -> Result<UrdfRobot, UrdfError> 
                     Vector3::from(*j.axis.xyz),
                     Inertial::ZERO,
                 );
-                stack.push((&j.child.link, Some(next_body), Matrix3::identity(), Vector3::zeros()));
+                stack.push((
+                    &j.child.link,
+                    Some(next_body),
+                    Matrix3::identity(),
+                    Vector3::zeros(),
+                ));
                 next_body += 1;
             } else {
                 if body.is_some() {
@@ -335,7 +346,9 @@ fn check_joint(j: &urdf_rs::Joint) -> Result<(), UrdfError> {
     }
     let l = &j.limit;
     if !finite(&[l.lower, l.upper, l.effort, l.velocity]) {
-        return Err(bad("<limit> lower, upper, effort and velocity must be finite"));
+        return Err(bad(
+            "<limit> lower, upper, effort and velocity must be finite",
+        ));
     }
     Ok(())
 }
@@ -371,7 +384,8 @@ fn link_inertial(link: &urdf_rs::Link) -> Result<Inertial, UrdfError> {
 /// robot given here as a DH table.
 pub fn to_urdf(name: &str, chain: &Chain, limits: &[(f64, f64)]) -> String {
     use std::fmt::Write;
-    let mut out = format!("<?xml version=\"1.0\"?>\n<robot name=\"{name}\">\n  <link name=\"base\"/>\n");
+    let mut out =
+        format!("<?xml version=\"1.0\"?>\n<robot name=\"{name}\">\n  <link name=\"base\"/>\n");
     let pose = |rot: &Matrix3<f64>, xyz: &Vector3<f64>| {
         let (r, p, y) = nalgebra::Rotation3::from_matrix_unchecked(*rot).euler_angles();
         format!(

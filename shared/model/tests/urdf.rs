@@ -4,21 +4,33 @@
 #![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 use frictiond_model::dynamics::{ArmModel, V7};
-use frictiond_model::urdf::{self, UrdfError};
+use frictiond_model::urdf;
 
 fn robot_file(name: &str) -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../../config/robots/{name}/{name}.urdf"))
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join(format!("../../config/robots/{name}/{name}.urdf"))
 }
 
 #[test]
 fn panda_is_seven_revolute_joints_with_the_hand_merged_into_link_7() {
     let r = urdf::load(&robot_file("panda"), "panda_link0", "panda_link8").unwrap();
     let names: Vec<&str> = r.joints.iter().map(|j| j.name.as_str()).collect();
-    assert_eq!(names, (1..=7).map(|i| format!("panda_joint{i}")).collect::<Vec<_>>());
+    assert_eq!(
+        names,
+        (1..=7)
+            .map(|i| format!("panda_joint{i}"))
+            .collect::<Vec<_>>()
+    );
     // Links 1-7, the hand (0.73 kg) and two fingers (0.015 kg each) past the tip.
-    let masses = [4.970684, 0.646926, 3.228604, 3.587895, 1.225946, 1.666555, 0.735522];
+    let masses = [
+        4.970684, 0.646926, 3.228604, 3.587895, 1.225946, 1.666555, 0.735522,
+    ];
     let expected: f64 = masses.iter().sum::<f64>() + 0.73 + 0.03;
-    assert!((r.chain.total_mass() - expected).abs() < 1e-12, "{}", r.chain.total_mass());
+    assert!(
+        (r.chain.total_mass() - expected).abs() < 1e-12,
+        "{}",
+        r.chain.total_mass()
+    );
     assert!(r.merged.contains(&"panda_leftfinger".to_string()));
     assert_eq!(r.joints[0].position, Some((-2.8973, 2.8973)));
     assert_eq!(r.joints[4].effort, Some(12.0));
@@ -40,7 +52,10 @@ fn ur5_is_six_joints_from_base_link_to_tool0() {
 fn a_dh_arm_written_as_urdf_reads_back_with_the_same_dynamics() {
     let dh = ArmModel::lwr_default();
     let text = urdf::to_urdf("lwr", dh.nominal_chain(), &[]);
-    let back = ArmModel::new(urdf::parse(&text, "base", "tip").unwrap().chain, [0.0, 0.0, -9.81]);
+    let back = ArmModel::new(
+        urdf::parse(&text, "base", "tip").unwrap().chain,
+        [0.0, 0.0, -9.81],
+    );
     let q = V7::from_column_slice(&[0.3, -0.7, 1.1, -1.4, 0.5, 0.9, -0.2]);
     let qd = V7::from_column_slice(&[0.5, -1.0, 0.8, 0.3, -0.6, 1.2, 2.0]);
     let qdd = V7::from_column_slice(&[-1.0, 0.4, 0.2, -0.9, 1.5, -0.3, 0.7]);
@@ -73,13 +88,37 @@ fn refused(text: &str, base: &str, tip: &str) -> String {
 fn bad_urdfs_are_refused_naming_the_element_and_the_rule() {
     assert!(urdf::parse(&arm(LINK, "revolute", ""), "base", "b").is_ok());
     let cases: Vec<(String, &str, &str, &[&str])> = vec![
-        (arm("", "revolute", ""), "base", "b", &["<link name=\"a\">", "no <inertial>"]),
-        (arm(LINK, "prismatic", ""), "base", "b", &["<joint name=\"j2\" type=\"prismatic\">", "only revolute"]),
-        (arm(LINK, "revolute", ""), "world", "b", &["<link name=\"world\"> not found", "base link", "a, b, base"]),
-        (arm(LINK, "revolute", ""), "base", "flange", &["<link name=\"flange\"> not found", "tip link"]),
+        (
+            arm("", "revolute", ""),
+            "base",
+            "b",
+            &["<link name=\"a\">", "no <inertial>"],
+        ),
+        (
+            arm(LINK, "prismatic", ""),
+            "base",
+            "b",
+            &["<joint name=\"j2\" type=\"prismatic\">", "only revolute"],
+        ),
+        (
+            arm(LINK, "revolute", ""),
+            "world",
+            "b",
+            &["<link name=\"world\"> not found", "base link", "a, b, base"],
+        ),
+        (
+            arm(LINK, "revolute", ""),
+            "base",
+            "flange",
+            &["<link name=\"flange\"> not found", "tip link"],
+        ),
         (arm(LINK, "revolute", ""), "b", "base", &["is not below"]),
         (
-            arm(LINK, "revolute", r#"<joint name="j3" type="fixed"><parent link="base"/><child link="b"/></joint>"#),
+            arm(
+                LINK,
+                "revolute",
+                r#"<joint name="j3" type="fixed"><parent link="base"/><child link="b"/></joint>"#,
+            ),
             "base",
             "b",
             &["<link name=\"b\">", "child of both", "j2", "j3", "a tree"],
@@ -91,13 +130,21 @@ fn bad_urdfs_are_refused_naming_the_element_and_the_rule() {
             &["<link name=\"a\"><inertial>", "finite"],
         ),
         (
-            arm(&LINK.replace("mass value=\"1\"", "mass value=\"-2\""), "revolute", ""),
+            arm(
+                &LINK.replace("mass value=\"1\"", "mass value=\"-2\""),
+                "revolute",
+                "",
+            ),
             "base",
             "b",
             &["<link name=\"a\"><inertial>", "mass must be >= 0", "-2"],
         ),
         (
-            arm(&LINK.replace("izz=\"0.01\"", "izz=\"0.05\""), "revolute", ""),
+            arm(
+                &LINK.replace("izz=\"0.01\"", "izz=\"0.05\""),
+                "revolute",
+                "",
+            ),
             "base",
             "b",
             &["<link name=\"a\"><inertial>", "triangle inequality"],
@@ -108,7 +155,12 @@ fn bad_urdfs_are_refused_naming_the_element_and_the_rule() {
             "b",
             &["<joint name=\"j2\">", "axis", "non-zero"],
         ),
-        ("<robot name=\"t\"><link name=\"a\"></robot>".into(), "a", "a", &["not a valid URDF"]),
+        (
+            "<robot name=\"t\"><link name=\"a\"></robot>".into(),
+            "a",
+            "a",
+            &["not a valid URDF"],
+        ),
     ];
     for (text, base, tip, needles) in &cases {
         let msg = refused(text, base, tip);
@@ -129,13 +181,19 @@ fn more_than_seven_joints_are_refused_and_joints_off_the_chain_are_locked() {
     }
     let long = text.clone() + "</robot>";
     let msg = refused(&long, "l0", "l8");
-    assert!(msg.contains("has 8 revolute joints") && msg.contains("1 to 7"), "{msg}");
+    assert!(
+        msg.contains("has 8 revolute joints") && msg.contains("1 to 7"),
+        "{msg}"
+    );
     // l0 to l7 are seven joints; j8 is past the tip and is merged at its zero position.
     let r = urdf::parse(&long, "l0", "l7").unwrap();
     assert_eq!(r.chain.n(), 7);
     assert!((r.chain.total_mass() - 8.0).abs() < 1e-12);
     assert_eq!(r.merged, vec!["l8".to_string()]);
     // A prismatic joint past the tip is fine: it is locked, not on the chain.
-    let fingers = text.replace(r#"name="j8" type="revolute""#, r#"name="j8" type="prismatic""#) + "</robot>";
+    let fingers = text.replace(
+        r#"name="j8" type="revolute""#,
+        r#"name="j8" type="prismatic""#,
+    ) + "</robot>";
     assert!(urdf::parse(&fingers, "l0", "l7").is_ok());
 }

@@ -1,0 +1,326 @@
+//! frictiond's dynamics against an implementation nobody here wrote: Pinocchio 4.1 (PyPI `pin`,
+//! through `tests/python/pinocchio_reference.py`). The shipped robots (the Panda and the UR5
+//! URDFs, the DLR arm's DH table written as URDF) and 21 random chains (1 to 7 joints, three of
+//! each: off-axis joint axes, rpy origins, massive links fixed between joints, inertials with
+//! their own rotated frames, a prismatic finger past the tip, a side branch, tilted gravity)
+//! agree in RNEA, M, g and C(q, q') q' within 1e-9 relative.
+//!
+//! The test provisions Pinocchio itself: a virtual environment under `target/py-pinocchio`
+//! (about 480 MB, made once).
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
+
+use std::f64::consts::PI;
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use frictiond_model::dynamics::{ArmModel, M7, V7};
+use frictiond_model::urdf;
+use frictiond_tests::venv::python_venv;
+
+const PACKAGE: &str = "pin==4.1.0";
+const SAMPLES: usize = 8;
+/// Relative agreement asked: |ours - Pinocchio| <= TOL * max(|Pinocchio|, FLOOR) in the 2-norm
+/// (the floor keeps a quantity that is zero by symmetry, like g of a vertical first joint,
+/// from turning rounding into a relative error).
+const TOL: f64 = 1e-9;
+const FLOOR: f64 = 1e-3;
+
+struct Case {
+    name: String,
+    urdf: String,
+    base: String,
+    tip: String,
+    gravity: [f64; 3],
+}
+
+/// SplitMix64.
+struct Rng(u64);
+impl Rng {
+    fn f(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.f()
+    }
+    fn v3(&mut self, lo: f64, hi: f64) -> String {
+        format!(
+            "{:?} {:?} {:?}",
+            self.range(lo, hi),
+            self.range(lo, hi),
+            self.range(lo, hi)
+        )
+    }
+}
+
+/// A link with a random physical inertial: principal moments from three positive numbers (so
+/// the triangle inequality holds), turned by a random rpy of the inertial frame.
+fn link(rng: &mut Rng, name: &str) -> String {
+    let (a, b, c) = (
+        rng.range(0.001, 0.03),
+        rng.range(0.001, 0.03),
+        rng.range(0.001, 0.03),
+    );
+    format!(
+        r#"<link name="{name}"><inertial><origin xyz="{}" rpy="{}"/><mass value="{:?}"/><inertia ixx="{:?}" iyy="{:?}" izz="{:?}" ixy="0" ixz="0" iyz="0"/></inertial></link>"#,
+        rng.v3(-0.1, 0.1),
+        rng.v3(-PI, PI),
+        rng.range(0.3, 4.0),
+        b + c,
+        a + c,
+        a + b
+    )
+}
+
+fn joint(rng: &mut Rng, name: &str, kind: &str, parent: &str, child: &str) -> String {
+    let axis = loop {
+        let (x, y, z) = (
+            rng.range(-1.0, 1.0),
+            rng.range(-1.0, 1.0),
+            rng.range(-1.0, 1.0),
+        );
+        if (x * x + y * y + z * z).sqrt() > 0.2 {
+            break format!("{x:?} {y:?} {z:?}");
+        }
+    };
+    format!(
+        r#"<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/><origin xyz="{}" rpy="{}"/><axis xyz="{axis}"/><limit lower="-3" upper="3" effort="100" velocity="3"/></joint>"#,
+        rng.v3(-0.3, 0.3),
+        rng.v3(-PI, PI)
+    )
+}
+
+/// A random chain of `n` revolute joints; every second joint is followed by a massive link on a
+/// fixed joint, the tip carries a prismatic finger, and a chain of 3 or more a side branch.
+fn random_chain(seed: u64, n: usize) -> Case {
+    let mut rng = Rng(seed);
+    let mut s = format!("<robot name=\"random{seed}\"><link name=\"base\"/>");
+    let mut parent = "base".to_string();
+    for i in 1..=n {
+        let child = format!("l{i}");
+        s += &link(&mut rng, &child);
+        s += &joint(&mut rng, &format!("j{i}"), "revolute", &parent, &child);
+        parent = child;
+        if i % 2 == 0 {
+            let fixed = format!("f{i}");
+            s += &link(&mut rng, &fixed);
+            s += &joint(&mut rng, &format!("fixed{i}"), "fixed", &parent, &fixed);
+            parent = fixed;
+        }
+    }
+    s += &link(&mut rng, "finger");
+    s += &joint(&mut rng, "finger_joint", "prismatic", &parent, "finger");
+    if n >= 3 {
+        s += &link(&mut rng, "branch");
+        s += &joint(&mut rng, "branch_joint", "revolute", "l2", "branch");
+    }
+    s += "</robot>";
+    let mut g = [
+        rng.range(-1.0, 1.0),
+        rng.range(-1.0, 1.0),
+        rng.range(-1.0, 1.0),
+    ];
+    let norm = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+    g.iter_mut().for_each(|x| *x *= 9.81 / norm);
+    Case {
+        name: format!("random {n} joints (seed {seed})"),
+        urdf: s,
+        base: "base".into(),
+        tip: parent,
+        gravity: g,
+    }
+}
+
+fn shipped(robot: &str, base: &str, tip: &str) -> Case {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join(format!("../config/robots/{robot}/{robot}.urdf"));
+    Case {
+        name: robot.into(),
+        urdf: std::fs::read_to_string(path).unwrap(),
+        base: base.into(),
+        tip: tip.into(),
+        gravity: [0.0, 0.0, -9.81],
+    }
+}
+
+fn dlr() -> Case {
+    let cfg = frictiond_model::config::load(&frictiond_tests::config("dlr-medical.toml")).unwrap();
+    Case {
+        name: "dlr-medical (DH table as URDF)".into(),
+        urdf: urdf::to_urdf("dlr", cfg.model.arm.nominal_chain(), &[]),
+        base: "base".into(),
+        tip: "tip".into(),
+        gravity: cfg.config.robot.gravity,
+    }
+}
+
+/// Pinocchio's answers to `lines` for `case`.
+fn pinocchio(case: &Case, file: &Path, lines: &str) -> Vec<serde_json::Value> {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("python/pinocchio_reference.py");
+    let g: Vec<String> = case.gravity.iter().map(|v| format!("{v:?}")).collect();
+    let mut child = Command::new(python())
+        .arg(script)
+        .arg(file)
+        .args([&case.base, &case.tip, "--gravity"])
+        .args(&g)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(lines.as_bytes())
+        .unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || tx.send(child.wait_with_output()));
+    let out = rx
+        .recv_timeout(Duration::from_secs(120))
+        .expect("pinocchio_reference.py answers within 120 s")
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}: pinocchio_reference.py failed: {}",
+        case.name,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+fn python() -> &'static PathBuf {
+    static PYTHON: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    PYTHON.get_or_init(|| python_venv("py-pinocchio", PACKAGE, "pinocchio", "pin", "4.1."))
+}
+
+fn numbers(v: &serde_json::Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
+
+/// ||a - b|| / max(||b||, FLOOR) over the first n entries.
+fn rel(a: &[f64], b: &[f64]) -> f64 {
+    let d: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt();
+    let r: f64 = b.iter().map(|y| y * y).sum::<f64>().sqrt();
+    d / r.max(FLOOR)
+}
+
+/// The worst relative error of RNEA, M, g and C q' over SAMPLES random states.
+fn compare(case: &Case, seed: u64) -> [f64; 4] {
+    let robot = urdf::parse(&case.urdf, &case.base, &case.tip)
+        .unwrap_or_else(|e| panic!("{}: {e}", case.name));
+    let arm = ArmModel::new(robot.chain, case.gravity);
+    let n = arm.n();
+    let mut rng = Rng(seed);
+    let states: Vec<[V7; 3]> = (0..SAMPLES)
+        .map(|_| {
+            let mut v = |lo, hi| V7::from_fn(|i, _| if i < n { rng.range(lo, hi) } else { 0.0 });
+            [v(-PI, PI), v(-2.0, 2.0), v(-3.0, 3.0)]
+        })
+        .collect();
+    let mut lines = String::new();
+    for [q, qd, qdd] in &states {
+        let list = |v: &V7| {
+            v.iter()
+                .take(n)
+                .map(|x| format!("{x:?}"))
+                .collect::<Vec<_>>()
+                .join(",")
+        };
+        let _ = writeln!(
+            lines,
+            "{{\"q\":[{}],\"q_dot\":[{}],\"q_ddot\":[{}]}}",
+            list(q),
+            list(qd),
+            list(qdd)
+        );
+    }
+    let file = std::env::temp_dir().join(format!(
+        "frictiond-pinocchio-{}-{seed}.urdf",
+        std::process::id()
+    ));
+    std::fs::write(&file, &case.urdf).unwrap();
+    let answers = pinocchio(case, &file, &lines);
+    std::fs::remove_file(&file).unwrap();
+    assert_eq!(answers.len(), SAMPLES, "{}", case.name);
+    let mut worst = [0.0f64; 4];
+    for ([q, qd, qdd], a) in states.iter().zip(&answers) {
+        let ours_tau = arm.rnea(q, qd, qdd);
+        let ours_m: M7 = arm.mass_matrix(q);
+        let ours_g = arm.gravity(q);
+        let ours_c = arm.coriolis_matrix(q, qd) * qd;
+        let first = |v: &V7| v.iter().take(n).copied().collect::<Vec<f64>>();
+        let m_ours: Vec<f64> = (0..n)
+            .flat_map(|i| (0..n).map(move |j| (i, j)))
+            .map(|(i, j)| ours_m[(i, j)])
+            .collect();
+        let m_ref: Vec<f64> = a["M"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(numbers)
+            .collect();
+        let errs = [
+            rel(&first(&ours_tau), &numbers(&a["tau"])),
+            rel(&m_ours, &m_ref),
+            rel(&first(&ours_g), &numbers(&a["g"])),
+            rel(&first(&ours_c), &numbers(&a["c"])),
+        ];
+        for (w, e) in worst.iter_mut().zip(errs) {
+            *w = w.max(e);
+        }
+    }
+    worst
+}
+
+#[test]
+fn dynamics_agree_with_pinocchio_on_shipped_and_random_chains() {
+    let mut cases = vec![
+        shipped("panda", "panda_link0", "panda_link8"),
+        shipped("ur5", "world", "tool0"),
+        dlr(),
+    ];
+    for n in 1..=7 {
+        for k in 0..3 {
+            cases.push(random_chain(1000 + 10 * n as u64 + k, n));
+        }
+    }
+    let mut report = String::from("case: worst relative error of RNEA, M, g, C q'\n");
+    let mut failed = Vec::new();
+    for (i, case) in cases.iter().enumerate() {
+        let worst = compare(case, 77 + i as u64);
+        let _ = writeln!(
+            report,
+            "{}: {:.1e} {:.1e} {:.1e} {:.1e}",
+            case.name, worst[0], worst[1], worst[2], worst[3]
+        );
+        if worst.iter().any(|&e| e.is_nan() || e > TOL) {
+            failed.push(case.name.clone());
+        }
+    }
+    eprintln!("{report}");
+    assert!(
+        failed.is_empty(),
+        "disagree with Pinocchio beyond {TOL:e}: {failed:?}\n{report}"
+    );
+}
