@@ -323,7 +323,7 @@ mod tests {
                 ramp_s: 0.5,
                 amplitude: Joints::splat(0.2),
                 period_s: Joints::splat(2.0),
-                phase: Joints([0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0]),
+                phase: Joints::all([0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0]),
             },
             point_to_point: P2p {
                 waypoints: vec![Joints::splat(0.1), Joints::splat(-0.1)],

@@ -63,7 +63,12 @@ fn temp_file(name: &str, text: &str) -> PathBuf {
 
 #[test]
 fn shipped_configurations_validate() {
-    for name in ["dlr-medical.toml", "dlr-medical-1khz.toml"] {
+    for name in [
+        "dlr-medical.toml",
+        "dlr-medical-1khz.toml",
+        "panda.toml",
+        "ur5.toml",
+    ] {
         let out = check(&shipped(name));
         let stdout = String::from_utf8_lossy(&out.stdout);
         assert!(
@@ -171,7 +176,7 @@ fn invalid_configurations_exit_2_naming_the_key() {
             "wrong_joint_count",
             set(&base, "robot", "joints", Some("6")),
             "robot.joints",
-            "must be 7",
+            "must equal the 7 revolute joints",
         ),
         (
             "short_array",
@@ -265,6 +270,115 @@ fn invalid_configurations_exit_2_naming_the_key() {
         );
     }
     let _ = std::fs::remove_dir_all(temp_file("x", "").parent().unwrap());
+}
+
+#[test]
+fn urdf_robots_say_where_their_limits_come_from_and_bad_urdfs_exit_2_naming_file_element_rule() {
+    let out = check(&shipped("ur5.toml"));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("ur5 (6 joints"), "{stdout}");
+    assert!(
+        stdout.contains("shoulder_pan_joint, shoulder_lift_joint"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("tau_max [150.0, 150.0, 150.0, 28.0, 28.0, 28.0] Nm")
+            && stdout.contains("robot.tau_max and robot.speed_max from the URDF"),
+        "{stdout}"
+    );
+    // The TOML wins over the URDF.
+    let base = std::fs::read_to_string(shipped("panda.toml")).unwrap();
+    let urdf = std::fs::read_to_string(shipped("robots/panda/panda.urdf")).unwrap();
+    let dir = std::env::temp_dir().join(format!("frictiond-check-urdf-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let own = set(&base, "robot", "tau_max", Some("50.0"));
+    let own = set(&own, "robot", "urdf", Some("\"panda.urdf\""));
+    std::fs::write(dir.join("panda.urdf"), &urdf).unwrap();
+    std::fs::write(dir.join("own.toml"), &own).unwrap();
+    let out = check(&dir.join("own.toml"));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("tau_max [50.0, 50.0") && stdout.contains("(robot.speed_max from the URDF"),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let joint2 = r#"<joint name="panda_joint2" type="revolute">"#;
+    let cases: [(&str, String, &str, &str); 6] = [
+        (
+            "missing.toml",
+            set(&base, "robot", "urdf", Some("\"nowhere.urdf\"")),
+            "nowhere.urdf",
+            "cannot read",
+        ),
+        (
+            "prismatic.toml",
+            urdf.replace(joint2, r#"<joint name="panda_joint2" type="prismatic">"#),
+            "<joint name=\"panda_joint2\" type=\"prismatic\">",
+            "only revolute",
+        ),
+        (
+            "tip.toml",
+            set(&base, "robot", "tip_link", Some("\"panda_flange\"")),
+            "<link name=\"panda_flange\"> not found",
+            "tip link",
+        ),
+        (
+            "mass.toml",
+            urdf.replacen(
+                r#"<mass value="4.970684"/>"#,
+                r#"<mass value="-4.970684"/>"#,
+                1,
+            ),
+            "<link name=\"panda_link1\"><inertial>",
+            "mass must be >= 0",
+        ),
+        (
+            "nan.toml",
+            urdf.replacen(r#"<mass value="4.970684"/>"#, r#"<mass value="NaN"/>"#, 1),
+            "<link name=\"panda_link1\"><inertial>",
+            "finite",
+        ),
+        (
+            "count.toml",
+            set(
+                &base,
+                "robot",
+                "f_c",
+                Some("[1.0, 1.0, 1.0, 1.0, 1.0, 1.0]"),
+            ),
+            "robot.f_c",
+            "expected 7 numbers",
+        ),
+    ];
+    for (name, text, element, rule) in &cases {
+        // A case is either a changed URDF beside the shipped TOML or a changed TOML.
+        let toml = if text.starts_with("<?xml") {
+            let urdf_name = name.replace(".toml", ".urdf");
+            std::fs::write(dir.join(&urdf_name), text).unwrap();
+            set(&base, "robot", "urdf", Some(&format!("\"{urdf_name}\"")))
+        } else {
+            text.replace("robots/panda/panda.urdf", "panda.urdf")
+        };
+        std::fs::write(dir.join(name), toml).unwrap();
+        let out = check(&dir.join(name));
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {stderr}");
+        let line = stderr
+            .lines()
+            .find(|l| l.contains(element))
+            .unwrap_or_else(|| panic!("{name}: no message names {element}: {stderr}"));
+        assert!(
+            line.contains(rule),
+            "{name}: {line:?} should state the rule ({rule})"
+        );
+        if *element != "robot.f_c" {
+            assert!(
+                line.contains("robot.urdf") && line.contains(dir.to_str().unwrap()),
+                "{name}: names the file: {line}"
+            );
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

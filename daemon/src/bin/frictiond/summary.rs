@@ -7,8 +7,13 @@ use frictiond_model::config::rules::condition_38_margin;
 use frictiond_model::config::ValidConfig;
 use frictiond_model::dynamics::V7;
 
-fn list(v: impl IntoIterator<Item = f64>, prec: usize) -> String {
-    let items: Vec<String> = v.into_iter().map(|x| format!("{x:.prec$}")).collect();
+/// The first `n` values (the robot's joints; the rest is padding).
+fn list(v: impl IntoIterator<Item = f64>, n: usize, prec: usize) -> String {
+    let items: Vec<String> = v
+        .into_iter()
+        .take(n)
+        .map(|x| format!("{x:.prec$}"))
+        .collect();
     format!("[{}]", items.join(", "))
 }
 
@@ -17,6 +22,7 @@ pub fn summary(file: &Path, v: &ValidConfig) -> String {
     let c = &v.config;
     let m = &v.model;
     let rate = c.timing.rate_hz;
+    let n = m.arm.n();
     let mut s = String::new();
     let k_p = V7::from_column_slice(&c.controller.k_p.0);
     let lambda = condition_38_margin(m, &k_p, v.beta).unwrap_or(f64::NAN);
@@ -36,6 +42,38 @@ pub fn summary(file: &Path, v: &ValidConfig) -> String {
             "none".into()
         } else {
             pairs.join(" ")
+        }
+    );
+    let source = v
+        .robot
+        .urdf
+        .as_ref()
+        .map_or("DH table (robot.links)".into(), |u| {
+            format!(
+                "URDF {} from {} to {}",
+                u.display(),
+                c.robot.base_link.as_deref().unwrap_or(""),
+                c.robot.tip_link.as_deref().unwrap_or("")
+            )
+        });
+    let _ = writeln!(
+        s,
+        "model        {source}, {:.3} kg moving, joints {}",
+        m.arm.nominal_chain().total_mass(),
+        v.robot.joint_names.join(", ")
+    );
+    let _ = writeln!(
+        s,
+        "limits       tau_max {} Nm, speed_max {} rad/s{}",
+        list(c.robot.tau_max.0, n, 1),
+        list(c.robot.speed_max.0, n, 2),
+        if v.robot.from_urdf.is_empty() {
+            " (from the TOML)".to_string()
+        } else {
+            format!(
+                " ({} from the URDF, the rest from the TOML)",
+                v.robot.from_urdf.join(" and ")
+            )
         }
     );
     let _ = writeln!(
@@ -67,13 +105,13 @@ pub fn summary(file: &Path, v: &ValidConfig) -> String {
     let _ = writeln!(
         s,
         "stiffness    K diagonal {} Nm/rad",
-        list(m.k.diagonal().iter().copied(), 0)
+        list(m.k.diagonal().iter().copied(), n, 0)
     );
     let _ = writeln!(
         s,
         "observer     L {} 1/s, L*T {}, velocity cutoff {} Hz, torque-derivative cutoff {} Hz",
-        list(c.observer.l.0, 0),
-        list(c.observer.l.0.iter().map(|l| l / rate), 3),
+        list(c.observer.l.0, n, 0),
+        list(c.observer.l.0.iter().map(|l| l / rate), n, 3),
         c.observer.velocity_cutoff_hz,
         c.observer.torque_derivative_cutoff_hz
     );
@@ -83,7 +121,7 @@ pub fn summary(file: &Path, v: &ValidConfig) -> String {
         "energy       {}, window {} s, threshold {} J, reaction {}, hysteresis {}, rho rate -{}/+{} 1/s",
         if e.enabled { "on" } else { "off" },
         e.window_s,
-        list(e.threshold_j.0, 4),
+        list(e.threshold_j.0, n, 4),
         e.reaction.name(),
         e.hysteresis,
         e.fall_rate,
@@ -105,7 +143,7 @@ pub fn summary(file: &Path, v: &ValidConfig) -> String {
         s,
         "plant        friction {}, drift {}, {} substeps ({} kHz), seed {}",
         p.friction.name(),
-        list(p.drift_factor.0, 2),
+        list(p.drift_factor.0, n, 2),
         p.substeps,
         rate * f64::from(p.substeps) / 1000.0,
         p.seed

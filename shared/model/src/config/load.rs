@@ -2,6 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
+use super::resolve::RobotSource;
 use super::rules::{self, ConfigIssue};
 use crate::robot::RobotModel;
 
@@ -16,6 +17,8 @@ pub struct ValidConfig {
     pub model: RobotModel,
     /// beta of K_T = beta K (eq. (45)), from `controller.beta` or `controller.k_t`.
     pub beta: f64,
+    /// Where the arm came from (URDF or DH table), its joint names and what the URDF filled in.
+    pub robot: RobotSource,
     /// Accepted but questionable settings.
     pub warnings: Vec<ConfigIssue>,
 }
@@ -68,7 +71,9 @@ pub fn read(path: &Path) -> Result<Config, ConfigError> {
         path: path.to_path_buf(),
         source,
     })?;
-    from_toml(&text)
+    let mut config = from_toml(&text)?;
+    super::resolve::resolve_paths(&mut config, path);
+    Ok(config)
 }
 
 /// Parses configuration text without validating it; errors name the full key path
@@ -82,19 +87,24 @@ pub fn from_toml(text: &str) -> Result<Config, ConfigError> {
     })
 }
 
-/// Parses and validates configuration text.
+/// Parses and validates configuration text (a relative `robot.urdf` is relative to the working
+/// directory).
 pub fn parse(text: &str) -> Result<ValidConfig, ConfigError> {
     validate(from_toml(text)?)
 }
 
 /// Validates a parsed configuration (also after command-line overrides).
-pub fn validate(config: Config) -> Result<ValidConfig, ConfigError> {
-    let (derived, issues, warnings) = rules::check(&config);
-    match derived {
-        Some((model, beta)) if issues.is_empty() => Ok(ValidConfig {
+pub fn validate(mut config: Config) -> Result<ValidConfig, ConfigError> {
+    let (arm, mut issues) = super::resolve::resolve(&mut config);
+    let (chain, robot) = arm.unzip();
+    let (derived, more, warnings) = rules::check(&config, chain);
+    issues.extend(more);
+    match derived.zip(robot) {
+        Some(((model, beta), robot)) if issues.is_empty() => Ok(ValidConfig {
             config,
             model,
             beta,
+            robot,
             warnings,
         }),
         _ => Err(ConfigError::Invalid(issues)),
@@ -203,7 +213,9 @@ mod tests {
         let t: T = toml::from_str("a = 2\nb = [1, 2, 3, 4, 5, 6, 7.5]").unwrap();
         assert_eq!(t.a, Joints::splat(2.0));
         assert_eq!(t.b.0[6], 7.5);
-        let e = toml::from_str::<T>("a = 2\nb = [1, 2]").err().unwrap();
-        assert!(e.message().contains("got 2"), "{e}");
+        let e = toml::from_str::<T>("a = 2\nb = [1, 2, 3, 4, 5, 6, 7, 8]")
+            .err()
+            .unwrap();
+        assert!(e.message().contains("got 8"), "{e}");
     }
 }

@@ -2,7 +2,7 @@
 //!
 //! [`load`] parses and validates a file; every rule lives in [`rules`]. A parse
 //! error names the key it happened at, a validation error names the key and the rule broken.
-//! Per-joint values are written as 7 numbers or as one number for all joints.
+//! Per-joint values are written as one number per joint or as one number for all joints.
 //!
 //! ```
 //! use frictiond_model::config::parse;
@@ -13,6 +13,7 @@
 //! ```
 
 mod load;
+pub mod resolve;
 pub mod rules;
 mod schema;
 

@@ -10,10 +10,8 @@ use std::fmt;
 use super::{Config, Gain, Joints, TrajectoryKind};
 use crate::chain::Chain;
 use crate::coupling::Coupling;
-use crate::dh::Link;
-use crate::dynamics::{ArmModel, M7, N, V7};
+use crate::dynamics::{ArmModel, M7, V7};
 use crate::robot::{MotorParams, RobotModel};
-use frictiond_contract::MAX_JOINTS;
 
 /// Largest observer gain times sample time L*T accepted.
 ///
@@ -50,8 +48,9 @@ impl fmt::Display for ConfigIssue {
     }
 }
 
-#[derive(Default)]
 struct Rules {
+    /// The robot's joints: per-joint rules look at the first n values (the rest is padding).
+    n: usize,
     issues: Vec<ConfigIssue>,
     warnings: Vec<ConfigIssue>,
 }
@@ -100,6 +99,7 @@ impl Rules {
     fn each(&mut self, key: &str, j: &Joints, mut ok: impl FnMut(f64) -> bool, rule: &str) -> bool {
         let bad: Vec<String> =
             j.0.iter()
+                .take(self.n)
                 .enumerate()
                 .filter(|(_, v)| !ok(**v))
                 .map(|(i, v)| format!("joint {} = {v}", i + 1))
@@ -141,13 +141,18 @@ fn v7(j: &Joints) -> V7 {
 /// consistent, the broken rules, and the warnings.
 pub(crate) fn check(
     c: &Config,
+    chain: Option<Chain>,
 ) -> (
     Option<(RobotModel, f64)>,
     Vec<ConfigIssue>,
     Vec<ConfigIssue>,
 ) {
-    let mut r = Rules::default();
-    let model = check_robot(&mut r, c);
+    let mut r = Rules {
+        n: c.robot.joints as usize,
+        issues: Vec::new(),
+        warnings: Vec::new(),
+    };
+    let model = check_robot(&mut r, c, chain);
     let beta = check_controller(&mut r, c, model.as_ref());
     check_observer(&mut r, c);
     check_energy(&mut r, c);
@@ -159,20 +164,11 @@ pub(crate) fn check(
     (derived, r.issues, r.warnings)
 }
 
-fn check_robot(r: &mut Rules, c: &Config) -> Option<RobotModel> {
+fn check_robot(r: &mut Rules, c: &Config, chain: Option<Chain>) -> Option<RobotModel> {
     let rb = &c.robot;
-    // Name and joint count do not enter the model: keep checking the controller against it.
+    // The name does not enter the model: keep checking the controller against it.
     if let Err(rule) = check_robot_name(&rb.name) {
         r.fail("robot.name", rule);
-    }
-    if rb.joints as usize != N {
-        r.fail(
-            "robot.joints",
-            format!(
-                "must be {N} (ABI v3's model is a {N}-DOF arm), got {}",
-                rb.joints
-            ),
-        );
     }
     let pairs: Vec<(usize, usize)> = rb
         .coupled_pairs
@@ -219,9 +215,7 @@ fn check_robot(r: &mut Rules, c: &Config) -> Option<RobotModel> {
         r.fail("robot.gravity", "must be 3 finite numbers".into());
         ok = false;
     }
-    let links = check_links(r, &rb.links);
-    ok &= links.is_some();
-    let (coupling, links) = (coupling?, links?);
+    let (coupling, chain) = (coupling?, chain?);
     if !ok {
         return None;
     }
@@ -234,7 +228,7 @@ fn check_robot(r: &mut Rules, c: &Config) -> Option<RobotModel> {
         tau_max: v7(&rb.tau_max),
         speed_max: v7(&rb.speed_max),
     };
-    let model = RobotModel::new(coupling, &motors, ArmModel::new(links, rb.gravity));
+    let model = RobotModel::new(coupling, &motors, ArmModel::new(chain, rb.gravity));
     if model.is_none() {
         r.fail(
             "robot.k_m",
@@ -266,56 +260,6 @@ pub fn robot_name_rule(name: &str) -> Result<(), ConfigIssue> {
         key: "robot.name".into(),
         rule,
     })
-}
-
-fn check_links(r: &mut Rules, links: &[Link]) -> Option<Chain> {
-    let Ok(arr) = <[Link; N]>::try_from(links) else {
-        r.fail(
-            "robot.links",
-            format!("must have {N} entries (one per link), got {}", links.len()),
-        );
-        return None;
-    };
-    let mut ok = true;
-    for (i, l) in arr.iter().enumerate() {
-        let key = format!("robot.links[{}]", i + 1);
-        let geometry = [l.a, l.alpha, l.d, l.theta_offset];
-        if !geometry.iter().chain(&l.com).all(|v| v.is_finite()) {
-            r.fail(
-                &key,
-                "a, alpha, d, theta_offset and com must be finite".into(),
-            );
-            ok = false;
-        }
-        ok &= r.non_negative(&format!("{key}.mass"), l.mass, " [kg]");
-        let [ixx, iyy, izz, ixy, ixz, iyz] = l.inertia;
-        let inertia = nalgebra::Matrix3::new(ixx, ixy, ixz, ixy, iyy, iyz, ixz, iyz, izz);
-        let psd = l.inertia.iter().all(|v| v.is_finite())
-            && inertia
-                .symmetric_eigenvalues()
-                .iter()
-                .all(|&e| e >= -1e-12 * (1.0 + inertia.norm()));
-        if !psd {
-            r.fail(
-                &format!("{key}.inertia"),
-                format!(
-                    "[Ixx, Iyy, Izz, Ixy, Ixz, Iyz] must form a positive semidefinite inertia matrix, got {:?}",
-                    l.inertia
-                ),
-            );
-            ok = false;
-        }
-    }
-    if !ok {
-        return None;
-    }
-    match crate::dh::to_chain(&arr) {
-        Ok(chain) => Some(chain),
-        Err(e) => {
-            r.fail("robot.links", e.to_string());
-            None
-        }
-    }
 }
 
 fn gain_matrix(g: &Gain) -> M7 {
@@ -487,7 +431,7 @@ fn check_trajectory(r: &mut Rules, c: &Config) {
             r.each_finite("trajectory.periodic.phase", &p.phase);
             r.non_negative("trajectory.periodic.ramp_s", p.ramp_s, " [s]");
             if r.each_positive("trajectory.periodic.period_s", &p.period_s, " [s]") {
-                for i in 0..MAX_JOINTS {
+                for i in 0..r.n {
                     let peak =
                         p.amplitude.0[i].abs() * 2.0 * std::f64::consts::PI / p.period_s.0[i];
                     if peak > c.robot.speed_max.0[i] {
@@ -790,7 +734,8 @@ mod tests {
         c.energy.fall_rate = f64::NAN;
         c.energy.recovery_rate = -1.0;
         c.timing.priority = 100;
-        c.robot.links[2].inertia = [1.0, 1.0, 1.0, 5.0, 0.0, 0.0];
+        c.robot.links = Some(crate::dh::lwr_default_links().to_vec());
+        c.robot.links.as_mut().unwrap()[2].inertia = [1.0, 1.0, 1.0, 5.0, 0.0, 0.0];
         let keys: Vec<String> = issues(c).into_iter().map(|i| i.key).collect();
         for k in [
             "controller.beta",

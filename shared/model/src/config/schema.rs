@@ -8,15 +8,68 @@ use serde::{Deserialize, Serialize};
 use crate::dh::Link;
 use frictiond_contract::MAX_JOINTS;
 
-/// One value per joint (or motor), written as 7 numbers or as one number for all.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-#[serde(transparent)]
-pub struct Joints(pub [f64; MAX_JOINTS]);
+/// One value per joint (or motor), written as one number per joint or as one number for all.
+///
+/// `.0` holds 7 values; `.1` says how many were written (0: one number for all). A robot with
+/// n < 7 joints writes n numbers; validation pads the rest ([`Joints::pad`]) so that every
+/// joint-space vector stays 7 wide, and writes back only what was given.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Joints(pub [f64; MAX_JOINTS], pub u8);
+
+/// What the padding past the robot's n joints repeats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pad {
+    /// The last joint's value: parameters (positive where they must be).
+    Last,
+    /// Zero: positions and motion, so a padding joint never moves.
+    Zero,
+}
 
 impl Joints {
     /// The same value for every joint.
     pub const fn splat(v: f64) -> Self {
-        Self([v; MAX_JOINTS])
+        Self([v; MAX_JOINTS], 0)
+    }
+
+    /// Not written (NaN): a value another source may fill in (a URDF's limits).
+    pub const fn unset() -> Self {
+        Self([f64::NAN; MAX_JOINTS], 0)
+    }
+
+    /// Whether this is [`Joints::unset`].
+    pub fn is_unset(&self) -> bool {
+        self.1 == 0 && self.0[0].is_nan()
+    }
+
+    /// One value per joint, all 7 given.
+    pub const fn all(v: [f64; MAX_JOINTS]) -> Self {
+        Self(v, MAX_JOINTS as u8)
+    }
+
+    /// How many numbers were written: `None` for one number for all joints.
+    pub fn given(&self) -> Option<usize> {
+        (self.1 > 0).then_some(self.1 as usize)
+    }
+
+    /// Fills the entries past the `given` ones as `pad` says (one number for all stays so).
+    pub fn pad(&mut self, pad: Pad) {
+        let Some(m) = self.given().filter(|&m| m < MAX_JOINTS) else {
+            return;
+        };
+        let fill = match pad {
+            Pad::Last => self.0[m - 1],
+            Pad::Zero => 0.0,
+        };
+        self.0[m..].fill(fill);
+    }
+}
+
+impl Serialize for Joints {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self.given() {
+            None => s.serialize_f64(self.0[0]),
+            Some(m) => self.0[..m].serialize(s),
+        }
     }
 }
 
@@ -26,7 +79,7 @@ impl<'de> Deserialize<'de> for Joints {
         impl<'de> serde::de::Visitor<'de> for V {
             type Value = Joints;
             fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-                write!(f, "{MAX_JOINTS} numbers or one number")
+                write!(f, "1 to {MAX_JOINTS} numbers (one per joint) or one number")
             }
             fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<Joints, E> {
                 Ok(Joints::splat(v))
@@ -49,12 +102,12 @@ impl<'de> Deserialize<'de> for Joints {
                     }
                     n += 1;
                 }
-                if n != MAX_JOINTS {
+                if !(1..=MAX_JOINTS).contains(&n) {
                     return Err(serde::de::Error::custom(format!(
-                        "expected {MAX_JOINTS} numbers (one per joint) or one number, got {n}"
+                        "expected 1 to {MAX_JOINTS} numbers (one per joint) or one number, got {n}"
                     )));
                 }
-                Ok(Joints(out))
+                Ok(Joints(out, n as u8))
             }
         }
         d.deserialize_any(V)
@@ -108,8 +161,20 @@ pub struct RobotConfig {
     /// Robot name; every service name is `frictiond/<name>/...`.
     #[serde(default = "default_robot_name")]
     pub name: String,
-    /// Number of joints (7 in ABI v3's model).
+    /// Number of joints, 1 to 7. Optional: the URDF chain or the DH table gives it, and a value
+    /// written here must agree. Filled in by validation.
+    #[serde(default)]
     pub joints: u32,
+    /// URDF file of the arm, relative to the configuration file; the chain runs from
+    /// `base_link` to `tip_link`. Give this or `links`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub urdf: Option<std::path::PathBuf>,
+    /// The URDF link the chain starts from (fixed to the world).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub base_link: Option<String>,
+    /// The URDF link the chain ends at (the flange); a payload sits in its frame.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tip_link: Option<String>,
     /// Differentially coupled joint pairs, 1-based (eq. (26)).
     #[serde(default)]
     pub coupled_pairs: Vec<[usize; 2]>,
@@ -123,16 +188,19 @@ pub struct RobotConfig {
     pub f_c: Joints,
     /// Nominal viscous friction f_v per motor [Nm s/rad] (Table I).
     pub f_v: Joints,
-    /// Motor torque limit per motor [Nm].
+    /// Motor torque limit per motor [Nm]. With a URDF, defaults to its `<limit effort>`.
+    #[serde(default = "Joints::unset")]
     pub tau_max: Joints,
-    /// Motor speed limit per motor [rad/s].
+    /// Motor speed limit per motor [rad/s]. With a URDF, defaults to its `<limit velocity>`.
+    #[serde(default = "Joints::unset")]
     pub speed_max: Joints,
     /// Gravity in the base frame [m/s^2].
     #[serde(default = "default_gravity")]
     pub gravity: [f64; 3],
-    /// Rigid-body model, one entry per link; default: the LWR-class arm of `dynamics`.
-    #[serde(default = "default_links")]
-    pub links: Vec<Link>,
+    /// Rigid-body model as a DH table, one entry per link (1 to 7). Give this or `urdf`; with
+    /// neither, the LWR-class arm of [`crate::dh::lwr_default_links`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub links: Option<Vec<Link>>,
 }
 
 /// `[controller]`: gains of eq. (35), link coordinates.
@@ -233,7 +301,7 @@ impl Default for EnergyConfig {
             enabled: true,
             window_s: 2.0,
             // The shipped robot's (the rule: config/dlr-medical.toml).
-            threshold_j: Joints([5.8e-4, 4.6e-4, 3.3e-3, 8.9e-3, 1.1e-3, 5.6e-4, 1.6e-3]),
+            threshold_j: Joints::all([5.8e-4, 4.6e-4, 3.3e-3, 8.9e-3, 1.1e-3, 5.6e-4, 1.6e-3]),
             reaction: Reaction::SwitchOff,
             hysteresis: 0.5,
             fall_rate: 50.0,
@@ -606,7 +674,7 @@ impl Default for PlantConfig {
             seed: 1,
             substeps: 4,
             watchdog_periods: 20,
-            initial_q: Joints([0.0, 0.5, 0.0, -1.0, 0.0, 0.5, 0.0]),
+            initial_q: Joints::all([0.0, 0.5, 0.0, -1.0, 0.0, 0.5, 0.0]),
         }
     }
 }
@@ -617,8 +685,4 @@ fn default_robot_name() -> String {
 
 fn default_gravity() -> [f64; 3] {
     [0.0, 0.0, -9.81]
-}
-
-fn default_links() -> Vec<Link> {
-    crate::dh::lwr_default_links().to_vec()
 }
