@@ -225,12 +225,8 @@ fn rel(a: &[f64], b: &[f64]) -> f64 {
     d / r.max(FLOOR)
 }
 
-/// The worst relative error of RNEA, M, g and C q' over SAMPLES random states.
-fn compare(case: &Case, seed: u64) -> [f64; 4] {
-    let robot = urdf::parse(&case.urdf, &case.base, &case.tip)
-        .unwrap_or_else(|e| panic!("{}: {e}", case.name));
-    let arm = ArmModel::new(robot.chain, case.gravity);
-    let n = arm.n();
+/// SAMPLES random states of `n` joints, and the same as the JSON lines both tools read.
+fn states(n: usize, seed: u64) -> (Vec<[V7; 3]>, String) {
     let mut rng = Rng(seed);
     let states: Vec<[V7; 3]> = (0..SAMPLES)
         .map(|_| {
@@ -238,59 +234,86 @@ fn compare(case: &Case, seed: u64) -> [f64; 4] {
             [v(-PI, PI), v(-2.0, 2.0), v(-3.0, 3.0)]
         })
         .collect();
-    let mut lines = String::new();
-    for [q, qd, qdd] in &states {
-        let list = |v: &V7| {
-            v.iter()
-                .take(n)
-                .map(|x| format!("{x:?}"))
-                .collect::<Vec<_>>()
-                .join(",")
-        };
-        let _ = writeln!(
-            lines,
-            "{{\"q\":[{}],\"q_dot\":[{}],\"q_ddot\":[{}]}}",
-            list(q),
-            list(qd),
-            list(qdd)
-        );
-    }
-    let file = std::env::temp_dir().join(format!(
-        "frictiond-pinocchio-{}-{seed}.urdf",
-        std::process::id()
-    ));
-    std::fs::write(&file, &case.urdf).unwrap();
-    let answers = pinocchio(case, &file, &lines);
-    std::fs::remove_file(&file).unwrap();
-    assert_eq!(answers.len(), SAMPLES, "{}", case.name);
-    let mut worst = [0.0f64; 4];
-    for ([q, qd, qdd], a) in states.iter().zip(&answers) {
-        let ours_tau = arm.rnea(q, qd, qdd);
-        let ours_m: M7 = arm.mass_matrix(q);
-        let ours_g = arm.gravity(q);
-        let ours_c = arm.coriolis_matrix(q, qd) * qd;
-        let first = |v: &V7| v.iter().take(n).copied().collect::<Vec<f64>>();
-        let m_ours: Vec<f64> = (0..n)
-            .flat_map(|i| (0..n).map(move |j| (i, j)))
-            .map(|(i, j)| ours_m[(i, j)])
-            .collect();
-        let m_ref: Vec<f64> = a["M"]
-            .as_array()
+    let list = |v: &V7| serde_json::json!(v.iter().take(n).copied().collect::<Vec<f64>>());
+    let lines = states
+        .iter()
+        .map(|[q, qd, qdd]| {
+            serde_json::json!({"q": list(q), "q_dot": list(qd), "q_ddot": list(qdd)}).to_string()
+                + "\n"
+        })
+        .collect();
+    (states, lines)
+}
+
+/// frictiond's library answers in the JSON form both tools print.
+fn library(arm: &ArmModel, states: &[[V7; 3]]) -> Vec<serde_json::Value> {
+    let n = arm.n();
+    let first = |v: &V7| v.iter().take(n).copied().collect::<Vec<f64>>();
+    states
+        .iter()
+        .map(|[q, qd, qdd]| {
+            let m: M7 = arm.mass_matrix(q);
+            let rows: Vec<Vec<f64>> = (0..n)
+                .map(|i| (0..n).map(|j| m[(i, j)]).collect())
+                .collect();
+            serde_json::json!({
+                "tau": first(&arm.rnea(q, qd, qdd)),
+                "M": rows,
+                "g": first(&arm.gravity(q)),
+                "c": first(&(arm.coriolis_matrix(q, qd) * qd)),
+            })
+        })
+        .collect()
+}
+
+/// The worst relative error of RNEA, M, g and C q' between two lists of answers.
+fn worst_of(ours: &[serde_json::Value], reference: &[serde_json::Value]) -> [f64; 4] {
+    assert_eq!(ours.len(), reference.len());
+    let flat = |v: &serde_json::Value| -> Vec<f64> {
+        v.as_array()
             .unwrap()
             .iter()
-            .flat_map(numbers)
-            .collect();
-        let errs = [
-            rel(&first(&ours_tau), &numbers(&a["tau"])),
-            rel(&m_ours, &m_ref),
-            rel(&first(&ours_g), &numbers(&a["g"])),
-            rel(&first(&ours_c), &numbers(&a["c"])),
-        ];
-        for (w, e) in worst.iter_mut().zip(errs) {
-            *w = w.max(e);
+            .flat_map(|x| {
+                if x.is_array() {
+                    numbers(x)
+                } else {
+                    vec![x.as_f64().unwrap()]
+                }
+            })
+            .collect()
+    };
+    let mut worst = [0.0f64; 4];
+    for (a, b) in ours.iter().zip(reference) {
+        for (w, key) in worst.iter_mut().zip(["tau", "M", "g", "c"]) {
+            *w = w.max(rel(&flat(&a[key]), &flat(&b[key])));
         }
     }
     worst
+}
+
+/// A URDF in a file of its own for the reference script (removed after).
+fn with_file<T>(text: &str, tag: &str, f: impl FnOnce(&Path) -> T) -> T {
+    let file = std::env::temp_dir().join(format!(
+        "frictiond-pinocchio-{}-{tag}.urdf",
+        std::process::id()
+    ));
+    std::fs::write(&file, text).unwrap();
+    let out = f(&file);
+    std::fs::remove_file(&file).unwrap();
+    out
+}
+
+/// The worst relative error of RNEA, M, g and C q' over SAMPLES random states.
+fn compare(case: &Case, seed: u64) -> [f64; 4] {
+    let robot = urdf::parse(&case.urdf, &case.base, &case.tip)
+        .unwrap_or_else(|e| panic!("{}: {e}", case.name));
+    let arm = ArmModel::new(robot.chain, case.gravity);
+    let (states, lines) = states(arm.n(), seed);
+    let answers = with_file(&case.urdf, &seed.to_string(), |file| {
+        pinocchio(case, file, &lines)
+    });
+    assert_eq!(answers.len(), SAMPLES, "{}", case.name);
+    worst_of(&library(&arm, &states), &answers)
 }
 
 #[test]
@@ -323,4 +346,72 @@ fn dynamics_agree_with_pinocchio_on_shipped_and_random_chains() {
         failed.is_empty(),
         "disagree with Pinocchio beyond {TOL:e}: {failed:?}\n{report}"
     );
+}
+
+/// `frictiond model CONFIG --eval -` (the command users compare with their vendor's numbers) on
+/// the shipped configurations; the DLR arm's DH table reaches Pinocchio through
+/// `frictiond model --urdf`.
+#[test]
+fn frictiond_model_eval_agrees_with_pinocchio_for_the_shipped_configurations() {
+    let frictiond = frictiond_tests::bin("frictiond");
+    let run = |args: &[&str], input: &str| -> String {
+        let mut child = Command::new(&frictiond)
+            .args(args)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        child
+            .stdin
+            .take()
+            .unwrap()
+            .write_all(input.as_bytes())
+            .unwrap();
+        let out = child.wait_with_output().unwrap();
+        assert!(
+            out.status.success(),
+            "frictiond {args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8(out.stdout).unwrap()
+    };
+    let mut report = String::new();
+    for (config, base, tip, n) in [
+        ("panda.toml", "panda_link0", "panda_link8", 7),
+        ("ur5.toml", "world", "tool0", 6),
+        ("dlr-medical.toml", "base", "tip", 7),
+    ] {
+        let path = frictiond_tests::config(config);
+        let cfg = path.to_str().unwrap();
+        let valid = frictiond_model::config::load(&path).unwrap();
+        let text = match &valid.robot.urdf {
+            Some(u) => std::fs::read_to_string(u).unwrap(),
+            None => run(&["model", cfg, "--urdf"], ""),
+        };
+        let case = Case {
+            name: config.into(),
+            urdf: text,
+            base: base.into(),
+            tip: tip.into(),
+            gravity: valid.config.robot.gravity,
+        };
+        let (_, lines) = states(n, 5);
+        let ours: Vec<serde_json::Value> = run(&["model", cfg, "--eval", "-"], &lines)
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        let reference = with_file(&case.urdf, config, |file| pinocchio(&case, file, &lines));
+        let worst = worst_of(&ours, &reference);
+        let _ = writeln!(
+            report,
+            "{config}: {:.1e} {:.1e} {:.1e} {:.1e}",
+            worst[0], worst[1], worst[2], worst[3]
+        );
+        assert!(
+            worst.iter().all(|&e| e <= TOL),
+            "{config} disagrees with Pinocchio: {report}"
+        );
+    }
+    eprintln!("frictiond model --eval against Pinocchio (RNEA, M, g, C q'):\n{report}");
 }

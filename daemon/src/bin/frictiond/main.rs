@@ -18,6 +18,7 @@ mod daemon;
 mod instance;
 mod io;
 mod loop_alloc;
+mod model;
 mod rt;
 mod run;
 mod status;
@@ -72,6 +73,19 @@ enum Command {
         /// The TOML configuration file.
         file: PathBuf,
     },
+    /// Print the arm's chain (joints, axes, masses); with `--eval`, its dynamics for JSON lines
+    /// `{"q": [...], "q_dot": [...], "q_ddot": [...]}`, one answer
+    /// `{"tau", "g", "M", "c"}` per line (c = C(q, q') q').
+    Model {
+        /// The TOML configuration file.
+        file: PathBuf,
+        /// JSON lines to evaluate: a file, or `-` for standard input.
+        #[arg(long, value_name = "FILE|-")]
+        eval: Option<PathBuf>,
+        /// Write the chain as URDF instead (a DH table for Pinocchio, MoveIt, MuJoCo).
+        #[arg(long, conflicts_with = "eval")]
+        urdf: bool,
+    },
     /// Feed a `frictionmon record` file through the control loop's step offline and compare
     /// every command and telemetry field: exit 0 when bit-exact, 1 at the first divergence.
     Replay {
@@ -86,6 +100,7 @@ enum Command {
 fn main() -> ExitCode {
     match Cli::parse().command {
         Command::CheckConfig { file } => check_config(&file),
+        Command::Model { file, eval, urdf } => model(&file, eval.as_deref(), urdf),
         Command::Replay { file, config } => replay(&file, config.as_deref()),
         Command::Run {
             config,
@@ -122,6 +137,49 @@ fn check_config(file: &Path) -> ExitCode {
             ExitCode::SUCCESS
         }
         Err(e) => config_error(file, &e.messages()),
+    }
+}
+
+fn model(file: &Path, eval: Option<&Path>, urdf: bool) -> ExitCode {
+    let valid = match config::load(file) {
+        Ok(v) => v,
+        Err(e) => return config_error(file, &e.messages()),
+    };
+    let arm = &valid.model.arm;
+    if urdf {
+        let limits: Vec<(f64, f64)> = (0..arm.n())
+            .map(|i| {
+                (
+                    valid.config.robot.tau_max.0[i],
+                    valid.config.robot.speed_max.0[i],
+                )
+            })
+            .collect();
+        print!(
+            "{}",
+            frictiond_model::urdf::to_urdf(&valid.config.robot.name, arm.nominal_chain(), &limits)
+        );
+        return ExitCode::SUCCESS;
+    }
+    let Some(input) = eval else {
+        print!("{}", model::describe(&valid));
+        return ExitCode::SUCCESS;
+    };
+    let stdout = std::io::stdout().lock();
+    let result = if input == Path::new("-") {
+        model::eval(arm, std::io::stdin().lock(), stdout)
+    } else {
+        match std::fs::File::open(input) {
+            Ok(f) => model::eval(arm, std::io::BufReader::new(f), stdout),
+            Err(e) => Err(format!("cannot read: {e}")),
+        }
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("frictiond model: {}: {e}", input.display());
+            ExitCode::from(EXIT_CONFIG)
+        }
     }
 }
 
