@@ -293,6 +293,11 @@ impl Controller {
         }
     }
 
+    /// The robot's joints, 1 to 7 (the `n_joints` of every payload; the rest is padding).
+    pub fn n_joints(&self) -> u32 {
+        self.law.arm.n() as u32
+    }
+
     /// The core of a validated configuration ([`ControllerParams::of`]).
     pub fn of(valid: &ValidConfig) -> Self {
         Self::new(&ControllerParams::of(valid))
@@ -348,10 +353,10 @@ impl Controller {
     /// command to publish and the cycle's telemetry (timing fields left 0 for the caller).
     pub fn step(&mut self, sample: &SensorSample, input: &StepInput) -> Step {
         let mut cmd = TorqueCommand::zeroed();
-        cmd.n_joints = MAX_JOINTS as u32;
+        cmd.n_joints = self.n_joints();
         cmd.seq = sample.seq;
         let mut tel = Telemetry::zeroed();
-        tel.n_joints = MAX_JOINTS as u32;
+        tel.n_joints = self.n_joints();
         tel.seq = sample.seq;
         tel.compensation = self.mode.code();
 
@@ -504,6 +509,9 @@ impl Controller {
     /// Offers an external setpoint to the reference (a rejected one leaves the previous one in
     /// force); the reason it was not taken.
     pub fn offer_setpoint(&mut self, sp: &Setpoint) -> Result<(), SetpointReject> {
+        if sp.n_joints != self.n_joints() {
+            return Err(SetpointReject::Mismatch);
+        }
         self.reference.offer_setpoint(sp)
     }
 

@@ -164,15 +164,16 @@ pub struct Cycle {
 impl Cycle {
     /// The daemon of `p`, before its first sample (INIT).
     pub fn new(p: &CycleParams) -> Self {
+        let controller = Controller::new(&p.controller);
         let mut stats = LoopStats::zeroed();
-        stats.n_joints = MAX_JOINTS as u32;
+        stats.n_joints = controller.n_joints();
         stats.period_ns = p.period_ns;
         stats.compensation = p.controller.mode.code();
         stats.timing = p.rules.code;
         stats.e_fric_threshold = p.e_fric_threshold;
         stats.run_id = p.run_id;
         Self {
-            controller: Controller::new(&p.controller),
+            controller,
             supervisor: Supervisor::new(p.supervisor),
             stream: Stream::new(p.supervisor.reject_limit),
             limits: p.limits,
@@ -231,7 +232,7 @@ impl Cycle {
         let mut w = Writer::new(&mut kf.state);
         self.save(&mut w);
         kf.words = w.finish()? as u32;
-        kf.n_joints = MAX_JOINTS as u32;
+        kf.n_joints = self.stats.n_joints;
         kf.run_id = self.stats.run_id;
         kf.cycle = self.stats.cycles;
         Ok(())
@@ -289,7 +290,7 @@ impl Cycle {
     pub fn decide(&mut self, input: &CycleInput) -> Decision {
         let state_before = self.supervisor.state();
         let mut cmd = TorqueCommand::zeroed();
-        cmd.n_joints = MAX_JOINTS as u32;
+        cmd.n_joints = self.stats.n_joints;
         cmd.seq = self.last_published_seq;
         let mut tel = Telemetry::zeroed();
         let mut stepped = false;
@@ -356,7 +357,7 @@ impl Cycle {
             cmd.mode = state.idle_mode();
             cmd.fault = self.supervisor.fault_bits();
             cmd.u_m = [0.0; MAX_JOINTS];
-            tel.n_joints = MAX_JOINTS as u32;
+            tel.n_joints = self.stats.n_joints;
             tel.seq = cmd.seq;
             tel.compensation = self.controller.mode().code();
             tel.mode = cmd.mode;
@@ -440,7 +441,7 @@ impl Cycle {
     /// applies HOLD whatever its seq); stamp it when sending.
     pub fn hold(&self) -> TorqueCommand {
         let mut cmd = TorqueCommand::zeroed();
-        cmd.n_joints = MAX_JOINTS as u32;
+        cmd.n_joints = self.stats.n_joints;
         cmd.seq = self.last_published_seq;
         cmd.mode = MODE_HOLD;
         cmd

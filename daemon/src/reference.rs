@@ -19,7 +19,7 @@
 //! assert_eq!(d.q_d_dot, V7::zeros());
 //! ```
 
-use frictiond_contract::{Setpoint, SetpointReject, ABI_VERSION, MAX_JOINTS};
+use frictiond_contract::{Setpoint, SetpointReject, ABI_VERSION};
 use frictiond_model::config::{Joints, TrajectoryConfig, TrajectoryKind};
 use frictiond_model::dynamics::V7;
 use frictiond_model::trig;
@@ -173,7 +173,7 @@ impl Reference {
     /// Offers an external setpoint; with trajectory kind `setpoint` the newest valid one is
     /// used until it expires, otherwise it is not taken (`Unused`).
     pub fn offer_setpoint(&mut self, sp: &Setpoint) -> Result<(), SetpointReject> {
-        if sp.abi_version != ABI_VERSION || sp.n_joints as usize != MAX_JOINTS {
+        if sp.abi_version != ABI_VERSION {
             return Err(SetpointReject::Mismatch);
         }
         if !sp.q_d.iter().chain(&sp.qd_dot).all(|v| v.is_finite()) {

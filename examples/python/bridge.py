@@ -5,7 +5,8 @@ Every hardware cycle it publishes a SensorSample on `frictiond/<robot>/sensor`, 
 sensor event with event id 1, and applies the TorqueCommand that frictiond answers on
 `frictiond/<robot>/command`.
 
-The robot here is a simulated stand-in: 7 motors with the Table I inertias and viscous friction
+The robot here is a simulated stand-in: --joints motors (default 7, as many as frictiond's
+configuration has) with the Table I inertias and viscous friction
 that integrate the commanded motor torque, no links (so the joint torques are 0), and brakes that
 hold the motors whenever no valid ACTIVE command is in force. A real bridge reads its encoders
 and strain gauges in `Robot.read` and writes the drive torques, or engages the brakes, in
@@ -157,10 +158,10 @@ class Ports:
             pass  # interrupted by a signal: the caller checks `stop`
 
 
-def usable(cmd):
-    """Whether to apply `cmd`: ACTIVE, our ABI, 7 joints, every torque finite."""
+def usable(cmd, n_joints):
+    """Whether to apply `cmd`: ACTIVE, our ABI, our joints, every torque finite."""
     return (cmd.mode == MODE_ACTIVE and cmd.abi_version == ABI_VERSION
-            and cmd.n_joints == MAX_JOINTS and all(math.isfinite(u) for u in cmd.u_m))
+            and cmd.n_joints == n_joints and all(math.isfinite(u) for u in cmd.u_m))
 
 
 def fresh(cmd, newest_seq, real_time):
@@ -245,8 +246,9 @@ class Robot:
     J = (0.6504, 1.2681, 1.2681, 0.2984, 0.2984, 0.2984, 0.2984)  # Table I [kg m^2]
     F_V = (5.640, 24.22, 27.15, 3.820, 3.160, 1.160, 1.770)  # Table I viscous [Nm s/rad]
 
-    def __init__(self, rate_hz):
+    def __init__(self, rate_hz, n_joints):
         self.dt = 1.0 / rate_hz
+        self.n_joints = n_joints
         self.theta_m = [0.0] * MAX_JOINTS  # straight up: no gravity torque at the start
         self.velocity = [0.0] * MAX_JOINTS
         self.braked = True
@@ -254,7 +256,7 @@ class Robot:
 
     def read(self, seq, stamp_ns):
         """Encoders and strain gauges (here: the simulated state; no links, so tau = 0)."""
-        s = SensorSample(abi_version=ABI_VERSION, n_joints=MAX_JOINTS, seq=seq, stamp_ns=stamp_ns,
+        s = SensorSample(abi_version=ABI_VERSION, n_joints=self.n_joints, seq=seq, stamp_ns=stamp_ns,
                          applied_seq=self.acting_seq)
         s.theta_m[:] = self.theta_m
         s.status = STATUS_BRAKES if self.braked else 0
@@ -265,7 +267,7 @@ class Robot:
         self.braked = cmd is None
         # Reported in the next sample: frictiond pairs this period with this command's torque.
         self.acting_seq = APPLIED_NONE if cmd is None else cmd.seq
-        for i in range(MAX_JOINTS):
+        for i in range(self.n_joints):
             if self.braked:
                 self.velocity[i] = 0.0
                 continue
@@ -328,7 +330,7 @@ def run_lockstep(ports, robot, cycles, tally, stop):
         cmd = await_command(ports, tally, seq, timeout, stop)
         if stop.is_set():
             break
-        robot.step(cmd if cmd is not None and usable(cmd) else None)
+        robot.step(cmd if cmd is not None and usable(cmd, robot.n_joints) else None)
 
 
 def run_realtime(ports, robot, cycles, tally, stop):
@@ -351,7 +353,7 @@ def run_realtime(ports, robot, cycles, tally, stop):
             if cmd.seq > last_seq:
                 tally.answered += 1  # the newest answer; older ones were overwritten (buffer 1)
                 last_seq = cmd.seq
-            applied, age = (cmd if usable(cmd) else None), 0
+            applied, age = (cmd if usable(cmd, robot.n_joints) else None), 0
         age += 1
         if age > WATCHDOG_PERIODS:
             applied = None
@@ -371,9 +373,13 @@ def main(argv=None):
     p.add_argument("--cycles", type=int, help="stop after N samples (default: until Ctrl-C)")
     p.add_argument("--lockstep", action="store_true",
                    help="one command per sample, simulated time (pair with --timing lockstep)")
+    p.add_argument("--joints", type=int, default=MAX_JOINTS,
+                   help=f"motors, as robot.joints of frictiond's configuration (default {MAX_JOINTS})")
     args = p.parse_args(argv)
     if not args.rate > 0:
         p.error("--rate must be positive")
+    if not 1 <= args.joints <= MAX_JOINTS:
+        p.error(f"--joints must be 1 to {MAX_JOINTS}")
 
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -391,7 +397,7 @@ def main(argv=None):
     print(f"bridge: robot {args.robot}, {args.rate:g} Hz, {mode}; services "
           f"frictiond/{args.robot}/sensor, frictiond/{args.robot}/command", file=sys.stderr)
 
-    robot, tally = Robot(args.rate), Tally()
+    robot, tally = Robot(args.rate, args.joints), Tally()
     run = run_lockstep if args.lockstep else run_realtime
     try:
         run(ports, robot, args.cycles, tally, stop)

@@ -81,7 +81,7 @@ fn c_bridge_in_lockstep_gets_every_sample_answered() {
     let _one = ONE_RUN_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let (_, static_build) = bridges();
     let cfg = config("dlr-medical.toml");
-    let shipped = frictiond_model::config::read(&cfg).unwrap();
+    let shipped = frictiond_model::config::load(&cfg).unwrap().config;
     let rate = shipped.timing.rate_hz;
     let period_ns = (1e9 / rate).round() as u64;
     let robot = unique_robot("c-lock");
@@ -127,6 +127,7 @@ fn c_bridge_in_lockstep_gets_every_sample_answered() {
         cycles: CYCLES,
         period_ns,
         init: u64::from(shipped.safety.init_cycles),
+        n_joints: shipped.robot.joints,
     }
     .check();
     println!(

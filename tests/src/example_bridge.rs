@@ -6,7 +6,7 @@ use std::collections::HashMap;
 
 use frictiond_contract::RejectReason;
 use frictiond_contract::{
-    LoopStats, SensorSample, ABI_VERSION, APPLIED_NONE, MAX_JOINTS, REJECT_REASONS, TIMING_LOCKSTEP,
+    LoopStats, SensorSample, ABI_VERSION, APPLIED_NONE, REJECT_REASONS, TIMING_LOCKSTEP,
 };
 
 /// The summary line of the example bridges as (key, value), e.g. ("answered", "3000") and
@@ -48,6 +48,8 @@ pub struct LockstepRun<'a> {
     pub period_ns: u64,
     /// `safety.init_cycles`: frictiond answers with HOLD until then.
     pub init: u64,
+    /// The robot's joints (`robot.joints`): every sample says so and leaves the rest 0.
+    pub n_joints: u32,
 }
 
 impl LockstepRun<'_> {
@@ -78,8 +80,14 @@ impl LockstepRun<'_> {
             let seq = i as u64 + 1;
             assert_eq!(
                 (s.abi_version, s.n_joints, s.seq, s.reserved),
-                (ABI_VERSION, MAX_JOINTS as u32, seq, 0),
+                (ABI_VERSION, self.n_joints, seq, 0),
                 "{s:?}"
+            );
+            assert!(
+                s.theta_m[self.n_joints as usize..]
+                    .iter()
+                    .all(|&t| t == 0.0),
+                "no motor past n_joints: {s:?}"
             );
             assert_eq!(
                 s.stamp_ns,

@@ -44,9 +44,24 @@ fn bridge(args: &[&str]) -> Proc {
 
 #[test]
 fn python_bridge_in_lockstep_gets_every_sample_answered() {
-    let cfg_path = config("dlr-medical.toml");
+    lockstep("dlr-medical.toml");
+}
+
+/// The n < 7 path: a 6-joint robot (the UR5's URDF) and a 6-motor bridge.
+#[test]
+fn python_bridge_of_a_six_joint_robot_in_lockstep_gets_every_sample_answered() {
+    lockstep("ur5.toml");
+}
+
+/// The Python bridge with as many motors as `config_name` has joints against frictiond in
+/// lockstep: every sample answered, nothing rejected, lost or allocated.
+fn lockstep(config_name: &str) {
+    let cfg_path = config(config_name);
     let cfg = cfg_path.to_str().unwrap();
-    let shipped = frictiond_model::config::read(&cfg_path).expect("shipped configuration");
+    let shipped = frictiond_model::config::load(&cfg_path)
+        .expect("shipped configuration")
+        .config;
+    let joints = shipped.robot.joints.to_string();
     // In lockstep frictiond integrates with its own period: the bridge runs at the same rate.
     let rate = shipped.timing.rate_hz;
     let period_ns = (1e9 / rate).round() as u64;
@@ -69,6 +84,8 @@ fn python_bridge_in_lockstep_gets_every_sample_answered() {
         &rate_arg,
         "--cycles",
         &cycles_arg,
+        "--joints",
+        &joints,
     ]);
     let st = bridge.expect_exit(Duration::from_secs(120));
     let log = bridge.log();
@@ -93,10 +110,11 @@ fn python_bridge_in_lockstep_gets_every_sample_answered() {
         cycles: CYCLES,
         period_ns,
         init: u64::from(shipped.safety.init_cycles),
+        n_joints: shipped.robot.joints,
     }
     .check();
     println!(
-        "python bridge: {CYCLES} samples, all answered; frictiond: cycles {cycles}, rejected 0, \
+        "python bridge ({config_name}, {joints} joints): {CYCLES} samples, all answered; frictiond: cycles {cycles}, rejected 0, \
          missed 0, loop allocations 0; max |theta_m| {moved:.3} rad"
     );
 }

@@ -10,7 +10,7 @@ use std::sync::Arc;
 use frictiond::cycle::{Cycle, CycleParams};
 use frictiond::shutdown::ShutdownRamp;
 use frictiond::timing;
-use frictiond_contract::{DaemonConfig, RejectReason, MAX_JOINTS};
+use frictiond_contract::{DaemonConfig, RejectReason};
 use frictiond_ipc::clock::now_ns;
 use frictiond_ipc::controller::ControllerPorts;
 use frictiond_ipc::leftovers::{self, StartupGuard, STARTUP_LIMIT};
@@ -63,7 +63,7 @@ fn effective_config(valid: &ValidConfig, run_id: u64) -> Result<Box<DaemonConfig
         )));
     }
     config.text[..text.len()].copy_from_slice(text.as_bytes());
-    config.n_joints = MAX_JOINTS as u32;
+    config.n_joints = valid.config.robot.joints;
     config.seq = 1;
     config.run_id = run_id;
     config.stamp_ns = now_ns();

@@ -200,7 +200,7 @@ pub fn resolve(c: &mut Config) -> (Option<(Chain, RobotSource)>, Vec<ConfigIssue
                 &key,
                 format!("expected {n} numbers (one per joint: the robot has {n}) or one number, got {m}"),
             )),
-            _ => j.pad(pad),
+            _ => j.pad(n, pad),
         }
     }
     for (i, [a, b]) in c.robot.coupled_pairs.iter().enumerate() {

@@ -51,16 +51,15 @@ impl Joints {
         (self.1 > 0).then_some(self.1 as usize)
     }
 
-    /// Fills the entries past the `given` ones as `pad` says (one number for all stays so).
-    pub fn pad(&mut self, pad: Pad) {
-        let Some(m) = self.given().filter(|&m| m < MAX_JOINTS) else {
-            return;
-        };
+    /// Fills the entries past the robot's `n` joints as `pad` says: zero for motion (even after
+    /// one number for all), else the last given value.
+    pub fn pad(&mut self, n: usize, pad: Pad) {
+        let n = n.min(MAX_JOINTS);
         let fill = match pad {
-            Pad::Last => self.0[m - 1],
             Pad::Zero => 0.0,
+            Pad::Last => self.0[self.given().unwrap_or(n).clamp(1, MAX_JOINTS) - 1],
         };
-        self.0[m..].fill(fill);
+        self.0[n..].fill(fill);
     }
 }
 
