@@ -1,4 +1,4 @@
-"""The frictiond contract, ABI v6, for Python bridges and tools: payloads, codes, services, QoS.
+"""The frictiond contract, ABI v7, for Python bridges and tools: payloads, codes, services, QoS.
 
 GENERATED FILE, DO NOT EDIT. shared/contract/tests/python_mirror.rs writes it from the field
 tables of the contract (shared/contract/src/payloads.rs, the source of truth, like
@@ -15,10 +15,11 @@ returns.
 import ctypes
 
 # Codes (frictiond.h: FRICTIOND_<NAME>).
-ABI_VERSION = 6
+ABI_VERSION = 7
 MAX_JOINTS = 7
 REJECT_REASONS = 8
 SETPOINT_REJECT_REASONS = 8
+LOAD_REJECT_REASONS = 4
 KEYFRAME_WORDS = 1024
 CONFIG_TEXT_BYTES = 16384
 HIST_BUCKETS = 336
@@ -280,6 +281,19 @@ class LoopStats(ctypes.Structure):
         ("rt_dma_latency_us", ctypes.c_int32),
         # `PACING_*` at publish time, as in Telemetry.
         ("pacing", ctypes.c_uint32),
+        # Loads not taken, by reason index (load table below).
+        ("rejected_loads", ctypes.c_uint64 * 4),
+        # `seq` of the load in force, 0 for `robot.payload` of the configuration.
+        ("load_seq", ctypes.c_uint64),
+        # How far the load in force is blended in, 0 to 1 [-].
+        ("load_blend", ctypes.c_double),
+        # Mass of the load in force (the blend's target) [kg].
+        ("load_mass", ctypes.c_double),
+        # Its centre of mass in the tip frame [m].
+        ("load_com", ctypes.c_double * 3),
+        # Its inertia about the centre of mass, tip-frame axes: Ixx, Iyy, Izz, Ixy, Ixz, Iyz [kg
+        # m^2].
+        ("load_inertia", ctypes.c_double * 6),
         # Energy monitor threshold per motor [J].
         ("e_fric_threshold", ctypes.c_double * MAX_JOINTS),
         # Wake latency: actual minus scheduled wake time.
@@ -319,6 +333,32 @@ class Setpoint(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         return "frictiond::Setpoint"
+
+
+class Load(ctypes.Structure):
+    """frictiond_Load: A payload rigidly on the tip frame, written by an application (libfranka's `setLoad`); frictiond checks it and blends it in over `robot.payload_blend_s`."""
+
+    _fields_ = [
+        # Contract version, `ABI_VERSION`.
+        ("abi_version", ctypes.c_uint32),
+        # Active joints.
+        ("n_joints", ctypes.c_uint32),
+        # +1 per load.
+        ("seq", ctypes.c_uint64),
+        # Write time [ns].
+        ("stamp_ns", ctypes.c_uint64),
+        # Mass [kg].
+        ("mass", ctypes.c_double),
+        # Centre of mass in the tip frame [m].
+        ("com", ctypes.c_double * 3),
+        # Inertia about the centre of mass, tip-frame axes: Ixx, Iyy, Izz, Ixy, Ixz, Iyz [kg
+        # m^2].
+        ("inertia", ctypes.c_double * 6),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "frictiond::Load"
 
 
 class SimTruth(ctypes.Structure):
@@ -419,8 +459,9 @@ _LAYOUT = {
     TorqueCommand: (88, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "u_m": 24, "mode": 80, "fault": 84}),
     Telemetry: (512, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "cycle": 24, "run_id": 32, "wake_ns": 40, "wake_latency_ns": 48, "compute_ns": 56, "sample_age_ns": 64, "setpoint_seq": 72, "state": 80, "compensation": 84, "fault": 88, "mode": 92, "pacing": 96, "phase_error_ns": 100, "flags": 104, "reserved": 108, "compensation_scale": 112, "q_d": 120, "q_err": 176, "tau_f_hat": 232, "tau_f_model": 288, "e_fric": 344, "rho": 400, "u_m": 456}),
     Histogram: (2720, 8, {"count": 0, "min_ns": 8, "max_ns": 16, "sum_ns": 24, "buckets": 32}),
-    LoopStats: (8528, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "period_ns": 24, "start_ns": 32, "cycles": 40, "overruns": 48, "missed_samples": 56, "stale_episodes": 64, "faults": 72, "allocations": 80, "port_allocations": 88, "streams": 96, "receive_errors": 104, "send_errors": 112, "connect_errors": 120, "wait_errors": 128, "rejected": 136, "rejected_setpoints": 200, "run_id": 264, "rt_cpu": 272, "rt_policy": 276, "rt_priority": 280, "rt_memory_locked": 284, "rt_degraded": 288, "state": 292, "compensation": 296, "timing": 300, "rt_dma_latency_us": 304, "pacing": 308, "e_fric_threshold": 312, "wake_latency": 368, "compute": 3088, "sample_age": 5808}),
+    LoopStats: (8656, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "period_ns": 24, "start_ns": 32, "cycles": 40, "overruns": 48, "missed_samples": 56, "stale_episodes": 64, "faults": 72, "allocations": 80, "port_allocations": 88, "streams": 96, "receive_errors": 104, "send_errors": 112, "connect_errors": 120, "wait_errors": 128, "rejected": 136, "rejected_setpoints": 200, "run_id": 264, "rt_cpu": 272, "rt_policy": 276, "rt_priority": 280, "rt_memory_locked": 284, "rt_degraded": 288, "state": 292, "compensation": 296, "timing": 300, "rt_dma_latency_us": 304, "pacing": 308, "rejected_loads": 312, "load_seq": 344, "load_blend": 352, "load_mass": 360, "load_com": 368, "load_inertia": 392, "e_fric_threshold": 440, "wake_latency": 496, "compute": 3216, "sample_age": 5936}),
     Setpoint: (144, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "q_d": 24, "qd_dot": 80, "valid_for_ns": 136}),
+    Load: (104, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "mass": 24, "com": 32, "inertia": 56}),
     SimTruth: (424, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "q": 24, "q_dot": 80, "theta_m": 136, "theta_m_dot": 192, "tau": 248, "tau_f": 304, "friction_state": 360, "stuck": 416, "status": 420}),
     Keyframe: (8240, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "run_id": 24, "cycle": 32, "words": 40, "reserved": 44, "state": 48}),
     DaemonConfig: (16416, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "run_id": 24, "text": 32}),
@@ -449,11 +490,12 @@ TOPIC_QOS = {
     "sim-truth": dict(history_size=1, subscriber_max_buffer_size=1024, subscriber_max_borrowed_samples=2, max_publishers=1, max_subscribers=8, max_nodes=20, enable_safe_overflow=True),
     "keyframe": dict(history_size=1, subscriber_max_buffer_size=64, subscriber_max_borrowed_samples=2, max_publishers=1, max_subscribers=8, max_nodes=20, enable_safe_overflow=True),
     "config": dict(history_size=1, subscriber_max_buffer_size=4, subscriber_max_borrowed_samples=2, max_publishers=1, max_subscribers=8, max_nodes=20, enable_safe_overflow=True),
+    "load": dict(history_size=1, subscriber_max_buffer_size=1024, subscriber_max_borrowed_samples=2, max_publishers=1, max_subscribers=8, max_nodes=20, enable_safe_overflow=True),
 }
 STREAM_QOS = TOPIC_QOS["sensor"]  # of the control streams, sensor and command
 EVENT_QOS = dict(max_notifiers=4, max_listeners=8, max_nodes=20, event_id_max_value=1)
 
 
 def service_name(robot: str, topic: str) -> str:
-    """`frictiond/<robot>/<topic>`, topic one of sensor, command, telemetry, stats, setpoint, sim-truth, keyframe, config."""
+    """`frictiond/<robot>/<topic>`, topic one of sensor, command, telemetry, stats, setpoint, sim-truth, keyframe, config, load."""
     return f"frictiond/{robot}/{topic}"

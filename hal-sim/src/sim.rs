@@ -32,6 +32,7 @@ use frictiond_contract::{
 };
 use frictiond_model::config::ValidConfig;
 use frictiond_model::dynamics::V7;
+use frictiond_model::inertial::Inertial;
 
 use crate::faults::{Fault, Injector};
 use crate::friction::Friction;
@@ -101,8 +102,12 @@ impl Simulator {
         let c = &config.config;
         let p = &c.plant;
         let rate_hz = c.timing.rate_hz;
+        // The plant carries the true payload (plant.payload), not what the controller is told.
+        let mut model = config.model.clone();
+        let truth = p.payload.map_or(Inertial::ZERO, |l| l.inertial());
+        model.arm.set_payload(&truth);
         let plant = Plant::new(
-            &config.model,
+            &model,
             Friction::from_config(&config.model, p),
             1.0 / rate_hz,
             p.substeps,

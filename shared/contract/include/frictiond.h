@@ -1,5 +1,5 @@
 /*
- * frictiond contract, ABI v6: payloads, constants, iceoryx2 type names, service names
+ * frictiond contract, ABI v7: payloads, constants, iceoryx2 type names, service names
  * and QoS, for bridges written in C or C++ (the static assertions need C11 or C++11).
  *
  * GENERATED FILE, DO NOT EDIT. cbindgen generates the structs and constants from
@@ -20,7 +20,7 @@
 #include <stdint.h>
 
 // Contract version carried in every payload's `abi_version`.
-#define FRICTIOND_ABI_VERSION 6
+#define FRICTIOND_ABI_VERSION 7
 
 // Capacity of every per-joint array.
 #define FRICTIOND_MAX_JOINTS 7
@@ -31,6 +31,9 @@
 // Number of setpoint reject reasons counted in `LoopStats::rejected_setpoints` (room for
 // future reasons).
 #define FRICTIOND_SETPOINT_REJECT_REASONS 8
+
+// Number of load reject reasons counted in `LoopStats::rejected_loads`.
+#define FRICTIOND_LOAD_REJECT_REASONS 4
 
 // Words of state a `Keyframe` holds.
 #define FRICTIOND_KEYFRAME_WORDS 1024
@@ -346,6 +349,18 @@ typedef struct frictiond_LoopStats {
   int32_t rt_dma_latency_us;
   // `PACING_*` at publish time, as in Telemetry.
   uint32_t pacing;
+  // Loads not taken, by reason index (load table below).
+  uint64_t rejected_loads[FRICTIOND_LOAD_REJECT_REASONS];
+  // `seq` of the load in force, 0 for `robot.payload` of the configuration.
+  uint64_t load_seq;
+  // How far the load in force is blended in, 0 to 1 [-].
+  double load_blend;
+  // Mass of the load in force (the blend's target) [kg].
+  double load_mass;
+  // Its centre of mass in the tip frame [m].
+  double load_com[3];
+  // Its inertia about the centre of mass, tip-frame axes: Ixx, Iyy, Izz, Ixy, Ixz, Iyz [kg m^2].
+  double load_inertia[6];
   // Energy monitor threshold per motor [J].
   double e_fric_threshold[FRICTIOND_MAX_JOINTS];
   // Wake latency: actual minus scheduled wake time.
@@ -374,6 +389,25 @@ typedef struct frictiond_Setpoint {
   // [ns].
   uint64_t valid_for_ns;
 } frictiond_Setpoint;
+
+// A payload rigidly on the tip frame, written by an application (libfranka's `setLoad`);
+// frictiond checks it and blends it in over `robot.payload_blend_s`.
+typedef struct frictiond_Load {
+  // Contract version, `ABI_VERSION`.
+  uint32_t abi_version;
+  // Active joints.
+  uint32_t n_joints;
+  // +1 per load.
+  uint64_t seq;
+  // Write time [ns].
+  uint64_t stamp_ns;
+  // Mass [kg].
+  double mass;
+  // Centre of mass in the tip frame [m].
+  double com[3];
+  // Inertia about the centre of mass, tip-frame axes: Ixx, Iyy, Izz, Ixy, Ixz, Iyz [kg m^2].
+  double inertia[6];
+} frictiond_Load;
 
 // Ground truth of the simulation, written by hal-sim only.
 typedef struct frictiond_SimTruth {
@@ -474,11 +508,12 @@ typedef struct frictiond_DaemonConfig {
 #define FRICTIOND_HISTOGRAM_TYPE_NAME "frictiond::Histogram"
 #define FRICTIOND_LOOP_STATS_TYPE_NAME "frictiond::LoopStats"
 #define FRICTIOND_SETPOINT_TYPE_NAME "frictiond::Setpoint"
+#define FRICTIOND_LOAD_TYPE_NAME "frictiond::Load"
 #define FRICTIOND_SIM_TRUTH_TYPE_NAME "frictiond::SimTruth"
 #define FRICTIOND_KEYFRAME_TYPE_NAME "frictiond::Keyframe"
 #define FRICTIOND_DAEMON_CONFIG_TYPE_NAME "frictiond::DaemonConfig"
 
-/* Size and alignment of each struct [bytes], ABI v6. */
+/* Size and alignment of each struct [bytes], ABI v7. */
 #define FRICTIOND_SENSOR_SAMPLE_SIZE 152
 #define FRICTIOND_SENSOR_SAMPLE_ALIGN 8
 #define FRICTIOND_TORQUE_COMMAND_SIZE 88
@@ -487,10 +522,12 @@ typedef struct frictiond_DaemonConfig {
 #define FRICTIOND_TELEMETRY_ALIGN 8
 #define FRICTIOND_HISTOGRAM_SIZE 2720
 #define FRICTIOND_HISTOGRAM_ALIGN 8
-#define FRICTIOND_LOOP_STATS_SIZE 8528
+#define FRICTIOND_LOOP_STATS_SIZE 8656
 #define FRICTIOND_LOOP_STATS_ALIGN 8
 #define FRICTIOND_SETPOINT_SIZE 144
 #define FRICTIOND_SETPOINT_ALIGN 8
+#define FRICTIOND_LOAD_SIZE 104
+#define FRICTIOND_LOAD_ALIGN 8
 #define FRICTIOND_SIM_TRUTH_SIZE 424
 #define FRICTIOND_SIM_TRUTH_ALIGN 8
 #define FRICTIOND_KEYFRAME_SIZE 8240
@@ -498,24 +535,26 @@ typedef struct frictiond_DaemonConfig {
 #define FRICTIOND_DAEMON_CONFIG_SIZE 16416
 #define FRICTIOND_DAEMON_CONFIG_ALIGN 8
 
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_SensorSample) == FRICTIOND_SENSOR_SAMPLE_SIZE, "size of frictiond_SensorSample differs from ABI v6");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SensorSample) == FRICTIOND_SENSOR_SAMPLE_ALIGN, "alignment of frictiond_SensorSample differs from ABI v6");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_TorqueCommand) == FRICTIOND_TORQUE_COMMAND_SIZE, "size of frictiond_TorqueCommand differs from ABI v6");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_TorqueCommand) == FRICTIOND_TORQUE_COMMAND_ALIGN, "alignment of frictiond_TorqueCommand differs from ABI v6");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Telemetry) == FRICTIOND_TELEMETRY_SIZE, "size of frictiond_Telemetry differs from ABI v6");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Telemetry) == FRICTIOND_TELEMETRY_ALIGN, "alignment of frictiond_Telemetry differs from ABI v6");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Histogram) == FRICTIOND_HISTOGRAM_SIZE, "size of frictiond_Histogram differs from ABI v6");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Histogram) == FRICTIOND_HISTOGRAM_ALIGN, "alignment of frictiond_Histogram differs from ABI v6");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_LoopStats) == FRICTIOND_LOOP_STATS_SIZE, "size of frictiond_LoopStats differs from ABI v6");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_LoopStats) == FRICTIOND_LOOP_STATS_ALIGN, "alignment of frictiond_LoopStats differs from ABI v6");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Setpoint) == FRICTIOND_SETPOINT_SIZE, "size of frictiond_Setpoint differs from ABI v6");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Setpoint) == FRICTIOND_SETPOINT_ALIGN, "alignment of frictiond_Setpoint differs from ABI v6");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_SimTruth) == FRICTIOND_SIM_TRUTH_SIZE, "size of frictiond_SimTruth differs from ABI v6");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SimTruth) == FRICTIOND_SIM_TRUTH_ALIGN, "alignment of frictiond_SimTruth differs from ABI v6");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Keyframe) == FRICTIOND_KEYFRAME_SIZE, "size of frictiond_Keyframe differs from ABI v6");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Keyframe) == FRICTIOND_KEYFRAME_ALIGN, "alignment of frictiond_Keyframe differs from ABI v6");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_DaemonConfig) == FRICTIOND_DAEMON_CONFIG_SIZE, "size of frictiond_DaemonConfig differs from ABI v6");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_DaemonConfig) == FRICTIOND_DAEMON_CONFIG_ALIGN, "alignment of frictiond_DaemonConfig differs from ABI v6");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_SensorSample) == FRICTIOND_SENSOR_SAMPLE_SIZE, "size of frictiond_SensorSample differs from ABI v7");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SensorSample) == FRICTIOND_SENSOR_SAMPLE_ALIGN, "alignment of frictiond_SensorSample differs from ABI v7");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_TorqueCommand) == FRICTIOND_TORQUE_COMMAND_SIZE, "size of frictiond_TorqueCommand differs from ABI v7");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_TorqueCommand) == FRICTIOND_TORQUE_COMMAND_ALIGN, "alignment of frictiond_TorqueCommand differs from ABI v7");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Telemetry) == FRICTIOND_TELEMETRY_SIZE, "size of frictiond_Telemetry differs from ABI v7");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Telemetry) == FRICTIOND_TELEMETRY_ALIGN, "alignment of frictiond_Telemetry differs from ABI v7");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Histogram) == FRICTIOND_HISTOGRAM_SIZE, "size of frictiond_Histogram differs from ABI v7");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Histogram) == FRICTIOND_HISTOGRAM_ALIGN, "alignment of frictiond_Histogram differs from ABI v7");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_LoopStats) == FRICTIOND_LOOP_STATS_SIZE, "size of frictiond_LoopStats differs from ABI v7");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_LoopStats) == FRICTIOND_LOOP_STATS_ALIGN, "alignment of frictiond_LoopStats differs from ABI v7");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Setpoint) == FRICTIOND_SETPOINT_SIZE, "size of frictiond_Setpoint differs from ABI v7");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Setpoint) == FRICTIOND_SETPOINT_ALIGN, "alignment of frictiond_Setpoint differs from ABI v7");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Load) == FRICTIOND_LOAD_SIZE, "size of frictiond_Load differs from ABI v7");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Load) == FRICTIOND_LOAD_ALIGN, "alignment of frictiond_Load differs from ABI v7");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_SimTruth) == FRICTIOND_SIM_TRUTH_SIZE, "size of frictiond_SimTruth differs from ABI v7");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SimTruth) == FRICTIOND_SIM_TRUTH_ALIGN, "alignment of frictiond_SimTruth differs from ABI v7");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Keyframe) == FRICTIOND_KEYFRAME_SIZE, "size of frictiond_Keyframe differs from ABI v7");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Keyframe) == FRICTIOND_KEYFRAME_ALIGN, "alignment of frictiond_Keyframe differs from ABI v7");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_DaemonConfig) == FRICTIOND_DAEMON_CONFIG_SIZE, "size of frictiond_DaemonConfig differs from ABI v7");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_DaemonConfig) == FRICTIOND_DAEMON_CONFIG_ALIGN, "alignment of frictiond_DaemonConfig differs from ABI v7");
 
 /* Service names: "frictiond/<robot>/<suffix>", e.g. "frictiond/sim/sensor".
  * FRICTIOND_SERVICE_NAME("sim", FRICTIOND_SENSOR_SERVICE_SUFFIX) builds one from string literals. */
@@ -529,6 +568,7 @@ FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_DaemonConfig) == FRICTIOND_D
 #define FRICTIOND_SIM_TRUTH_SERVICE_SUFFIX "sim-truth"
 #define FRICTIOND_KEYFRAME_SERVICE_SUFFIX "keyframe"
 #define FRICTIOND_CONFIG_SERVICE_SUFFIX "config"
+#define FRICTIOND_LOAD_SERVICE_SUFFIX "load"
 
 /* Publish-subscribe services: payload and QoS. A port opens the existing service without
  * requirements and creates it with exactly these values when it does not exist yet. */
@@ -620,6 +660,17 @@ FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_DaemonConfig) == FRICTIOND_D
 #define FRICTIOND_CONFIG_MAX_NODES 20
 #define FRICTIOND_CONFIG_ENABLE_SAFE_OVERFLOW 1
 #define FRICTIOND_CONFIG_HAS_EVENT 0
+/* load: frictiond_Load */
+#define FRICTIOND_LOAD_PAYLOAD frictiond_Load
+#define FRICTIOND_LOAD_PAYLOAD_TYPE_NAME FRICTIOND_LOAD_TYPE_NAME
+#define FRICTIOND_LOAD_HISTORY_SIZE 1
+#define FRICTIOND_LOAD_SUBSCRIBER_MAX_BUFFER_SIZE 1024
+#define FRICTIOND_LOAD_SUBSCRIBER_MAX_BORROWED_SAMPLES 2
+#define FRICTIOND_LOAD_MAX_PUBLISHERS 1
+#define FRICTIOND_LOAD_MAX_SUBSCRIBERS 8
+#define FRICTIOND_LOAD_MAX_NODES 20
+#define FRICTIOND_LOAD_ENABLE_SAFE_OVERFLOW 1
+#define FRICTIOND_LOAD_HAS_EVENT 0
 
 /* Event services, same names as their streams (sensor, command), all with this QoS. */
 #define FRICTIOND_EVENT_MAX_NOTIFIERS 4

@@ -22,4 +22,4 @@ pub mod topic;
 
 pub use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 pub use payloads::*;
-pub use reject::{RejectReason, SetpointReject};
+pub use reject::{LoadReject, RejectReason, SetpointReject};

@@ -18,11 +18,11 @@ use frictiond_contract_derive::Table;
 use iceoryx2_bb_derive_macros::ZeroCopySend;
 
 use crate::fields::{Described, Table};
-use crate::reject::{RejectReason, SetpointReject};
+use crate::reject::{LoadReject, RejectReason, SetpointReject};
 use crate::ZeroCopySend;
 
 /// Contract version carried in every payload's `abi_version`.
-pub const ABI_VERSION: u32 = 6;
+pub const ABI_VERSION: u32 = 7;
 /// Capacity of every per-joint array.
 pub const MAX_JOINTS: usize = 7;
 /// Number of reject reasons counted in `LoopStats::rejected` (room for future reasons).
@@ -30,6 +30,8 @@ pub const REJECT_REASONS: usize = 8;
 /// Number of setpoint reject reasons counted in `LoopStats::rejected_setpoints` (room for
 /// future reasons).
 pub const SETPOINT_REJECT_REASONS: usize = 8;
+/// Number of load reject reasons counted in `LoopStats::rejected_loads`.
+pub const LOAD_REJECT_REASONS: usize = 4;
 /// Words of state a `Keyframe` holds.
 pub const KEYFRAME_WORDS: usize = 1024;
 /// Bytes of the effective configuration text a `DaemonConfig` holds (UTF-8, NUL-padded).
@@ -347,6 +349,19 @@ pub struct LoopStats {
     pub rt_dma_latency_us: i32,
     /// `PACING_*` at publish time, as in Telemetry.
     pub pacing: u32,
+    /// Loads not taken, by reason index (load table below).
+    #[field(counter, names = LoadReject::NAMES)]
+    pub rejected_loads: [u64; LOAD_REJECT_REASONS],
+    /// `seq` of the load in force, 0 for `robot.payload` of the configuration.
+    pub load_seq: u64,
+    /// How far the load in force is blended in, 0 to 1 [-].
+    pub load_blend: f64,
+    /// Mass of the load in force (the blend's target) [kg].
+    pub load_mass: f64,
+    /// Its centre of mass in the tip frame [m].
+    pub load_com: [f64; 3],
+    /// Its inertia about the centre of mass, tip-frame axes: Ixx, Iyy, Izz, Ixy, Ixz, Iyz [kg m^2].
+    pub load_inertia: [f64; 6],
     /// Energy monitor threshold per motor [J].
     pub e_fric_threshold: [f64; MAX_JOINTS],
     /// Wake latency: actual minus scheduled wake time.
@@ -377,6 +392,28 @@ pub struct Setpoint {
     /// The setpoint expires this long after `stamp_ns`; frictiond then holds the last position
     /// [ns].
     pub valid_for_ns: u64,
+}
+
+/// A payload rigidly on the tip frame, written by an application (libfranka's `setLoad`);
+/// frictiond checks it and blends it in over `robot.payload_blend_s`.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Table)]
+#[type_name("frictiond::Load")]
+#[repr(C)]
+pub struct Load {
+    /// Contract version, `ABI_VERSION`.
+    pub abi_version: u32,
+    /// Active joints.
+    pub n_joints: u32,
+    /// +1 per load.
+    pub seq: u64,
+    /// Write time [ns].
+    pub stamp_ns: u64,
+    /// Mass [kg].
+    pub mass: f64,
+    /// Centre of mass in the tip frame [m].
+    pub com: [f64; 3],
+    /// Inertia about the centre of mass, tip-frame axes: Ixx, Iyy, Izz, Ixy, Ixz, Iyz [kg m^2].
+    pub inertia: [f64; 6],
 }
 
 /// Ground truth of the simulation, written by hal-sim only.
@@ -485,6 +522,7 @@ zeroed_with_abi!(
     Telemetry,
     LoopStats,
     Setpoint,
+    Load,
     SimTruth,
     Keyframe,
     DaemonConfig
@@ -511,13 +549,14 @@ impl Default for Histogram {
 
 /// Every struct of the contract with the size and alignment the ABI fixes for it (checked at
 /// compile time below); the C header, the Python mirror and their checks walk this list.
-pub const LAYOUT: [(&Table, usize, usize); 9] = [
+pub const LAYOUT: [(&Table, usize, usize); 10] = [
     (SensorSample::TABLE, 152, 8),
     (TorqueCommand::TABLE, 88, 8),
     (Telemetry::TABLE, 512, 8),
     (Histogram::TABLE, 32 + 8 * HIST_BUCKETS, 8),
-    (LoopStats::TABLE, 368 + 3 * (32 + 8 * HIST_BUCKETS), 8),
+    (LoopStats::TABLE, 496 + 3 * (32 + 8 * HIST_BUCKETS), 8),
     (Setpoint::TABLE, 144, 8),
+    (Load::TABLE, 104, 8),
     (SimTruth::TABLE, 424, 8),
     (Keyframe::TABLE, 48 + 8 * KEYFRAME_WORDS, 8),
     (DaemonConfig::TABLE, 32 + CONFIG_TEXT_BYTES, 8),
@@ -538,6 +577,7 @@ const _: () = {
 // Every reason has its slot.
 const _: () = assert!(RejectReason::ALL.len() <= REJECT_REASONS);
 const _: () = assert!(SetpointReject::ALL.len() <= SETPOINT_REJECT_REASONS);
+const _: () = assert!(LoadReject::ALL.len() <= LOAD_REJECT_REASONS);
 
 /// Lists scalar constants with their values, for the generated mirrors (the C header's macros
 /// come from cbindgen, the Python module from this list).
@@ -554,6 +594,7 @@ constant_list!(
     MAX_JOINTS,
     REJECT_REASONS,
     SETPOINT_REJECT_REASONS,
+    LOAD_REJECT_REASONS,
     KEYFRAME_WORDS,
     CONFIG_TEXT_BYTES,
     HIST_BUCKETS,

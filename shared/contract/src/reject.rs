@@ -98,6 +98,25 @@ reasons! {
     }
 }
 
+reasons! {
+    /// Why a load (a payload on the tip) was not taken; the discriminant indexes
+    /// `LoopStats::rejected_loads`.
+    pub enum LoadReject {
+        /// Wrong `abi_version` or `n_joints`.
+        #[error("load abi_version or n_joints differs from the configuration")]
+        Mismatch = 0 => "mismatch",
+        /// Not a physical body: non-finite, negative mass, or an inertia no body has.
+        #[error("load is not a physical body")]
+        NotPhysical = 1 => "not_physical",
+        /// `seq` not greater than that of the load in force.
+        #[error("load seq does not increase")]
+        Stale = 2 => "stale",
+        /// With it, the gravity Lipschitz bound alpha would break condition (38).
+        #[error("load too heavy for the gains: condition (38) would fail")]
+        TooHeavy = 3 => "too_heavy",
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

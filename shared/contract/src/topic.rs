@@ -9,7 +9,8 @@
 
 use crate::fields::{Described, Table};
 use crate::payloads::{
-    DaemonConfig, Keyframe, LoopStats, SensorSample, Setpoint, SimTruth, Telemetry, TorqueCommand,
+    DaemonConfig, Keyframe, Load, LoopStats, SensorSample, Setpoint, SimTruth, Telemetry,
+    TorqueCommand,
 };
 
 /// Every service name starts with this.
@@ -34,6 +35,8 @@ pub enum Topic {
     Keyframe,
     /// `DaemonConfig`, frictiond -> recorders, once per run.
     Config,
+    /// `Load`, application -> frictiond: the payload on the tip.
+    Load,
 }
 
 /// QoS of a publish-subscribe service, applied when the service is created.
@@ -99,7 +102,7 @@ pub const EVENT_NEW_SAMPLE: usize = 1;
 
 impl Topic {
     /// All topics, in contract order.
-    pub const ALL: [Topic; 8] = [
+    pub const ALL: [Topic; 9] = [
         Topic::Sensor,
         Topic::Command,
         Topic::Telemetry,
@@ -108,6 +111,7 @@ impl Topic {
         Topic::SimTruth,
         Topic::Keyframe,
         Topic::Config,
+        Topic::Load,
     ];
 
     /// Position in [`Topic::ALL`].
@@ -126,6 +130,7 @@ impl Topic {
             Topic::SimTruth => "sim-truth",
             Topic::Keyframe => "keyframe",
             Topic::Config => "config",
+            Topic::Load => "load",
         }
     }
 
@@ -217,7 +222,8 @@ messages!(
     Setpoint => Setpoint,
     SimTruth => SimTruth,
     Keyframe => Keyframe,
-    DaemonConfig => Config
+    DaemonConfig => Config,
+    Load => Load
 );
 
 #[cfg(test)]
@@ -240,7 +246,8 @@ mod tests {
                 "frictiond/arm-1/setpoint",
                 "frictiond/arm-1/sim-truth",
                 "frictiond/arm-1/keyframe",
-                "frictiond/arm-1/config"
+                "frictiond/arm-1/config",
+                "frictiond/arm-1/load"
             ]
         );
         for (i, t) in Topic::ALL.into_iter().enumerate() {

@@ -126,6 +126,48 @@ impl Inertial {
         }
     }
 
+    /// The body `w` of the way from `self` to `o` (both in the same frame), blended in the
+    /// parameters the dynamics are linear in: mass, first moment m c and the inertia about the
+    /// frame's origin. So the torques a model needs move by `w` of their change, and a `w`
+    /// that moves smoothly from 0 to 1 blends a payload in without a torque step.
+    pub fn blend(&self, o: &Self, w: f64) -> Self {
+        let about_origin = |b: &Self| {
+            b.inertia
+                + (Matrix3::identity() * b.com.norm_squared() - b.com * b.com.transpose()) * b.mass
+        };
+        let mass = self.mass + (o.mass - self.mass) * w;
+        let h = self.com * self.mass + (o.com * o.mass - self.com * self.mass) * w;
+        let i_o = about_origin(self) + (about_origin(o) - about_origin(self)) * w;
+        let com = if mass > 0.0 {
+            h / mass
+        } else {
+            Vector3::zeros()
+        };
+        Self {
+            mass,
+            com,
+            inertia: i_o
+                - (Matrix3::identity() * com.norm_squared() - com * com.transpose()) * mass,
+        }
+    }
+
+    /// As 10 numbers: mass, com (3), [Ixx, Iyy, Izz, Ixy, Ixz, Iyz].
+    pub fn to_array(&self) -> [f64; 10] {
+        let e = self.elements();
+        [
+            self.mass, self.com.x, self.com.y, self.com.z, e[0], e[1], e[2], e[3], e[4], e[5],
+        ]
+    }
+
+    /// From [`Inertial::to_array`]'s 10 numbers.
+    pub fn from_array(a: &[f64; 10]) -> Self {
+        Self::from_elements(
+            a[0],
+            [a[1], a[2], a[3]],
+            [a[4], a[5], a[6], a[7], a[8], a[9]],
+        )
+    }
+
     /// Checks that these are the parameters of a real body: finite, mass >= 0, the tensor
     /// symmetric positive semidefinite and its principal moments obeying the triangle
     /// inequality (each at most the sum of the other two), all to a relative 1e-9.
@@ -170,6 +212,24 @@ mod tests {
         assert!((x.com - y.com).norm() < 1e-14);
         assert!((x.inertia - y.inertia).norm() < 1e-14);
         assert_eq!(x.mass, 2.5);
+    }
+
+    #[test]
+    fn blend_ends_at_both_bodies_and_is_linear_in_mass_first_moment_and_origin_inertia() {
+        let a = Inertial::from_elements(0.5, [0.0, 0.0, 0.05], [1e-3, 1e-3, 5e-4, 0.0, 0.0, 0.0]);
+        let b =
+            Inertial::from_elements(2.0, [0.02, -0.01, 0.1], [4e-3, 5e-3, 3e-3, 1e-4, 0.0, 0.0]);
+        for (w, want) in [(0.0, a), (1.0, b)] {
+            let x = a.blend(&b, w);
+            assert!((x.mass - want.mass).abs() < 1e-15 && (x.com - want.com).norm() < 1e-15);
+            assert!((x.inertia - want.inertia).norm() < 1e-15);
+        }
+        // Halfway: half of each in every linear parameter, and a physical body.
+        let h = a.blend(&b, 0.5);
+        assert!((h.mass - 1.25).abs() < 1e-15);
+        assert!((h.com * h.mass - (a.com * a.mass + b.com * b.mass) * 0.5).norm() < 1e-15);
+        assert!(h.physical().is_ok());
+        assert_eq!(Inertial::from_array(&b.to_array()), b);
     }
 
     #[test]

@@ -3,7 +3,8 @@
 use frictiond_contract::fields::Fields;
 use frictiond_contract::topic::Topic;
 use frictiond_contract::{
-    DaemonConfig, Keyframe, LoopStats, SensorSample, Setpoint, SimTruth, Telemetry, TorqueCommand,
+    DaemonConfig, Keyframe, Load, LoopStats, SensorSample, Setpoint, SimTruth, Telemetry,
+    TorqueCommand,
 };
 
 /// A stamp within this of the receive time [ns] is taken as this host's CLOCK_MONOTONIC.
@@ -28,6 +29,8 @@ pub enum Payload {
     Keyframe(Box<Keyframe>),
     /// From `config` (boxed: 16 KiB).
     Config(Box<DaemonConfig>),
+    /// From `load`.
+    Load(Load),
 }
 
 impl Payload {
@@ -42,6 +45,7 @@ impl Payload {
             Topic::SimTruth => Payload::SimTruth(SimTruth::zeroed()),
             Topic::Keyframe => Payload::Keyframe(Box::new(Keyframe::zeroed())),
             Topic::Config => Payload::Config(Box::new(DaemonConfig::zeroed())),
+            Topic::Load => Payload::Load(Load::zeroed()),
         }
     }
 
@@ -56,6 +60,7 @@ impl Payload {
             Payload::SimTruth(_) => Topic::SimTruth,
             Payload::Keyframe(_) => Topic::Keyframe,
             Payload::Config(_) => Topic::Config,
+            Payload::Load(_) => Topic::Load,
         }
     }
 
@@ -70,6 +75,7 @@ impl Payload {
             Payload::SimTruth(p) => p,
             Payload::Keyframe(p) => p.as_ref(),
             Payload::Config(p) => p.as_ref(),
+            Payload::Load(p) => p,
         }
     }
 
@@ -84,6 +90,7 @@ impl Payload {
             Payload::SimTruth(p) => p,
             Payload::Keyframe(p) => p.as_mut(),
             Payload::Config(p) => p.as_mut(),
+            Payload::Load(p) => p,
         }
     }
 
@@ -98,6 +105,7 @@ impl Payload {
             Payload::SimTruth(p) => p.stamp_ns,
             Payload::Keyframe(p) => p.stamp_ns,
             Payload::Config(p) => p.stamp_ns,
+            Payload::Load(p) => p.stamp_ns,
         }
     }
 }

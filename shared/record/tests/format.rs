@@ -11,8 +11,8 @@ use frictiond_contract::fields::{Elem, Fields, Table, ValueMut};
 use frictiond_contract::histogram::record;
 use frictiond_contract::topic::Topic;
 use frictiond_contract::{
-    DaemonConfig, Keyframe, LoopStats, SensorSample, Setpoint, SimTruth, Telemetry, TorqueCommand,
-    HIST_BUCKETS,
+    DaemonConfig, Keyframe, Load, LoopStats, SensorSample, Setpoint, SimTruth, Telemetry,
+    TorqueCommand, HIST_BUCKETS,
 };
 use frictiond_record::compare::first_difference;
 use frictiond_record::decode::decode;
@@ -174,6 +174,16 @@ fn setpoint() -> Setpoint {
     s
 }
 
+fn load() -> Load {
+    let mut l = Load::zeroed();
+    l.n_joints = 7;
+    l.seq = 2;
+    l.mass = 2.0;
+    l.com = [0.0, 0.01, 0.05];
+    l.inertia[2] = 1e-3;
+    l
+}
+
 fn encoded(stream: Topic) -> Vec<String> {
     let mut out = Vec::new();
     let mut one = |f: &dyn Fn(&mut String)| {
@@ -197,6 +207,7 @@ fn encoded(stream: Topic) -> Vec<String> {
         Topic::SimTruth => one(&|s| encode(s, &truth())),
         Topic::Keyframe => one(&|s| encode(s, &keyframe())),
         Topic::Config => one(&|s| encode(s, &config("[robot]\nname = \"x\"\n"))),
+        Topic::Load => one(&|s| encode(s, &load())),
     }
     out
 }
@@ -460,7 +471,7 @@ fn an_mcap_written_in_memory_reads_back_with_the_mcap_crate() {
         })
         .unwrap();
     }
-    assert_eq!(rec.counts(), [2, 1, 3000, 2, 1, 1, 0, 0]);
+    assert_eq!(rec.counts(), [2, 1, 3000, 2, 1, 1, 0, 0, 0]);
     let bytes = rec.finish().unwrap().into_inner();
 
     let summary = mcap::Summary::read(&bytes)

@@ -215,6 +215,26 @@ fn check_robot(r: &mut Rules, c: &Config, chain: Option<Chain>) -> Option<RobotM
         r.fail("robot.gravity", "must be 3 finite numbers".into());
         ok = false;
     }
+    for (key, p) in [
+        ("robot.payload", &rb.payload),
+        ("plant.payload", &c.plant.payload),
+    ] {
+        if let Some(e) = p.as_ref().and_then(|p| p.inertial().physical().err()) {
+            r.fail(
+                key,
+                format!("{e} (mass [kg], com [m] and inertia [kg m^2] in the tip frame)"),
+            );
+            ok = false;
+        }
+    }
+    r.range(
+        "robot.payload_blend_s",
+        rb.payload_blend_s,
+        0.0,
+        false,
+        10.0,
+        " [s]",
+    );
     let (coupling, chain) = (coupling?, chain?);
     if !ok {
         return None;
@@ -228,7 +248,11 @@ fn check_robot(r: &mut Rules, c: &Config, chain: Option<Chain>) -> Option<RobotM
         tau_max: v7(&rb.tau_max),
         speed_max: v7(&rb.speed_max),
     };
-    let model = RobotModel::new(coupling, &motors, ArmModel::new(chain, rb.gravity));
+    let mut arm = ArmModel::new(chain, rb.gravity);
+    if let Some(p) = &rb.payload {
+        arm.set_payload(&p.inertial());
+    }
+    let model = RobotModel::new(coupling, &motors, arm);
     if model.is_none() {
         r.fail(
             "robot.k_m",

@@ -196,10 +196,42 @@ pub struct RobotConfig {
     /// Gravity in the base frame [m/s^2].
     #[serde(default = "default_gravity")]
     pub gravity: [f64; 3],
+    /// The payload on the tip frame the controller's model includes (libfranka's `setLoad`);
+    /// at run time the `load` service replaces it. Default: none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub payload: Option<PayloadConfig>,
+    /// How long a new payload takes to blend in [s] (no torque step).
+    #[serde(default = "default_payload_blend_s")]
+    pub payload_blend_s: f64,
     /// Rigid-body model as a DH table, one entry per link (1 to 7). Give this or `urdf`; with
     /// neither, the LWR-class arm of [`crate::dh::lwr_default_links`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub links: Option<Vec<Link>>,
+}
+
+/// A payload rigidly on the tip frame: what libfranka's `setLoad` takes.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PayloadConfig {
+    /// Mass \[kg\].
+    pub mass: f64,
+    /// Centre of mass in the tip frame \[m\].
+    #[serde(default)]
+    pub com: [f64; 3],
+    /// Inertia about the centre of mass, tip-frame axes, [Ixx, Iyy, Izz, Ixy, Ixz, Iyz] [kg m^2].
+    #[serde(default)]
+    pub inertia: [f64; 6],
+}
+
+impl PayloadConfig {
+    /// As inertial parameters in the tip frame.
+    pub fn inertial(&self) -> crate::inertial::Inertial {
+        crate::inertial::Inertial::from_elements(self.mass, self.com, self.inertia)
+    }
+}
+
+fn default_payload_blend_s() -> f64 {
+    0.5
 }
 
 /// `[controller]`: gains of eq. (35), link coordinates.
@@ -654,6 +686,9 @@ pub struct PlantConfig {
     pub watchdog_periods: u32,
     /// Initial link pose q [rad].
     pub initial_q: Joints,
+    /// The true payload on the tip frame, whatever the controller is told; default: none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub payload: Option<PayloadConfig>,
 }
 
 impl Default for PlantConfig {
@@ -674,6 +709,7 @@ impl Default for PlantConfig {
             substeps: 4,
             watchdog_periods: 20,
             initial_q: Joints::all([0.0, 0.5, 0.0, -1.0, 0.0, 0.5, 0.0]),
+            payload: None,
         }
     }
 }
