@@ -41,18 +41,21 @@
 //! ```
 
 use frictiond_contract::{
-    SensorSample, Setpoint, SetpointReject, Telemetry, TorqueCommand, FAULT_NON_FINITE, MAX_JOINTS,
-    MODE_ACTIVE, MODE_FAULT, STATE_ACTIVE, STATE_FAULT,
+    Load, LoadReject, SensorSample, Setpoint, SetpointReject, Telemetry, TorqueCommand,
+    FAULT_NON_FINITE, MAX_JOINTS, MODE_ACTIVE, MODE_FAULT, STATE_ACTIVE, STATE_FAULT,
 };
+use frictiond_model::config::rules::condition_38_margin;
 use frictiond_model::config::{CompensationMode, Feedforward, TrajectoryConfig, ValidConfig};
 use frictiond_model::coupling::{Coupling, Paired};
 use frictiond_model::dynamics::{ArmModel, M7, V7};
+use frictiond_model::inertial::Inertial;
 use frictiond_model::robot::RobotModel;
 
 use crate::actuation::{Acted, CommandHistory};
 use crate::energy::{EnergyMonitor, EnergyParams};
 use crate::filters::{FilteredDerivative, LowPass};
 use crate::friction::model_friction;
+use crate::load::LoadBlend;
 use crate::observer::FrictionObserver;
 use crate::reference::Reference;
 
@@ -149,6 +152,9 @@ pub struct ControllerParams {
     pub energy_enabled: bool,
     /// The reference.
     pub trajectory: TrajectoryConfig,
+    /// The configured payload on the tip (`robot.payload`) and how long a new one takes to
+    /// blend in (`robot.payload_blend_s`) [s].
+    pub load: (Inertial, f64),
 }
 
 impl ControllerParams {
@@ -187,6 +193,10 @@ impl ControllerParams {
             },
             energy_enabled: c.energy.enabled,
             trajectory: c.trajectory.clone(),
+            load: (
+                c.robot.payload.map_or(Inertial::ZERO, |p| p.inertial()),
+                c.robot.payload_blend_s,
+            ),
         }
     }
 }
@@ -227,6 +237,7 @@ pub struct Controller {
     energy: EnergyMonitor,
     energy_enabled: bool,
     reference: Reference,
+    load: LoadBlend,
     /// The commands sent, for the torque that acted over each sample interval.
     history: CommandHistory,
     /// tau_am of the previous sample [Nm].
@@ -282,6 +293,12 @@ impl Controller {
             energy: EnergyMonitor::new(&p.energy, dt),
             energy_enabled: p.energy_enabled,
             reference: Reference::new(&p.trajectory),
+            load: LoadBlend::new(
+                p.load.0,
+                p.load.1,
+                condition_38_margin(m, &p.law.k_p, p.law.beta).unwrap_or(0.0),
+                m.arm.n() as u32,
+            ),
             history: CommandHistory::new(Acted {
                 u_m: V7::zeros(),
                 compensation: V7::zeros(),
@@ -352,6 +369,9 @@ impl Controller {
     /// One cycle on a sample (validated by the caller; this is still safe on any input): the
     /// command to publish and the cycle's telemetry (timing fields left 0 for the caller).
     pub fn step(&mut self, sample: &SensorSample, input: &StepInput) -> Step {
+        // The payload blends on with the cycles that control (and stands still in HOLD).
+        self.load.advance(self.dt);
+        self.apply_load();
         let mut cmd = TorqueCommand::zeroed();
         cmd.n_joints = self.n_joints();
         cmd.seq = sample.seq;
@@ -456,6 +476,7 @@ impl Controller {
         tel.tau_f_model.copy_from_slice(tau_f_model.as_slice());
         tel.e_fric.copy_from_slice(self.energy.e_fric().as_slice());
         tel.rho.copy_from_slice(rho.as_slice());
+        tel.tau_residual.copy_from_slice((tau - tau_d).as_slice());
 
         let all_finite = u_m.iter().all(|x| x.is_finite())
             && tel.q_err.iter().all(|x| x.is_finite())
@@ -506,6 +527,24 @@ impl Controller {
         }
     }
 
+    /// Offers a payload for the tip ([`LoadBlend::offer`]).
+    pub fn offer_load(&mut self, l: &Load) -> Result<(), LoadReject> {
+        self.load.offer(l, &self.law.arm)
+    }
+
+    /// Puts the load acting now into the arm's model (after a step of the blend, or a restore).
+    pub fn apply_load(&mut self) {
+        let payload = self.load.current();
+        if payload != *self.law.arm.payload() {
+            self.law.arm.set_payload(&payload);
+        }
+    }
+
+    /// The load in force, its seq and how far it is blended in.
+    pub fn load_in_force(&self) -> (Inertial, u64, f64) {
+        self.load.in_force()
+    }
+
     /// Offers an external setpoint to the reference (a rejected one leaves the previous one in
     /// force); the reason it was not taken.
     pub fn offer_setpoint(&mut self, sp: &Setpoint) -> Result<(), SetpointReject> {
@@ -521,6 +560,7 @@ impl Controller {
     }
 }
 crate::snapshot!(Controller {
+    load,
     velocity,
     torque_rate,
     net_torque,

@@ -34,8 +34,8 @@
 use frictiond_contract::fields::Field;
 use frictiond_contract::histogram::record;
 use frictiond_contract::{
-    Keyframe, LoopStats, SensorSample, Setpoint, SetpointReject, Telemetry, TorqueCommand,
-    FAULT_PUBLISH, KEYFRAME_WORDS, MAX_JOINTS, MODE_HOLD, TELEMETRY_NO_STEP,
+    Keyframe, Load, LoopStats, SensorSample, Setpoint, SetpointReject, Telemetry, TorqueCommand,
+    FAULT_PUBLISH, KEYFRAME_WORDS, MAX_JOINTS, MODE_HOLD, TELEMETRY_LOAD, TELEMETRY_NO_STEP,
     TELEMETRY_PUBLISH_FAILED, TELEMETRY_SAMPLE, TELEMETRY_SETPOINT,
 };
 use frictiond_model::config::ValidConfig;
@@ -103,6 +103,8 @@ pub struct CycleInput<'a> {
     pub sample: Option<(&'a SensorSample, u128)>,
     /// The newest setpoint, if one came.
     pub setpoint: Option<&'a Setpoint>,
+    /// The newest load, if one came.
+    pub load: Option<&'a Load>,
     /// When the cycle woke.
     pub wake: Wake,
     /// Compensation scale of the shutdown ramp, 1 outside it ([`crate::shutdown`]).
@@ -115,6 +117,7 @@ impl CycleInput<'_> {
         Self {
             sample: None,
             setpoint: None,
+            load: None,
             wake,
             compensation_scale: 1.0,
         }
@@ -255,8 +258,21 @@ impl Cycle {
                 what: "the keyframe's cycle",
             });
         }
+        // What follows from the state rather than being part of it: the arm's payload.
+        loaded.controller.apply_load();
+        loaded.report_load();
         *self = loaded;
         Ok(())
+    }
+
+    /// The load in force, into the statistics.
+    fn report_load(&mut self) {
+        let (load, seq, blend) = self.controller.load_in_force();
+        self.stats.load_seq = seq;
+        self.stats.load_blend = blend;
+        self.stats.load_mass = load.mass;
+        self.stats.load_com = load.com.into();
+        self.stats.load_inertia = load.elements();
     }
 
     /// Offers a setpoint that came to the controller while ACTIVE, counting every one not taken
@@ -289,6 +305,12 @@ impl Cycle {
     /// per sample, and where a cycle without a sample means the stream was lost).
     pub fn decide(&mut self, input: &CycleInput) -> Decision {
         let state_before = self.supervisor.state();
+        // A load is taken in every state (it describes the arm, not the motion).
+        if let Some(l) = input.load {
+            if let Err(reason) = self.controller.offer_load(l) {
+                self.stats.rejected_loads[reason.index()] += 1;
+            }
+        }
         let mut cmd = TorqueCommand::zeroed();
         cmd.n_joints = self.stats.n_joints;
         cmd.seq = self.last_published_seq;
@@ -384,6 +406,11 @@ impl Cycle {
             tel.flags |= TELEMETRY_SETPOINT;
             tel.setpoint_seq = sp.seq;
         }
+        if let Some(l) = input.load {
+            tel.flags |= TELEMETRY_LOAD;
+            tel.load_seq = l.seq;
+        }
+        self.report_load();
         Decision {
             command: answered.then_some(cmd),
             telemetry: tel,
@@ -778,13 +805,19 @@ mod tests {
             sp.stamp_ns = s.stamp_ns;
             sp.valid_for_ns = 1_000_000;
             sp.q_d = [0.01; 7];
-            (s, sp)
+            // A load mid-blend at any keyframe: 1.5 kg every 40 cycles, alternating with none.
+            let mut l = Load::zeroed();
+            (l.n_joints, l.seq, l.stamp_ns) = (7, k / 40 + 1, s.stamp_ns);
+            l.mass = if (k / 40) % 2 == 0 { 1.5 } else { 0.0 };
+            l.com = [0.0, 0.0, 0.05];
+            (s, sp, l)
         };
         let step = |c: &mut Cycle, k: u64| {
-            let (s, sp) = input_of(k);
+            let (s, sp, l) = input_of(k);
             let input = CycleInput {
                 sample: (!k.is_multiple_of(13)).then_some((&s, 7)),
                 setpoint: (k.is_multiple_of(5)).then_some(&sp),
+                load: (k.is_multiple_of(40)).then_some(&l),
                 wake: Wake {
                     at_ns: s.stamp_ns + 1_000,
                     ..Wake::default()

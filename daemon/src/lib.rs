@@ -27,6 +27,7 @@ pub mod cycle;
 pub mod energy;
 pub mod filters;
 pub mod friction;
+pub mod load;
 pub mod observer;
 pub mod reference;
 pub mod replay;

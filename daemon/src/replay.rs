@@ -21,8 +21,8 @@ use std::collections::HashMap;
 use frictiond_contract::fields::Fields;
 use frictiond_contract::topic::Topic;
 use frictiond_contract::{
-    Keyframe, SensorSample, Setpoint, Telemetry, TorqueCommand, TELEMETRY_PUBLISH_FAILED,
-    TELEMETRY_SAMPLE, TELEMETRY_SETPOINT,
+    Keyframe, Load, SensorSample, Setpoint, Telemetry, TorqueCommand, TELEMETRY_LOAD,
+    TELEMETRY_PUBLISH_FAILED, TELEMETRY_SAMPLE, TELEMETRY_SETPOINT,
 };
 use frictiond_model::config::{self, ConfigError, ValidConfig};
 use frictiond_record::compare::first_difference;
@@ -108,6 +108,8 @@ pub struct Recording {
     pub telemetry: Vec<Telemetry>,
     /// Setpoints.
     pub setpoint: Vec<Logged<Setpoint>>,
+    /// Loads.
+    pub load: Vec<Logged<Load>>,
     /// Keyframes.
     pub keyframes: Vec<Keyframe>,
 }
@@ -120,6 +122,7 @@ impl Recording {
             Topic::Command,
             Topic::Telemetry,
             Topic::Setpoint,
+            Topic::Load,
             Topic::Keyframe,
             Topic::Config,
         ];
@@ -135,6 +138,7 @@ impl Recording {
                 Payload::Command(c) => rec.command.push(c),
                 Payload::Telemetry(t) => rec.telemetry.push(t),
                 Payload::Setpoint(s) => rec.setpoint.push(Logged { at_ns, value: s }),
+                Payload::Load(l) => rec.load.push(Logged { at_ns, value: l }),
                 Payload::Keyframe(k) => rec.keyframes.push(*k),
                 Payload::Config(c) => {
                     if let Some(text) = config_text(&c) {
@@ -336,7 +340,7 @@ pub fn replay(config: Option<&ValidConfig>, rec: &Recording) -> Result<Outcome, 
         keyframes.sort_by_key(|k| k.cycle);
         let mut cycle: Option<Cycle> = None;
         let mut replayed_any = false;
-        let (mut sample_cursor, mut setpoint_cursor) = (None, None);
+        let (mut sample_cursor, mut setpoint_cursor, mut load_cursor) = (None, None, None);
         for (i, t) in telemetry.iter().enumerate() {
             let continues = i > 0 && telemetry[i - 1].cycle + 1 == t.cycle;
             if !continues || cycle.is_none() {
@@ -358,7 +362,7 @@ pub fn replay(config: Option<&ValidConfig>, rec: &Recording) -> Result<Outcome, 
                     }
                 };
                 // A new stretch finds its inputs afresh.
-                (sample_cursor, setpoint_cursor) = (None, None);
+                (sample_cursor, setpoint_cursor, load_cursor) = (None, None, None);
             }
             let Some(c) = cycle.as_mut() else {
                 covered.skipped += 1;
@@ -387,9 +391,18 @@ pub fn replay(config: Option<&ValidConfig>, rec: &Recording) -> Result<Outcome, 
             } else {
                 None
             };
+            let load = if t.flags & TELEMETRY_LOAD != 0 {
+                let i = find(&rec.load, load_cursor, t.wake_ns, |l| l.seq == t.load_seq)
+                    .ok_or_else(|| missing(format!("the load seq {}", t.load_seq)))?;
+                load_cursor = Some(i + 1);
+                Some(rec.load[i].value)
+            } else {
+                None
+            };
             let input = CycleInput {
                 sample: sample.as_ref().map(|(s, p)| (s, *p)),
                 setpoint: setpoint.as_ref(),
+                load: load.as_ref(),
                 wake: Wake {
                     at_ns: t.wake_ns,
                     latency_ns: t.wake_latency_ns,
@@ -509,9 +522,19 @@ mod tests {
                     value: sp,
                 });
             }
+            let mut l = Load::zeroed();
+            (l.n_joints, l.seq, l.stamp_ns) = (MAX_JOINTS as u32, k / 31 + 1, s.stamp_ns);
+            l.mass = 0.5 * (k / 31) as f64;
+            if k % 31 == 0 {
+                rec.load.push(Logged {
+                    at_ns: l.stamp_ns,
+                    value: l,
+                });
+            }
             let mut input = CycleInput {
                 sample: Some((&s, 9)),
                 setpoint: (k % 7 == 0).then_some(&sp),
+                load: (k % 31 == 0).then_some(&l),
                 wake: Wake {
                     at_ns: s.stamp_ns + 5_000,
                     latency_ns: 4_000,

@@ -51,6 +51,7 @@ TELEMETRY_NO_STEP = 1
 TELEMETRY_SAMPLE = 2
 TELEMETRY_SETPOINT = 4
 TELEMETRY_PUBLISH_FAILED = 8
+TELEMETRY_LOAD = 16
 DMA_LATENCY_NOT_HELD = -1
 POLICY_OTHER = 0
 POLICY_FIFO = 1
@@ -147,6 +148,8 @@ class Telemetry(ctypes.Structure):
         ("sample_age_ns", ctypes.c_int64),
         # `seq` of the setpoint that arrived this cycle (with `TELEMETRY_SETPOINT`), else 0.
         ("setpoint_seq", ctypes.c_uint64),
+        # `seq` of the load that arrived this cycle (with `TELEMETRY_LOAD`), else 0.
+        ("load_seq", ctypes.c_uint64),
         # `STATE_*`: 0 INIT, 1 ACTIVE, 2 FAULT.
         ("state", ctypes.c_uint32),
         # `COMPENSATION_*`: 0 none, 1 model, 2 observer.
@@ -183,6 +186,11 @@ class Telemetry(ctypes.Structure):
         ("rho", ctypes.c_double * MAX_JOINTS),
         # Commanded motor torques u_m [Nm].
         ("u_m", ctypes.c_double * MAX_JOINTS),
+        # Model residual: the measured joint torque minus the link torque the model expects for
+        # the reference, tau - tau_d (link coordinates). Near 0 when the model and its payload
+        # are right (with `feedforward = "dynamics"`, or at rest); an unmodelled load shows here
+        # as its torque [Nm].
+        ("tau_residual", ctypes.c_double * MAX_JOINTS),
     ]
 
     @staticmethod
@@ -457,7 +465,7 @@ class DaemonConfig(ctypes.Structure):
 _LAYOUT = {
     SensorSample: (152, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "applied_seq": 24, "theta_m": 32, "tau": 88, "status": 144, "reserved": 148}),
     TorqueCommand: (88, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "u_m": 24, "mode": 80, "fault": 84}),
-    Telemetry: (512, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "cycle": 24, "run_id": 32, "wake_ns": 40, "wake_latency_ns": 48, "compute_ns": 56, "sample_age_ns": 64, "setpoint_seq": 72, "state": 80, "compensation": 84, "fault": 88, "mode": 92, "pacing": 96, "phase_error_ns": 100, "flags": 104, "reserved": 108, "compensation_scale": 112, "q_d": 120, "q_err": 176, "tau_f_hat": 232, "tau_f_model": 288, "e_fric": 344, "rho": 400, "u_m": 456}),
+    Telemetry: (576, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "cycle": 24, "run_id": 32, "wake_ns": 40, "wake_latency_ns": 48, "compute_ns": 56, "sample_age_ns": 64, "setpoint_seq": 72, "load_seq": 80, "state": 88, "compensation": 92, "fault": 96, "mode": 100, "pacing": 104, "phase_error_ns": 108, "flags": 112, "reserved": 116, "compensation_scale": 120, "q_d": 128, "q_err": 184, "tau_f_hat": 240, "tau_f_model": 296, "e_fric": 352, "rho": 408, "u_m": 464, "tau_residual": 520}),
     Histogram: (2720, 8, {"count": 0, "min_ns": 8, "max_ns": 16, "sum_ns": 24, "buckets": 32}),
     LoopStats: (8656, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "period_ns": 24, "start_ns": 32, "cycles": 40, "overruns": 48, "missed_samples": 56, "stale_episodes": 64, "faults": 72, "allocations": 80, "port_allocations": 88, "streams": 96, "receive_errors": 104, "send_errors": 112, "connect_errors": 120, "wait_errors": 128, "rejected": 136, "rejected_setpoints": 200, "run_id": 264, "rt_cpu": 272, "rt_policy": 276, "rt_priority": 280, "rt_memory_locked": 284, "rt_degraded": 288, "state": 292, "compensation": 296, "timing": 300, "rt_dma_latency_us": 304, "pacing": 308, "rejected_loads": 312, "load_seq": 344, "load_blend": 352, "load_mass": 360, "load_com": 368, "load_inertia": 392, "e_fric_threshold": 440, "wake_latency": 496, "compute": 3216, "sample_age": 5936}),
     Setpoint: (144, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "q_d": 24, "qd_dot": 80, "valid_for_ns": 136}),

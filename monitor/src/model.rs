@@ -216,6 +216,8 @@ pub struct Bin {
     pub rho_min: [f64; MAX_JOINTS],
     /// Largest |q_d - q| per joint [rad].
     pub err_abs_max_rad: [f64; MAX_JOINTS],
+    /// Largest |tau - tau_d| per joint, the model residual [Nm].
+    pub residual_abs_max_nm: [f64; MAX_JOINTS],
     /// Largest wake latency [ns].
     pub wake_max_ns: i64,
     /// Largest compute time [ns].
@@ -233,6 +235,7 @@ impl Bin {
             e_fric_max_j: [0.0; MAX_JOINTS],
             rho_min: [f64::INFINITY; MAX_JOINTS],
             err_abs_max_rad: [0.0; MAX_JOINTS],
+            residual_abs_max_nm: [0.0; MAX_JOINTS],
             wake_max_ns: 0,
             compute_max_ns: 0,
             age_max_ns: 0,
@@ -253,6 +256,8 @@ impl Bin {
                 self.e_fric_max_j[i] = self.e_fric_max_j[i].max(t.e_fric[i]);
                 self.rho_min[i] = self.rho_min[i].min(t.rho[i]);
                 self.err_abs_max_rad[i] = self.err_abs_max_rad[i].max(t.q_err[i].abs());
+                self.residual_abs_max_nm[i] =
+                    self.residual_abs_max_nm[i].max(t.tau_residual[i].abs());
             }
         }
         self.wake_max_ns = self.wake_max_ns.max(t.wake_latency_ns);
@@ -277,6 +282,9 @@ pub struct JointRow {
     pub rho: f64,
     /// Largest |q_d - q| over the window [mdeg].
     pub err_mdeg: f64,
+    /// Largest model residual |tau - tau_d| over the window: a wrong model or an unannounced
+    /// payload [Nm].
+    pub residual_nm: f64,
 }
 
 /// Link to the daemon as the screen shows it.
@@ -545,8 +553,15 @@ impl Model {
         let Some(t) = &self.telemetry else {
             return Vec::new();
         };
-        let newest = (t.e_fric, t.rho, t.q_err.map(f64::abs));
-        let (e_fric, rho, err) = self.step_extremes().unwrap_or(newest);
+        let newest = (
+            t.e_fric,
+            t.rho,
+            t.q_err.map(f64::abs),
+            t.tau_residual.map(f64::abs),
+        );
+        let [e_fric, rho, err, residual] = self
+            .step_extremes()
+            .unwrap_or([newest.0, newest.1, newest.2, newest.3]);
         (0..self.n_joints())
             .map(|i| JointRow {
                 tau_f_hat_nm: t.tau_f_hat[i],
@@ -555,25 +570,35 @@ impl Model {
                 threshold_j: self.stats.as_ref().map(|s| s.e_fric_threshold[i]),
                 rho: rho[i],
                 err_mdeg: err[i] * MDEG_PER_RAD,
+                residual_nm: residual[i],
             })
             .collect()
     }
 
-    /// Per joint (largest E_fric, smallest rho, largest |q_err|) over the bins of the statistics
-    /// window, cycles that ran the controller only; `None` when none did.
-    fn step_extremes(&self) -> Option<([f64; MAX_JOINTS], [f64; MAX_JOINTS], [f64; MAX_JOINTS])> {
+    /// Per joint (largest E_fric, smallest rho, largest |q_err|, largest |tau_residual|) over
+    /// the bins of the statistics window, cycles that ran the controller only; `None` when none
+    /// did.
+    fn step_extremes(&self) -> Option<[[f64; MAX_JOINTS]; 4]> {
         let zip = |a: [f64; MAX_JOINTS], b: [f64; MAX_JOINTS], f: fn(f64, f64) -> f64| {
             core::array::from_fn(|i| f(a[i], b[i]))
         };
         self.recent_bins(self.window_ns)
             .filter(|b| b.steps > 0)
-            .map(|b| (b.e_fric_max_j, b.rho_min, b.err_abs_max_rad))
+            .map(|b| {
+                [
+                    b.e_fric_max_j,
+                    b.rho_min,
+                    b.err_abs_max_rad,
+                    b.residual_abs_max_nm,
+                ]
+            })
             .reduce(|a, b| {
-                (
-                    zip(a.0, b.0, f64::max),
-                    zip(a.1, b.1, f64::min),
-                    zip(a.2, b.2, f64::max),
-                )
+                [
+                    zip(a[0], b[0], f64::max),
+                    zip(a[1], b[1], f64::min),
+                    zip(a[2], b[2], f64::max),
+                    zip(a[3], b[3], f64::max),
+                ]
             })
     }
 

@@ -544,7 +544,9 @@ fn draw_joints(frame: &mut Frame, area: Rect, m: &Model, ui: &UiState, roomy: bo
     let borders = if roomy { Borders::ALL } else { Borders::TOP };
     let block = Block::default()
         .borders(borders)
-        .title(" joints · E, rho, error: extremes over the window · j/k select ");
+        .title(" joints · E, rho, error, model residual: extremes over the window · j/k select ");
+    // The model residual's column where the screen is wide enough for all of them.
+    let columns = if area.width >= 90 { 9 } else { 8 };
     let header = Row::new(
         [
             "joint",
@@ -555,18 +557,20 @@ fn draw_joints(frame: &mut Frame, area: Rect, m: &Model, ui: &UiState, roomy: bo
             "E/thr",
             "rho min",
             "err mdeg",
-        ]
-        .map(|h| {
-            Cell::from(
-                Line::from(Span::styled(h, LABEL.add_modifier(Modifier::BOLD))).alignment(
-                    if h == "joint" {
-                        Alignment::Left
-                    } else {
-                        Alignment::Right
-                    },
-                ),
-            )
-        }),
+            "resid Nm",
+        ][..columns]
+            .iter()
+            .map(|&h| {
+                Cell::from(
+                    Line::from(Span::styled(h, LABEL.add_modifier(Modifier::BOLD))).alignment(
+                        if h == "joint" {
+                            Alignment::Left
+                        } else {
+                            Alignment::Right
+                        },
+                    ),
+                )
+            }),
     );
     let right = |s: String, st: Style| {
         Cell::from(Line::from(Span::styled(s, st)).alignment(Alignment::Right))
@@ -584,7 +588,7 @@ fn draw_joints(frame: &mut Frame, area: Rect, m: &Model, ui: &UiState, roomy: bo
             };
             let rho_style = if j.rho < 1.0 { WARN } else { Style::new() };
             let marker = if i == ui.selected { "▶" } else { " " };
-            let row = Row::new(vec![
+            let mut cells = vec![
                 Cell::from(format!("{marker} {}", i + 1)),
                 right(fmt_f(j.tau_f_hat_nm, 3, true), Style::new()),
                 right(fmt_f(j.tau_f_model_nm, 3, true), Style::new()),
@@ -599,7 +603,10 @@ fn draw_joints(frame: &mut Frame, area: Rect, m: &Model, ui: &UiState, roomy: bo
                 ),
                 right(fmt_f(j.rho, 2, false), rho_style),
                 right(fmt_f(j.err_mdeg, 2, false), Style::new()),
-            ]);
+                right(fmt_f(j.residual_nm, 2, false), Style::new()),
+            ];
+            cells.truncate(columns);
+            let row = Row::new(cells);
             if i == ui.selected {
                 row.style(Style::new().add_modifier(Modifier::REVERSED))
             } else {
@@ -616,8 +623,14 @@ fn draw_joints(frame: &mut Frame, area: Rect, m: &Model, ui: &UiState, roomy: bo
         Constraint::Length(6),
         Constraint::Length(7),
         Constraint::Length(10),
+        Constraint::Length(9),
     ];
-    frame.render_widget(Table::new(rows, widths).header(header).block(block), area);
+    frame.render_widget(
+        Table::new(rows, &widths[..columns])
+            .header(header)
+            .block(block),
+        area,
+    );
 }
 
 /// `values` with absent bars in front, so the newest value is at the right edge.

@@ -133,6 +133,9 @@
 // `Telemetry::flags` bit: this cycle's command could not be published.
 #define FRICTIOND_TELEMETRY_PUBLISH_FAILED (1 << 3)
 
+// `Telemetry::flags` bit: a load arrived this cycle; its seq is `load_seq`.
+#define FRICTIOND_TELEMETRY_LOAD (1 << 4)
+
 // `LoopStats::rt_dma_latency_us` when the PM QoS latency target is not held.
 #define FRICTIOND_DMA_LATENCY_NOT_HELD -1
 
@@ -226,6 +229,8 @@ typedef struct frictiond_Telemetry {
   int64_t sample_age_ns;
   // `seq` of the setpoint that arrived this cycle (with `TELEMETRY_SETPOINT`), else 0.
   uint64_t setpoint_seq;
+  // `seq` of the load that arrived this cycle (with `TELEMETRY_LOAD`), else 0.
+  uint64_t load_seq;
   // `STATE_*`: 0 INIT, 1 ACTIVE, 2 FAULT.
   uint32_t state;
   // `COMPENSATION_*`: 0 none, 1 model, 2 observer.
@@ -262,6 +267,11 @@ typedef struct frictiond_Telemetry {
   double rho[FRICTIOND_MAX_JOINTS];
   // Commanded motor torques u_m [Nm].
   double u_m[FRICTIOND_MAX_JOINTS];
+  // Model residual: the measured joint torque minus the link torque the model expects for
+  // the reference, tau - tau_d (link coordinates). Near 0 when the model and its payload are
+  // right (with `feedforward = "dynamics"`, or at rest); an unmodelled load shows here as
+  // its torque [Nm].
+  double tau_residual[FRICTIOND_MAX_JOINTS];
 } frictiond_Telemetry;
 
 // A fixed-bucket histogram of nanosecond durations, cumulative since the loop started.
@@ -518,7 +528,7 @@ typedef struct frictiond_DaemonConfig {
 #define FRICTIOND_SENSOR_SAMPLE_ALIGN 8
 #define FRICTIOND_TORQUE_COMMAND_SIZE 88
 #define FRICTIOND_TORQUE_COMMAND_ALIGN 8
-#define FRICTIOND_TELEMETRY_SIZE 512
+#define FRICTIOND_TELEMETRY_SIZE 576
 #define FRICTIOND_TELEMETRY_ALIGN 8
 #define FRICTIOND_HISTOGRAM_SIZE 2720
 #define FRICTIOND_HISTOGRAM_ALIGN 8

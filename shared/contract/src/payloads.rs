@@ -108,6 +108,8 @@ pub const TELEMETRY_SAMPLE: u32 = 1 << 1;
 pub const TELEMETRY_SETPOINT: u32 = 1 << 2;
 /// `Telemetry::flags` bit: this cycle's command could not be published.
 pub const TELEMETRY_PUBLISH_FAILED: u32 = 1 << 3;
+/// `Telemetry::flags` bit: a load arrived this cycle; its seq is `load_seq`.
+pub const TELEMETRY_LOAD: u32 = 1 << 4;
 
 /// `LoopStats::rt_dma_latency_us` when the PM QoS latency target is not held.
 pub const DMA_LATENCY_NOT_HELD: i32 = -1;
@@ -206,6 +208,8 @@ pub struct Telemetry {
     pub sample_age_ns: i64,
     /// `seq` of the setpoint that arrived this cycle (with `TELEMETRY_SETPOINT`), else 0.
     pub setpoint_seq: u64,
+    /// `seq` of the load that arrived this cycle (with `TELEMETRY_LOAD`), else 0.
+    pub load_seq: u64,
     /// `STATE_*`: 0 INIT, 1 ACTIVE, 2 FAULT.
     pub state: u32,
     /// `COMPENSATION_*`: 0 none, 1 model, 2 observer.
@@ -242,6 +246,11 @@ pub struct Telemetry {
     pub rho: [f64; MAX_JOINTS],
     /// Commanded motor torques u_m [Nm].
     pub u_m: [f64; MAX_JOINTS],
+    /// Model residual: the measured joint torque minus the link torque the model expects for
+    /// the reference, tau - tau_d (link coordinates). Near 0 when the model and its payload are
+    /// right (with `feedforward = "dynamics"`, or at rest); an unmodelled load shows here as
+    /// its torque [Nm].
+    pub tau_residual: [f64; MAX_JOINTS],
 }
 
 /// A fixed-bucket histogram of nanosecond durations, cumulative since the loop started.
@@ -552,7 +561,7 @@ impl Default for Histogram {
 pub const LAYOUT: [(&Table, usize, usize); 10] = [
     (SensorSample::TABLE, 152, 8),
     (TorqueCommand::TABLE, 88, 8),
-    (Telemetry::TABLE, 512, 8),
+    (Telemetry::TABLE, 576, 8),
     (Histogram::TABLE, 32 + 8 * HIST_BUCKETS, 8),
     (LoopStats::TABLE, 496 + 3 * (32 + 8 * HIST_BUCKETS), 8),
     (Setpoint::TABLE, 144, 8),
@@ -626,6 +635,7 @@ constant_list!(
     TELEMETRY_SAMPLE,
     TELEMETRY_SETPOINT,
     TELEMETRY_PUBLISH_FAILED,
+    TELEMETRY_LOAD,
     DMA_LATENCY_NOT_HELD,
     POLICY_OTHER,
     POLICY_FIFO,

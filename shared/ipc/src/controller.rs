@@ -27,7 +27,7 @@ use core::time::Duration;
 
 use frictiond_contract::topic::{Topic, REALTIME_SUBSCRIBER_BUFFER};
 use frictiond_contract::{
-    DaemonConfig, Keyframe, LoopStats, SensorSample, Setpoint, Telemetry, TorqueCommand,
+    DaemonConfig, Keyframe, Load, LoopStats, SensorSample, Setpoint, Telemetry, TorqueCommand,
 };
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -52,7 +52,7 @@ fn unscoped(f: &mut dyn FnMut()) {
 /// iceoryx2 failures of the ports, counted (never logged).
 #[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
 pub struct IpcErrors {
-    /// Failed receives (sensor, setpoint).
+    /// Failed receives (sensor, setpoint, load).
     pub receive: u64,
     /// Failed loans, sends and notifications (command, telemetry, stats).
     pub send: u64,
@@ -100,6 +100,7 @@ impl ControllerPortsBuilder {
     ) -> Result<ControllerPorts, PortError> {
         let sensor = open_publish_subscribe::<SensorSample>(node, robot)?;
         let setpoint = open_publish_subscribe::<Setpoint>(node, robot)?;
+        let load = open_publish_subscribe::<Load>(node, robot)?;
         let command = open_publish_subscribe::<TorqueCommand>(node, robot)?;
         let telemetry = open_publish_subscribe::<Telemetry>(node, robot)?;
         let stats = open_publish_subscribe::<LoopStats>(node, robot)?;
@@ -120,6 +121,12 @@ impl ControllerPortsBuilder {
                 "setpoint subscriber",
                 setpoint
                     .subscriber_builder()
+                    .buffer_size(REALTIME_SUBSCRIBER_BUFFER)
+                    .create(),
+            )?,
+            load: port(
+                "load subscriber",
+                load.subscriber_builder()
                     .buffer_size(REALTIME_SUBSCRIBER_BUFFER)
                     .create(),
             )?,
@@ -147,6 +154,7 @@ pub struct ControllerPorts {
     sensor: Sub<SensorSample>,
     sensor_event: Listener<ipc::Service>,
     setpoint: Sub<Setpoint>,
+    load: Sub<Load>,
     command: Pub<TorqueCommand>,
     command_event: Notifier<ipc::Service>,
     telemetry: Pub<Telemetry>,
@@ -183,6 +191,7 @@ impl ControllerPorts {
             [
                 self.sensor.update_connections().is_err(),
                 self.setpoint.update_connections().is_err(),
+                self.load.update_connections().is_err(),
                 self.command.update_connections().is_err(),
                 self.command_event.update_connections().is_err(),
                 self.telemetry.update_connections().is_err(),
@@ -226,9 +235,19 @@ impl ControllerPorts {
 
     /// The newest setpoint, if one came.
     pub fn newest_setpoint(&self) -> Option<Setpoint> {
+        self.newest(&self.setpoint)
+    }
+
+    /// The newest load, if one came.
+    pub fn newest_load(&self) -> Option<Load> {
+        self.newest(&self.load)
+    }
+
+    /// The newest sample of `sub`, if one came; a failed receive is counted.
+    fn newest<T: core::fmt::Debug + ZeroCopySend + Copy>(&self, sub: &Sub<T>) -> Option<T> {
         let mut newest = None;
         loop {
-            match self.setpoint.receive() {
+            match sub.receive() {
                 Ok(Some(s)) => newest = Some(*s.payload()),
                 Ok(None) => return newest,
                 Err(_) => {

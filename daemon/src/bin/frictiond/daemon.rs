@@ -59,9 +59,11 @@ impl Daemon {
     /// telemetry (every cycle) and the statistics when due.
     pub fn serve(&mut self, sample: Option<&(SensorSample, u128)>, wake: Wake, scale: f64) {
         let setpoint = self.ports.newest_setpoint();
+        let load = self.ports.newest_load();
         let input = CycleInput {
             sample: sample.map(|(s, p)| (s, *p)),
             setpoint: setpoint.as_ref(),
+            load: load.as_ref(),
             wake,
             compensation_scale: scale,
         };
