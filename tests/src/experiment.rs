@@ -31,11 +31,13 @@ pub enum Clocking {
 /// An edit of the configuration.
 pub type Edit = std::sync::Arc<dyn Fn(&mut Config) + Send + Sync>;
 
-/// One run: the shipped 3 kHz configuration with edits.
+/// One run: a shipped configuration (the 3 kHz DLR arm unless [`Scenario::on`]) with edits.
 #[derive(Clone)]
 pub struct Scenario {
     /// Name in progress lines and file names.
     pub name: String,
+    /// The shipped configuration's file name.
+    pub base: &'static str,
     /// Compensation mode.
     pub compensation: CompensationMode,
     /// Clocking.
@@ -56,11 +58,18 @@ impl Scenario {
     ) -> Self {
         Self {
             name: name.into(),
+            base: "dlr-medical.toml",
             compensation,
             clocking: Clocking::Lockstep,
             seconds,
             edit: std::sync::Arc::new(edit),
         }
+    }
+
+    /// The same on another shipped configuration (another robot).
+    pub fn on(mut self, base: &'static str) -> Self {
+        self.base = base;
+        self
     }
 
     /// The same in real time.
@@ -309,7 +318,7 @@ pub fn record(s: &Scenario) -> Result<Recording, String> {
         .take(40)
         .collect();
     let robot = crate::unique_robot(&tag);
-    let cfg = TempConfig::new("dlr-medical.toml", |c| {
+    let cfg = TempConfig::new(s.base, |c| {
         (s.edit)(c);
         c.compensation.mode = s.compensation;
     });

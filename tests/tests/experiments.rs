@@ -10,6 +10,8 @@
 //!   leaving out what machine stalls spoil (up to 3 tries, `experiment::record_without_stall`).
 //! - A 20 Nm torque step in real time produces no false friction estimate.
 //! - E2 (Figs. 10-12): model-based compensation limit-cycles at the end points, the observer not.
+//! - E1 on the Franka Panda (URDF; motor side assumed, config/panda.toml): the observer beats
+//!   none by 5x in max error on every joint.
 //! - E3 (Fig. 5): the monitor bounds the energy of the observer's stick-slip limit cycle at its
 //!   threshold and cuts the number of slips where the threshold is crossed clearly, in each of
 //!   three realisations of the (chaotic) stick-slip.
@@ -107,6 +109,40 @@ fn e1_observer_beats_none_and_model_in_max_and_rms_on_every_joint() {
         rho, [1.0; MAX_JOINTS],
         "the shipped monitor never acts in E1"
     );
+}
+
+#[test]
+fn e1_on_the_panda_observer_beats_none_by_5x_on_every_joint() {
+    let _m = shared();
+    let [none, observer] = [CompensationMode::None, CompensationMode::Observer].map(|m| {
+        run(&Scenario::new(
+            &format!("panda-{}", m.name()),
+            m,
+            E1_SECONDS,
+            experiment::e1,
+        )
+        .on("panda.toml"))
+        .tracking(E1_SKIP_S)
+    });
+    println!(
+        "Panda E1 max [mdeg]: none {} observer {}",
+        mdeg(&none.0),
+        mdeg(&observer.0)
+    );
+    println!(
+        "Panda E1 RMS [mdeg]: none {} observer {}",
+        mdeg(&none.1),
+        mdeg(&observer.1)
+    );
+    for i in 0..MAX_JOINTS {
+        assert!(
+            observer.0[i] * 5.0 <= none.0[i],
+            "joint {}: max {} vs none {}",
+            i + 1,
+            mdeg(&observer.0),
+            mdeg(&none.0)
+        );
+    }
 }
 
 #[test]
