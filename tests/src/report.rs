@@ -73,6 +73,36 @@ fn header(out: &mut String, first: &str) {
 }
 
 /// E1 in one clocking: (max, rms) per mode.
+/// E1 on the Panda without compensation and with the observer; the none/observer max ratios.
+fn panda(out: &mut String) -> J7 {
+    let modes = [CompensationMode::None, CompensationMode::Observer];
+    let stats: Vec<(J7, J7)> = modes
+        .iter()
+        .map(|&m| {
+            let s = Scenario::new(
+                &format!("panda-e1-{}", m.name()),
+                m,
+                E1_SECONDS,
+                experiment::e1,
+            );
+            run(&s.on("panda.toml")).tracking(E1_SKIP_S)
+        })
+        .collect();
+    header(out, "error [mdeg]");
+    for (m, (max, rms)) in modes.iter().zip(&stats) {
+        row(out, &format!("{} max", m.name()), max, |x| {
+            format!("{:.2}", deg(x) * 1e3)
+        });
+        row(out, &format!("{} RMS", m.name()), rms, |x| {
+            format!("{:.2}", deg(x) * 1e3)
+        });
+    }
+    let r = ratios(&stats[0].0, &stats[1].0);
+    row(out, "none / observer (max)", &r, |x| format!("{x:.1}x"));
+    let _ = writeln!(out);
+    r
+}
+
 fn e1(out: &mut String, dir: &Path, rt: bool) -> Vec<(J7, J7)> {
     let tag = if rt { "e1-realtime" } else { "e1" };
     let mut traces: Vec<Trace> = Vec::new();
@@ -765,6 +795,21 @@ pub fn generate(dir: &Path, only: Option<&[String]>) -> String {
             "E2 model-based compensation shows an end-point limit cycle",
             format!("{:.0} - {:.0} counts", least(&model.1), worst(&model.1)),
             least(&model.1) > 10.0 * worst(&obs.1),
+        );
+    }
+    if on("panda") {
+        let _ = writeln!(
+            out,
+            "## E1 on the Franka Panda (URDF, motor side assumed), lockstep\n\n\
+             `config/panda.toml` at 1 kHz: the Panda's URDF from example-robot-data, motor-side \
+             values stated there as assumptions, the E1 edits (periodic trajectory, Stribeck \
+             friction drifted to 1.3x).\n"
+        );
+        let r = panda(&mut out);
+        targets.add(
+            "Panda E1 lockstep: observer >= 5x better than none (max) on every joint",
+            format!("{:.1}x at least", least(&r)),
+            least(&r) >= 5.0,
         );
     }
     if on("benign") {
