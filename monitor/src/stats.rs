@@ -64,6 +64,23 @@ pub struct Summary {
     pub sample_age: Metric,
     /// Energy threshold per active motor [J].
     pub e_fric_threshold_j: Vec<f64>,
+    /// The payload on the tip in force, as of the last snapshot.
+    pub load: LoadInfo,
+}
+
+/// The payload on the tip (`LoopStats.load_*`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LoadInfo {
+    /// `seq` of the `frictiond::Load` in force, 0 for the configuration's `robot.payload`.
+    pub seq: u64,
+    /// How far it is blended in, 0 to 1.
+    pub blend: f64,
+    /// Mass [kg].
+    pub mass_kg: f64,
+    /// Centre of mass in the tip frame [m].
+    pub com_m: [f64; 3],
+    /// Inertia about it, Ixx, Iyy, Izz, Ixy, Ixz, Iyz [kg m^2].
+    pub inertia_kg_m2: [f64; 6],
 }
 
 /// What the window covers.
@@ -267,6 +284,13 @@ pub fn summarize(
         compute: metric(&w.compute, &last.compute),
         sample_age: metric(&w.sample_age, &last.sample_age),
         e_fric_threshold_j: last.e_fric_threshold[..n].to_vec(),
+        load: LoadInfo {
+            seq: last.load_seq,
+            blend: last.load_blend,
+            mass_kg: last.load_mass,
+            com_m: last.load_com,
+            inertia_kg_m2: last.load_inertia,
+        },
     }
 }
 

@@ -119,6 +119,8 @@ fn snapshot(seq: u64, stamp_s: u64, cycles: u64, latencies: &[i64]) -> LoopStats
     s.compensation = 2;
     s.timing = 0;
     s.e_fric_threshold = [0.01, 0.02, 0.01, 0.01, 0.01, 0.01, 0.01];
+    (s.load_seq, s.load_blend, s.load_mass) = (3, 0.25, 2.0);
+    s.load_com = [0.0, 0.0, 0.05];
     for &l in latencies {
         record(&mut s.wake_latency, l);
         record(&mut s.compute, l / 4);
@@ -208,6 +210,15 @@ fn values_are_the_difference_of_the_two_snapshots() {
     assert_eq!(w["since_start"]["max_ns"], 900_000);
     assert!(v["sample_age"]["p50_ns"].is_null(), "empty window");
     assert_eq!(v["e_fric_threshold_j"][1], 0.02);
+    assert_eq!(
+        (
+            &v["load"]["seq"],
+            &v["load"]["blend"],
+            &v["load"]["mass_kg"],
+            &v["load"]["com_m"][2]
+        ),
+        (&3.into(), &0.25.into(), &2.0.into(), &0.05.into())
+    );
     let text = to_text(&s);
     assert!(
         text.contains("FAULT compensation observer timing period"),
