@@ -808,7 +808,7 @@ mod tests {
             // A load mid-blend at any keyframe: 1.5 kg every 40 cycles, alternating with none.
             let mut l = Load::zeroed();
             (l.n_joints, l.seq, l.stamp_ns) = (7, k / 40 + 1, s.stamp_ns);
-            l.mass = if (k / 40) % 2 == 0 { 1.5 } else { 0.0 };
+            l.mass = if (k / 40).is_multiple_of(2) { 1.5 } else { 0.0 };
             l.com = [0.0, 0.0, 0.05];
             (s, sp, l)
         };

@@ -4,6 +4,7 @@
 //! the nominal plant on every joint; not told, the model residual tau - tau_d (Telemetry,
 //! `frictionmon live`'s "resid Nm") shows the unmodelled load clearly.
 #![allow(clippy::unwrap_used)] // test code: a panic is the failure report
+#![allow(clippy::needless_range_loop)] // per-joint arrays side by side
 
 use std::time::Duration;
 
