@@ -20,8 +20,10 @@
 //! | [`snapshot`] | the cycle's state as words, for keyframes | |
 //! | [`cycle`] | one cycle's decisions: stream, supervisor, step, what to publish, counters | |
 //! | [`validate`] | the rules a sensor sample must pass | |
+//! | [`calibration`] | friction identification of `frictiond calibrate`: sweeps, plateau means, least squares | eqs. (4), (7), (19) |
 
 pub mod actuation;
+pub mod calibration;
 pub mod controller;
 pub mod cycle;
 pub mod energy;
