@@ -4,7 +4,8 @@
 //! and a final HOLD); 1 runtime failure (iceoryx2 setup, another daemon for the robot, real-time
 //! setup with `timing.require_rt`); 2 bad usage or configuration; 3 the control loop panicked
 //! (HOLD was published first). Of `replay`: 0 bit-exact, 1 diverged, 2 unreadable recording or
-//! configuration.
+//! configuration. Of `calibrate`: 0 done, 1 robot or daemon failure, 2 bad usage or
+//! configuration, 130 interrupted (at rest, with what it has).
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -14,6 +15,7 @@ use std::sync::Arc;
 use clap::{Parser, Subcommand};
 use frictiond_model::config::{self, CompensationMode, TimingMode};
 
+mod calibrate;
 mod daemon;
 mod instance;
 mod io;
@@ -95,6 +97,10 @@ enum Command {
         #[arg(long)]
         config: Option<PathBuf>,
     },
+    /// Identify each motor's Coulomb and viscous friction (Stribeck where the data show it) and
+    /// the benign E_fric floor on a running robot whose frictiond takes setpoints: prints a TOML
+    /// fragment, writes a report directory; Ctrl-C brings the motion to rest (exit 130).
+    Calibrate(calibrate::Args),
 }
 
 fn main() -> ExitCode {
@@ -102,6 +108,7 @@ fn main() -> ExitCode {
         Command::CheckConfig { file } => check_config(&file),
         Command::Model { file, eval, urdf } => model(&file, eval.as_deref(), urdf),
         Command::Replay { file, config } => replay(&file, config.as_deref()),
+        Command::Calibrate(args) => calibrate::run(&args),
         Command::Run {
             config,
             robot,
