@@ -74,6 +74,8 @@ impl Robot {
         assert!(s.success(), "hal-sim: {s}\n{}", self.sim.log());
         let left = services_of(&self.name);
         assert!(left.is_empty(), "services left: {left:?}");
+        // frictiond leaves its instance lock file (released by the kernel) behind.
+        frictiond_tests::forget_killed_daemon(&self.name);
     }
 }
 
