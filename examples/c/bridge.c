@@ -2,7 +2,7 @@
  * A minimal frictiond hardware bridge in C, on the bridge SDK (sdk/README.md).
  *
  * Every hardware cycle it publishes a SensorSample and applies the TorqueCommand frictiond
- * answers. The robot is a simulated stand-in: 7 motors with the Table I inertias and viscous
+ * answers. The robot is a simulated stand-in: --joints motors (default 7) with the Table I inertias and viscous
  * friction integrating the commanded motor torque, no links (so the joint torques are 0), and
  * brakes that hold the motors whenever no valid ACTIVE command is in force. A real bridge reads
  * its encoders and strain gauges in robot_read and drives its motors in robot_step.
@@ -45,6 +45,7 @@ static void on_signal(int sig) {
 /* Simulated stand-in: J theta_m'' = u_m - f_v theta_m' per motor, brakes when no command. */
 typedef struct {
     double dt;
+    uint32_t n_joints; /* as robot.joints of frictiond's configuration */
     double theta_m[FRICTIOND_MAX_JOINTS], velocity[FRICTIOND_MAX_JOINTS];
     int braked;
     uint64_t acting_seq; /* the command acting until the next sample */
@@ -58,7 +59,7 @@ static frictiond_SensorSample robot_read(const robot *r, uint64_t seq, uint64_t 
     frictiond_SensorSample s;
     memset(&s, 0, sizeof s);
     s.abi_version = FRICTIOND_ABI_VERSION;
-    s.n_joints = FRICTIOND_MAX_JOINTS;
+    s.n_joints = r->n_joints;
     s.seq = seq;
     s.stamp_ns = stamp_ns;
     /* frictiond pairs the interval that ended now with the torque that acted over it. */
@@ -68,10 +69,10 @@ static frictiond_SensorSample robot_read(const robot *r, uint64_t seq, uint64_t 
     return s;
 }
 
-/* Whether to apply `c`: ACTIVE, our ABI, 7 joints, every torque finite. */
-static int usable(const frictiond_TorqueCommand *c) {
+/* Whether to apply `c`: ACTIVE, our ABI, our joints, every torque finite. */
+static int usable(const robot *r, const frictiond_TorqueCommand *c) {
     if (c->mode != FRICTIOND_MODE_ACTIVE || c->abi_version != FRICTIOND_ABI_VERSION ||
-        c->n_joints != FRICTIOND_MAX_JOINTS)
+        c->n_joints != r->n_joints)
         return 0;
     for (int i = 0; i < FRICTIOND_MAX_JOINTS; i++)
         if (!isfinite(c->u_m[i])) return 0;
@@ -82,7 +83,7 @@ static int usable(const frictiond_TorqueCommand *c) {
 static void robot_step(robot *r, const frictiond_TorqueCommand *c) {
     r->braked = c == NULL;
     r->acting_seq = c == NULL ? FRICTIOND_APPLIED_NONE : c->seq;
-    for (int i = 0; i < FRICTIOND_MAX_JOINTS; i++) {
+    for (uint32_t i = 0; i < r->n_joints; i++) {
         if (r->braked) {
             r->velocity[i] = 0.0;
             continue;
@@ -130,7 +131,7 @@ static int run_lockstep(frictiond_bridge *b, robot *r, uint64_t cycles, tally *t
         if (st == FRICTIOND_BRIDGE_OK) {
             count(t, &c);
             t->answered += c.seq == seq;
-            robot_step(r, usable(&c) ? &c : NULL);
+            robot_step(r, usable(r, &c) ? &c : NULL);
         } else if (st == FRICTIOND_BRIDGE_TIMEOUT) {
             robot_step(r, NULL); /* the watchdog of a lockstep bridge: brake */
         } else {
@@ -175,7 +176,7 @@ static int run_realtime(frictiond_bridge *b, robot *r, uint64_t cycles, tally *t
                 t->answered++; /* the newest answer; older ones were overwritten (buffer 1) */
                 last_seq = c.seq;
             }
-            have = usable(&c);
+            have = usable(r, &c);
             applied = c;
             age = 0;
         } else if (st == FRICTIOND_BRIDGE_STALE) {
@@ -190,7 +191,7 @@ static int run_realtime(frictiond_bridge *b, robot *r, uint64_t cycles, tally *t
 }
 
 static int usage(const char *why) {
-    fprintf(stderr, "bridge: %s\nusage: bridge [--robot NAME] [--rate HZ] [--cycles N] [--lockstep]\n", why);
+    fprintf(stderr, "bridge: %s\nusage: bridge [--robot NAME] [--rate HZ] [--cycles N] [--joints N] [--lockstep]\n", why);
     return 2;
 }
 
@@ -199,6 +200,7 @@ int main(int argc, char **argv) {
     double rate = 1000.0;
     uint64_t cycles = 0;
     int lockstep = 0;
+    unsigned long joints = FRICTIOND_MAX_JOINTS;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         const char *v = i + 1 < argc ? argv[i + 1] : NULL;
@@ -211,6 +213,11 @@ int main(int argc, char **argv) {
         } else if (strcmp(a, "--rate") == 0 && v) {
             rate = strtod(v, &end);
             if (*end != '\0' || !(rate > 0.0) || !isfinite(rate)) return usage("--rate must be a positive number of Hz");
+            i++;
+        } else if (strcmp(a, "--joints") == 0 && v) {
+            joints = strtoul(v, &end, 10);
+            if (*end != '\0' || joints == 0 || joints > FRICTIOND_MAX_JOINTS)
+                return usage("--joints must be 1 to FRICTIOND_MAX_JOINTS");
             i++;
         } else if (strcmp(a, "--cycles") == 0 && v) {
             cycles = strtoull(v, &end, 10);
@@ -246,6 +253,7 @@ int main(int argc, char **argv) {
     robot r;
     memset(&r, 0, sizeof r);
     r.dt = 1.0 / rate;
+    r.n_joints = (uint32_t)joints;
     r.braked = 1;
     tally t = {0, 0, 0, 0, -1};
     int rc = lockstep ? run_lockstep(b, &r, cycles, &t) : run_realtime(b, &r, cycles, &t);

@@ -78,9 +78,20 @@ fn assert_nothing_rejected(last: &LoopStats) {
 
 #[test]
 fn c_bridge_in_lockstep_gets_every_sample_answered() {
+    lockstep("dlr-medical.toml");
+}
+
+/// The n < 7 path: the 6-joint UR5 and a bridge with 6 motors.
+#[test]
+fn c_bridge_of_a_six_joint_robot_in_lockstep_gets_every_sample_answered() {
+    lockstep("ur5.toml");
+}
+
+/// The C bridge with as many motors as `config_name` has joints, against frictiond in lockstep.
+fn lockstep(config_name: &str) {
     let _one = ONE_RUN_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let (_, static_build) = bridges();
-    let cfg = config("dlr-medical.toml");
+    let cfg = config(config_name);
     let shipped = frictiond_model::config::load(&cfg).unwrap().config;
     let rate = shipped.timing.rate_hz;
     let period_ns = (1e9 / rate).round() as u64;
@@ -89,6 +100,7 @@ fn c_bridge_in_lockstep_gets_every_sample_answered() {
     let stats = Recorder::<LoopStats>::start(&robot);
     // The bridge first: it waits without limit for frictiond's first answer.
     let (rate_arg, cycles_arg) = (rate.to_string(), CYCLES.to_string());
+    let joints = shipped.robot.joints.to_string();
     let mut b = bridge(
         static_build,
         false,
@@ -100,6 +112,8 @@ fn c_bridge_in_lockstep_gets_every_sample_answered() {
             &rate_arg,
             "--cycles",
             &cycles_arg,
+            "--joints",
+            &joints,
         ],
     );
     let mut d = Proc::spawn(
@@ -131,7 +145,7 @@ fn c_bridge_in_lockstep_gets_every_sample_answered() {
     }
     .check();
     println!(
-        "C bridge, lockstep: {CYCLES} samples, all answered, rejected 0, cycles {cycles}, max |theta_m| {moved:.3} rad"
+        "C bridge, lockstep, {config_name} ({joints} joints): {CYCLES} samples, all answered, rejected 0, cycles {cycles}, max |theta_m| {moved:.3} rad"
     );
 }
 
