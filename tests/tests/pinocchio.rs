@@ -17,6 +17,7 @@ use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use frictiond_model::dynamics::{ArmModel, M7, V7};
+use frictiond_model::splitmix::SplitMix64 as Rng;
 use frictiond_model::urdf;
 use frictiond_tests::venv::python_venv;
 
@@ -36,28 +37,13 @@ struct Case {
     gravity: [f64; 3],
 }
 
-/// SplitMix64.
-struct Rng(u64);
-impl Rng {
-    fn f(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.f()
-    }
-    fn v3(&mut self, lo: f64, hi: f64) -> String {
-        format!(
-            "{:?} {:?} {:?}",
-            self.range(lo, hi),
-            self.range(lo, hi),
-            self.range(lo, hi)
-        )
-    }
+fn v3(rng: &mut Rng, lo: f64, hi: f64) -> String {
+    format!(
+        "{:?} {:?} {:?}",
+        rng.range(lo, hi),
+        rng.range(lo, hi),
+        rng.range(lo, hi)
+    )
 }
 
 /// A link with a random physical inertial: principal moments from three positive numbers (so
@@ -70,8 +56,8 @@ fn link(rng: &mut Rng, name: &str) -> String {
     );
     format!(
         r#"<link name="{name}"><inertial><origin xyz="{}" rpy="{}"/><mass value="{:?}"/><inertia ixx="{:?}" iyy="{:?}" izz="{:?}" ixy="0" ixz="0" iyz="0"/></inertial></link>"#,
-        rng.v3(-0.1, 0.1),
-        rng.v3(-PI, PI),
+        v3(rng, -0.1, 0.1),
+        v3(rng, -PI, PI),
         rng.range(0.3, 4.0),
         b + c,
         a + c,
@@ -92,8 +78,8 @@ fn joint(rng: &mut Rng, name: &str, kind: &str, parent: &str, child: &str) -> St
     };
     format!(
         r#"<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/><origin xyz="{}" rpy="{}"/><axis xyz="{axis}"/><limit lower="-3" upper="3" effort="100" velocity="3"/></joint>"#,
-        rng.v3(-0.3, 0.3),
-        rng.v3(-PI, PI)
+        v3(rng, -0.3, 0.3),
+        v3(rng, -PI, PI)
     )
 }
 

@@ -22,23 +22,8 @@ use frictiond_model::dynamics::{ArmModel, V7};
 const STATES: usize = 1024;
 const WARMUP: usize = 3;
 
-/// SplitMix64, the same generator and mapping to [0, 1) as the C++ bench.
-struct Rng(u64);
-
-impl Rng {
-    fn next_f64(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    fn v7(&mut self, lo: f64, hi: f64) -> V7 {
-        V7::from_fn(|_, _| lo + (hi - lo) * self.next_f64())
-    }
-}
+/// The same generator and mapping to [0, 1) as the C++ bench.
+use frictiond_model::splitmix::SplitMix64 as Rng;
 
 fn measure(name: &str, batches: usize, calls: usize, mut call: impl FnMut(usize)) {
     let mut ns = Vec::with_capacity(batches);

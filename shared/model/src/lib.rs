@@ -9,6 +9,7 @@ pub mod dh;
 pub mod dynamics;
 pub mod inertial;
 pub mod robot;
+pub mod splitmix;
 pub mod trig;
 pub mod urdf;
 pub mod vector;
