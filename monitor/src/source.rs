@@ -8,7 +8,8 @@
 
 use frictiond_contract::topic::{Message, Topic};
 use frictiond_contract::{
-    DaemonConfig, Keyframe, LoopStats, SensorSample, Setpoint, SimTruth, Telemetry, TorqueCommand,
+    DaemonConfig, Keyframe, Load, LoopStats, SensorSample, Setpoint, SimTruth, Telemetry,
+    TorqueCommand,
 };
 use frictiond_ipc::leftovers::{StartupGuard, STARTUP_LIMIT};
 use frictiond_ipc::services::{create_node, open_publish_subscribe, OpenServiceError};
@@ -54,6 +55,8 @@ pub struct Source {
     pub keyframe: Option<Sub<Keyframe>>,
     /// `DaemonConfig`, if asked for.
     pub config: Option<Sub<DaemonConfig>>,
+    /// `Load`, if asked for.
+    pub load: Option<Sub<Load>>,
     _node: Node<ipc::Service>,
 }
 
@@ -100,6 +103,9 @@ impl Source {
             config: want(Topic::Config)
                 .then(|| subscribe(&node, robot))
                 .transpose()?,
+            load: want(Topic::Load)
+                .then(|| subscribe(&node, robot))
+                .transpose()?,
             _node: node,
         })
     }
@@ -125,6 +131,7 @@ impl Source {
         n += drain_opt(&self.truth, |s| f(Payload::SimTruth(*s), None));
         n += drain_opt(&self.keyframe, |s| f(Payload::Keyframe(Box::new(*s)), None));
         n += drain_opt(&self.config, |s| f(Payload::Config(Box::new(*s)), None));
+        n += drain_opt(&self.load, |s| f(Payload::Load(*s), None));
         n
     }
 }

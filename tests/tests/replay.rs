@@ -10,7 +10,8 @@ use std::time::Duration;
 
 use frictiond_contract::topic::Topic;
 use frictiond_contract::{
-    LoopStats, Setpoint, Telemetry, MAX_JOINTS, STATE_ACTIVE, TELEMETRY_SETPOINT,
+    Load, LoopStats, Setpoint, Telemetry, MAX_JOINTS, STATE_ACTIVE, TELEMETRY_LOAD,
+    TELEMETRY_SETPOINT,
 };
 use frictiond_ipc::clock::now_ns;
 use frictiond_ipc::services::{create_writer, open_publish_subscribe};
@@ -373,4 +374,76 @@ fn a_recording_across_a_restart_with_a_changed_gain_replays_both_runs() {
         "{diverged}"
     );
     println!("restart: {log}");
+}
+
+/// Loads (the payload service) are inputs like setpoints: recorded, found again by the cycle
+/// that took them, and replayed bit-exact, a second one arriving while the first blends in.
+#[test]
+fn loads_sent_during_a_recorded_run_replay_bit_exact() {
+    let robot = unique_robot("replay-load");
+    let cfg = config(SHIPPED).display().to_string();
+    let file = TempPath::new(".mcap");
+    let out = file.0.display().to_string();
+    let telemetry = frictiond_tests::Recorder::<Telemetry>::start(&robot);
+    let n = node();
+    let loads = open_publish_subscribe::<Load>(&n, &robot)
+        .unwrap()
+        .publisher_builder()
+        .create()
+        .unwrap();
+    let mut daemon = Proc::spawn(
+        "frictiond",
+        &[
+            "run", "--config", &cfg, "--robot", &robot, "--timing", "lockstep",
+        ],
+    );
+    assert!(
+        daemon.wait_for_log("frictiond: rt:", Duration::from_secs(10)),
+        "{}",
+        daemon.log()
+    );
+    let mut rec = recorder(&robot, &out, "10");
+    let mut sim = Proc::spawn(
+        "hal-sim",
+        &[
+            "--config",
+            &cfg,
+            "--robot",
+            &robot,
+            "--lockstep",
+            "--duration",
+            "3",
+        ],
+    );
+    for (seq, at, mass) in [(1u64, 3000usize, 1.5), (2, 3600, 0.5)] {
+        poll_until(Duration::from_secs(60), || {
+            (telemetry.seen() >= at).then_some(())
+        })
+        .expect("the run goes on");
+        let mut l = Load::zeroed();
+        (l.n_joints, l.seq, l.mass, l.com) = (MAX_JOINTS as u32, seq, mass, [0.0, 0.0, 0.04]);
+        loads.send_copy(l).unwrap();
+    }
+    assert!(
+        sim.expect_exit(Duration::from_secs(60)).success(),
+        "{}",
+        sim.log()
+    );
+    interrupt_ok(&mut rec, 20);
+    interrupt_ok(&mut daemon, 10);
+    let taken: Vec<u64> = telemetry
+        .finish()
+        .iter()
+        .filter(|t| t.flags & TELEMETRY_LOAD != 0)
+        .map(|t| t.load_seq)
+        .collect();
+    assert_eq!(taken, [1, 2], "both loads reached the loop");
+    let recorded = Recording::from_mcap(&std::fs::read(&out).unwrap(), &Topic::ALL).unwrap();
+    let in_file = recorded
+        .messages
+        .iter()
+        .filter(|m| matches!(m.payload, Payload::Load(_)))
+        .count();
+    assert_eq!(in_file, 2, "both loads recorded");
+    replay_bit_exact(&out);
 }
