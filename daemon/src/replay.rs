@@ -1,7 +1,7 @@
 //! Offline replay: a `frictionmon record` file fed through the same [`Cycle`] the daemon runs,
 //! every command and telemetry field compared with what the daemon published, bit for bit.
 //!
-//! Every input of a cycle is in the recording (ABI v6): the telemetry of each cycle says when
+//! Every input of a cycle is in the recording (ABI v7): the telemetry of each cycle says when
 //! it woke (`wake_ns`, `wake_latency_ns`, `pacing`, `phase_error_ns`), whether a sensor sample
 //! came (`TELEMETRY_SAMPLE`; the sample with the telemetry's `seq`, its publisher from the
 //! recording) and a setpoint (`TELEMETRY_SETPOINT`, `setpoint_seq`), the shutdown ramp's scale

@@ -120,7 +120,7 @@ fn every_scenario_fault_is_observable_in_the_stream() {
     assert!(samples
         .iter()
         .filter(|s| s.abi_version != frictiond_contract::ABI_VERSION)
-        .all(|s| s.abi_version == 7));
+        .all(|s| s.abi_version == 99));
     // SimTruth (seq = cycle + 1, never injected) flags every window and nothing else.
     for seq in [301, 700, 1055, 1201, 1501, 1801, 2101, 2251, 2401] {
         assert!(truth[&seq] & SIM_INJECTING != 0, "truth {seq} not flagged");
