@@ -361,9 +361,24 @@ pub fn record(s: &Scenario) -> Result<Recording, String> {
     } else {
         s.seconds * 20.0 + 60.0
     });
-    let st = sim
-        .wait_timeout(limit)
-        .ok_or_else(|| format!("{}: hal-sim did not end within {limit:?}", s.name))?;
+    // hal-sim ends by itself; a frictiond that exits first (in lockstep hal-sim would then wait
+    // out a command timeout per cycle) or a run beyond the limit ends the wait with both logs.
+    let started = std::time::Instant::now();
+    let st = loop {
+        if let Some(st) = sim.wait_timeout(Duration::from_millis(200)) {
+            break st;
+        }
+        let daemon_gone = daemon.wait_timeout(Duration::ZERO);
+        if daemon_gone.is_some() || started.elapsed() > limit {
+            return Err(format!(
+                "{}: hal-sim did not end within {:?} (limit {limit:?}), frictiond {daemon_gone:?}\nfrictiond:\n{}\nhal-sim:\n{}",
+                s.name,
+                started.elapsed(),
+                daemon.log(),
+                sim.log()
+            ));
+        }
+    };
     daemon.signal("INT");
     let dst = daemon.wait_timeout(Duration::from_secs(10));
     let (truth, telemetry, stats) = (truth_rec.finish(), tel_rec.finish(), stats_rec.finish());
