@@ -147,15 +147,10 @@ fn dlr() -> Case {
     }
 }
 
-/// Pinocchio's answers to `lines` for `case`.
-fn pinocchio(case: &Case, file: &Path, lines: &str) -> Vec<serde_json::Value> {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("python/pinocchio_reference.py");
-    let g: Vec<String> = case.gravity.iter().map(|v| format!("{v:?}")).collect();
-    let mut child = Command::new(python())
-        .arg(script)
-        .arg(file)
-        .args([&case.base, &case.tip, "--gravity"])
-        .args(&g)
+/// The standard output of `cmd` fed `input` on its standard input; it must exit 0 within
+/// 120 s (`what` names it in the failure).
+fn piped(cmd: &mut Command, input: &str, what: &str) -> String {
+    let mut child = cmd
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -165,25 +160,39 @@ fn pinocchio(case: &Case, file: &Path, lines: &str) -> Vec<serde_json::Value> {
         .stdin
         .take()
         .unwrap()
-        .write_all(lines.as_bytes())
+        .write_all(input.as_bytes())
         .unwrap();
     let (tx, rx) = std::sync::mpsc::channel();
     std::thread::spawn(move || tx.send(child.wait_with_output()));
     let out = rx
         .recv_timeout(Duration::from_secs(120))
-        .expect("pinocchio_reference.py answers within 120 s")
+        .unwrap_or_else(|_| panic!("{what} answers within 120 s"))
         .unwrap();
     assert!(
         out.status.success(),
-        "{}: pinocchio_reference.py failed: {}",
-        case.name,
+        "{what} failed: {}",
         String::from_utf8_lossy(&out.stderr)
     );
-    String::from_utf8(out.stdout)
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect()
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// Pinocchio's answers to `lines` for `case`.
+fn pinocchio(case: &Case, file: &Path, lines: &str) -> Vec<serde_json::Value> {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("python/pinocchio_reference.py");
+    let g: Vec<String> = case.gravity.iter().map(|v| format!("{v:?}")).collect();
+    let mut cmd = Command::new(python());
+    cmd.arg(script)
+        .arg(file)
+        .args([&case.base, &case.tip, "--gravity"])
+        .args(&g);
+    piped(
+        &mut cmd,
+        lines,
+        &format!("{}: pinocchio_reference.py", case.name),
+    )
+    .lines()
+    .map(|l| serde_json::from_str(l).unwrap())
+    .collect()
 }
 
 fn python() -> &'static PathBuf {
@@ -341,26 +350,11 @@ fn dynamics_agree_with_pinocchio_on_shipped_and_random_chains() {
 fn frictiond_model_eval_agrees_with_pinocchio_for_the_shipped_configurations() {
     let frictiond = frictiond_tests::bin("frictiond");
     let run = |args: &[&str], input: &str| -> String {
-        let mut child = Command::new(&frictiond)
-            .args(args)
-            .stdin(Stdio::piped())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        child
-            .stdin
-            .take()
-            .unwrap()
-            .write_all(input.as_bytes())
-            .unwrap();
-        let out = child.wait_with_output().unwrap();
-        assert!(
-            out.status.success(),
-            "frictiond {args:?}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        String::from_utf8(out.stdout).unwrap()
+        piped(
+            Command::new(&frictiond).args(args),
+            input,
+            &format!("frictiond {args:?}"),
+        )
     };
     let mut report = String::new();
     for (config, base, tip, n) in [
