@@ -65,35 +65,35 @@ fn joint_rotation(j: &ChainJoint, (s, c): (f64, f64)) -> Matrix3<f64> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ArmModel {
     /// The chain the dynamics use: `nominal` with the payload on its last link.
-    chain: Chain,
+    pub(crate) chain: Chain,
     nominal: Chain,
     payload: Inertial,
-    gravity: Vector3<f64>,
+    pub(crate) gravity: Vector3<f64>,
 }
 
 /// Spatial motion vector in base coordinates: angular velocity and the velocity of the body point
 /// that coincides with the base origin.
 #[derive(Clone, Copy)]
-struct Motion {
-    w: Vector3<f64>,
-    v: Vector3<f64>,
+pub(crate) struct Motion {
+    pub(crate) w: Vector3<f64>,
+    pub(crate) v: Vector3<f64>,
 }
 
 /// Spatial force vector in base coordinates: moment about the base origin and force.
 #[derive(Clone, Copy)]
-struct Force {
-    n: Vector3<f64>,
-    f: Vector3<f64>,
+pub(crate) struct Force {
+    pub(crate) n: Vector3<f64>,
+    pub(crate) f: Vector3<f64>,
 }
 
 impl Motion {
-    const ZERO: Self = Self {
+    pub(crate) const ZERO: Self = Self {
         w: Vector3::new(0.0, 0.0, 0.0),
         v: Vector3::new(0.0, 0.0, 0.0),
     };
 
     /// Spatial cross product for motions, self x m.
-    fn cross(&self, m: &Motion) -> Motion {
+    pub(crate) fn cross(&self, m: &Motion) -> Motion {
         Motion {
             w: self.w.cross(&m.w),
             v: self.w.cross(&m.v) + self.v.cross(&m.w),
@@ -109,14 +109,14 @@ impl Motion {
     }
 
     /// Power pairing of a motion and a force.
-    fn dot(&self, f: &Force) -> f64 {
+    pub(crate) fn dot(&self, f: &Force) -> f64 {
         self.w.dot(&f.n) + self.v.dot(&f.f)
     }
 }
 
 /// Spatial inertia about the base origin: mass, first moment h = m c, rotational inertia.
 #[derive(Clone, Copy)]
-struct SpatialInertia {
+pub(crate) struct SpatialInertia {
     m: f64,
     h: Vector3<f64>,
     i: Matrix3<f64>,
@@ -125,13 +125,13 @@ struct SpatialInertia {
 impl SpatialInertia {
     /// From mass, centre of mass c and inertia about c (both in base coordinates), by the parallel
     /// axis theorem.
-    fn from_body(m: f64, c: &Vector3<f64>, ic: &Matrix3<f64>) -> Self {
+    pub(crate) fn from_body(m: f64, c: &Vector3<f64>, ic: &Matrix3<f64>) -> Self {
         let i = ic + m * (Matrix3::identity() * c.norm_squared() - c * c.transpose());
         Self { m, h: m * c, i }
     }
 
     /// Momentum of the body moving with twist `s`.
-    fn apply(&self, s: &Motion) -> Force {
+    pub(crate) fn apply(&self, s: &Motion) -> Force {
         Force {
             n: self.i * s.w + self.h.cross(&s.v),
             f: self.m * s.v - self.h.cross(&s.w),
@@ -148,9 +148,9 @@ impl SpatialInertia {
 }
 
 /// Link orientations and joint origins in base coordinates, one per joint.
-struct Frames {
-    rot: [Matrix3<f64>; N],
-    org: [Vector3<f64>; N],
+pub(crate) struct Frames {
+    pub(crate) rot: [Matrix3<f64>; N],
+    pub(crate) org: [Vector3<f64>; N],
 }
 
 impl ArmModel {
@@ -464,7 +464,7 @@ impl ArmModel {
         tau
     }
 
-    fn forward(&self, q: &V7) -> Frames {
+    pub(crate) fn forward(&self, q: &V7) -> Frames {
         self.forward_at(&self.angles(q))
     }
 
@@ -483,7 +483,7 @@ impl ArmModel {
     }
 
     /// Spatial axes s_i = (z_i, o_i x z_i) of the joints in base coordinates (zero past n).
-    fn joint_axes(&self, fr: &Frames) -> [Motion; N] {
+    pub(crate) fn joint_axes(&self, fr: &Frames) -> [Motion; N] {
         let joints = self.chain.joints();
         core::array::from_fn(|i| {
             if i >= self.n() {

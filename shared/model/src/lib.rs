@@ -4,10 +4,12 @@
 
 pub mod chain;
 pub mod config;
+pub mod contact;
 pub mod coupling;
 pub mod dh;
 pub mod dynamics;
 pub mod inertial;
+pub mod momentum;
 pub mod robot;
 pub mod splitmix;
 pub mod trig;

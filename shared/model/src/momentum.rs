@@ -1,0 +1,160 @@
+//! What the link-side momentum observer needs from the arm (De Luca et al., IROS 2006, the
+//! paper's ref. [10]): the generalized momentum p = M(q) q' and beta(q, q') = g(q) - C(q, q')^T q',
+//! so that along any motion of eq. (21) with an external joint torque tau_ext
+//!
+//! p' = tau + C^T q' - g + tau_ext = tau - beta + tau_ext.
+//!
+//! Both in one O(n) pass, without forming M or C (a CRBA and the Christoffel symbols would cost
+//! several times more, and the loop runs this every cycle). With s_i the spatial axis of joint i,
+//! v_i = sum_{j <= i} s_j q'_j the twist of link i and H_i the spatial momentum of links i..n (all
+//! in base coordinates):
+//!
+//! - p_i = dT/dq'_i = s_i . H_i (T the kinetic energy);
+//! - (C^T q')_i = dT/dq_i: turning joint i by e at fixed rates turns links i..n and the axes beyond
+//!   i rigidly, which is the same as turning the twist v_{i-1} they ride on by -e, so
+//!   dT/dq_i = -(s_i x v_{i-1}) . H_i = -(s_i x v_i) . H_i (s_i x s_i = 0). That C^T q' = dT/dq
+//!   for the Christoffel C follows from C + C^T = M' (the symbols' sum is symmetric in the two
+//!   velocity indices);
+//! - g_i as in [`ArmModel::gravity`], from the composite mass and first moment.
+//!
+//! Padding joints (past n) have M = I and C = g = 0: p_i = q'_i and beta_i = 0.
+//!
+//! ```
+//! use frictiond_model::dynamics::{ArmModel, V7};
+//! let arm = ArmModel::lwr_default();
+//! let q = V7::from_column_slice(&[0.1, 0.5, -0.2, -1.0, 0.3, 0.8, 0.0]);
+//! let qd = V7::repeat(0.4);
+//! let m = arm.momentum(&q, &qd);
+//! assert!((m.p - arm.mass_matrix(&q) * qd).norm() < 1e-12);
+//! let beta = arm.gravity(&q) - arm.coriolis_matrix(&q, &qd).transpose() * qd;
+//! assert!((m.beta - beta).norm() < 1e-10);
+//! ```
+
+// The recursions are written with explicit joint indices so that they read like the equations.
+#![allow(clippy::needless_range_loop)]
+
+use nalgebra::Vector3;
+
+use crate::dynamics::{ArmModel, Force, Motion, SpatialInertia, N, V7};
+
+/// The generalized momentum and the torque that changes it besides tau and tau_ext.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Momentum {
+    /// p = M(q) q' [Nm s].
+    pub p: V7,
+    /// beta = g(q) - C(q, q')^T q' [Nm].
+    pub beta: V7,
+}
+
+impl ArmModel {
+    /// p = M(q) q' and beta = g(q) - C(q, q')^T q' at (q, q') (module docs).
+    pub fn momentum(&self, q: &V7, qd: &V7) -> Momentum {
+        let fr = self.forward(q);
+        let s = self.joint_axes(&fr);
+        let joints = self.chain.joints();
+        let n = self.n();
+        let mut twist = [Motion::ZERO; N];
+        let mut v = Motion::ZERO;
+        for k in 0..n {
+            v.w += s[k].w * qd[k];
+            v.v += s[k].v * qd[k];
+            twist[k] = v;
+        }
+        let mut p = *qd;
+        let mut beta = V7::zeros();
+        let mut h = Force {
+            n: Vector3::zeros(),
+            f: Vector3::zeros(),
+        };
+        let (mut mass, mut first) = (0.0, Vector3::zeros());
+        for k in (0..n).rev() {
+            let b = &joints[k].body;
+            let r = fr.rot[k];
+            let c = fr.org[k] + r * b.com;
+            let body = SpatialInertia::from_body(b.mass, &c, &(r * b.inertia * r.transpose()));
+            let hk = body.apply(&twist[k]);
+            h.n += hk.n;
+            h.f += hk.f;
+            mass += b.mass;
+            first += b.mass * c;
+            p[k] = s[k].dot(&h);
+            let g = s[k]
+                .w
+                .dot(&self.gravity.cross(&(first - mass * fr.org[k])));
+            beta[k] = g + s[k].cross(&twist[k]).dot(&h);
+        }
+        Momentum { p, beta }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::chain::{rpy, Chain, ChainJoint};
+    use crate::inertial::Inertial;
+    use crate::splitmix::SplitMix64 as Rng;
+    use core::f64::consts::PI;
+
+    fn arms() -> Vec<ArmModel> {
+        let irregular = |n: usize| {
+            let joints: Vec<ChainJoint> = (0..n)
+                .map(|i| {
+                    let f = i as f64;
+                    ChainJoint::new(
+                        rpy(0.3 * f - 0.5, 0.7 - 0.2 * f, 1.1 * f),
+                        Vector3::new(0.05 * f, -0.08, 0.2 - 0.03 * f),
+                        Vector3::new(0.2 * f - 0.4, 0.6, 0.5 + 0.1 * f),
+                        Inertial::from_elements(
+                            2.5 - 0.3 * f,
+                            [0.03, -0.02 * f, 0.1],
+                            [0.04, 0.05, 0.03, 0.003, -0.002, 0.001],
+                        ),
+                    )
+                })
+                .collect();
+            let chain = Chain::new(&joints, rpy(0.2, -0.1, 0.4), Vector3::new(0.0, 0.01, 0.07));
+            ArmModel::new(chain.unwrap(), [0.5, 1.0, -9.7])
+        };
+        let mut loaded = ArmModel::lwr_default();
+        loaded.set_payload(&Inertial::from_elements(
+            2.0,
+            [0.01, 0.0, 0.05],
+            [0.01, 0.01, 0.01, 0.0, 0.0, 0.0],
+        ));
+        vec![ArmModel::lwr_default(), loaded, irregular(7), irregular(3)]
+    }
+
+    #[test]
+    fn momentum_is_m_qd_and_beta_is_g_minus_c_transpose_qd() {
+        let mut rng = Rng(21);
+        for arm in arms() {
+            for _ in 0..200 {
+                let q = rng.v7(-PI, PI);
+                let qd = rng.v7(-3.0, 3.0);
+                let m = arm.momentum(&q, &qd);
+                let p = arm.mass_matrix(&q) * qd;
+                let beta = arm.gravity(&q) - arm.coriolis_matrix(&q, &qd).transpose() * qd;
+                assert!((m.p - p).norm() <= 1e-12 * (1.0 + p.norm()), "{m:?} {p}");
+                assert!((m.beta - beta).norm() <= 1e-11 * (1.0 + beta.norm()));
+            }
+        }
+    }
+
+    #[test]
+    fn momentum_rate_is_tau_minus_beta() {
+        // Along q(t) = q + t q' + t^2/2 q'' driven by tau = rnea(q, q', q''): p' = tau - beta at
+        // t = 0, by central differences of p (independent of the Christoffel symbols).
+        let mut rng = Rng(22);
+        let h = 1e-5;
+        for arm in arms() {
+            for _ in 0..50 {
+                let (q, qd, qdd) = (rng.v7(-PI, PI), rng.v7(-2.0, 2.0), rng.v7(-2.0, 2.0));
+                let at = |t: f64| arm.momentum(&(q + qd * t + qdd * (0.5 * t * t)), &(qd + qdd * t));
+                let p_dot = (at(h).p - at(-h).p) / (2.0 * h);
+                let tau = arm.rnea(&q, &qd, &qdd);
+                let rhs = tau - arm.momentum(&q, &qd).beta;
+                assert!((p_dot - rhs).norm() <= 1e-6 * (1.0 + rhs.norm()), "{p_dot} {rhs}");
+            }
+        }
+    }
+}
