@@ -42,16 +42,22 @@
 
 use frictiond_contract::{
     Load, LoadReject, SensorSample, Setpoint, SetpointReject, Telemetry, TorqueCommand,
-    FAULT_NON_FINITE, MAX_JOINTS, MODE_ACTIVE, MODE_FAULT, STATE_ACTIVE, STATE_FAULT,
+    FAULT_NON_FINITE, MAX_JOINTS, MODE_ACTIVE, MODE_FAULT, MODE_HOLD, STATE_ACTIVE, STATE_FAULT,
+    TELEMETRY_AWAITING_ACK,
 };
 use frictiond_model::config::rules::condition_38_margin;
-use frictiond_model::config::{CompensationMode, Feedforward, TrajectoryConfig, ValidConfig};
+use frictiond_model::config::{
+    CollisionReaction, CompensationMode, Feedforward, TrajectoryConfig, ValidConfig,
+};
 use frictiond_model::coupling::{Coupling, Paired};
 use frictiond_model::dynamics::{ArmModel, M7, V7};
 use frictiond_model::inertial::Inertial;
 use frictiond_model::robot::RobotModel;
 
 use crate::actuation::{Acted, CommandHistory};
+use crate::collision::{
+    CollisionParams, Decision, Detector, Flags, MomentumObserver, ReactionMachine, Transition,
+};
 use crate::energy::{EnergyMonitor, EnergyParams};
 use crate::filters::{FilteredDerivative, LowPass};
 use crate::friction::model_friction;
@@ -155,6 +161,8 @@ pub struct ControllerParams {
     /// The configured payload on the tip (`robot.payload`) and how long a new one takes to
     /// blend in (`robot.payload_blend_s`) [s].
     pub load: (Inertial, f64),
+    /// The link side: external torque observer, detection, reaction.
+    pub collision: CollisionParams,
 }
 
 impl ControllerParams {
@@ -197,6 +205,7 @@ impl ControllerParams {
                 c.robot.payload.map_or(Inertial::ZERO, |p| p.inertial()),
                 c.robot.payload_blend_s,
             ),
+            collision: CollisionParams::of(&c.collision),
         }
     }
 }
@@ -238,6 +247,16 @@ pub struct Controller {
     energy_enabled: bool,
     reference: Reference,
     load: LoadBlend,
+    /// The link side (collision/): on or off, the observer, the low-pass of its known torque,
+    /// the detector, the reaction and its gain K_R.
+    collision_enabled: bool,
+    momentum: MomentumObserver,
+    drive_filter: LowPass,
+    detector: Detector,
+    reaction: ReactionMachine,
+    k_r: V7,
+    /// Where the reference paused for the reaction in force [s].
+    paused_at: f64,
     /// The commands sent, for the torque that acted over each sample interval.
     history: CommandHistory,
     /// tau_am of the previous sample [Nm].
@@ -299,6 +318,24 @@ impl Controller {
                 condition_38_margin(m, &p.law.k_p, p.law.beta).unwrap_or(0.0),
                 m.arm.n() as u32,
             ),
+            collision_enabled: p.collision.enabled,
+            momentum: MomentumObserver::new(&p.collision.k_o, dt),
+            drive_filter: LowPass::new(p.filters.velocity_cutoff_hz, dt),
+            detector: Detector::new(
+                &p.collision.contact,
+                &p.collision.collision,
+                p.collision.hysteresis,
+                p.collision.min_duration_s,
+                m.arm.n(),
+            ),
+            reaction: ReactionMachine::new(
+                p.collision.reaction,
+                p.collision.recovery,
+                p.collision.entry_s,
+                p.collision.release_s,
+            ),
+            k_r: p.collision.k_r,
+            paused_at: 0.0,
             history: CommandHistory::new(Acted {
                 u_m: V7::zeros(),
                 compensation: V7::zeros(),
@@ -341,6 +378,14 @@ impl Controller {
             self.poisoned = true;
             return false;
         }
+        self.restart(&theta_m, &tau, t, self.t_last);
+        true
+    }
+
+    /// [`Controller::reset`] on finite measurements; the reference resumes where it paused at
+    /// `paused_at` [s], or starts when `None`.
+    fn restart(&mut self, theta_m: &V7, tau: &V7, t: f64, paused_at: Option<f64>) {
+        let (theta_m, tau) = (*theta_m, *tau);
         let c = &self.law.coupling;
         let q0 = c.theta_from_motor(&theta_m) - self.law.k_inv.mul(&tau);
         let tau_am = c.torque_to_motor(&tau);
@@ -351,7 +396,13 @@ impl Controller {
         self.observer
             .reset(&V7::zeros(), &V7::zeros(), &V7::zeros());
         self.energy.reset(&theta_m, &V7::zeros(), &tau_am);
-        match self.t_last {
+        // At rest: p = 0, and the known torque is the spring's against gravity. A reaction in
+        // force stays (a restart does not mean the contact is gone); its quiet time decides.
+        let drive = tau - self.law.arm.gravity(&q0);
+        self.drive_filter.reset(&drive);
+        self.momentum.reset(&V7::zeros(), &drive);
+        self.detector.reset();
+        match paused_at {
             None => self.reference.start(&q0, t),
             Some(paused_at) => self.reference.resume(&q0, t, paused_at),
         }
@@ -363,7 +414,6 @@ impl Controller {
         });
         self.tau_d_prev = None;
         self.poisoned = false;
-        true
     }
 
     /// One cycle on a sample (validated by the caller; this is still safe on any input): the
@@ -390,14 +440,29 @@ impl Controller {
         if self.poisoned || !inputs_finite {
             return self.fault(cmd, tel);
         }
-        self.t_last = Some(input.t);
-        let law = &self.law;
-        let c = &law.coupling;
         let dt = input.dt;
 
         // Signal conditioning (step 2): one velocity for observer and controller.
-        let v = self.velocity.update(&theta_m, dt);
-        let tau_dot = self.torque_rate.update(&tau, dt);
+        let mut v = self.velocity.update(&theta_m, dt);
+        let mut tau_dot = self.torque_rate.update(&tau, dt);
+
+        // The link side (collision/): tau_ext_hat, the flags and the reaction.
+        let (r, flags, decision) = self.link_side(&theta_m, &tau, &v, &tau_dot, input.t, dt);
+        let awaiting_ack = decision.awaiting_ack;
+        if self.reaction.kind() == CollisionReaction::Stop {
+            if self.reaction.engaged() {
+                return self.hold(cmd, tel, &theta_m, &tau, &r, flags, awaiting_ack);
+            }
+            if decision.transition == Some(Transition::Released) {
+                // Released from a stop: restart at rest as after any brake hold (reaction.rs),
+                // the reference resuming where the stop paused it.
+                self.restart(&theta_m, &tau, input.t, Some(self.paused_at));
+                (v, tau_dot) = (V7::zeros(), V7::zeros());
+            }
+        }
+        self.t_last = Some(input.t);
+        let law = &self.law;
+        let c = &law.coupling;
         let theta = c.theta_from_motor(&theta_m);
         let theta_dot = c.theta_from_motor(&v);
 
@@ -418,17 +483,33 @@ impl Controller {
         let tau_d_dot = self
             .tau_d_prev
             .map_or(V7::zeros(), |prev| (tau_d - prev) / dt);
-        let q_d = d.q_d;
+        let q = theta - law.k_inv.mul(&tau);
+        let mut q_d = d.q_d;
         let theta_d = q_d + law.k_inv.mul(&tau_d);
         let theta_d_dot = d.q_d_dot + law.k_inv.mul(&tau_d_dot);
 
         // Eq. (35) with K_T K^-1 = beta I and (K + K_T) K^-1 = (1 + beta) I.
-        let u_c = law.k_p.component_mul(&(theta_d - theta))
+        let torque_feedback = -tau * law.beta - law.k_s_k_inv.mul(&tau_dot);
+        let mut u_c = law.k_p.component_mul(&(theta_d - theta))
             + law.k_d.component_mul(&(theta_d_dot - theta_dot))
-            - tau * law.beta
-            - law.k_s_k_inv.mul(&tau_dot)
+            + torque_feedback
             + tau_d * (1.0 + law.beta)
             + motor_ff;
+        let w = self.reaction.weight();
+        if w > 0.0 {
+            // The reaction's law (reaction.rs): eq. (35) at the measured pose, at rest, with
+            // tau_d = g(q) (+ K_R tau_ext_hat for the reflex), blended in by w.
+            let mut tau_r = law.arm.gravity(&q);
+            if self.reaction.kind() == CollisionReaction::Reflex {
+                tau_r += self.k_r.component_mul(&r);
+            }
+            let u_r = law.k_p.component_mul(&(q + law.k_inv.mul(&tau_r) - theta))
+                - law.k_d.component_mul(&theta_dot)
+                + torque_feedback
+                + tau_r * (1.0 + law.beta);
+            u_c = u_c * (1.0 - w) + u_r * w;
+            q_d = q_d * (1.0 - w) + q * w;
+        }
         let u_cm = c.torque_to_motor(&u_c);
 
         // Observer (step 7) on the torque that acted over the interval this sample closes (the
@@ -469,7 +550,6 @@ impl Controller {
         };
         let u_m = (u_cm + compensation).zip_map(&law.tau_max, |u, max| u.clamp(-max, max));
 
-        let q = theta - law.k_inv.mul(&tau);
         tel.q_d.copy_from_slice(q_d.as_slice());
         tel.q_err.copy_from_slice((q_d - q).as_slice());
         tel.tau_f_hat.copy_from_slice(tau_f_hat.as_slice());
@@ -477,10 +557,12 @@ impl Controller {
         tel.e_fric.copy_from_slice(self.energy.e_fric().as_slice());
         tel.rho.copy_from_slice(rho.as_slice());
         tel.tau_residual.copy_from_slice((tau - tau_d).as_slice());
+        self.link_telemetry(&mut cmd, &mut tel, &r, flags, awaiting_ack);
 
         let all_finite = u_m.iter().all(|x| x.is_finite())
             && tel.q_err.iter().all(|x| x.is_finite())
             && tau_f_hat.iter().all(|x| x.is_finite())
+            && r.iter().all(|x| x.is_finite())
             && self.energy.e_fric().iter().all(|x| x.is_finite());
         if !all_finite {
             self.poisoned = true;
@@ -500,6 +582,101 @@ impl Controller {
         }
     }
 
+    /// The link side of one cycle (collision/): the momentum observer on q = theta - K^-1 tau
+    /// and q' = theta' - K^-1 tau', detection, the reaction's decision (and what it changes in
+    /// the reference). Returns tau_ext_hat, the flags and the decision.
+    fn link_side(
+        &mut self,
+        theta_m: &V7,
+        tau: &V7,
+        v: &V7,
+        tau_dot: &V7,
+        t: f64,
+        dt: f64,
+    ) -> (V7, Flags, Decision) {
+        let quiet = Decision {
+            transition: None,
+            awaiting_ack: false,
+        };
+        if !self.collision_enabled {
+            return (V7::zeros(), Flags::default(), quiet);
+        }
+        let law = &self.law;
+        let c = &law.coupling;
+        let q = c.theta_from_motor(theta_m) - law.k_inv.mul(tau);
+        let q_dot = c.theta_from_motor(v) - law.k_inv.mul(tau_dot);
+        let m = law.arm.momentum(&q, &q_dot);
+        let tau_j = tau + law.d_k_inv.mul(tau_dot);
+        let drive = self.drive_filter.update(&(tau_j - m.beta), dt);
+        let r = self.momentum.update(&m.p, &drive, dt);
+        let flags = self.detector.update(&r, dt);
+        let decision = self.reaction.update(flags.contact, flags.collision, dt);
+        match decision.transition {
+            Some(Transition::Entered) => {
+                // A stop pauses the reference before this cycle (the last that controlled).
+                self.paused_at = self.t_last.unwrap_or(t);
+            }
+            Some(Transition::Released) if self.reaction.kind() != CollisionReaction::Stop => {
+                // Back onto the reference from here, bumplessly (reference.rs).
+                self.reference.resume(&q, t, self.paused_at);
+                self.tau_d_prev = None;
+            }
+            _ => {}
+        }
+        (r, flags, decision)
+    }
+
+    /// The link side's part of the command and the telemetry.
+    fn link_telemetry(
+        &self,
+        cmd: &mut TorqueCommand,
+        tel: &mut Telemetry,
+        r: &V7,
+        flags: Flags,
+        awaiting_ack: bool,
+    ) {
+        tel.tau_ext_hat.copy_from_slice(r.as_slice());
+        (tel.contact, tel.collision, tel.contact_link) = (flags.contact, flags.collision, flags.link);
+        tel.reaction = self.reaction.code();
+        cmd.reaction = tel.reaction;
+        if awaiting_ack {
+            tel.flags |= TELEMETRY_AWAITING_ACK;
+        }
+    }
+
+    /// A cycle of the `stop` reaction: HOLD, the brakes hold the motors; the friction observer
+    /// and the energy monitor wait (they would take the brakes for friction), the link side
+    /// goes on.
+    #[allow(clippy::too_many_arguments)]
+    fn hold(
+        &mut self,
+        mut cmd: TorqueCommand,
+        mut tel: Telemetry,
+        theta_m: &V7,
+        tau: &V7,
+        r: &V7,
+        flags: Flags,
+        awaiting_ack: bool,
+    ) -> Step {
+        let law = &self.law;
+        let q = law.coupling.theta_from_motor(theta_m) - law.k_inv.mul(tau);
+        tel.q_d.copy_from_slice(q.as_slice());
+        tel.e_fric.copy_from_slice(self.energy.e_fric().as_slice());
+        self.link_telemetry(&mut cmd, &mut tel, r, flags, awaiting_ack);
+        if !r.iter().chain(q.iter()).all(|x| x.is_finite()) {
+            self.poisoned = true;
+            return self.fault(cmd, tel);
+        }
+        cmd.mode = MODE_HOLD;
+        tel.state = STATE_ACTIVE;
+        tel.mode = MODE_HOLD;
+        Step {
+            command: cmd,
+            telemetry: tel,
+            outcome: StepOutcome::Active,
+        }
+    }
+
     /// Zero torque, FAULT, the non-finite bit; nothing non-finite leaves.
     fn fault(&mut self, mut cmd: TorqueCommand, mut tel: Telemetry) -> Step {
         cmd.mode = MODE_FAULT;
@@ -511,6 +688,7 @@ impl Controller {
             &mut tel.tau_f_model,
             &mut tel.e_fric,
             &mut tel.q_d,
+            &mut tel.tau_ext_hat,
         ] {
             a.iter_mut()
                 .for_each(|x| *x = if x.is_finite() { *x } else { 0.0 });
@@ -554,6 +732,12 @@ impl Controller {
         self.reference.offer_setpoint(sp)
     }
 
+    /// An acknowledge of the reaction in force (`collision.recovery = "acknowledge"`); whether
+    /// a reaction was in force to take it.
+    pub fn acknowledge(&mut self) -> bool {
+        self.reaction.acknowledge()
+    }
+
     /// Whether a non-finite value was seen since the last successful `reset`.
     pub fn is_poisoned(&self) -> bool {
         self.poisoned
@@ -572,4 +756,9 @@ crate::snapshot!(Controller {
     tau_d_prev,
     poisoned,
     t_last,
+    momentum,
+    drive_filter,
+    detector,
+    reaction,
+    paused_at,
 });

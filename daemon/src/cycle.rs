@@ -35,7 +35,8 @@ use frictiond_contract::fields::Field;
 use frictiond_contract::histogram::record;
 use frictiond_contract::{
     Keyframe, Load, LoopStats, SensorSample, Setpoint, SetpointReject, Telemetry, TorqueCommand,
-    FAULT_PUBLISH, KEYFRAME_WORDS, MAX_JOINTS, MODE_HOLD, TELEMETRY_LOAD, TELEMETRY_NO_STEP,
+    FAULT_PUBLISH, KEYFRAME_WORDS, MAX_JOINTS, MODE_HOLD, TELEMETRY_ACK, TELEMETRY_LOAD,
+    TELEMETRY_NO_STEP,
     TELEMETRY_PUBLISH_FAILED, TELEMETRY_SAMPLE, TELEMETRY_SETPOINT,
 };
 use frictiond_model::config::ValidConfig;
@@ -105,6 +106,8 @@ pub struct CycleInput<'a> {
     pub setpoint: Option<&'a Setpoint>,
     /// The newest load, if one came.
     pub load: Option<&'a Load>,
+    /// An acknowledge came (`frictiond::Ack`: only its arrival counts).
+    pub ack: bool,
     /// When the cycle woke.
     pub wake: Wake,
     /// Compensation scale of the shutdown ramp, 1 outside it ([`crate::shutdown`]).
@@ -118,6 +121,7 @@ impl CycleInput<'_> {
             sample: None,
             setpoint: None,
             load: None,
+            ack: false,
             wake,
             compensation_scale: 1.0,
         }
@@ -174,6 +178,9 @@ impl Cycle {
         stats.compensation = p.controller.mode.code();
         stats.timing = p.rules.code;
         stats.e_fric_threshold = p.e_fric_threshold;
+        let collision = &p.controller.collision;
+        stats.contact_threshold.copy_from_slice(collision.contact.as_slice());
+        stats.collision_threshold.copy_from_slice(collision.collision.as_slice());
         stats.run_id = p.run_id;
         Self {
             controller,
@@ -289,6 +296,25 @@ impl Cycle {
         }
     }
 
+    /// The link side's counters from a stepped cycle's telemetry: rising edges against the
+    /// previous stepped cycle, the peak estimate, the reaction and the link.
+    fn count_contacts(&mut self, tel: &Telemetry) {
+        let s = &mut self.stats;
+        if tel.contact != 0 && self.last_step.contact == 0 {
+            s.contacts += 1;
+        }
+        if tel.collision != 0 && self.last_step.collision == 0 {
+            s.collisions += 1;
+        }
+        for (peak, r) in s.tau_ext_peak.iter_mut().zip(&tel.tau_ext_hat) {
+            *peak = peak.max(r.abs());
+        }
+        s.reaction = tel.reaction;
+        if tel.contact_link != 0 {
+            s.contact_link = tel.contact_link;
+        }
+    }
+
     fn count_transition(&mut self, t: Transition) {
         if t.entered_fault {
             self.stats.faults += 1;
@@ -310,6 +336,10 @@ impl Cycle {
             if let Err(reason) = self.controller.offer_load(l) {
                 self.stats.rejected_loads[reason.index()] += 1;
             }
+        }
+        // An acknowledge too: a reaction outlives faults and restarts (collision/reaction.rs).
+        if input.ack && self.controller.acknowledge() {
+            self.stats.acknowledged += 1;
         }
         let mut cmd = TorqueCommand::zeroed();
         cmd.n_joints = self.stats.n_joints;
@@ -347,6 +377,7 @@ impl Cycle {
                         (cmd, tel) = (out.command, out.telemetry);
                         stepped = out.outcome == StepOutcome::Active;
                         if stepped {
+                            self.count_contacts(&tel);
                             self.last_step = tel;
                         } else {
                             let tr = self.supervisor.controller_fault();
@@ -391,6 +422,9 @@ impl Cycle {
                 let l = &self.last_step;
                 (tel.q_d, tel.q_err, tel.tau_f_hat) = (l.q_d, l.q_err, l.tau_f_hat);
                 (tel.tau_f_model, tel.e_fric, tel.rho) = (l.tau_f_model, l.e_fric, l.rho);
+                (tel.tau_ext_hat, tel.contact, tel.collision) =
+                    (l.tau_ext_hat, l.contact, l.collision);
+                (tel.reaction, tel.contact_link) = (l.reaction, l.contact_link);
                 tel.u_m = if answered { cmd.u_m } else { l.u_m };
             }
         }
@@ -409,6 +443,9 @@ impl Cycle {
         if let Some(l) = input.load {
             tel.flags |= TELEMETRY_LOAD;
             tel.load_seq = l.seq;
+        }
+        if input.ack {
+            tel.flags |= TELEMETRY_ACK;
         }
         self.report_load();
         Decision {
@@ -475,10 +512,14 @@ impl Cycle {
     }
 }
 
-/// The fields of the cycle's `LoopStats` that it counts itself (the others come from the
+/// The fields of the cycle's `LoopStats` that it keeps itself (the others come from the
 /// configuration, or are timing the shell adds, or histograms replay does not compare).
 fn counted(f: &Field) -> bool {
-    f.counter.is_some() || matches!(f.name, "state" | "pacing")
+    f.counter.is_some()
+        || matches!(
+            f.name,
+            "state" | "pacing" | "tau_ext_peak" | "reaction" | "contact_link"
+        )
 }
 
 impl Snapshot for Cycle {
@@ -818,6 +859,7 @@ mod tests {
                 sample: (!k.is_multiple_of(13)).then_some((&s, 7)),
                 setpoint: (k.is_multiple_of(5)).then_some(&sp),
                 load: (k.is_multiple_of(40)).then_some(&l),
+                ack: k.is_multiple_of(17),
                 wake: Wake {
                     at_ns: s.stamp_ns + 1_000,
                     ..Wake::default()

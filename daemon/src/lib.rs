@@ -24,6 +24,7 @@
 
 pub mod actuation;
 pub mod calibration;
+pub mod collision;
 pub mod controller;
 pub mod cycle;
 pub mod energy;

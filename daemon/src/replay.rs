@@ -21,7 +21,7 @@ use std::collections::HashMap;
 use frictiond_contract::fields::Fields;
 use frictiond_contract::topic::Topic;
 use frictiond_contract::{
-    Keyframe, Load, SensorSample, Setpoint, Telemetry, TorqueCommand, TELEMETRY_LOAD,
+    Keyframe, Load, SensorSample, Setpoint, Telemetry, TorqueCommand, TELEMETRY_ACK, TELEMETRY_LOAD,
     TELEMETRY_PUBLISH_FAILED, TELEMETRY_SAMPLE, TELEMETRY_SETPOINT,
 };
 use frictiond_model::config::{self, ConfigError, ValidConfig};
@@ -403,6 +403,7 @@ pub fn replay(config: Option<&ValidConfig>, rec: &Recording) -> Result<Outcome, 
                 sample: sample.as_ref().map(|(s, p)| (s, *p)),
                 setpoint: setpoint.as_ref(),
                 load: load.as_ref(),
+                ack: t.flags & TELEMETRY_ACK != 0,
                 wake: Wake {
                     at_ns: t.wake_ns,
                     latency_ns: t.wake_latency_ns,
@@ -535,6 +536,7 @@ mod tests {
                 sample: Some((&s, 9)),
                 setpoint: (k % 7 == 0).then_some(&sp),
                 load: (k % 31 == 0).then_some(&l),
+                ack: k % 23 == 0,
                 wake: Wake {
                     at_ns: s.stamp_ns + 5_000,
                     latency_ns: 4_000,

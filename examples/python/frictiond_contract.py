@@ -1,4 +1,4 @@
-"""The frictiond contract, ABI v7, for Python bridges and tools: payloads, codes, services, QoS.
+"""The frictiond contract, ABI v8, for Python bridges and tools: payloads, codes, services, QoS.
 
 GENERATED FILE, DO NOT EDIT. shared/contract/tests/python_mirror.rs writes it from the field
 tables of the contract (shared/contract/src/payloads.rs, the source of truth, like
@@ -15,7 +15,7 @@ returns.
 import ctypes
 
 # Codes (frictiond.h: FRICTIOND_<NAME>).
-ABI_VERSION = 7
+ABI_VERSION = 8
 MAX_JOINTS = 7
 REJECT_REASONS = 8
 SETPOINT_REJECT_REASONS = 8
@@ -52,6 +52,13 @@ TELEMETRY_SAMPLE = 2
 TELEMETRY_SETPOINT = 4
 TELEMETRY_PUBLISH_FAILED = 8
 TELEMETRY_LOAD = 16
+REACTION_NONE = 0
+REACTION_STOP = 1
+REACTION_GRAVITY = 2
+REACTION_REFLEX = 3
+REACTION_RECOVERING = 4
+TELEMETRY_ACK = 64
+TELEMETRY_AWAITING_ACK = 32
 DMA_LATENCY_NOT_HELD = -1
 POLICY_OTHER = 0
 POLICY_FIFO = 1
@@ -114,6 +121,11 @@ class TorqueCommand(ctypes.Structure):
         ("mode", ctypes.c_uint32),
         # `FAULT_*` bits (table below).
         ("fault", ctypes.c_uint32),
+        # `REACTION_*`: what the controller does about a collision (the bridge may show it or
+        # act on it; with `REACTION_STOP` the mode is HOLD).
+        ("reaction", ctypes.c_uint32),
+        # Always 0.
+        ("reserved", ctypes.c_uint32),
     ]
 
     @staticmethod
@@ -167,6 +179,15 @@ class Telemetry(ctypes.Structure):
         ("phase_error_ns", ctypes.c_int32),
         # `TELEMETRY_*` bits (table below).
         ("flags", ctypes.c_uint32),
+        # Bit i: joint i + 1's external torque estimate is above its contact threshold (the
+        # lower, `collision.contact_nm`), with hysteresis and the minimum duration.
+        ("contact", ctypes.c_uint32),
+        # Bit i: the same above the collision threshold (the upper, `collision.collision_nm`).
+        ("collision", ctypes.c_uint32),
+        # `REACTION_*` in force this cycle.
+        ("reaction", ctypes.c_uint32),
+        # The link in contact (1-based): the most distal joint whose contact bit is set; 0 none.
+        ("contact_link", ctypes.c_uint32),
         # Always 0.
         ("reserved", ctypes.c_uint32),
         # The shutdown ramp's scale of the compensation, 1 outside it, 0 to 1 [1].
@@ -191,6 +212,9 @@ class Telemetry(ctypes.Structure):
         # are right (with `feedforward = "dynamics"`, or at rest); an unmodelled load shows here
         # as its torque [Nm].
         ("tau_residual", ctypes.c_double * MAX_JOINTS),
+        # External joint torque estimate tau_ext_hat = r of the link-side momentum observer,
+        # link coordinates: the true external torque through 1/(s/K_O + 1) [Nm].
+        ("tau_ext_hat", ctypes.c_double * MAX_JOINTS),
     ]
 
     @staticmethod
@@ -304,6 +328,23 @@ class LoopStats(ctypes.Structure):
         ("load_inertia", ctypes.c_double * 6),
         # Energy monitor threshold per motor [J].
         ("e_fric_threshold", ctypes.c_double * MAX_JOINTS),
+        # Contact threshold per joint (`collision.contact_nm`) [Nm].
+        ("contact_threshold", ctypes.c_double * MAX_JOINTS),
+        # Collision threshold per joint (`collision.collision_nm`) [Nm].
+        ("collision_threshold", ctypes.c_double * MAX_JOINTS),
+        # Largest |tau_ext_hat| per joint since the loop started [Nm]: how close normal motion
+        # came to the thresholds.
+        ("tau_ext_peak", ctypes.c_double * MAX_JOINTS),
+        # Contacts: times any joint's contact bit rose from none.
+        ("contacts", ctypes.c_uint64),
+        # Collisions: times any joint's collision bit rose from none.
+        ("collisions", ctypes.c_uint64),
+        # Reactions ended by an acknowledge (`collision.recovery = "acknowledge"`).
+        ("acknowledged", ctypes.c_uint64),
+        # `REACTION_*` at publish time.
+        ("reaction", ctypes.c_uint32),
+        # The link of the last contact (1-based), 0 before any.
+        ("contact_link", ctypes.c_uint32),
         # Wake latency: actual minus scheduled wake time.
         ("wake_latency", Histogram),
         # Compute time: wake to the command's publish.
@@ -369,6 +410,25 @@ class Load(ctypes.Structure):
         return "frictiond::Load"
 
 
+class Ack(ctypes.Structure):
+    """frictiond_Ack: An acknowledge of the collision reaction in force, written by an operator's tool or the application (`frictiond ack`); it ends a reaction of `collision.recovery = 'acknowledge'` once the contact is gone. One arriving while no reaction holds does nothing."""
+
+    _fields_ = [
+        # Contract version, `ABI_VERSION`.
+        ("abi_version", ctypes.c_uint32),
+        # Active joints.
+        ("n_joints", ctypes.c_uint32),
+        # +1 per acknowledge.
+        ("seq", ctypes.c_uint64),
+        # Write time [ns].
+        ("stamp_ns", ctypes.c_uint64),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "frictiond::Ack"
+
+
 class SimTruth(ctypes.Structure):
     """frictiond_SimTruth: Ground truth of the simulation, written by hal-sim only."""
 
@@ -396,6 +456,10 @@ class SimTruth(ctypes.Structure):
         ("tau_f", ctypes.c_double * MAX_JOINTS),
         # LuGre bristle deflection z; 0 for the static models [rad].
         ("friction_state", ctypes.c_double * MAX_JOINTS),
+        # True external joint torque J_P^T F of the scenario's forces, link coordinates [Nm].
+        ("tau_ext", ctypes.c_double * MAX_JOINTS),
+        # The scenario's external force, summed over its events, base coordinates [N].
+        ("f_ext", ctypes.c_double * 3),
         # Bit i: motor i sticking.
         ("stuck", ctypes.c_uint32),
         # `SIM_*` bits: 0 braked, 1 watchdog fired, 2 fault injection active.
@@ -464,13 +528,14 @@ class DaemonConfig(ctypes.Structure):
 # field's offset.
 _LAYOUT = {
     SensorSample: (152, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "applied_seq": 24, "theta_m": 32, "tau": 88, "status": 144, "reserved": 148}),
-    TorqueCommand: (88, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "u_m": 24, "mode": 80, "fault": 84}),
-    Telemetry: (576, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "cycle": 24, "run_id": 32, "wake_ns": 40, "wake_latency_ns": 48, "compute_ns": 56, "sample_age_ns": 64, "setpoint_seq": 72, "load_seq": 80, "state": 88, "compensation": 92, "fault": 96, "mode": 100, "pacing": 104, "phase_error_ns": 108, "flags": 112, "reserved": 116, "compensation_scale": 120, "q_d": 128, "q_err": 184, "tau_f_hat": 240, "tau_f_model": 296, "e_fric": 352, "rho": 408, "u_m": 464, "tau_residual": 520}),
+    TorqueCommand: (96, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "u_m": 24, "mode": 80, "fault": 84, "reaction": 88, "reserved": 92}),
+    Telemetry: (648, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "cycle": 24, "run_id": 32, "wake_ns": 40, "wake_latency_ns": 48, "compute_ns": 56, "sample_age_ns": 64, "setpoint_seq": 72, "load_seq": 80, "state": 88, "compensation": 92, "fault": 96, "mode": 100, "pacing": 104, "phase_error_ns": 108, "flags": 112, "contact": 116, "collision": 120, "reaction": 124, "contact_link": 128, "reserved": 132, "compensation_scale": 136, "q_d": 144, "q_err": 200, "tau_f_hat": 256, "tau_f_model": 312, "e_fric": 368, "rho": 424, "u_m": 480, "tau_residual": 536, "tau_ext_hat": 592}),
     Histogram: (2720, 8, {"count": 0, "min_ns": 8, "max_ns": 16, "sum_ns": 24, "buckets": 32}),
-    LoopStats: (8656, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "period_ns": 24, "start_ns": 32, "cycles": 40, "overruns": 48, "missed_samples": 56, "stale_episodes": 64, "faults": 72, "allocations": 80, "port_allocations": 88, "streams": 96, "receive_errors": 104, "send_errors": 112, "connect_errors": 120, "wait_errors": 128, "rejected": 136, "rejected_setpoints": 200, "run_id": 264, "rt_cpu": 272, "rt_policy": 276, "rt_priority": 280, "rt_memory_locked": 284, "rt_degraded": 288, "state": 292, "compensation": 296, "timing": 300, "rt_dma_latency_us": 304, "pacing": 308, "rejected_loads": 312, "load_seq": 344, "load_blend": 352, "load_mass": 360, "load_com": 368, "load_inertia": 392, "e_fric_threshold": 440, "wake_latency": 496, "compute": 3216, "sample_age": 5936}),
+    LoopStats: (8856, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "period_ns": 24, "start_ns": 32, "cycles": 40, "overruns": 48, "missed_samples": 56, "stale_episodes": 64, "faults": 72, "allocations": 80, "port_allocations": 88, "streams": 96, "receive_errors": 104, "send_errors": 112, "connect_errors": 120, "wait_errors": 128, "rejected": 136, "rejected_setpoints": 200, "run_id": 264, "rt_cpu": 272, "rt_policy": 276, "rt_priority": 280, "rt_memory_locked": 284, "rt_degraded": 288, "state": 292, "compensation": 296, "timing": 300, "rt_dma_latency_us": 304, "pacing": 308, "rejected_loads": 312, "load_seq": 344, "load_blend": 352, "load_mass": 360, "load_com": 368, "load_inertia": 392, "e_fric_threshold": 440, "contact_threshold": 496, "collision_threshold": 552, "tau_ext_peak": 608, "contacts": 664, "collisions": 672, "acknowledged": 680, "reaction": 688, "contact_link": 692, "wake_latency": 696, "compute": 3416, "sample_age": 6136}),
     Setpoint: (144, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "q_d": 24, "qd_dot": 80, "valid_for_ns": 136}),
     Load: (104, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "mass": 24, "com": 32, "inertia": 56}),
-    SimTruth: (424, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "q": 24, "q_dot": 80, "theta_m": 136, "theta_m_dot": 192, "tau": 248, "tau_f": 304, "friction_state": 360, "stuck": 416, "status": 420}),
+    Ack: (24, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16}),
+    SimTruth: (504, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "q": 24, "q_dot": 80, "theta_m": 136, "theta_m_dot": 192, "tau": 248, "tau_f": 304, "friction_state": 360, "tau_ext": 416, "f_ext": 472, "stuck": 496, "status": 500}),
     Keyframe: (8240, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "run_id": 24, "cycle": 32, "words": 40, "reserved": 44, "state": 48}),
     DaemonConfig: (16416, 8, {"abi_version": 0, "n_joints": 4, "seq": 8, "stamp_ns": 16, "run_id": 24, "text": 32}),
 }
@@ -499,11 +564,12 @@ TOPIC_QOS = {
     "keyframe": dict(history_size=1, subscriber_max_buffer_size=64, subscriber_max_borrowed_samples=2, max_publishers=1, max_subscribers=8, max_nodes=20, enable_safe_overflow=True),
     "config": dict(history_size=1, subscriber_max_buffer_size=4, subscriber_max_borrowed_samples=2, max_publishers=1, max_subscribers=8, max_nodes=20, enable_safe_overflow=True),
     "load": dict(history_size=1, subscriber_max_buffer_size=1024, subscriber_max_borrowed_samples=2, max_publishers=1, max_subscribers=8, max_nodes=20, enable_safe_overflow=True),
+    "ack": dict(history_size=1, subscriber_max_buffer_size=1024, subscriber_max_borrowed_samples=2, max_publishers=1, max_subscribers=8, max_nodes=20, enable_safe_overflow=True),
 }
 STREAM_QOS = TOPIC_QOS["sensor"]  # of the control streams, sensor and command
 EVENT_QOS = dict(max_notifiers=4, max_listeners=8, max_nodes=20, event_id_max_value=1)
 
 
 def service_name(robot: str, topic: str) -> str:
-    """`frictiond/<robot>/<topic>`, topic one of sensor, command, telemetry, stats, setpoint, sim-truth, keyframe, config, load."""
+    """`frictiond/<robot>/<topic>`, topic one of sensor, command, telemetry, stats, setpoint, sim-truth, keyframe, config, load, ack."""
     return f"frictiond/{robot}/{topic}"

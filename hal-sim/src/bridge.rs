@@ -290,7 +290,7 @@ pub fn run(setup: &Setup, stop: &AtomicBool) -> Result<(), BridgeError> {
     if let Some(cpu) = setup.cpu {
         pin_to_cpu(cpu)?;
     }
-    let mut sim = Simulator::new(&setup.config, &setup.faults)?;
+    let mut sim = Simulator::new(&setup.config, &setup.faults)?.with_forces(setup.forces.clone());
     let ports = Ports::open(&setup.config.config.robot.name, setup.lockstep)?;
     let rate = setup.config.config.timing.rate_hz;
     let started = Instant::now();

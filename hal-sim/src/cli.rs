@@ -26,6 +26,7 @@ use clap::Parser;
 use frictiond_model::config::{self, FrictionModel, Joints, ValidConfig};
 
 use crate::faults::{self, Fault};
+use crate::forces::{self, ExternalForce};
 
 /// Command-line arguments.
 #[derive(Debug, Clone, Parser)]
@@ -98,6 +99,8 @@ pub struct Setup {
     pub config: ValidConfig,
     /// Fault events of the scenario file and of `--inject`, in that order.
     pub faults: Vec<Fault>,
+    /// External forces on the links, from the scenario file's `[[force]]` tables.
+    pub forces: Vec<ExternalForce>,
     /// Lockstep or real time.
     pub lockstep: bool,
     /// Periods to run; none: until Ctrl-C.
@@ -117,6 +120,9 @@ pub enum SetupError {
     /// A scenario file or an `--inject` event is unusable.
     #[error("{0}")]
     Fault(#[from] faults::FaultError),
+    /// A scenario file's `[[force]]` table is unusable.
+    #[error("{0}")]
+    Force(#[from] forces::ForceError),
     /// A flag with no configuration key is out of range, or a file is unreadable.
     #[error("{0}")]
     Flag(String),
@@ -148,16 +154,21 @@ pub fn setup(args: &Args) -> Result<Setup, SetupError> {
     }
     let valid = config::validate(c)?;
     let n = valid.config.robot.joints as usize;
-    let mut faults = match &args.scenario {
+    let (mut faults, forces) = match &args.scenario {
         Some(path) => {
             let text = std::fs::read_to_string(path)
                 .map_err(|e| SetupError::Flag(format!("--scenario {}: {e}", path.display())))?;
-            faults::parse_scenario(&text, n).map_err(|e| faults::FaultError {
+            let faults = faults::parse_scenario(&text, n).map_err(|e| faults::FaultError {
                 key: format!("{} {}", path.display(), e.key),
                 message: e.message,
-            })?
+            })?;
+            let forces = forces::parse_forces(&text, n).map_err(|e| forces::ForceError {
+                key: format!("{} {}", path.display(), e.key),
+                message: e.message,
+            })?;
+            (faults, forces)
         }
-        None => Vec::new(),
+        None => (Vec::new(), Vec::new()),
     };
     for spec in &args.inject {
         faults.push(faults::parse_inject(spec, n)?);
@@ -184,6 +195,7 @@ pub fn setup(args: &Args) -> Result<Setup, SetupError> {
         lockstep_timeout: Duration::from_secs_f64(timeout),
         cpu: args.cpu,
         faults,
+        forces,
         config: valid,
     })
 }

@@ -13,6 +13,7 @@
 //! | [`sensors`] | encoder quantisation, seeded torque noise and offset, transport delay line |
 //! | [`watchdog`] | command checks, saturation, HOLD / FAULT / timeout brakes |
 //! | [`faults`] | scenario and `--inject` parsing, injection as a transform of the stream |
+//! | [`forces`] | external forces on the links (scenario `[[force]]`): push, wall, clamp |
 //! | [`sim`] | one hardware cycle: all of the above and the exit counters |
 //! | [`plant_bench`] | the cycle the throughput benchmarks time |
 //!
@@ -42,6 +43,7 @@
 pub mod bridge;
 pub mod cli;
 pub mod faults;
+pub mod forces;
 pub mod friction;
 pub mod plant;
 pub mod plant_bench;

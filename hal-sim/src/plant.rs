@@ -5,7 +5,8 @@
 //! - theta = T theta_m (eq. (25)), T of eq. (26) ([`frictiond_model::coupling`]);
 //! - elastic torque tau = K (T theta_m - q) (eq. (23)), K = T^-T K_m T^-1 [Nm/rad];
 //! - total joint torque tau_a = tau + D K^-1 tau' = K (theta - q) + D (theta' - q') (eq. (22));
-//! - links: M(q) q'' + C(q, q') q' + g(q) = tau_a (eq. (21)), from the shared rigid-body model;
+//! - links: M(q) q'' + C(q, q') q' + g(q) = tau_a + tau_ext (eq. (21)), from the shared
+//!   rigid-body model, with the external joint torque of [`crate::forces`] held over a period;
 //! - motors (motor coordinates): J_m theta_m'' = u_m - T^T tau_a - tau_fm (eq. (20)), with the
 //!   per-motor friction tau_fm of [`crate::friction`].
 //!
@@ -115,6 +116,9 @@ pub struct PlantState {
     pub q_ddot: V7,
     /// The same over the step before [rad/s^2].
     pub q_ddot_prev: V7,
+    /// External joint torque on the links, held over the control period (set before each
+    /// period, [`crate::forces`]) \[Nm\].
+    pub tau_ext: V7,
 }
 
 /// Mechanical energy of a state \[J\].
@@ -234,7 +238,13 @@ impl Plant {
             tau_f: V7::zeros(),
             q_ddot: V7::zeros(),
             q_ddot_prev: V7::zeros(),
+            tau_ext: V7::zeros(),
         }
+    }
+
+    /// The rigid-body model of the links (with the true payload).
+    pub fn arm(&self) -> &ArmModel {
+        &self.arm
     }
 
     /// Elastic joint torque tau = K (T theta_m - q) \[Nm\], eq. (23).
@@ -307,7 +317,7 @@ impl Plant {
             .unpack_dirty();
         let mut z = self.bt;
         l.solve_lower_triangular_unchecked_mut(&mut z);
-        let mut r = (tau_star - n) * h;
+        let mut r = (tau_star + s.tau_ext - n) * h;
         l.solve_lower_triangular_unchecked_mut(&mut r);
         // Z^T Z is symmetric: half the dot products.
         let mut through_links = M7::zeros();

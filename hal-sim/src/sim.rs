@@ -35,6 +35,7 @@ use frictiond_model::dynamics::V7;
 use frictiond_model::inertial::Inertial;
 
 use crate::faults::{Fault, Injector};
+use crate::forces::{ExternalForce, Forces};
 use crate::friction::Friction;
 use crate::plant::{Plant, PlantError, PlantState, Prepared};
 use crate::sensors::{DelayLine, Sensors};
@@ -88,6 +89,7 @@ pub struct Simulator {
     newest_seq: Option<u64>,
     outbox: Vec<SensorSample>,
     counters: Counters,
+    forces: Forces,
 }
 
 fn array(v: &V7) -> [f64; MAX_JOINTS] {
@@ -138,7 +140,14 @@ impl Simulator {
             plant,
             state,
             prepared: None,
+            forces: Forces::none(),
         })
+    }
+
+    /// The same with the scenario's external forces on the links.
+    pub fn with_forces(mut self, forces: Vec<ExternalForce>) -> Self {
+        self.forces = Forces::new(forces);
+        self
     }
 
     /// Computes what the next [`Simulator::advance`] can before it has the command (the first
@@ -213,6 +222,10 @@ impl Simulator {
     /// the samples to publish now (after transport delay and fault injection; none, one, or a
     /// burst) and the ground truth of the current state.
     pub fn acquire(&mut self, stamp_ns: u64) -> (&[SensorSample], SimTruth) {
+        // The external forces at the start of this period act over it.
+        let t = self.cycle as f64 / self.rate_hz;
+        let (tau_ext, f_ext) = self.forces.evaluate(t, self.plant.arm(), &self.state.q);
+        self.state.tau_ext = tau_ext;
         let s = &self.state;
         let tau = self.plant.tau(s);
         let (theta_m, tau_meas) = self.sensors.measure(&s.theta_m, &tau);
@@ -253,6 +266,8 @@ impl Simulator {
             tau: array(&tau),
             tau_f: array(&s.tau_f),
             friction_state: array(&s.z),
+            tau_ext: array(&tau_ext),
+            f_ext,
             stuck: s.stuck,
             status: self.brake_status | injecting,
             ..SimTruth::zeroed()

@@ -26,17 +26,19 @@ fn from_value(value: toml::Value, key: &str, n_joints: usize) -> Result<Fault, F
     Ok(fault)
 }
 
-/// Parses a scenario file: `[[fault]]` tables, nothing else.
+/// Parses a scenario file's `[[fault]]` tables (its `[[force]]` tables are
+/// [`crate::forces::parse_forces`]'), nothing else.
 pub fn parse_scenario(text: &str, n_joints: usize) -> Result<Vec<Fault>, FaultError> {
     let mut table: toml::Table = toml::from_str(text).map_err(|e| FaultError {
         key: "(file)".into(),
         message: e.message().trim().to_string(),
     })?;
     let faults = table.remove("fault");
+    table.remove("force");
     if let Some(key) = table.keys().next() {
         return Err(FaultError {
             key: key.clone(),
-            message: "unknown key; a scenario holds only [[fault]] tables".into(),
+            message: "unknown key; a scenario holds only [[fault]] and [[force]] tables".into(),
         });
     }
     let Some(faults) = faults else {

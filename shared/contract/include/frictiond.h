@@ -1,5 +1,5 @@
 /*
- * frictiond contract, ABI v7: payloads, constants, iceoryx2 type names, service names
+ * frictiond contract, ABI v8: payloads, constants, iceoryx2 type names, service names
  * and QoS, for bridges written in C or C++ (the static assertions need C11 or C++11).
  *
  * GENERATED FILE, DO NOT EDIT. cbindgen generates the structs and constants from
@@ -20,7 +20,7 @@
 #include <stdint.h>
 
 // Contract version carried in every payload's `abi_version`.
-#define FRICTIOND_ABI_VERSION 7
+#define FRICTIOND_ABI_VERSION 8
 
 // Capacity of every per-joint array.
 #define FRICTIOND_MAX_JOINTS 7
@@ -136,6 +136,31 @@
 // `Telemetry::flags` bit: a load arrived this cycle; its seq is `load_seq`.
 #define FRICTIOND_TELEMETRY_LOAD (1 << 4)
 
+// `TorqueCommand::reaction` / `Telemetry::reaction` / `LoopStats::reaction`: following the
+// reference (no collision, or `collision.reaction = "report"`).
+#define FRICTIOND_REACTION_NONE 0
+
+// Reaction: stopped on a collision (`stop`): the command is HOLD, the brakes hold the motors.
+#define FRICTIOND_REACTION_STOP 1
+
+// Reaction: gravity compensation only (`gravity`): the arm yields to the contact.
+#define FRICTIOND_REACTION_GRAVITY 2
+
+// Reaction: reflex (`reflex`), tau_d = g(q) + K_R tau_ext_hat: the arm backs away.
+#define FRICTIOND_REACTION_REFLEX 3
+
+// Reaction: back on the reference through the bumpless rejoin after a collision.
+#define FRICTIOND_REACTION_RECOVERING 4
+
+// `Telemetry::flags` bit: an acknowledge arrived this cycle (`frictiond::Ack`; replay feeds it
+// back from this bit).
+#define FRICTIOND_TELEMETRY_ACK (1 << 6)
+
+// `Telemetry::flags` bit: the reaction waits for an acknowledge (`collision.recovery =
+// "acknowledge"`) although the external torque has been below every contact threshold for
+// `collision.release_s`.
+#define FRICTIOND_TELEMETRY_AWAITING_ACK (1 << 5)
+
 // `LoopStats::rt_dma_latency_us` when the PM QoS latency target is not held.
 #define FRICTIOND_DMA_LATENCY_NOT_HELD -1
 
@@ -202,6 +227,11 @@ typedef struct frictiond_TorqueCommand {
   uint32_t mode;
   // `FAULT_*` bits (table below).
   uint32_t fault;
+  // `REACTION_*`: what the controller does about a collision (the bridge may show it or act
+  // on it; with `REACTION_STOP` the mode is HOLD).
+  uint32_t reaction;
+  // Always 0.
+  uint32_t reserved;
 } frictiond_TorqueCommand;
 
 // Per-cycle telemetry, written by frictiond every cycle.
@@ -248,6 +278,15 @@ typedef struct frictiond_Telemetry {
   int32_t phase_error_ns;
   // `TELEMETRY_*` bits (table below).
   uint32_t flags;
+  // Bit i: joint i + 1's external torque estimate is above its contact threshold (the lower,
+  // `collision.contact_nm`), with hysteresis and the minimum duration.
+  uint32_t contact;
+  // Bit i: the same above the collision threshold (the upper, `collision.collision_nm`).
+  uint32_t collision;
+  // `REACTION_*` in force this cycle.
+  uint32_t reaction;
+  // The link in contact (1-based): the most distal joint whose contact bit is set; 0 none.
+  uint32_t contact_link;
   // Always 0.
   uint32_t reserved;
   // The shutdown ramp's scale of the compensation, 1 outside it, 0 to 1 [1].
@@ -272,6 +311,9 @@ typedef struct frictiond_Telemetry {
   // right (with `feedforward = "dynamics"`, or at rest); an unmodelled load shows here as
   // its torque [Nm].
   double tau_residual[FRICTIOND_MAX_JOINTS];
+  // External joint torque estimate tau_ext_hat = r of the link-side momentum observer, link
+  // coordinates: the true external torque through 1/(s/K_O + 1) [Nm].
+  double tau_ext_hat[FRICTIOND_MAX_JOINTS];
 } frictiond_Telemetry;
 
 // A fixed-bucket histogram of nanosecond durations, cumulative since the loop started.
@@ -373,6 +415,23 @@ typedef struct frictiond_LoopStats {
   double load_inertia[6];
   // Energy monitor threshold per motor [J].
   double e_fric_threshold[FRICTIOND_MAX_JOINTS];
+  // Contact threshold per joint (`collision.contact_nm`) [Nm].
+  double contact_threshold[FRICTIOND_MAX_JOINTS];
+  // Collision threshold per joint (`collision.collision_nm`) [Nm].
+  double collision_threshold[FRICTIOND_MAX_JOINTS];
+  // Largest |tau_ext_hat| per joint since the loop started [Nm]: how close normal motion came
+  // to the thresholds.
+  double tau_ext_peak[FRICTIOND_MAX_JOINTS];
+  // Contacts: times any joint's contact bit rose from none.
+  uint64_t contacts;
+  // Collisions: times any joint's collision bit rose from none.
+  uint64_t collisions;
+  // Reactions ended by an acknowledge (`collision.recovery = "acknowledge"`).
+  uint64_t acknowledged;
+  // `REACTION_*` at publish time.
+  uint32_t reaction;
+  // The link of the last contact (1-based), 0 before any.
+  uint32_t contact_link;
   // Wake latency: actual minus scheduled wake time.
   struct frictiond_Histogram wake_latency;
   // Compute time: wake to the command's publish.
@@ -419,6 +478,20 @@ typedef struct frictiond_Load {
   double inertia[6];
 } frictiond_Load;
 
+// An acknowledge of the collision reaction in force, written by an operator's tool or the
+// application (`frictiond ack`); it ends a reaction of `collision.recovery = "acknowledge"`
+// once the contact is gone. One arriving while no reaction holds does nothing.
+typedef struct frictiond_Ack {
+  // Contract version, `ABI_VERSION`.
+  uint32_t abi_version;
+  // Active joints.
+  uint32_t n_joints;
+  // +1 per acknowledge.
+  uint64_t seq;
+  // Write time [ns].
+  uint64_t stamp_ns;
+} frictiond_Ack;
+
 // Ground truth of the simulation, written by hal-sim only.
 typedef struct frictiond_SimTruth {
   // Contract version, `ABI_VERSION`.
@@ -444,6 +517,10 @@ typedef struct frictiond_SimTruth {
   double tau_f[FRICTIOND_MAX_JOINTS];
   // LuGre bristle deflection z; 0 for the static models [rad].
   double friction_state[FRICTIOND_MAX_JOINTS];
+  // True external joint torque J_P^T F of the scenario's forces, link coordinates [Nm].
+  double tau_ext[FRICTIOND_MAX_JOINTS];
+  // The scenario's external force, summed over its events, base coordinates [N].
+  double f_ext[3];
   // Bit i: motor i sticking.
   uint32_t stuck;
   // `SIM_*` bits: 0 braked, 1 watchdog fired, 2 fault injection active.
@@ -519,52 +596,57 @@ typedef struct frictiond_DaemonConfig {
 #define FRICTIOND_LOOP_STATS_TYPE_NAME "frictiond::LoopStats"
 #define FRICTIOND_SETPOINT_TYPE_NAME "frictiond::Setpoint"
 #define FRICTIOND_LOAD_TYPE_NAME "frictiond::Load"
+#define FRICTIOND_ACK_TYPE_NAME "frictiond::Ack"
 #define FRICTIOND_SIM_TRUTH_TYPE_NAME "frictiond::SimTruth"
 #define FRICTIOND_KEYFRAME_TYPE_NAME "frictiond::Keyframe"
 #define FRICTIOND_DAEMON_CONFIG_TYPE_NAME "frictiond::DaemonConfig"
 
-/* Size and alignment of each struct [bytes], ABI v7. */
+/* Size and alignment of each struct [bytes], ABI v8. */
 #define FRICTIOND_SENSOR_SAMPLE_SIZE 152
 #define FRICTIOND_SENSOR_SAMPLE_ALIGN 8
-#define FRICTIOND_TORQUE_COMMAND_SIZE 88
+#define FRICTIOND_TORQUE_COMMAND_SIZE 96
 #define FRICTIOND_TORQUE_COMMAND_ALIGN 8
-#define FRICTIOND_TELEMETRY_SIZE 576
+#define FRICTIOND_TELEMETRY_SIZE 648
 #define FRICTIOND_TELEMETRY_ALIGN 8
 #define FRICTIOND_HISTOGRAM_SIZE 2720
 #define FRICTIOND_HISTOGRAM_ALIGN 8
-#define FRICTIOND_LOOP_STATS_SIZE 8656
+#define FRICTIOND_LOOP_STATS_SIZE 8856
 #define FRICTIOND_LOOP_STATS_ALIGN 8
 #define FRICTIOND_SETPOINT_SIZE 144
 #define FRICTIOND_SETPOINT_ALIGN 8
 #define FRICTIOND_LOAD_SIZE 104
 #define FRICTIOND_LOAD_ALIGN 8
-#define FRICTIOND_SIM_TRUTH_SIZE 424
+#define FRICTIOND_ACK_SIZE 24
+#define FRICTIOND_ACK_ALIGN 8
+#define FRICTIOND_SIM_TRUTH_SIZE 504
 #define FRICTIOND_SIM_TRUTH_ALIGN 8
 #define FRICTIOND_KEYFRAME_SIZE 8240
 #define FRICTIOND_KEYFRAME_ALIGN 8
 #define FRICTIOND_DAEMON_CONFIG_SIZE 16416
 #define FRICTIOND_DAEMON_CONFIG_ALIGN 8
 
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_SensorSample) == FRICTIOND_SENSOR_SAMPLE_SIZE, "size of frictiond_SensorSample differs from ABI v7");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SensorSample) == FRICTIOND_SENSOR_SAMPLE_ALIGN, "alignment of frictiond_SensorSample differs from ABI v7");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_TorqueCommand) == FRICTIOND_TORQUE_COMMAND_SIZE, "size of frictiond_TorqueCommand differs from ABI v7");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_TorqueCommand) == FRICTIOND_TORQUE_COMMAND_ALIGN, "alignment of frictiond_TorqueCommand differs from ABI v7");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Telemetry) == FRICTIOND_TELEMETRY_SIZE, "size of frictiond_Telemetry differs from ABI v7");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Telemetry) == FRICTIOND_TELEMETRY_ALIGN, "alignment of frictiond_Telemetry differs from ABI v7");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Histogram) == FRICTIOND_HISTOGRAM_SIZE, "size of frictiond_Histogram differs from ABI v7");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Histogram) == FRICTIOND_HISTOGRAM_ALIGN, "alignment of frictiond_Histogram differs from ABI v7");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_LoopStats) == FRICTIOND_LOOP_STATS_SIZE, "size of frictiond_LoopStats differs from ABI v7");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_LoopStats) == FRICTIOND_LOOP_STATS_ALIGN, "alignment of frictiond_LoopStats differs from ABI v7");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Setpoint) == FRICTIOND_SETPOINT_SIZE, "size of frictiond_Setpoint differs from ABI v7");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Setpoint) == FRICTIOND_SETPOINT_ALIGN, "alignment of frictiond_Setpoint differs from ABI v7");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Load) == FRICTIOND_LOAD_SIZE, "size of frictiond_Load differs from ABI v7");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Load) == FRICTIOND_LOAD_ALIGN, "alignment of frictiond_Load differs from ABI v7");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_SimTruth) == FRICTIOND_SIM_TRUTH_SIZE, "size of frictiond_SimTruth differs from ABI v7");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SimTruth) == FRICTIOND_SIM_TRUTH_ALIGN, "alignment of frictiond_SimTruth differs from ABI v7");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Keyframe) == FRICTIOND_KEYFRAME_SIZE, "size of frictiond_Keyframe differs from ABI v7");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Keyframe) == FRICTIOND_KEYFRAME_ALIGN, "alignment of frictiond_Keyframe differs from ABI v7");
-FRICTIOND_STATIC_ASSERT(sizeof(frictiond_DaemonConfig) == FRICTIOND_DAEMON_CONFIG_SIZE, "size of frictiond_DaemonConfig differs from ABI v7");
-FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_DaemonConfig) == FRICTIOND_DAEMON_CONFIG_ALIGN, "alignment of frictiond_DaemonConfig differs from ABI v7");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_SensorSample) == FRICTIOND_SENSOR_SAMPLE_SIZE, "size of frictiond_SensorSample differs from ABI v8");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SensorSample) == FRICTIOND_SENSOR_SAMPLE_ALIGN, "alignment of frictiond_SensorSample differs from ABI v8");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_TorqueCommand) == FRICTIOND_TORQUE_COMMAND_SIZE, "size of frictiond_TorqueCommand differs from ABI v8");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_TorqueCommand) == FRICTIOND_TORQUE_COMMAND_ALIGN, "alignment of frictiond_TorqueCommand differs from ABI v8");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Telemetry) == FRICTIOND_TELEMETRY_SIZE, "size of frictiond_Telemetry differs from ABI v8");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Telemetry) == FRICTIOND_TELEMETRY_ALIGN, "alignment of frictiond_Telemetry differs from ABI v8");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Histogram) == FRICTIOND_HISTOGRAM_SIZE, "size of frictiond_Histogram differs from ABI v8");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Histogram) == FRICTIOND_HISTOGRAM_ALIGN, "alignment of frictiond_Histogram differs from ABI v8");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_LoopStats) == FRICTIOND_LOOP_STATS_SIZE, "size of frictiond_LoopStats differs from ABI v8");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_LoopStats) == FRICTIOND_LOOP_STATS_ALIGN, "alignment of frictiond_LoopStats differs from ABI v8");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Setpoint) == FRICTIOND_SETPOINT_SIZE, "size of frictiond_Setpoint differs from ABI v8");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Setpoint) == FRICTIOND_SETPOINT_ALIGN, "alignment of frictiond_Setpoint differs from ABI v8");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Load) == FRICTIOND_LOAD_SIZE, "size of frictiond_Load differs from ABI v8");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Load) == FRICTIOND_LOAD_ALIGN, "alignment of frictiond_Load differs from ABI v8");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Ack) == FRICTIOND_ACK_SIZE, "size of frictiond_Ack differs from ABI v8");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Ack) == FRICTIOND_ACK_ALIGN, "alignment of frictiond_Ack differs from ABI v8");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_SimTruth) == FRICTIOND_SIM_TRUTH_SIZE, "size of frictiond_SimTruth differs from ABI v8");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_SimTruth) == FRICTIOND_SIM_TRUTH_ALIGN, "alignment of frictiond_SimTruth differs from ABI v8");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_Keyframe) == FRICTIOND_KEYFRAME_SIZE, "size of frictiond_Keyframe differs from ABI v8");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_Keyframe) == FRICTIOND_KEYFRAME_ALIGN, "alignment of frictiond_Keyframe differs from ABI v8");
+FRICTIOND_STATIC_ASSERT(sizeof(frictiond_DaemonConfig) == FRICTIOND_DAEMON_CONFIG_SIZE, "size of frictiond_DaemonConfig differs from ABI v8");
+FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_DaemonConfig) == FRICTIOND_DAEMON_CONFIG_ALIGN, "alignment of frictiond_DaemonConfig differs from ABI v8");
 
 /* Service names: "frictiond/<robot>/<suffix>", e.g. "frictiond/sim/sensor".
  * FRICTIOND_SERVICE_NAME("sim", FRICTIOND_SENSOR_SERVICE_SUFFIX) builds one from string literals. */
@@ -579,6 +661,7 @@ FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_DaemonConfig) == FRICTIOND_D
 #define FRICTIOND_KEYFRAME_SERVICE_SUFFIX "keyframe"
 #define FRICTIOND_CONFIG_SERVICE_SUFFIX "config"
 #define FRICTIOND_LOAD_SERVICE_SUFFIX "load"
+#define FRICTIOND_ACK_SERVICE_SUFFIX "ack"
 
 /* Publish-subscribe services: payload and QoS. A port opens the existing service without
  * requirements and creates it with exactly these values when it does not exist yet. */
@@ -681,6 +764,17 @@ FRICTIOND_STATIC_ASSERT(FRICTIOND_ALIGNOF(frictiond_DaemonConfig) == FRICTIOND_D
 #define FRICTIOND_LOAD_MAX_NODES 20
 #define FRICTIOND_LOAD_ENABLE_SAFE_OVERFLOW 1
 #define FRICTIOND_LOAD_HAS_EVENT 0
+/* ack: frictiond_Ack */
+#define FRICTIOND_ACK_PAYLOAD frictiond_Ack
+#define FRICTIOND_ACK_PAYLOAD_TYPE_NAME FRICTIOND_ACK_TYPE_NAME
+#define FRICTIOND_ACK_HISTORY_SIZE 1
+#define FRICTIOND_ACK_SUBSCRIBER_MAX_BUFFER_SIZE 1024
+#define FRICTIOND_ACK_SUBSCRIBER_MAX_BORROWED_SAMPLES 2
+#define FRICTIOND_ACK_MAX_PUBLISHERS 1
+#define FRICTIOND_ACK_MAX_SUBSCRIBERS 8
+#define FRICTIOND_ACK_MAX_NODES 20
+#define FRICTIOND_ACK_ENABLE_SAFE_OVERFLOW 1
+#define FRICTIOND_ACK_HAS_EVENT 0
 
 /* Event services, same names as their streams (sensor, command), all with this QoS. */
 #define FRICTIOND_EVENT_MAX_NOTIFIERS 4

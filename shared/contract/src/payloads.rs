@@ -22,7 +22,7 @@ use crate::reject::{LoadReject, RejectReason, SetpointReject};
 use crate::ZeroCopySend;
 
 /// Contract version carried in every payload's `abi_version`.
-pub const ABI_VERSION: u32 = 7;
+pub const ABI_VERSION: u32 = 8;
 /// Capacity of every per-joint array.
 pub const MAX_JOINTS: usize = 7;
 /// Number of reject reasons counted in `LoopStats::rejected` (room for future reasons).
@@ -111,6 +111,26 @@ pub const TELEMETRY_PUBLISH_FAILED: u32 = 1 << 3;
 /// `Telemetry::flags` bit: a load arrived this cycle; its seq is `load_seq`.
 pub const TELEMETRY_LOAD: u32 = 1 << 4;
 
+/// `TorqueCommand::reaction` / `Telemetry::reaction` / `LoopStats::reaction`: following the
+/// reference (no collision, or `collision.reaction = "report"`).
+pub const REACTION_NONE: u32 = 0;
+/// Reaction: stopped on a collision (`stop`): the command is HOLD, the brakes hold the motors.
+pub const REACTION_STOP: u32 = 1;
+/// Reaction: gravity compensation only (`gravity`): the arm yields to the contact.
+pub const REACTION_GRAVITY: u32 = 2;
+/// Reaction: reflex (`reflex`), tau_d = g(q) + K_R tau_ext_hat: the arm backs away.
+pub const REACTION_REFLEX: u32 = 3;
+/// Reaction: back on the reference through the bumpless rejoin after a collision.
+pub const REACTION_RECOVERING: u32 = 4;
+
+/// `Telemetry::flags` bit: an acknowledge arrived this cycle (`frictiond::Ack`; replay feeds it
+/// back from this bit).
+pub const TELEMETRY_ACK: u32 = 1 << 6;
+/// `Telemetry::flags` bit: the reaction waits for an acknowledge (`collision.recovery =
+/// "acknowledge"`) although the external torque has been below every contact threshold for
+/// `collision.release_s`.
+pub const TELEMETRY_AWAITING_ACK: u32 = 1 << 5;
+
 /// `LoopStats::rt_dma_latency_us` when the PM QoS latency target is not held.
 pub const DMA_LATENCY_NOT_HELD: i32 = -1;
 
@@ -178,6 +198,11 @@ pub struct TorqueCommand {
     pub mode: u32,
     /// `FAULT_*` bits (table below).
     pub fault: u32,
+    /// `REACTION_*`: what the controller does about a collision (the bridge may show it or act
+    /// on it; with `REACTION_STOP` the mode is HOLD).
+    pub reaction: u32,
+    /// Always 0.
+    pub reserved: u32,
 }
 
 /// Per-cycle telemetry, written by frictiond every cycle.
@@ -227,6 +252,15 @@ pub struct Telemetry {
     pub phase_error_ns: i32,
     /// `TELEMETRY_*` bits (table below).
     pub flags: u32,
+    /// Bit i: joint i + 1's external torque estimate is above its contact threshold (the lower,
+    /// `collision.contact_nm`), with hysteresis and the minimum duration.
+    pub contact: u32,
+    /// Bit i: the same above the collision threshold (the upper, `collision.collision_nm`).
+    pub collision: u32,
+    /// `REACTION_*` in force this cycle.
+    pub reaction: u32,
+    /// The link in contact (1-based): the most distal joint whose contact bit is set; 0 none.
+    pub contact_link: u32,
     /// Always 0.
     pub reserved: u32,
     /// The shutdown ramp's scale of the compensation, 1 outside it, 0 to 1 [1].
@@ -251,6 +285,9 @@ pub struct Telemetry {
     /// right (with `feedforward = "dynamics"`, or at rest); an unmodelled load shows here as
     /// its torque [Nm].
     pub tau_residual: [f64; MAX_JOINTS],
+    /// External joint torque estimate tau_ext_hat = r of the link-side momentum observer, link
+    /// coordinates: the true external torque through 1/(s/K_O + 1) [Nm].
+    pub tau_ext_hat: [f64; MAX_JOINTS],
 }
 
 /// A fixed-bucket histogram of nanosecond durations, cumulative since the loop started.
@@ -373,6 +410,26 @@ pub struct LoopStats {
     pub load_inertia: [f64; 6],
     /// Energy monitor threshold per motor [J].
     pub e_fric_threshold: [f64; MAX_JOINTS],
+    /// Contact threshold per joint (`collision.contact_nm`) [Nm].
+    pub contact_threshold: [f64; MAX_JOINTS],
+    /// Collision threshold per joint (`collision.collision_nm`) [Nm].
+    pub collision_threshold: [f64; MAX_JOINTS],
+    /// Largest |tau_ext_hat| per joint since the loop started [Nm]: how close normal motion came
+    /// to the thresholds.
+    pub tau_ext_peak: [f64; MAX_JOINTS],
+    /// Contacts: times any joint's contact bit rose from none.
+    #[field(counter)]
+    pub contacts: u64,
+    /// Collisions: times any joint's collision bit rose from none.
+    #[field(counter)]
+    pub collisions: u64,
+    /// Reactions ended by an acknowledge (`collision.recovery = "acknowledge"`).
+    #[field(counter = "normal")]
+    pub acknowledged: u64,
+    /// `REACTION_*` at publish time.
+    pub reaction: u32,
+    /// The link of the last contact (1-based), 0 before any.
+    pub contact_link: u32,
     /// Wake latency: actual minus scheduled wake time.
     pub wake_latency: Histogram,
     /// Compute time: wake to the command's publish.
@@ -425,6 +482,23 @@ pub struct Load {
     pub inertia: [f64; 6],
 }
 
+/// An acknowledge of the collision reaction in force, written by an operator's tool or the
+/// application (`frictiond ack`); it ends a reaction of `collision.recovery = "acknowledge"`
+/// once the contact is gone. One arriving while no reaction holds does nothing.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Table)]
+#[type_name("frictiond::Ack")]
+#[repr(C)]
+pub struct Ack {
+    /// Contract version, `ABI_VERSION`.
+    pub abi_version: u32,
+    /// Active joints.
+    pub n_joints: u32,
+    /// +1 per acknowledge.
+    pub seq: u64,
+    /// Write time [ns].
+    pub stamp_ns: u64,
+}
+
 /// Ground truth of the simulation, written by hal-sim only.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Table)]
 #[type_name("frictiond::SimTruth")]
@@ -453,6 +527,10 @@ pub struct SimTruth {
     pub tau_f: [f64; MAX_JOINTS],
     /// LuGre bristle deflection z; 0 for the static models [rad].
     pub friction_state: [f64; MAX_JOINTS],
+    /// True external joint torque J_P^T F of the scenario's forces, link coordinates [Nm].
+    pub tau_ext: [f64; MAX_JOINTS],
+    /// The scenario's external force, summed over its events, base coordinates [N].
+    pub f_ext: [f64; 3],
     /// Bit i: motor i sticking.
     pub stuck: u32,
     /// `SIM_*` bits: 0 braked, 1 watchdog fired, 2 fault injection active.
@@ -532,6 +610,7 @@ zeroed_with_abi!(
     LoopStats,
     Setpoint,
     Load,
+    Ack,
     SimTruth,
     Keyframe,
     DaemonConfig
@@ -558,15 +637,16 @@ impl Default for Histogram {
 
 /// Every struct of the contract with the size and alignment the ABI fixes for it (checked at
 /// compile time below); the C header, the Python mirror and their checks walk this list.
-pub const LAYOUT: [(&Table, usize, usize); 10] = [
+pub const LAYOUT: [(&Table, usize, usize); 11] = [
     (SensorSample::TABLE, 152, 8),
-    (TorqueCommand::TABLE, 88, 8),
-    (Telemetry::TABLE, 576, 8),
+    (TorqueCommand::TABLE, 96, 8),
+    (Telemetry::TABLE, 648, 8),
     (Histogram::TABLE, 32 + 8 * HIST_BUCKETS, 8),
-    (LoopStats::TABLE, 496 + 3 * (32 + 8 * HIST_BUCKETS), 8),
+    (LoopStats::TABLE, 696 + 3 * (32 + 8 * HIST_BUCKETS), 8),
     (Setpoint::TABLE, 144, 8),
     (Load::TABLE, 104, 8),
-    (SimTruth::TABLE, 424, 8),
+    (Ack::TABLE, 24, 8),
+    (SimTruth::TABLE, 504, 8),
     (Keyframe::TABLE, 48 + 8 * KEYFRAME_WORDS, 8),
     (DaemonConfig::TABLE, 32 + CONFIG_TEXT_BYTES, 8),
 ];
@@ -636,6 +716,13 @@ constant_list!(
     TELEMETRY_SETPOINT,
     TELEMETRY_PUBLISH_FAILED,
     TELEMETRY_LOAD,
+    REACTION_NONE,
+    REACTION_STOP,
+    REACTION_GRAVITY,
+    REACTION_REFLEX,
+    REACTION_RECOVERING,
+    TELEMETRY_ACK,
+    TELEMETRY_AWAITING_ACK,
     DMA_LATENCY_NOT_HELD,
     POLICY_OTHER,
     POLICY_FIFO,

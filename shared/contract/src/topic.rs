@@ -9,7 +9,7 @@
 
 use crate::fields::{Described, Table};
 use crate::payloads::{
-    DaemonConfig, Keyframe, Load, LoopStats, SensorSample, Setpoint, SimTruth, Telemetry,
+    Ack, DaemonConfig, Keyframe, Load, LoopStats, SensorSample, Setpoint, SimTruth, Telemetry,
     TorqueCommand,
 };
 
@@ -37,6 +37,8 @@ pub enum Topic {
     Config,
     /// `Load`, application -> frictiond: the payload on the tip.
     Load,
+    /// `Ack`, operator -> frictiond: ends a collision reaction that waits for it.
+    Ack,
 }
 
 /// QoS of a publish-subscribe service, applied when the service is created.
@@ -102,7 +104,7 @@ pub const EVENT_NEW_SAMPLE: usize = 1;
 
 impl Topic {
     /// All topics, in contract order.
-    pub const ALL: [Topic; 9] = [
+    pub const ALL: [Topic; 10] = [
         Topic::Sensor,
         Topic::Command,
         Topic::Telemetry,
@@ -112,6 +114,7 @@ impl Topic {
         Topic::Keyframe,
         Topic::Config,
         Topic::Load,
+        Topic::Ack,
     ];
 
     /// Position in [`Topic::ALL`].
@@ -131,6 +134,7 @@ impl Topic {
             Topic::Keyframe => "keyframe",
             Topic::Config => "config",
             Topic::Load => "load",
+            Topic::Ack => "ack",
         }
     }
 
@@ -223,7 +227,8 @@ messages!(
     SimTruth => SimTruth,
     Keyframe => Keyframe,
     DaemonConfig => Config,
-    Load => Load
+    Load => Load,
+    Ack => Ack
 );
 
 #[cfg(test)]
@@ -247,7 +252,8 @@ mod tests {
                 "frictiond/arm-1/sim-truth",
                 "frictiond/arm-1/keyframe",
                 "frictiond/arm-1/config",
-                "frictiond/arm-1/load"
+                "frictiond/arm-1/load",
+                "frictiond/arm-1/ack"
             ]
         );
         for (i, t) in Topic::ALL.into_iter().enumerate() {

@@ -3,7 +3,7 @@
 use frictiond_contract::fields::Fields;
 use frictiond_contract::topic::Topic;
 use frictiond_contract::{
-    DaemonConfig, Keyframe, Load, LoopStats, SensorSample, Setpoint, SimTruth, Telemetry,
+    Ack, DaemonConfig, Keyframe, Load, LoopStats, SensorSample, Setpoint, SimTruth, Telemetry,
     TorqueCommand,
 };
 
@@ -31,6 +31,8 @@ pub enum Payload {
     Config(Box<DaemonConfig>),
     /// From `load`.
     Load(Load),
+    /// From `ack`.
+    Ack(Ack),
 }
 
 impl Payload {
@@ -46,6 +48,7 @@ impl Payload {
             Topic::Keyframe => Payload::Keyframe(Box::new(Keyframe::zeroed())),
             Topic::Config => Payload::Config(Box::new(DaemonConfig::zeroed())),
             Topic::Load => Payload::Load(Load::zeroed()),
+            Topic::Ack => Payload::Ack(Ack::zeroed()),
         }
     }
 
@@ -61,6 +64,7 @@ impl Payload {
             Payload::Keyframe(_) => Topic::Keyframe,
             Payload::Config(_) => Topic::Config,
             Payload::Load(_) => Topic::Load,
+            Payload::Ack(_) => Topic::Ack,
         }
     }
 
@@ -76,6 +80,7 @@ impl Payload {
             Payload::Keyframe(p) => p.as_ref(),
             Payload::Config(p) => p.as_ref(),
             Payload::Load(p) => p,
+            Payload::Ack(p) => p,
         }
     }
 
@@ -91,6 +96,7 @@ impl Payload {
             Payload::Keyframe(p) => p.as_mut(),
             Payload::Config(p) => p.as_mut(),
             Payload::Load(p) => p,
+            Payload::Ack(p) => p,
         }
     }
 
@@ -106,6 +112,7 @@ impl Payload {
             Payload::Keyframe(p) => p.stamp_ns,
             Payload::Config(p) => p.stamp_ns,
             Payload::Load(p) => p.stamp_ns,
+            Payload::Ack(p) => p.stamp_ns,
         }
     }
 }

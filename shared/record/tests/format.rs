@@ -11,7 +11,7 @@ use frictiond_contract::fields::{Elem, Fields, Table, ValueMut};
 use frictiond_contract::histogram::record;
 use frictiond_contract::topic::Topic;
 use frictiond_contract::{
-    DaemonConfig, Keyframe, Load, LoopStats, SensorSample, Setpoint, SimTruth, Telemetry,
+    Ack, DaemonConfig, Keyframe, Load, LoopStats, SensorSample, Setpoint, SimTruth, Telemetry,
     TorqueCommand, HIST_BUCKETS,
 };
 use frictiond_record::compare::first_difference;
@@ -208,6 +208,7 @@ fn encoded(stream: Topic) -> Vec<String> {
         Topic::Keyframe => one(&|s| encode(s, &keyframe())),
         Topic::Config => one(&|s| encode(s, &config("[robot]\nname = \"x\"\n"))),
         Topic::Load => one(&|s| encode(s, &load())),
+        Topic::Ack => one(&|s| encode(s, &Ack { seq: 3, stamp_ns: 9, ..Ack::zeroed() })),
     }
     out
 }
@@ -471,7 +472,7 @@ fn an_mcap_written_in_memory_reads_back_with_the_mcap_crate() {
         })
         .unwrap();
     }
-    assert_eq!(rec.counts(), [2, 1, 3000, 2, 1, 1, 0, 0, 0]);
+    assert_eq!(rec.counts(), [2, 1, 3000, 2, 1, 1, 0, 0, 0, 0]);
     let bytes = rec.finish().unwrap().into_inner();
 
     let summary = mcap::Summary::read(&bytes)

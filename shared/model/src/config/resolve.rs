@@ -61,6 +61,18 @@ fn per_joint(c: &mut Config) -> Vec<(String, &mut Joints, Pad)> {
             &mut c.energy.threshold_j,
             Pad::Last,
         ),
+        ("collision.k_o".into(), &mut c.collision.k_o, Pad::Last),
+        (
+            "collision.contact_nm".into(),
+            &mut c.collision.contact_nm,
+            Pad::Last,
+        ),
+        (
+            "collision.collision_nm".into(),
+            &mut c.collision.collision_nm,
+            Pad::Last,
+        ),
+        ("collision.k_r".into(), &mut c.collision.k_r, Pad::Last),
         (
             "trajectory.periodic.amplitude".into(),
             &mut c.trajectory.periodic.amplitude,

@@ -156,6 +156,7 @@ pub(crate) fn check(
     let beta = check_controller(&mut r, c, model.as_ref());
     check_observer(&mut r, c);
     check_energy(&mut r, c);
+    check_collision(&mut r, c);
     check_trajectory(&mut r, c);
     check_timing(&mut r, c);
     check_safety(&mut r, c);
@@ -409,6 +410,74 @@ fn check_observer(r: &mut Rules, c: &Config) {
         nyquist,
         " (below the Nyquist frequency timing.rate_hz / 2)",
     );
+}
+
+fn check_collision(r: &mut Rules, c: &Config) {
+    let k = &c.collision;
+    let dt = 1.0 / c.timing.rate_hz;
+    if r.each_positive("collision.k_o", &k.k_o, " [1/s]") {
+        r.each(
+            "collision.k_o",
+            &k.k_o,
+            |v| v * dt <= 0.5,
+            &format!(
+                "K_O T must be <= 0.5 (the observer's time constant spans at least two samples; \
+                 T = 1 / timing.rate_hz = {dt:e} s)"
+            ),
+        );
+    }
+    let contact_ok = r.each_positive(
+        "collision.contact_nm",
+        &k.contact_nm,
+        " (the lower threshold) [Nm]",
+    );
+    if r.each_positive("collision.collision_nm", &k.collision_nm, " [Nm]") && contact_ok {
+        let bad: Vec<String> = (0..r.n)
+            .filter(|&i| k.collision_nm.0[i] <= k.contact_nm.0[i])
+            .map(|i| {
+                format!(
+                    "joint {}: {} <= {}",
+                    i + 1,
+                    k.collision_nm.0[i],
+                    k.contact_nm.0[i]
+                )
+            })
+            .collect();
+        if !bad.is_empty() {
+            r.fail(
+                "collision.collision_nm",
+                format!(
+                    "every collision threshold must be above the joint's contact threshold \
+                     (collision.contact_nm); got {}",
+                    bad.join(", ")
+                ),
+            );
+        }
+    }
+    r.range(
+        "collision.hysteresis",
+        k.hysteresis,
+        0.0,
+        false,
+        0.999,
+        " (fraction of a threshold below which its flag clears)",
+    );
+    r.range("collision.min_duration_s", k.min_duration_s, 0.0, true, 1.0, " [s]");
+    r.each(
+        "collision.k_r",
+        &k.k_r,
+        |v| v.is_finite() && (0.0..=10.0).contains(&v),
+        "every value must be a finite number in [0, 10] (the reflex gain K_R)",
+    );
+    r.range(
+        "collision.entry_s",
+        k.entry_s,
+        0.0,
+        false,
+        1.0,
+        " (the reaction blends in over this time, no torque step) [s]",
+    );
+    r.positive("collision.release_s", k.release_s, " [s]");
 }
 
 fn check_energy(r: &mut Rules, c: &Config) {

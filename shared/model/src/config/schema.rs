@@ -136,6 +136,9 @@ pub struct Config {
     /// Friction energy monitor, eq. (19).
     #[serde(default)]
     pub energy: EnergyConfig,
+    /// Link-side external torque observer, collision detection and reaction.
+    #[serde(default)]
+    pub collision: CollisionConfig,
     /// Friction compensation mode.
     #[serde(default)]
     pub compensation: CompensationConfig,
@@ -337,6 +340,91 @@ impl Default for EnergyConfig {
             hysteresis: 0.5,
             fall_rate: 50.0,
             recovery_rate: 2.0,
+        }
+    }
+}
+
+/// What frictiond does when a joint's external torque estimate passes its collision threshold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CollisionReaction {
+    /// Flags and counters only; the reference goes on.
+    Report,
+    /// HOLD: the brakes hold the motors.
+    Stop,
+    /// Gravity compensation only: the arm yields to the contact.
+    Gravity,
+    /// tau_d = g(q) + K_R tau_ext_hat: the arm backs away from the contact.
+    Reflex,
+}
+
+impl CollisionReaction {
+    /// The spelling used in files.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Report => "report",
+            Self::Stop => "stop",
+            Self::Gravity => "gravity",
+            Self::Reflex => "reflex",
+        }
+    }
+}
+
+/// How a reaction ends once the contact is gone.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Recovery {
+    /// By itself, once every joint's estimate has stayed below its contact threshold for
+    /// `release_s`.
+    Auto,
+    /// The same, and then only after an explicit acknowledge on `frictiond/<robot>/ack`.
+    Acknowledge,
+}
+
+/// `[collision]`: the link-side momentum observer (the paper's ref. [10]), detection with two
+/// thresholds per joint, isolation and reaction (daemon/src/collision/).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CollisionConfig {
+    /// Observer and detection on or off (off: tau_ext_hat is 0 and nothing reacts).
+    pub enabled: bool,
+    /// Observer gain K_O per joint [1/s]: tau_ext_hat follows tau_ext through 1/(s/K_O + 1).
+    pub k_o: Joints,
+    /// Contact threshold per joint, the lower one [Nm].
+    pub contact_nm: Joints,
+    /// Collision threshold per joint, the upper one; it starts the reaction [Nm].
+    pub collision_nm: Joints,
+    /// A flag clears once |tau_ext_hat| falls below hysteresis * its threshold [-], in (0, 1).
+    pub hysteresis: f64,
+    /// A flag rises after |tau_ext_hat| has stayed above its threshold this long [s].
+    pub min_duration_s: f64,
+    /// What a collision does.
+    pub reaction: CollisionReaction,
+    /// Reflex gain K_R per joint [-]: tau_d = g(q) + K_R tau_ext_hat.
+    pub k_r: Joints,
+    /// The reaction's torque blends in over this time, from the command before it [s].
+    pub entry_s: f64,
+    /// How a reaction ends.
+    pub recovery: Recovery,
+    /// Every estimate below its contact threshold this long ends the reaction [s].
+    pub release_s: f64,
+}
+
+impl Default for CollisionConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            k_o: Joints::splat(200.0),
+            // Generic; the shipped configurations set theirs by the rule (config/*.toml).
+            contact_nm: Joints::splat(2.0),
+            collision_nm: Joints::splat(4.0),
+            hysteresis: 0.5,
+            min_duration_s: 0.002,
+            reaction: CollisionReaction::Stop,
+            k_r: Joints::splat(1.0),
+            entry_s: 0.01,
+            recovery: Recovery::Auto,
+            release_s: 1.0,
         }
     }
 }

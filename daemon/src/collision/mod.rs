@@ -1,0 +1,84 @@
+//! The link side of the paper's idea (its introduction and ref. [10]): because the joint torque is
+//! measured after the gearbox, the external torque on the links is observed apart from the motor
+//! friction, with the same observer technique on the link equation (21). Detection with two
+//! thresholds per joint, isolation of the link, and a reaction with its recovery.
+//!
+//! | module | what |
+//! |---|---|
+//! | [`momentum_observer`] | r = tau_ext_hat from the generalized momentum, exact discretisation |
+//! | [`detector`] | contact and collision flags (hysteresis, minimum duration), the link |
+//! | [`reaction`] | report, stop, gravity, reflex; blend in and out; recovery |
+//!
+//! The controller ([`crate::controller`]) feeds the observer q = theta - K^-1 tau and
+//! q' = theta' - K^-1 tau' (the motor side through the elasticity, eq. (23)): the motor encoders
+//! resolve the link motion far better than differentiated link-side estimates would, and the
+//! spring deflection K^-1 tau is measured directly. q' is the controller's filtered velocity, and
+//! tau_J - beta passes through the same low-pass, so both sides of the momentum balance describe
+//! the same interval and acceleration is not mistaken for an external torque (as for the
+//! friction observer, observer.rs).
+//!
+//! ```
+//! use frictiond::collision::CollisionParams;
+//! use frictiond_model::config::parse;
+//! let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../config/dlr-medical.toml")).unwrap();
+//! let p = CollisionParams::of(&parse(&text).unwrap().config.collision);
+//! assert!(p.enabled && (0..7).all(|i| p.collision[i] > p.contact[i]));
+//! ```
+
+pub mod detector;
+pub mod momentum_observer;
+pub mod reaction;
+
+pub use detector::{Detector, Flags};
+pub use momentum_observer::MomentumObserver;
+pub use reaction::{Decision, ReactionMachine, Transition};
+
+use frictiond_model::config::{CollisionConfig, CollisionReaction, Recovery};
+use frictiond_model::dynamics::V7;
+
+/// The link side's parameters, from `[collision]`.
+#[derive(Debug, Clone)]
+pub struct CollisionParams {
+    /// Observer, detection and reaction on.
+    pub enabled: bool,
+    /// K_O per joint [1/s].
+    pub k_o: V7,
+    /// Contact threshold per joint [Nm].
+    pub contact: V7,
+    /// Collision threshold per joint [Nm].
+    pub collision: V7,
+    /// Fraction of a threshold below which its flag clears [-].
+    pub hysteresis: f64,
+    /// Time above a threshold before its flag rises [s].
+    pub min_duration_s: f64,
+    /// What a collision does.
+    pub reaction: CollisionReaction,
+    /// K_R per joint [-].
+    pub k_r: V7,
+    /// Blend time into and out of a reaction [s].
+    pub entry_s: f64,
+    /// How a reaction ends.
+    pub recovery: Recovery,
+    /// Quiet time that ends a reaction [s].
+    pub release_s: f64,
+}
+
+impl CollisionParams {
+    /// The parameters of a validated `[collision]` table.
+    pub fn of(c: &CollisionConfig) -> Self {
+        let v = |j: &frictiond_model::config::Joints| V7::from_column_slice(&j.0);
+        Self {
+            enabled: c.enabled,
+            k_o: v(&c.k_o),
+            contact: v(&c.contact_nm),
+            collision: v(&c.collision_nm),
+            hysteresis: c.hysteresis,
+            min_duration_s: c.min_duration_s,
+            reaction: c.reaction,
+            k_r: v(&c.k_r),
+            entry_s: c.entry_s,
+            recovery: c.recovery,
+            release_s: c.release_s,
+        }
+    }
+}
