@@ -59,7 +59,7 @@ use crate::collision::{
     CollisionParams, Decision, Detector, Flags, MomentumObserver, ReactionMachine, Transition,
 };
 use crate::energy::{EnergyMonitor, EnergyParams};
-use crate::filters::{FilteredDerivative, LowPass};
+use crate::filters::{FilteredDerivative, LowPass, LowPass2};
 use crate::friction::model_friction;
 use crate::load::LoadBlend;
 use crate::observer::FrictionObserver;
@@ -251,7 +251,10 @@ pub struct Controller {
     /// the detector, the reaction and its gain K_R.
     collision_enabled: bool,
     momentum: MomentumObserver,
-    drive_filter: LowPass,
+    /// q of the previous sample and its filtered derivative q' [rad, rad/s].
+    q_prev: V7,
+    link_velocity: LowPass2,
+    drive_filter: LowPass2,
     detector: Detector,
     reaction: ReactionMachine,
     k_r: V7,
@@ -320,7 +323,9 @@ impl Controller {
             ),
             collision_enabled: p.collision.enabled,
             momentum: MomentumObserver::new(&p.collision.k_o, dt),
-            drive_filter: LowPass::new(p.filters.velocity_cutoff_hz, dt),
+            q_prev: V7::zeros(),
+            link_velocity: LowPass2::new(p.collision.velocity_cutoff_hz, dt),
+            drive_filter: LowPass2::new(p.collision.velocity_cutoff_hz, dt),
             detector: Detector::new(
                 &p.collision.contact,
                 &p.collision.collision,
@@ -400,6 +405,8 @@ impl Controller {
         // force stays (a restart does not mean the contact is gone); its quiet time decides.
         let drive = tau - self.law.arm.gravity(&q0);
         self.drive_filter.reset(&drive);
+        self.q_prev = q0;
+        self.link_velocity.reset(&V7::zeros());
         self.momentum.reset(&V7::zeros(), &drive);
         self.detector.reset();
         match paused_at {
@@ -583,7 +590,7 @@ impl Controller {
     }
 
     /// The link side of one cycle (collision/): the momentum observer on q = theta - K^-1 tau
-    /// and q' = theta' - K^-1 tau', detection, the reaction's decision (and what it changes in
+    /// and q' = theta', detection, the reaction's decision (and what it changes in
     /// the reference). Returns tau_ext_hat, the flags and the decision.
     fn link_side(
         &mut self,
@@ -603,8 +610,11 @@ impl Controller {
         }
         let law = &self.law;
         let c = &law.coupling;
+        // q from the spring deflection, q' its derivative through the link side's own
+        // low-pass, and the known torques through the same (collision/mod.rs: why).
         let q = c.theta_from_motor(theta_m) - law.k_inv.mul(tau);
-        let q_dot = c.theta_from_motor(v) - law.k_inv.mul(tau_dot);
+        let q_dot = self.link_velocity.update(&((q - self.q_prev) / dt), dt);
+        self.q_prev = q;
         let m = law.arm.momentum(&q, &q_dot);
         let tau_j = tau + law.d_k_inv.mul(tau_dot);
         let drive = self.drive_filter.update(&(tau_j - m.beta), dt);
@@ -636,7 +646,8 @@ impl Controller {
         awaiting_ack: bool,
     ) {
         tel.tau_ext_hat.copy_from_slice(r.as_slice());
-        (tel.contact, tel.collision, tel.contact_link) = (flags.contact, flags.collision, flags.link);
+        (tel.contact, tel.collision, tel.contact_link) =
+            (flags.contact, flags.collision, flags.link);
         tel.reaction = self.reaction.code();
         cmd.reaction = tel.reaction;
         if awaiting_ack {
@@ -757,6 +768,8 @@ crate::snapshot!(Controller {
     poisoned,
     t_last,
     momentum,
+    q_prev,
+    link_velocity,
     drive_filter,
     detector,
     reaction,

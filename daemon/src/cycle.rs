@@ -36,8 +36,7 @@ use frictiond_contract::histogram::record;
 use frictiond_contract::{
     Keyframe, Load, LoopStats, SensorSample, Setpoint, SetpointReject, Telemetry, TorqueCommand,
     FAULT_PUBLISH, KEYFRAME_WORDS, MAX_JOINTS, MODE_HOLD, TELEMETRY_ACK, TELEMETRY_LOAD,
-    TELEMETRY_NO_STEP,
-    TELEMETRY_PUBLISH_FAILED, TELEMETRY_SAMPLE, TELEMETRY_SETPOINT,
+    TELEMETRY_NO_STEP, TELEMETRY_PUBLISH_FAILED, TELEMETRY_SAMPLE, TELEMETRY_SETPOINT,
 };
 use frictiond_model::config::ValidConfig;
 
@@ -179,8 +178,12 @@ impl Cycle {
         stats.timing = p.rules.code;
         stats.e_fric_threshold = p.e_fric_threshold;
         let collision = &p.controller.collision;
-        stats.contact_threshold.copy_from_slice(collision.contact.as_slice());
-        stats.collision_threshold.copy_from_slice(collision.collision.as_slice());
+        stats
+            .contact_threshold
+            .copy_from_slice(collision.contact.as_slice());
+        stats
+            .collision_threshold
+            .copy_from_slice(collision.collision.as_slice());
         stats.run_id = p.run_id;
         Self {
             controller,

@@ -20,6 +20,35 @@
 
 use frictiond_model::dynamics::V7;
 
+/// Two [`LowPass`] in cascade: a second-order low-pass (critically damped) with cutoff f_c each.
+#[derive(Debug, Clone)]
+pub struct LowPass2 {
+    first: LowPass,
+    second: LowPass,
+}
+
+impl LowPass2 {
+    /// Both stages at `cutoff_hz` [Hz] for a nominal cycle time `dt` [s].
+    pub fn new(cutoff_hz: f64, dt: f64) -> Self {
+        Self {
+            first: LowPass::new(cutoff_hz, dt),
+            second: LowPass::new(cutoff_hz, dt),
+        }
+    }
+
+    /// Both stages at rest on `y`.
+    pub fn reset(&mut self, y: &V7) {
+        self.first.reset(y);
+        self.second.reset(y);
+    }
+
+    /// One sample `x`, `dt` after the previous [s].
+    pub fn update(&mut self, x: &V7, dt: f64) -> V7 {
+        let y = self.first.update(x, dt);
+        self.second.update(&y, dt)
+    }
+}
+
 /// First-order low-pass with cutoff f_c, exact for an input held over the cycle:
 /// y_k = y_{k-1} + (1 - e^{-2 pi f_c dt}) (x_k - y_{k-1}).
 #[derive(Debug, Clone)]
@@ -93,6 +122,7 @@ impl FilteredDerivative {
 }
 
 crate::snapshot!(LowPass { y });
+crate::snapshot!(LowPass2 { first, second });
 crate::snapshot!(FilteredDerivative { lp, prev });
 
 #[cfg(test)]

@@ -21,8 +21,8 @@ use std::collections::HashMap;
 use frictiond_contract::fields::Fields;
 use frictiond_contract::topic::Topic;
 use frictiond_contract::{
-    Keyframe, Load, SensorSample, Setpoint, Telemetry, TorqueCommand, TELEMETRY_ACK, TELEMETRY_LOAD,
-    TELEMETRY_PUBLISH_FAILED, TELEMETRY_SAMPLE, TELEMETRY_SETPOINT,
+    Keyframe, Load, SensorSample, Setpoint, Telemetry, TorqueCommand, TELEMETRY_ACK,
+    TELEMETRY_LOAD, TELEMETRY_PUBLISH_FAILED, TELEMETRY_SAMPLE, TELEMETRY_SETPOINT,
 };
 use frictiond_model::config::{self, ConfigError, ValidConfig};
 use frictiond_record::compare::first_difference;

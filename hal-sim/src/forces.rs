@@ -115,13 +115,19 @@ impl Table {
             Err((k.to_string(), m))
         }
         if !(1..=n_joints).contains(&self.link) {
-            return bad("link", format!("must be 1 to {n_joints}, got {}", self.link));
+            return bad(
+                "link",
+                format!("must be 1 to {n_joints}, got {}", self.link),
+            );
         }
         let Some(point) = finite3(self.point) else {
             return bad("point", "must be three finite numbers [m]".into());
         };
         if !(self.at.is_finite() && self.at >= 0.0) {
-            return bad("at", format!("must be a finite time >= 0 [s], got {}", self.at));
+            return bad(
+                "at",
+                format!("must be a finite time >= 0 [s], got {}", self.at),
+            );
         }
         let duration = self.duration.unwrap_or(f64::INFINITY);
         if duration.is_nan() || duration <= 0.0 {
@@ -129,7 +135,10 @@ impl Table {
         }
         let rise_s = self.rise_s.unwrap_or(0.002);
         if !(rise_s.is_finite() && rise_s >= 0.0) {
-            return bad("rise_s", format!("must be a finite time >= 0 [s], got {rise_s}"));
+            return bad(
+                "rise_s",
+                format!("must be a finite time >= 0 [s], got {rise_s}"),
+            );
         }
         let positive = |k: &str, v: Option<f64>| match v {
             Some(v) if v.is_finite() && v > 0.0 => Ok(v),
@@ -153,7 +162,10 @@ impl Table {
             ),
             "wall" => {
                 let Some(origin) = self.origin.and_then(finite3) else {
-                    return bad("origin", "kind \"wall\" needs three finite numbers [m]".into());
+                    return bad(
+                        "origin",
+                        "kind \"wall\" needs three finite numbers [m]".into(),
+                    );
                 };
                 (
                     ForceKind::Wall {
@@ -165,7 +177,10 @@ impl Table {
             }
             "clamp" => {
                 let Some(force) = self.force.and_then(finite3) else {
-                    return bad("force", "kind \"clamp\" needs three finite numbers [N]".into());
+                    return bad(
+                        "force",
+                        "kind \"clamp\" needs three finite numbers [N]".into(),
+                    );
                 };
                 (ForceKind::Clamp { force }, Vector3::zeros())
             }
@@ -253,8 +268,10 @@ impl Forces {
             let ramp = |x: f64| {
                 if e.rise_s > 0.0 {
                     (x / e.rise_s).clamp(0.0, 1.0)
-                } else {
+                } else if x >= 0.0 {
                     1.0
+                } else {
+                    0.0
                 }
             };
             let s = ramp(t - e.at).min(1.0 - ramp(t - e.at - e.duration));
@@ -338,15 +355,21 @@ mod tests {
     #[test]
     fn bad_tables_are_named_with_key_and_rule() {
         let err = |t: &str| parse_forces(t, 7).unwrap_err().to_string();
-        assert!(err("[[force]]\nkind = \"push\"\nlink = 8\npoint = [0,0,0]\nat = 0\n")
-            .starts_with("force[0].link: must be 1 to 7"));
+        assert!(
+            err("[[force]]\nkind = \"push\"\nlink = 8\npoint = [0,0,0]\nat = 0\n")
+                .starts_with("force[0].link: must be 1 to 7")
+        );
         assert!(
             err("[[force]]\nkind = \"push\"\nlink = 2\npoint = [0.0,0.0,0.0]\nat = 0.0\nstiffness = 1.0\ndirection = [1.0, 0.0, 0.0]\n")
                 .contains("force[0].force_n: is required")
         );
-        assert!(err("[[force]]\nkind = \"poke\"\nlink = 2\npoint = [0.0,0.0,0.0]\nat = 0.0\n")
-            .contains("unknown kind"));
-        assert!(err("[[force]]\nkind = \"wall\"\nlink = 2\npoint = [0.0,0.0,0.0]\nat = 0.0\nbogus = 1\n")
-            .contains("force[0]"));
+        assert!(
+            err("[[force]]\nkind = \"poke\"\nlink = 2\npoint = [0.0,0.0,0.0]\nat = 0.0\n")
+                .contains("unknown kind")
+        );
+        assert!(err(
+            "[[force]]\nkind = \"wall\"\nlink = 2\npoint = [0.0,0.0,0.0]\nat = 0.0\nbogus = 1\n"
+        )
+        .contains("force[0]"));
     }
 }

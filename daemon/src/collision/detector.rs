@@ -159,6 +159,13 @@ mod tests {
         let mut d = Detector::new(&V7::repeat(1.0), &V7::repeat(3.0), 0.5, 0.0, 5);
         let r = V7::from_column_slice(&[4.0, 0.2, 1.5, 0.0, 0.0, 9.0, 9.0]);
         let f = d.update(&r, 0.001);
-        assert_eq!(f, Flags { contact: 0b101, collision: 0b1, link: 3 });
+        assert_eq!(
+            f,
+            Flags {
+                contact: 0b101,
+                collision: 0b1,
+                link: 3
+            }
+        );
     }
 }

@@ -9,13 +9,18 @@
 //! | [`detector`] | contact and collision flags (hysteresis, minimum duration), the link |
 //! | [`reaction`] | report, stop, gravity, reflex; blend in and out; recovery |
 //!
-//! The controller ([`crate::controller`]) feeds the observer q = theta - K^-1 tau and
-//! q' = theta' - K^-1 tau' (the motor side through the elasticity, eq. (23)): the motor encoders
-//! resolve the link motion far better than differentiated link-side estimates would, and the
-//! spring deflection K^-1 tau is measured directly. q' is the controller's filtered velocity, and
-//! tau_J - beta passes through the same low-pass, so both sides of the momentum balance describe
-//! the same interval and acceleration is not mistaken for an external torque (as for the
-//! friction observer, observer.rs).
+//! Which q and q'. The controller ([`crate::controller`]) feeds the observer the motor side
+//! through the elasticity (eq. (23)): q = theta - K^-1 tau, the spring deflection measured
+//! directly, and q' = theta', the controller's filtered motor velocity, without the spring's
+//! deflection rate K^-1 tau'. That term would need the torque signal differentiated, and the
+//! observer differentiates p = M q' once more: the torque sensor's noise would enter twice
+//! differentiated (on the DLR arm, 0.05 Nm of noise at 3 kHz gave +-12 Nm in tau_ext_hat with
+//! it). Leaving it out costs nothing in steady state, where the deflection rate averages to
+//! zero (the estimate converges to the same g - tau + ... balance), and lags the estimate by the
+//! joint's elastic transient at a sudden contact (measured in docs/results/RESULTS.md, E4).
+//! tau_J - beta passes through the velocity's low-pass, so both sides of the momentum balance
+//! describe the same interval and acceleration is not mistaken for an external torque (as for
+//! the friction observer, observer.rs).
 //!
 //! ```
 //! use frictiond::collision::CollisionParams;
@@ -41,6 +46,8 @@ use frictiond_model::dynamics::V7;
 pub struct CollisionParams {
     /// Observer, detection and reaction on.
     pub enabled: bool,
+    /// Cutoff of the link velocity's second-order low-pass [Hz].
+    pub velocity_cutoff_hz: f64,
     /// K_O per joint [1/s].
     pub k_o: V7,
     /// Contact threshold per joint [Nm].
@@ -69,6 +76,7 @@ impl CollisionParams {
         let v = |j: &frictiond_model::config::Joints| V7::from_column_slice(&j.0);
         Self {
             enabled: c.enabled,
+            velocity_cutoff_hz: c.velocity_cutoff_hz,
             k_o: v(&c.k_o),
             contact: v(&c.contact_nm),
             collision: v(&c.collision_nm),

@@ -126,11 +126,7 @@ impl ReactionMachine {
                 d.transition = Some(Transition::Entered);
             }
         } else {
-            self.quiet_s = if contact == 0 {
-                self.quiet_s + dt
-            } else {
-                0.0
-            };
+            self.quiet_s = if contact == 0 { self.quiet_s + dt } else { 0.0 };
             let quiet = self.quiet_s >= self.release_s * (1.0 - 1e-9);
             let acked = self.recovery == Recovery::Auto || self.acked;
             if quiet && acked {
@@ -193,7 +189,11 @@ mod tests {
         let dt = 0.001;
         let mut m = ReactionMachine::new(CollisionReaction::Reflex, Recovery::Auto, 0.01, 0.005);
         m.update(1, 1, dt);
-        assert_eq!(m.weight(), 0.0, "the entry cycle itself still acts as before");
+        assert_eq!(
+            m.weight(),
+            0.0,
+            "the entry cycle itself still acts as before"
+        );
         let mut prev = 0.0;
         for _ in 0..10 {
             m.update(1, 0, dt);
@@ -216,7 +216,8 @@ mod tests {
     #[test]
     fn acknowledge_recovery_waits_for_the_acknowledge_and_report_never_reacts() {
         let dt = 0.001;
-        let mut m = ReactionMachine::new(CollisionReaction::Stop, Recovery::Acknowledge, 0.01, 0.002);
+        let mut m =
+            ReactionMachine::new(CollisionReaction::Stop, Recovery::Acknowledge, 0.01, 0.002);
         assert!(!m.acknowledge(), "nothing to acknowledge");
         m.update(1, 1, dt);
         for _ in 0..10 {

@@ -78,9 +78,7 @@ impl ArmModel {
             mass += b.mass;
             first += b.mass * c;
             p[k] = s[k].dot(&h);
-            let g = s[k]
-                .w
-                .dot(&self.gravity.cross(&(first - mass * fr.org[k])));
+            let g = s[k].w.dot(&self.gravity.cross(&(first - mass * fr.org[k])));
             beta[k] = g + s[k].cross(&twist[k]).dot(&h);
         }
         Momentum { p, beta }
@@ -149,11 +147,15 @@ mod tests {
         for arm in arms() {
             for _ in 0..50 {
                 let (q, qd, qdd) = (rng.v7(-PI, PI), rng.v7(-2.0, 2.0), rng.v7(-2.0, 2.0));
-                let at = |t: f64| arm.momentum(&(q + qd * t + qdd * (0.5 * t * t)), &(qd + qdd * t));
+                let at =
+                    |t: f64| arm.momentum(&(q + qd * t + qdd * (0.5 * t * t)), &(qd + qdd * t));
                 let p_dot = (at(h).p - at(-h).p) / (2.0 * h);
                 let tau = arm.rnea(&q, &qd, &qdd);
                 let rhs = tau - arm.momentum(&q, &qd).beta;
-                assert!((p_dot - rhs).norm() <= 1e-6 * (1.0 + rhs.norm()), "{p_dot} {rhs}");
+                assert!(
+                    (p_dot - rhs).norm() <= 1e-6 * (1.0 + rhs.norm()),
+                    "{p_dot} {rhs}"
+                );
             }
         }
     }

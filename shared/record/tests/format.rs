@@ -208,7 +208,16 @@ fn encoded(stream: Topic) -> Vec<String> {
         Topic::Keyframe => one(&|s| encode(s, &keyframe())),
         Topic::Config => one(&|s| encode(s, &config("[robot]\nname = \"x\"\n"))),
         Topic::Load => one(&|s| encode(s, &load())),
-        Topic::Ack => one(&|s| encode(s, &Ack { seq: 3, stamp_ns: 9, ..Ack::zeroed() })),
+        Topic::Ack => one(&|s| {
+            encode(
+                s,
+                &Ack {
+                    seq: 3,
+                    stamp_ns: 9,
+                    ..Ack::zeroed()
+                },
+            )
+        }),
     }
     out
 }

@@ -462,7 +462,14 @@ fn check_collision(r: &mut Rules, c: &Config) {
         0.999,
         " (fraction of a threshold below which its flag clears)",
     );
-    r.range("collision.min_duration_s", k.min_duration_s, 0.0, true, 1.0, " [s]");
+    r.range(
+        "collision.min_duration_s",
+        k.min_duration_s,
+        0.0,
+        true,
+        1.0,
+        " [s]",
+    );
     r.each(
         "collision.k_r",
         &k.k_r,

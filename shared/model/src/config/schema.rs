@@ -390,6 +390,9 @@ pub struct CollisionConfig {
     pub enabled: bool,
     /// Observer gain K_O per joint [1/s]: tau_ext_hat follows tau_ext through 1/(s/K_O + 1).
     pub k_o: Joints,
+    /// Cutoff of the second-order low-pass on the link velocity q' (and on the known torques
+    /// with it) [Hz].
+    pub velocity_cutoff_hz: f64,
     /// Contact threshold per joint, the lower one [Nm].
     pub contact_nm: Joints,
     /// Collision threshold per joint, the upper one; it starts the reaction [Nm].
@@ -415,6 +418,7 @@ impl Default for CollisionConfig {
         Self {
             enabled: true,
             k_o: Joints::splat(200.0),
+            velocity_cutoff_hz: 60.0,
             // Generic; the shipped configurations set theirs by the rule (config/*.toml).
             contact_nm: Joints::splat(2.0),
             collision_nm: Joints::splat(4.0),
