@@ -454,7 +454,7 @@ impl Controller {
         let mut tau_dot = self.torque_rate.update(&tau, dt);
 
         // The link side (collision/): tau_ext_hat, the flags and the reaction.
-        let (r, flags, decision) = self.link_side(&theta_m, &tau, &v, &tau_dot, input.t, dt);
+        let (r, flags, decision) = self.link_side(&theta_m, &tau, &tau_dot, input.t, dt);
         let awaiting_ack = decision.awaiting_ack;
         if self.reaction.kind() == CollisionReaction::Stop {
             if self.reaction.engaged() {
@@ -596,7 +596,6 @@ impl Controller {
         &mut self,
         theta_m: &V7,
         tau: &V7,
-        v: &V7,
         tau_dot: &V7,
         t: f64,
         dt: f64,

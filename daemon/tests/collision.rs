@@ -22,12 +22,11 @@ fn config(edit: impl FnOnce(&mut Config)) -> ValidConfig {
 
 /// A shipped configuration in lockstep, after `edit`.
 fn config_of(file: &str, edit: impl FnOnce(&mut Config)) -> ValidConfig {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config").join(file);
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../config")
+        .join(file);
     let mut c = frictiond_model::config::read(&path).unwrap();
     c.timing.mode = TimingMode::Lockstep;
-    if let Ok(v) = std::env::var("NOISE") { c.plant.torque_noise = v.parse().unwrap(); }
-    if let Ok(v) = std::env::var("VC") { c.collision.velocity_cutoff_hz = v.parse().unwrap(); }
-    if let Ok(v) = std::env::var("KO") { c.collision.k_o = Joints::splat(v.parse().unwrap()); }
     edit(&mut c);
     frictiond_model::config::validate(c).unwrap_or_else(|e| panic!("{e}"))
 }
@@ -203,7 +202,11 @@ fn a_clamp_on_link_4_appears_as_its_true_torque_through_the_observer() {
     );
     for i in 0..4 {
         // 20 N down, 0.3 m along the forearm: about 6 Nm on the elbow, 10 on the shoulder.
-        assert!(scale[i] > 5.0 || (i != 1 && i != 3), "joint {} must feel it", i + 1);
+        assert!(
+            scale[i] > 5.0 || (i != 1 && i != 3),
+            "joint {} must feel it",
+            i + 1
+        );
         assert!(
             worst[i] < 0.05 * scale[i] + 0.3,
             "joint {}: {} of {}",

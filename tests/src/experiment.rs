@@ -46,6 +46,8 @@ pub struct Scenario {
     pub seconds: f64,
     /// Edits of the configuration (the plant section is hal-sim's, the rest frictiond's).
     pub edit: Edit,
+    /// hal-sim's scenario file (`[[force]]` and `[[fault]]` tables), if any.
+    pub scenario: Option<String>,
 }
 
 impl Scenario {
@@ -63,7 +65,14 @@ impl Scenario {
             clocking: Clocking::Lockstep,
             seconds,
             edit: std::sync::Arc::new(edit),
+            scenario: None,
         }
+    }
+
+    /// The same with hal-sim's scenario `toml` (external forces, faults).
+    pub fn with_scenario(mut self, toml: &str) -> Self {
+        self.scenario = Some(toml.into());
+        self
     }
 
     /// The same on another shipped configuration (another robot).
@@ -344,6 +353,11 @@ pub fn record(s: &Scenario) -> Result<Recording, String> {
         ],
     );
     let duration = format!("{}", s.seconds);
+    let scenario = s.scenario.as_ref().map(|text| {
+        let path = std::env::temp_dir().join(format!("{robot}-scenario.toml"));
+        std::fs::write(&path, text).expect("temp dir writable");
+        TempFile(path)
+    });
     let mut sim_args = vec![
         "--config",
         cfg.path(),
@@ -352,6 +366,9 @@ pub fn record(s: &Scenario) -> Result<Recording, String> {
         "--duration",
         &duration,
     ];
+    if let Some(f) = &scenario {
+        sim_args.extend(["--scenario", f.0.to_str().expect("utf-8 temp path")]);
+    }
     if !real_time {
         sim_args.push("--lockstep");
     }
@@ -399,6 +416,15 @@ pub fn record(s: &Scenario) -> Result<Recording, String> {
         stats,
         real_time,
     })
+}
+
+/// A file removed when dropped.
+struct TempFile(std::path::PathBuf);
+
+impl Drop for TempFile {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
 }
 
 /// The first ACTIVE telemetry of each seq (the cycle that ran on that sample) with the truth of

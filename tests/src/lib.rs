@@ -15,6 +15,7 @@ use frictiond_ipc::services::open_publish_subscribe;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 
+pub mod contact;
 pub mod example_bridge;
 pub mod experiment;
 pub mod perf;

@@ -417,13 +417,13 @@ impl Default for CollisionConfig {
     fn default() -> Self {
         Self {
             enabled: true,
-            k_o: Joints::splat(200.0),
-            velocity_cutoff_hz: 60.0,
+            k_o: Joints::splat(300.0),
+            velocity_cutoff_hz: 30.0,
             // Generic; the shipped configurations set theirs by the rule (config/*.toml).
             contact_nm: Joints::splat(2.0),
             collision_nm: Joints::splat(4.0),
             hysteresis: 0.5,
-            min_duration_s: 0.002,
+            min_duration_s: 0.0005,
             reaction: CollisionReaction::Stop,
             k_r: Joints::splat(1.0),
             entry_s: 0.01,

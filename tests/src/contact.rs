@@ -1,0 +1,198 @@
+//! E4, the link side with the real processes: hal-sim pushes a link (its scenario's `[[force]]`
+//! events) while frictiond runs the E1 or E2 reference, and a [`Recording`] of the run tells how
+//! the momentum observer, detection, isolation and the reaction did (a [`Contact`]). Used by the
+//! CI test (`tests/tests/collision.rs`) and by the report (`scripts/experiments.sh --only e4`).
+
+use std::collections::HashMap;
+
+use frictiond_contract::{
+    REACTION_GRAVITY, REACTION_NONE, REACTION_RECOVERING, REACTION_REFLEX, REACTION_STOP,
+    SIM_BRAKED, STATE_ACTIVE,
+};
+use frictiond_model::config::CollisionReaction;
+
+use crate::experiment::{Recording, Scenario, J7};
+
+/// The push the acceptance names: 20 N down on link 4, 0.3 m out along the forearm (link 4 of
+/// the DLR arm's DH table carries joint 5's axis, along the forearm), through a hand of
+/// 2000 N/m, ramped in over 1 ms and held `hold_s`.
+pub fn push_on_link_4(at: f64, hold_s: f64) -> String {
+    push(4, [0.0, -0.3, 0.0], [0.0, 0.0, -1.0], 20.0, at, hold_s)
+}
+
+/// A 20 N push on the flange (link 7), sideways.
+pub fn push_on_link_7(at: f64, hold_s: f64) -> String {
+    push(7, [0.05, 0.0, 0.05], [0.0, -1.0, 0.0], 20.0, at, hold_s)
+}
+
+/// A `[[force]]` push of `force_n` on `point` of `link` along `direction` (base coordinates).
+pub fn push(
+    link: usize,
+    point: [f64; 3],
+    direction: [f64; 3],
+    force_n: f64,
+    at: f64,
+    hold_s: f64,
+) -> String {
+    format!(
+        "[[force]]\nkind = \"push\"\nlink = {link}\npoint = {point:?}\ndirection = {direction:?}\n\
+         force_n = {force_n:?}\nstiffness = 2000.0\nat = {at:?}\nduration = {hold_s:?}\nrise_s = 0.001\n"
+    )
+}
+
+/// A wall of 5000 N/m that the flange meets halfway through E2's first move: the plane through
+/// the midpoint of the flange's path, facing back along it.
+pub fn wall_in_the_first_move(config: &frictiond_model::config::Config) -> String {
+    let valid = frictiond_model::config::validate(config.clone()).expect("a valid configuration");
+    let arm = valid.model.arm;
+    let q0 = frictiond_model::dynamics::V7::from_column_slice(&config.plant.initial_q.0);
+    let wp = &config.trajectory.point_to_point.waypoints;
+    let q1 = q0 + frictiond_model::dynamics::V7::from_column_slice(&wp[1].0);
+    let q0 = q0 + frictiond_model::dynamics::V7::from_column_slice(&wp[0].0);
+    let tip = nalgebra::Vector3::zeros();
+    let (p0, p1) = (arm.link_point(&q0, 7, &tip), arm.link_point(&q1, 7, &tip));
+    let mid = (p0 + p1) * 0.5;
+    let normal = (p0 - p1).normalize();
+    format!(
+        "[[force]]\nkind = \"wall\"\nlink = 7\npoint = [0.0, 0.0, 0.0]\norigin = {:?}\n\
+         direction = {:?}\nstiffness = 5000.0\nat = 0.0\n",
+        [mid.x, mid.y, mid.z],
+        [normal.x, normal.y, normal.z]
+    )
+}
+
+/// How a run with a contact went.
+#[derive(Debug, Clone)]
+pub struct Contact {
+    /// The scenario's name.
+    pub name: String,
+    /// The reaction configured.
+    pub reaction: CollisionReaction,
+    /// From the force's start to the first contact flag [s]; none if never flagged.
+    pub detection_s: Option<f64>,
+    /// From the force's start to the first collision flag [s].
+    pub collision_s: Option<f64>,
+    /// The most distal link named while in contact (the largest `contact_link` seen).
+    pub link: u32,
+    /// Largest |F| on the link [N].
+    pub peak_force_n: f64,
+    /// From the first contact flag to |F| below half its nominal value [s]; none if it never
+    /// fell while the force acted.
+    pub release_s: Option<f64>,
+    /// Whether hal-sim's brakes held after the detection.
+    pub braked: bool,
+    /// REACTION_* codes in the order they appeared.
+    pub reactions: Vec<u32>,
+    /// Largest |q_d - q| in the first 100 ms of the way back (RECOVERING), the jump a recovery
+    /// would command [rad].
+    pub recovery_jump_rad: f64,
+    /// Contact flags raised before the force started (false detections).
+    pub false_detections: usize,
+    /// Largest |tau_ext_hat - truth through 1/(s/K_O + 1)| per joint while the force acts [Nm],
+    /// and the largest true external torque per joint [Nm].
+    pub estimate_error: (J7, J7),
+}
+
+/// Judges a recording whose force started at `at` [s] with nominal magnitude `force_n` [N].
+pub fn judge(rec: &Recording, at: f64, force_n: f64) -> Contact {
+    let tel: HashMap<u64, _> = rec
+        .telemetry
+        .iter()
+        .filter(|t| t.state == STATE_ACTIVE)
+        .map(|t| (t.seq, t))
+        .collect();
+    let c = &rec.config.collision;
+    let dt = 1.0 / rec.config.timing.rate_hz;
+    let mut out = Contact {
+        name: rec.name.clone(),
+        reaction: c.reaction,
+        detection_s: None,
+        collision_s: None,
+        link: 0,
+        peak_force_n: 0.0,
+        release_s: None,
+        braked: false,
+        reactions: Vec::new(),
+        recovery_jump_rad: 0.0,
+        false_detections: 0,
+        estimate_error: ([0.0; 7], [0.0; 7]),
+    };
+    let mut truth: Vec<_> = rec.truth.iter().collect();
+    truth.sort_by_key(|s| s.seq);
+    let mut filtered = [0.0f64; 7];
+    let mut recovering_since: Option<f64> = None;
+    let mut prev_contact = 0;
+    for s in truth {
+        let t = s.stamp_ns as f64 * 1e-9;
+        for i in 0..7 {
+            let phi = (-c.k_o.0[i] * dt).exp();
+            filtered[i] = phi * filtered[i] + (1.0 - phi) * s.tau_ext[i];
+        }
+        let f = s.f_ext.iter().map(|x| x * x).sum::<f64>().sqrt();
+        out.peak_force_n = out.peak_force_n.max(f);
+        let Some(tel) = tel.get(&s.seq) else { continue };
+        if out.reactions.last() != Some(&tel.reaction) {
+            out.reactions.push(tel.reaction);
+        }
+        if tel.contact != 0 && prev_contact == 0 && t < at {
+            out.false_detections += 1;
+        }
+        prev_contact = tel.contact;
+        if t >= at {
+            if tel.contact != 0 && out.detection_s.is_none() {
+                out.detection_s = Some(t - at);
+            }
+            if tel.collision != 0 && out.collision_s.is_none() {
+                out.collision_s = Some(t - at);
+            }
+            out.link = out.link.max(tel.contact_link);
+            if let Some(d) = out.detection_s {
+                if out.release_s.is_none() && f < 0.5 * force_n && f > 0.0 {
+                    out.release_s = Some(t - at - d);
+                }
+                out.braked |= s.status & SIM_BRAKED != 0;
+            }
+            if f > 0.0 {
+                for i in 0..7 {
+                    let e = &mut out.estimate_error;
+                    e.0[i] = e.0[i].max((tel.tau_ext_hat[i] - filtered[i]).abs());
+                    e.1[i] = e.1[i].max(s.tau_ext[i].abs());
+                }
+            }
+        }
+        if tel.reaction == REACTION_RECOVERING
+            || (tel.reaction == REACTION_NONE && recovering_since.is_some())
+        {
+            let since = *recovering_since.get_or_insert(t);
+            if t - since <= 0.1 {
+                let jump = tel.q_err.iter().fold(0.0f64, |m, e| m.max(e.abs()));
+                out.recovery_jump_rad = out.recovery_jump_rad.max(jump);
+            }
+        }
+    }
+    out
+}
+
+/// The REACTION_* code a reaction shows while it holds.
+pub fn engaged_code(r: CollisionReaction) -> u32 {
+    match r {
+        CollisionReaction::Report => REACTION_NONE,
+        CollisionReaction::Stop => REACTION_STOP,
+        CollisionReaction::Gravity => REACTION_GRAVITY,
+        CollisionReaction::Reflex => REACTION_REFLEX,
+    }
+}
+
+/// E1 on the DLR arm with `force` from hal-sim and `reaction` configured, `seconds` long.
+pub fn scenario(name: &str, reaction: CollisionReaction, seconds: f64, force: &str) -> Scenario {
+    Scenario::new(
+        name,
+        frictiond_model::config::CompensationMode::Observer,
+        seconds,
+        move |c| {
+            crate::experiment::e1(c);
+            c.collision.reaction = reaction;
+        },
+    )
+    .with_scenario(force)
+}
