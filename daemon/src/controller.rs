@@ -332,6 +332,7 @@ impl Controller {
                 p.collision.hysteresis,
                 p.collision.min_duration_s,
                 m.arm.n(),
+                p.collision.settle_s(),
             ),
             reaction: ReactionMachine::new(
                 p.collision.reaction,

@@ -33,10 +33,16 @@ fn config_of(file: &str, edit: impl FnOnce(&mut Config)) -> ValidConfig {
 
 /// Runs `seconds` of simulated time; `each` sees every ACTIVE cycle's telemetry with the truth
 /// of the sample it ran on.
-fn run(
+fn run(valid: &ValidConfig, scenario: &str, seconds: f64, each: impl FnMut(&Telemetry, &SimTruth)) {
+    run_acked(valid, scenario, seconds, None, each)
+}
+
+/// [`run`], with an acknowledge arriving in the cycle at `ack_at` [s].
+fn run_acked(
     valid: &ValidConfig,
     scenario: &str,
     seconds: f64,
+    ack_at: Option<f64>,
     mut each: impl FnMut(&Telemetry, &SimTruth),
 ) {
     let n = valid.config.robot.joints as usize;
@@ -45,7 +51,9 @@ fn run(
         .with_forces(parse_forces(scenario, n).unwrap());
     let mut cycle = Cycle::of(valid);
     let cycles = (seconds * valid.config.timing.rate_hz).round() as u64;
-    for _ in 0..cycles {
+    let rate = valid.config.timing.rate_hz;
+    let ack_cycle = ack_at.map(|t| (t * rate).round() as u64);
+    for k in 0..cycles {
         let stamp = sim.sim_time_ns();
         let (samples, truth) = sim.acquire(stamp);
         let sample = samples.last().copied();
@@ -56,6 +64,7 @@ fn run(
                 at_ns: stamp,
                 ..Wake::default()
             },
+            ack: ack_cycle == Some(k),
             ..CycleInput::idle(Wake::default())
         };
         let decision = cycle.decide(&input);
@@ -219,4 +228,34 @@ fn a_clamp_on_link_4_appears_as_its_true_torque_through_the_observer() {
         assert_eq!(scale[i], 0.0);
         assert!(worst[i] < 0.05, "joint {} sees {} Nm", i + 1, worst[i]);
     }
+}
+
+/// `collision.recovery = "acknowledge"`: after a push the stop holds, quiet for `release_s`,
+/// until an acknowledge arrives; then the arm restarts from rest and follows its reference again.
+#[test]
+fn an_acknowledge_ends_a_stop_that_waits_for_one() {
+    use frictiond_contract::{REACTION_NONE, REACTION_STOP, TELEMETRY_AWAITING_ACK};
+    let valid = config(|c| {
+        c.collision.reaction = CollisionReaction::Stop;
+        c.collision.recovery = frictiond_model::config::Recovery::Acknowledge;
+        c.collision.release_s = 0.5;
+    });
+    let push = "[[force]]\nkind = \"push\"\nlink = 4\npoint = [0.0, -0.3, 0.0]\ndirection = [0.0, 0.0, -1.0]\nforce_n = 20.0\nstiffness = 2000.0\nat = 2.0\nduration = 0.2\nrise_s = 0.001\n";
+    let mut log: Vec<(f64, u32, u32)> = Vec::new();
+    run_acked(&valid, push, 5.0, Some(4.0), |tel, truth| {
+        log.push((truth.stamp_ns as f64 * 1e-9, tel.reaction, tel.flags));
+    });
+    let at = |t0: f64| *log.iter().find(|(t, ..)| *t >= t0).unwrap();
+    assert_eq!(at(1.9).1, REACTION_NONE);
+    assert_eq!(at(2.1).1, REACTION_STOP, "stopped by the push");
+    // Quiet since the push withdrew (2.2 s) for longer than release_s: it waits.
+    let (_, reaction, flags) = at(3.5);
+    assert_eq!(reaction, REACTION_STOP);
+    assert!(
+        flags & TELEMETRY_AWAITING_ACK != 0,
+        "telemetry says it waits"
+    );
+    assert_eq!(at(3.99).1, REACTION_STOP);
+    assert_ne!(at(4.01).1, REACTION_STOP, "released by the acknowledge");
+    assert_eq!(at(4.9).1, REACTION_NONE);
 }

@@ -285,6 +285,12 @@ pub struct JointRow {
     /// Largest model residual |tau - tau_d| over the window: a wrong model or an unannounced
     /// payload [Nm].
     pub residual_nm: f64,
+    /// The newest external torque estimate tau_ext_hat of the link side [Nm].
+    pub tau_ext_nm: f64,
+    /// Its contact flag (above the contact threshold) in the newest telemetry.
+    pub contact: bool,
+    /// Its collision flag (above the collision threshold) in the newest telemetry.
+    pub collision: bool,
 }
 
 /// Link to the daemon as the screen shows it.
@@ -571,6 +577,9 @@ impl Model {
                 rho: rho[i],
                 err_mdeg: err[i] * MDEG_PER_RAD,
                 residual_nm: residual[i],
+                tau_ext_nm: t.tau_ext_hat[i],
+                contact: t.contact & (1 << i) != 0,
+                collision: t.collision & (1 << i) != 0,
             })
             .collect()
     }

@@ -31,7 +31,7 @@ use serde::Serialize;
 use crate::model::{self, window_between, Dist};
 use crate::names::{
     compensation_name, degraded_reasons, fmt_opt_ns, fmt_uptime, pacing_name, policy_name,
-    state_name, timing_name,
+    reaction_name, state_name, timing_name,
 };
 
 /// Schema identifier of the JSON output.
@@ -66,6 +66,23 @@ pub struct Summary {
     pub e_fric_threshold_j: Vec<f64>,
     /// The payload on the tip in force, as of the last snapshot.
     pub load: LoadInfo,
+    /// The link side, as of the last snapshot (its counters are in `totals`).
+    pub collision: CollisionInfo,
+}
+
+/// The link side (`LoopStats`: thresholds, the largest estimate, the reaction).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CollisionInfo {
+    /// `none`, `stop`, `gravity`, `reflex`, `recovering` (or `?N`).
+    pub reaction: String,
+    /// The link of the last contact (1-based), 0 before any.
+    pub contact_link: u32,
+    /// Contact threshold per active joint [Nm].
+    pub contact_threshold_nm: Vec<f64>,
+    /// Collision threshold per active joint [Nm].
+    pub collision_threshold_nm: Vec<f64>,
+    /// Largest |tau_ext_hat| per active joint since the loop started [Nm].
+    pub tau_ext_peak_nm: Vec<f64>,
 }
 
 /// The payload on the tip (`LoopStats.load_*`).
@@ -290,6 +307,13 @@ pub fn summarize(
             mass_kg: last.load_mass,
             com_m: last.load_com,
             inertia_kg_m2: last.load_inertia,
+        },
+        collision: CollisionInfo {
+            reaction: reaction_name(last.reaction).into_owned(),
+            contact_link: last.contact_link,
+            contact_threshold_nm: last.contact_threshold[..n].to_vec(),
+            collision_threshold_nm: last.collision_threshold[..n].to_vec(),
+            tau_ext_peak_nm: last.tau_ext_peak[..n].to_vec(),
         },
     }
 }

@@ -542,11 +542,28 @@ fn fmt_f(v: f64, prec: usize, signed: bool) -> String {
 
 fn draw_joints(frame: &mut Frame, area: Rect, m: &Model, ui: &UiState, roomy: bool) {
     let borders = if roomy { Borders::ALL } else { Borders::TOP };
-    let block = Block::default()
-        .borders(borders)
-        .title(" joints · E, rho, error, model residual: extremes over the window · j/k select ");
-    // The model residual's column where the screen is wide enough for all of them.
-    let columns = if area.width >= 90 { 9 } else { 8 };
+    // The link side's reaction and the link in contact, while there is one.
+    let contact = m
+        .telemetry()
+        .filter(|t| t.contact != 0 || t.reaction != frictiond_contract::REACTION_NONE)
+        .map_or(String::new(), |t| {
+            format!(
+                "· contact link {} reaction {} ",
+                t.contact_link,
+                crate::names::reaction_name(t.reaction)
+            )
+        });
+    let block = Block::default().borders(borders).title(format!(
+        " joints · E, rho, error, model residual: extremes over the window · j/k select {contact}"
+    ));
+    // The model residual's and the external torque's columns where the screen is wide enough.
+    let columns = if area.width >= 102 {
+        10
+    } else if area.width >= 90 {
+        9
+    } else {
+        8
+    };
     let header = Row::new(
         [
             "joint",
@@ -558,6 +575,7 @@ fn draw_joints(frame: &mut Frame, area: Rect, m: &Model, ui: &UiState, roomy: bo
             "rho min",
             "err mdeg",
             "resid Nm",
+            "ext Nm",
         ][..columns]
             .iter()
             .map(|&h| {
@@ -604,6 +622,16 @@ fn draw_joints(frame: &mut Frame, area: Rect, m: &Model, ui: &UiState, roomy: bo
                 right(fmt_f(j.rho, 2, false), rho_style),
                 right(fmt_f(j.err_mdeg, 2, false), Style::new()),
                 right(fmt_f(j.residual_nm, 2, false), Style::new()),
+                right(
+                    fmt_f(j.tau_ext_nm, 2, true),
+                    if j.collision {
+                        BAD
+                    } else if j.contact {
+                        WARN
+                    } else {
+                        Style::new()
+                    },
+                ),
             ];
             cells.truncate(columns);
             let row = Row::new(cells);
@@ -623,6 +651,7 @@ fn draw_joints(frame: &mut Frame, area: Rect, m: &Model, ui: &UiState, roomy: bo
         Constraint::Length(6),
         Constraint::Length(7),
         Constraint::Length(10),
+        Constraint::Length(9),
         Constraint::Length(9),
     ];
     frame.render_widget(

@@ -44,9 +44,24 @@ fn exclusive() -> RwLockWriteGuard<'static, ()> {
     MACHINE.write().unwrap_or_else(|e| e.into_inner())
 }
 
+/// Runs `s` and checks that the link side saw no contact in it (issue 22: no false detection
+/// in any E1, E2 or E3 run).
 fn run(s: &Scenario) -> Trace {
     let _machine = (s.clocking == experiment::Clocking::Lockstep).then(shared);
-    experiment::run(s).unwrap_or_else(|e| panic!("{e}"))
+    let rec = experiment::record(s).unwrap_or_else(|e| panic!("{e}"));
+    assert_no_contact(&rec);
+    rec.trace()
+}
+
+fn assert_no_contact(rec: &experiment::Recording) {
+    let flagged = rec.telemetry.iter().filter(|t| t.contact != 0).count();
+    let peak = rec.stats.last().map(|s| s.tau_ext_peak);
+    println!("{}: largest |tau_ext_hat| {peak:.3?} Nm", rec.name);
+    assert_eq!(
+        flagged, 0,
+        "{}: {flagged} cycles flagged a contact",
+        rec.name
+    );
 }
 
 fn e1(mode: CompensationMode) -> &'static Trace {
@@ -177,6 +192,7 @@ fn e1_in_real_time_is_within_1_5x_of_lockstep() {
     // 1-5 ms spoils (`Recording::trace_calm`).
     let (recording, stalls) =
         experiment::record_without_stall(&scenario, 3).unwrap_or_else(|e| panic!("{e}"));
+    assert_no_contact(&recording);
     for s in &stalls {
         println!("{s}");
     }

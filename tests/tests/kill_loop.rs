@@ -67,12 +67,15 @@ fn kill_9_at_random_instants_and_every_restart_reaches_active() {
     let n = node();
     let telemetry = subscribe::<Telemetry>(&n, &robot);
     let mut seen = Vec::new();
+    // Cycles that flagged a contact (the link side must not take a restart for one).
+    let mut flagged = 0;
     // ACTIVE in a Telemetry stamped after `after_ns`, within ACTIVE_WITHIN.
     let mut wait_active = |after_ns: u64, what: &str, procs: &[&Proc]| -> Duration {
         let t0 = Instant::now();
         loop {
             seen.clear();
             drain(&telemetry, &mut seen);
+            flagged += seen.iter().filter(|t| t.contact != 0).count();
             if seen
                 .iter()
                 .any(|t| t.state == STATE_ACTIVE && t.stamp_ns > after_ns)
@@ -124,6 +127,7 @@ fn kill_9_at_random_instants_and_every_restart_reaches_active() {
         worst = worst.max(took);
         total += took;
     }
+    assert_eq!(flagged, 0, "{flagged} cycles flagged a contact");
     for p in [&mut daemon, &mut sim] {
         p.signal("INT");
         assert!(

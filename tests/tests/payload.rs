@@ -10,7 +10,8 @@ use std::time::Duration;
 
 use frictiond_contract::{Load, Telemetry, MAX_JOINTS, TELEMETRY_LOAD};
 use frictiond_ipc::services::open_publish_subscribe;
-use frictiond_tests::{config, node, poll_until, unique_robot, Proc, Recorder};
+use frictiond_model::config::CollisionReaction;
+use frictiond_tests::{config, node, poll_until, unique_robot, Proc, Recorder, TempConfig};
 
 /// Simulated seconds per run, and when the load is sent and from when the tracking is judged.
 const RUN_S: f64 = 25.0;
@@ -35,6 +36,11 @@ fn run(tag: &str, plant_payload: bool, tell: bool) -> (Vec<Telemetry>, f64) {
     }
     let plant_cfg = dir.join("plant.toml");
     std::fs::write(&plant_cfg, plant).unwrap();
+    // An unmodelled payload is an external torque to the link side: it is reported here, not
+    // reacted to, so that the runs compare the tracking.
+    let daemon_cfg = TempConfig::new("dlr-medical.toml", |c| {
+        c.collision.reaction = CollisionReaction::Report;
+    });
     let robot = unique_robot(tag);
     let telemetry = Recorder::<Telemetry>::start(&robot);
     let n = node();
@@ -48,7 +54,7 @@ fn run(tag: &str, plant_payload: bool, tell: bool) -> (Vec<Telemetry>, f64) {
         &[
             "run",
             "--config",
-            cfg_path.to_str().unwrap(),
+            daemon_cfg.path(),
             "--robot",
             &robot,
             "--timing",
@@ -158,6 +164,18 @@ fn a_payload_told_during_motion_blends_in_without_a_step_and_an_untold_one_shows
             err_nom[j].to_degrees() * 1e3
         );
     }
+    // The link side sees the untold load as a lasting contact, and nothing once it is told.
+    let contact = |t: &[Telemetry]| {
+        t.iter()
+            .filter(|x| x.cycle as f64 >= JUDGE_FROM_S * rate && x.contact != 0)
+            .count()
+    };
+    assert!(
+        contact(&untold) > 0,
+        "the untold load is flagged as a contact"
+    );
+    assert_eq!(contact(&told), 0, "a told load is no contact");
+    assert_eq!(contact(&nominal), 0);
     // Not told: the residual of the joints the load bends (2, 4, 6) is many times the nominal
     // one and above 1 Nm; told, it is back near nominal.
     for j in [1, 3] {

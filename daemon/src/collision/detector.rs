@@ -3,14 +3,17 @@
 //!
 //! A flag rises once |tau_ext_hat| has stayed above its threshold for `min_duration_s` (a single
 //! noisy sample does not count), and clears once it falls below `hysteresis` times the threshold
-//! (so a torque near the threshold does not chatter). Isolation: a force on link k causes torque
+//! (so a torque near the threshold does not chatter). After a (re)start nothing is flagged for
+//! `settle_s`, the observer's own settling time: it starts from rest while the links may still
+//! swing on their springs (a restart after a kill finds the motors braked and the links ringing).
+//! Isolation: a force on link k causes torque
 //! on joints 1..k only ([`frictiond_model::contact`]), so the most distal joint with its contact
 //! flag names the link.
 //!
 //! ```
 //! use frictiond::collision::Detector;
 //! use frictiond_model::dynamics::V7;
-//! let mut d = Detector::new(&V7::repeat(1.0), &V7::repeat(2.0), 0.5, 0.002, 7);
+//! let mut d = Detector::new(&V7::repeat(1.0), &V7::repeat(2.0), 0.5, 0.002, 7, 0.05);
 //! let mut r = V7::zeros();
 //! r[3] = 1.5; // joint 4 between the thresholds
 //! r[1] = 2.5; // joint 2 above both
@@ -77,17 +80,22 @@ pub struct Detector {
     hysteresis: f64,
     min_duration_s: f64,
     n: usize,
+    settle_s: f64,
+    /// Time left before flags may rise again after a reset [s].
+    settling_s: f64,
 }
 
 impl Detector {
     /// Thresholds per joint [Nm] (`collision` above `contact`), the hysteresis fraction, the
-    /// minimum duration [s] and the robot's joint count (padding joints are never flagged).
+    /// minimum duration [s], the robot's joint count (padding joints are never flagged) and the
+    /// time after a [`Detector::reset`] during which nothing is flagged [s].
     pub fn new(
         contact: &V7,
         collision: &V7,
         hysteresis: f64,
         min_duration_s: f64,
         n: usize,
+        settle_s: f64,
     ) -> Self {
         Self {
             contact: Level::new(contact),
@@ -95,19 +103,26 @@ impl Detector {
             hysteresis,
             min_duration_s,
             n,
+            settle_s,
+            settling_s: 0.0,
         }
     }
 
-    /// Clears every flag.
+    /// Clears every flag; none rises for the settling time.
     pub fn reset(&mut self) {
         for l in [&mut self.contact, &mut self.collision] {
             l.above_s = V7::zeros();
             l.bits = 0;
         }
+        self.settling_s = self.settle_s;
     }
 
     /// One cycle on the estimate `r` [Nm], `dt` after the previous [s].
     pub fn update(&mut self, r: &V7, dt: f64) -> Flags {
+        if self.settling_s > 0.0 {
+            self.settling_s -= dt;
+            return Flags::default();
+        }
         let (h, m, n) = (self.hysteresis, self.min_duration_s, self.n);
         self.contact.update(r, dt, h, m, n);
         self.collision.update(r, dt, h, m, n);
@@ -122,7 +137,11 @@ impl Detector {
 }
 
 crate::snapshot!(Level { above_s, bits });
-crate::snapshot!(Detector { contact, collision });
+crate::snapshot!(Detector {
+    contact,
+    collision,
+    settling_s
+});
 
 #[cfg(test)]
 mod tests {
@@ -136,7 +155,7 @@ mod tests {
 
     #[test]
     fn a_flag_needs_the_minimum_duration_and_clears_with_hysteresis() {
-        let mut d = Detector::new(&V7::repeat(1.0), &V7::repeat(3.0), 0.5, 0.003, 7);
+        let mut d = Detector::new(&V7::repeat(1.0), &V7::repeat(3.0), 0.5, 0.003, 7, 0.0);
         let dt = 0.001;
         // Two samples above, one below: never long enough.
         for _ in 0..10 {
@@ -156,16 +175,23 @@ mod tests {
 
     #[test]
     fn the_most_distal_joint_names_the_link_and_padding_is_never_flagged() {
-        let mut d = Detector::new(&V7::repeat(1.0), &V7::repeat(3.0), 0.5, 0.0, 5);
+        let mut d = Detector::new(&V7::repeat(1.0), &V7::repeat(3.0), 0.5, 0.0, 5, 0.0025);
         let r = V7::from_column_slice(&[4.0, 0.2, 1.5, 0.0, 0.0, 9.0, 9.0]);
         let f = d.update(&r, 0.001);
-        assert_eq!(
-            f,
-            Flags {
-                contact: 0b101,
-                collision: 0b1,
-                link: 3
-            }
-        );
+        let flagged = Flags {
+            contact: 0b101,
+            collision: 0b1,
+            link: 3,
+        };
+        assert_eq!(f, flagged);
+        d.reset();
+        for _ in 0..3 {
+            assert_eq!(
+                d.update(&r, 0.001),
+                Flags::default(),
+                "settling after a reset"
+            );
+        }
+        assert_eq!(d.update(&r, 0.001), flagged);
     }
 }

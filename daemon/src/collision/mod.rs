@@ -71,6 +71,12 @@ pub struct CollisionParams {
 }
 
 impl CollisionParams {
+    /// The observer's settling time [s]: five time constants of its slowest joint and of the
+    /// link velocity's low-pass. No flag rises for this long after a (re)start.
+    pub fn settle_s(&self) -> f64 {
+        5.0 / self.k_o.min() + 5.0 / (2.0 * core::f64::consts::PI * self.velocity_cutoff_hz)
+    }
+
     /// The parameters of a validated `[collision]` table.
     pub fn of(c: &CollisionConfig) -> Self {
         let v = |j: &frictiond_model::config::Joints| V7::from_column_slice(&j.0);

@@ -17,8 +17,9 @@ use crate::payloads::{
     COMPENSATION_MODEL, COMPENSATION_NONE, COMPENSATION_OBSERVER, DEGRADED_NO_FIFO,
     DEGRADED_NO_MLOCK, DEGRADED_NO_PIN, FAULT_DRIVE, FAULT_ESTOP, FAULT_NON_FINITE, FAULT_PUBLISH,
     FAULT_REJECT_LIMIT, FAULT_STALE, MODE_ACTIVE, MODE_FAULT, MODE_HOLD, PACING_FREE,
-    PACING_LOCKED, POLICY_FIFO, POLICY_OTHER, STATE_ACTIVE, STATE_FAULT, STATE_INIT,
-    TIMING_LOCKSTEP, TIMING_PERIOD, TIMING_SAMPLE,
+    PACING_LOCKED, POLICY_FIFO, POLICY_OTHER, REACTION_GRAVITY, REACTION_NONE, REACTION_RECOVERING,
+    REACTION_REFLEX, REACTION_STOP, STATE_ACTIVE, STATE_FAULT, STATE_INIT, TIMING_LOCKSTEP,
+    TIMING_PERIOD, TIMING_SAMPLE,
 };
 
 fn unknown(code: u32) -> Cow<'static, str> {
@@ -60,6 +61,18 @@ pub fn pacing_name(code: u32) -> Cow<'static, str> {
     match code {
         PACING_FREE => "free".into(),
         PACING_LOCKED => "locked".into(),
+        c => unknown(c),
+    }
+}
+
+/// Collision reaction (`REACTION_*`), as in `collision.reaction`.
+pub fn reaction_name(code: u32) -> Cow<'static, str> {
+    match code {
+        REACTION_NONE => "none".into(),
+        REACTION_STOP => "stop".into(),
+        REACTION_GRAVITY => "gravity".into(),
+        REACTION_REFLEX => "reflex".into(),
+        REACTION_RECOVERING => "recovering".into(),
         c => unknown(c),
     }
 }
