@@ -97,4 +97,9 @@ fn main() {
         let (q, _, _) = black_box(&states[k]);
         black_box(arm.mass_matrix(q));
     });
+    // The link-side observer's p = M q' and beta = g - C^T q' (no Pinocchio counterpart here).
+    measure("momentum", batches, calls, |k| {
+        let (q, qd, _) = black_box(&states[k]);
+        black_box(arm.momentum(q, qd));
+    });
 }

@@ -44,7 +44,7 @@ type Angles = [(f64, f64); N];
 /// Rotation of link i's frame in link i-1's frame, R_i = R0_i Rot(axis_i, q_i) (Rodrigues), from
 /// the sine and cosine of q_i.
 #[inline(always)]
-fn joint_rotation(j: &ChainJoint, (s, c): (f64, f64)) -> Matrix3<f64> {
+pub(crate) fn joint_rotation(j: &ChainJoint, (s, c): (f64, f64)) -> Matrix3<f64> {
     let a = &j.axis;
     let t = 1.0 - c;
     let turn = Matrix3::new(
@@ -259,7 +259,7 @@ impl ArmModel {
     }
 
     /// sin and cos of q_i.
-    fn angles(&self, q: &V7) -> Angles {
+    pub(crate) fn angles(&self, q: &V7) -> Angles {
         let (s, c) = trig::sin_cos(q);
         core::array::from_fn(|i| (s[i], c[i]))
     }

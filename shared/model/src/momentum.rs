@@ -33,9 +33,9 @@
 // The recursions are written with explicit joint indices so that they read like the equations.
 #![allow(clippy::needless_range_loop)]
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 
-use crate::dynamics::{ArmModel, Force, Motion, SpatialInertia, N, V7};
+use crate::dynamics::{joint_rotation, ArmModel, N, V7};
 
 /// The generalized momentum and the torque that changes it besides tau and tau_ext.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -47,39 +47,59 @@ pub struct Momentum {
 }
 
 impl ArmModel {
-    /// p = M(q) q' and beta = g(q) - C(q, q')^T q' at (q, q') (module docs).
+    /// p = M(q) q' and beta = g(q) - C(q, q')^T q' at (q, q') (module docs). Like
+    /// [`ArmModel::rnea`], in link frames with rotations applied to vectors only: link i's
+    /// twist (w_i, v_i at its origin) forward, then its subtree's momentum (n_i about the origin,
+    /// h_i linear) and first moment backward; with a_i the axis,
+    /// p_i = a_i . n_i, (C^T q')_i = -((a_i x w_i) . n_i + (a_i x v_i) . h_i),
+    /// g_i = a_i . (g0_i x F_i).
     pub fn momentum(&self, q: &V7, qd: &V7) -> Momentum {
-        let fr = self.forward(q);
-        let s = self.joint_axes(&fr);
+        let sc = self.angles(q);
         let joints = self.chain.joints();
         let n = self.n();
-        let mut twist = [Motion::ZERO; N];
-        let mut v = Motion::ZERO;
-        for k in 0..n {
-            v.w += s[k].w * qd[k];
-            v.v += s[k].v * qd[k];
-            twist[k] = v;
+        let mut rot = [Matrix3::identity(); N];
+        let mut w = [Vector3::zeros(); N];
+        let mut v = [Vector3::zeros(); N];
+        let mut g0 = [Vector3::zeros(); N];
+        let (mut w_prev, mut v_prev, mut g_prev) =
+            (Vector3::zeros(), Vector3::zeros(), self.gravity);
+        for i in 0..n {
+            let j = &joints[i];
+            let r = joint_rotation(j, sc[i]);
+            let rt = r.transpose();
+            rot[i] = r;
+            w[i] = rt * w_prev + j.axis * qd[i];
+            v[i] = rt * (v_prev + w_prev.cross(&j.origin_xyz));
+            g0[i] = rt * g_prev;
+            (w_prev, v_prev, g_prev) = (w[i], v[i], g0[i]);
         }
         let mut p = *qd;
         let mut beta = V7::zeros();
-        let mut h = Force {
-            n: Vector3::zeros(),
-            f: Vector3::zeros(),
-        };
-        let (mut mass, mut first) = (0.0, Vector3::zeros());
-        for k in (0..n).rev() {
-            let b = &joints[k].body;
-            let r = fr.rot[k];
-            let c = fr.org[k] + r * b.com;
-            let body = SpatialInertia::from_body(b.mass, &c, &(r * b.inertia * r.transpose()));
-            let hk = body.apply(&twist[k]);
-            h.n += hk.n;
-            h.f += hk.f;
-            mass += b.mass;
-            first += b.mass * c;
-            p[k] = s[k].dot(&h);
-            let g = s[k].w.dot(&self.gravity.cross(&(first - mass * fr.org[k])));
-            beta[k] = g + s[k].cross(&twist[k]).dot(&h);
+        // The subtree beyond joint i + 1, in link i + 1's frame: angular momentum about its
+        // origin, linear momentum, first moment about its origin, mass.
+        let (mut n_c, mut h_c, mut f_c, mut m_c) =
+            (Vector3::zeros(), Vector3::zeros(), Vector3::zeros(), 0.0);
+        for i in (0..n).rev() {
+            let j = &joints[i];
+            let b = &j.body;
+            let linear = (v[i] + w[i].cross(&b.com)) * b.mass;
+            let (mut n_i, mut h_i, mut f_i) = (
+                b.inertia * w[i] + b.com.cross(&linear),
+                linear,
+                b.com * b.mass,
+            );
+            if i + 1 < n {
+                let (r, o) = (&rot[i + 1], &joints[i + 1].origin_xyz);
+                let h_out = r * h_c;
+                n_i += r * n_c + o.cross(&h_out);
+                h_i += h_out;
+                f_i += r * f_c + o * m_c;
+            }
+            let a = &j.axis;
+            p[i] = a.dot(&n_i);
+            let ct_qd = -(a.cross(&w[i]).dot(&n_i) + a.cross(&v[i]).dot(&h_i));
+            beta[i] = a.dot(&g0[i].cross(&f_i)) - ct_qd;
+            (n_c, h_c, f_c, m_c) = (n_i, h_i, f_i, m_c + b.mass);
         }
         Momentum { p, beta }
     }
