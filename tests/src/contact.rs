@@ -40,8 +40,8 @@ pub fn push(
     )
 }
 
-/// A wall of 5000 N/m that the flange meets halfway through E2's first move: the plane through
-/// the midpoint of the flange's path, facing back along it.
+/// A wall of 5000 N/m that a tool point on the flange meets halfway through E2's first move: the
+/// plane through the midpoint of the point's path, facing back along it.
 pub fn wall_in_the_first_move(config: &frictiond_model::config::Config) -> String {
     let valid = frictiond_model::config::validate(config.clone()).expect("a valid configuration");
     let arm = valid.model.arm;
@@ -49,12 +49,14 @@ pub fn wall_in_the_first_move(config: &frictiond_model::config::Config) -> Strin
     let wp = &config.trajectory.point_to_point.waypoints;
     let q1 = q0 + frictiond_model::dynamics::V7::from_column_slice(&wp[1].0);
     let q0 = q0 + frictiond_model::dynamics::V7::from_column_slice(&wp[0].0);
-    let tip = nalgebra::Vector3::zeros();
+    // A tool point 0.1 m out along the flange: a force through the wrist centre (the flange
+    // origin of this DH table) turns none of joints 5-7, and names link 4.
+    let tip = nalgebra::Vector3::new(0.0, 0.0, 0.1);
     let (p0, p1) = (arm.link_point(&q0, 7, &tip), arm.link_point(&q1, 7, &tip));
     let mid = (p0 + p1) * 0.5;
     let normal = (p0 - p1).normalize();
     format!(
-        "[[force]]\nkind = \"wall\"\nlink = 7\npoint = [0.0, 0.0, 0.0]\norigin = {:?}\n\
+        "[[force]]\nkind = \"wall\"\nlink = 7\npoint = [0.0, 0.0, 0.1]\norigin = {:?}\n\
          direction = {:?}\nstiffness = 5000.0\nat = 0.0\n",
         [mid.x, mid.y, mid.z],
         [normal.x, normal.y, normal.z]
@@ -88,9 +90,75 @@ pub struct Contact {
     pub recovery_jump_rad: f64,
     /// Contact flags raised before the force started (false detections).
     pub false_detections: usize,
-    /// Largest |tau_ext_hat - truth through 1/(s/K_O + 1)| per joint while the force acts [Nm],
-    /// and the largest true external torque per joint [Nm].
+    /// Largest |tau_ext_hat - truth through the observer's transfer| per joint while the force
+    /// acts [Nm] ([`through_observer`]), and the largest true external torque per joint [Nm].
     pub estimate_error: (J7, J7),
+}
+
+/// The true external torque through the observer's transfer, exactly discretised: the
+/// second-order low-pass of q' and the known torques at `collision.velocity_cutoff_hz`, then
+/// 1/(s/K_O + 1). One call per sample.
+#[derive(Debug, Clone)]
+pub struct ThroughObserver {
+    a: f64,
+    phi: J7,
+    stages: [J7; 3],
+}
+
+impl ThroughObserver {
+    /// For the configuration `c`.
+    pub fn new(c: &frictiond_model::config::Config) -> Self {
+        let dt = 1.0 / c.timing.rate_hz;
+        let k = &c.collision;
+        Self {
+            a: 1.0 - (-2.0 * std::f64::consts::PI * k.velocity_cutoff_hz * dt).exp(),
+            phi: k.k_o.0.map(|k_o| (-k_o * dt).exp()),
+            stages: [[0.0; 7]; 3],
+        }
+    }
+
+    /// The next sample of the truth; returns it through the transfer.
+    pub fn update(&mut self, truth: &J7) -> J7 {
+        let [s0, s1, s2] = &mut self.stages;
+        for i in 0..7 {
+            s0[i] += self.a * (truth[i] - s0[i]);
+            s1[i] += self.a * (s0[i] - s1[i]);
+            s2[i] = self.phi[i] * s2[i] + (1.0 - self.phi[i]) * s1[i];
+        }
+        *s2
+    }
+}
+
+/// Time series of one joint around a contact: (t, true tau_ext, truth through the observer,
+/// tau_ext_hat), and (t, |F|), from `from` to `to` [s].
+pub fn series(
+    rec: &Recording,
+    joint: usize,
+    from: f64,
+    to: f64,
+) -> (Vec<[f64; 4]>, Vec<(f64, f64)>) {
+    let tel: HashMap<u64, _> = rec
+        .telemetry
+        .iter()
+        .filter(|t| t.state == STATE_ACTIVE)
+        .map(|t| (t.seq, t))
+        .collect();
+    let mut truth: Vec<_> = rec.truth.iter().collect();
+    truth.sort_by_key(|s| s.seq);
+    let mut f = ThroughObserver::new(&rec.config);
+    let (mut torque, mut force) = (Vec::new(), Vec::new());
+    for s in truth {
+        let t = s.stamp_ns as f64 * 1e-9;
+        let filtered = f.update(&s.tau_ext);
+        if !(from..=to).contains(&t) {
+            continue;
+        }
+        force.push((t, s.f_ext.iter().map(|x| x * x).sum::<f64>().sqrt()));
+        if let Some(tel) = tel.get(&s.seq) {
+            torque.push([t, s.tau_ext[joint], filtered[joint], tel.tau_ext_hat[joint]]);
+        }
+    }
+    (torque, force)
 }
 
 /// Judges a recording whose force started at `at` [s] with nominal magnitude `force_n` [N].
@@ -102,7 +170,6 @@ pub fn judge(rec: &Recording, at: f64, force_n: f64) -> Contact {
         .map(|t| (t.seq, t))
         .collect();
     let c = &rec.config.collision;
-    let dt = 1.0 / rec.config.timing.rate_hz;
     let mut out = Contact {
         name: rec.name.clone(),
         reaction: c.reaction,
@@ -119,15 +186,12 @@ pub fn judge(rec: &Recording, at: f64, force_n: f64) -> Contact {
     };
     let mut truth: Vec<_> = rec.truth.iter().collect();
     truth.sort_by_key(|s| s.seq);
-    let mut filtered = [0.0f64; 7];
+    let mut through = ThroughObserver::new(&rec.config);
     let mut recovering_since: Option<f64> = None;
     let mut prev_contact = 0;
     for s in truth {
         let t = s.stamp_ns as f64 * 1e-9;
-        for i in 0..7 {
-            let phi = (-c.k_o.0[i] * dt).exp();
-            filtered[i] = phi * filtered[i] + (1.0 - phi) * s.tau_ext[i];
-        }
+        let filtered = through.update(&s.tau_ext);
         let f = s.f_ext.iter().map(|x| x * x).sum::<f64>().sqrt();
         out.peak_force_n = out.peak_force_n.max(f);
         let Some(tel) = tel.get(&s.seq) else { continue };
@@ -195,4 +259,23 @@ pub fn scenario(name: &str, reaction: CollisionReaction, seconds: f64, force: &s
         },
     )
     .with_scenario(force)
+}
+
+/// E2's point-to-point moves on the DLR arm with a wall of 5000 N/m halfway through the first
+/// ([`wall_in_the_first_move`]) and `reaction` configured.
+pub fn wall_scenario(name: &str, reaction: CollisionReaction, seconds: f64) -> Scenario {
+    let mut c = frictiond_model::config::read(&crate::config("dlr-medical.toml"))
+        .expect("shipped configuration");
+    crate::experiment::e2(&mut c);
+    let wall = wall_in_the_first_move(&c);
+    Scenario::new(
+        name,
+        frictiond_model::config::CompensationMode::Observer,
+        seconds,
+        move |c| {
+            crate::experiment::e2(c);
+            c.collision.reaction = reaction;
+        },
+    )
+    .with_scenario(&wall)
 }

@@ -183,6 +183,262 @@ fn e1(out: &mut String, dir: &Path, rt: bool) -> Vec<(J7, J7)> {
     stats
 }
 
+/// E4: a push on link 4 in every reaction and on link 7, lockstep and the reflex in real time;
+/// a spring wall in a point-to-point move; the largest estimate of E1 and E2 without contact.
+fn e4(out: &mut String, dir: &Path, targets: &mut Targets) {
+    use crate::contact::{self, judge, Contact};
+    use frictiond_model::config::CollisionReaction as R;
+    const AT: f64 = 3.0;
+    let _ = writeln!(
+        out,
+        "hal-sim pushes link 4 of the DLR arm with 20 N (a hand of 2000 N/m, ramped in over \
+         1 ms, held 0.3 s; downwards, 0.3 m out along the forearm) at t = {AT} s of E1, and \
+         frictiond reacts as `collision.reaction` says. Detection: from the push's start to the \
+         first contact flag; the link: the most distal joint flagged; release: from the \
+         detection until the contact force is below half its 20 N; recovery: the largest \
+         |q_d - q| in the first 100 ms back on the reference. Estimate: the largest \
+         |tau_ext_hat - truth through the observer| while the force acts, where the observer's \
+         transfer is the 30 Hz second-order low-pass of q' and 1/(s/K_O + 1) \
+         (daemon/src/collision/mod.rs says why q' is filtered).\n"
+    );
+    let mut runs: Vec<(Contact, experiment::Recording)> = Vec::new();
+    for (reaction, rt) in [
+        (R::Report, false),
+        (R::Stop, false),
+        (R::Gravity, false),
+        (R::Reflex, false),
+        (R::Reflex, true),
+    ] {
+        let name = format!(
+            "e4-push-4-{}{}",
+            reaction.name(),
+            if rt { "-rt" } else { "" }
+        );
+        let s = contact::scenario(&name, reaction, 6.5, &contact::push_on_link_4(AT, 0.3));
+        let r = record(&if rt { s.real_time() } else { s });
+        runs.push((judge(&r, AT, 20.0), r));
+    }
+    let s = contact::scenario(
+        "e4-push-7-reflex",
+        R::Reflex,
+        6.5,
+        &contact::push_on_link_7(AT, 0.3),
+    );
+    let r = record(&s);
+    runs.push((judge(&r, AT, 20.0), r));
+    let _ = writeln!(
+        out,
+        "| run | detected [ms] | collision [ms] | link | peak force [N] | half force after [ms] | braked | recovery jump [mrad] | reactions |"
+    );
+    let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|");
+    let ms = |x: Option<f64>| x.map_or("-".into(), |v| format!("{:.1}", v * 1e3));
+    for (c, _) in &runs {
+        let names: Vec<String> = c
+            .reactions
+            .iter()
+            .map(|r| frictiond_contract::names::reaction_name(*r).into_owned())
+            .collect();
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} | {} | {:.1} | {} | {} | {:.2} | {} |",
+            c.name,
+            ms(c.detection_s),
+            ms(c.collision_s),
+            c.link,
+            c.peak_force_n,
+            ms(c.release_s),
+            if c.braked { "yes" } else { "no" },
+            c.recovery_jump_rad * 1e3,
+            names.join(" -> ")
+        );
+    }
+    let _ = writeln!(
+        out,
+        "\nIn `report` and `stop` the force falls only when the hand withdraws (0.3 s): the arm \
+         holds its pose, stiffly or on its brakes.\n"
+    );
+    let (report, _) = &runs[0];
+    header(out, "push on link 4, report");
+    row(
+        out,
+        "true tau_ext peak [Nm]",
+        &report.estimate_error.1,
+        |x| format!("{x:.2}"),
+    );
+    row(out, "estimate error [Nm]", &report.estimate_error.0, |x| {
+        format!("{x:.2}")
+    });
+    let worst_detect = runs
+        .iter()
+        .filter_map(|(c, _)| c.detection_s)
+        .fold(0.0f64, f64::max);
+    let named = runs[..5].iter().all(|(c, _)| c.link == 4) && runs[5].0.link == 7;
+    targets.add(
+        "E4: a 20 N push on link 4 detected within 10 ms and the link named, every reaction",
+        format!(
+            "{:.1} ms at most, links named {}",
+            worst_detect * 1e3,
+            if named { "right" } else { "wrong" }
+        ),
+        worst_detect <= 0.010 && named,
+    );
+    let halves: Vec<f64> = runs
+        .iter()
+        .filter(|(c, _)| matches!(c.reaction, R::Gravity | R::Reflex))
+        .map(|(c, _)| c.release_s.unwrap_or(f64::INFINITY))
+        .collect();
+    let worst_half = halves.iter().fold(0.0f64, |a, b| a.max(*b));
+    targets.add(
+        "E4: with gravity and reflex the contact force below half within 100 ms",
+        format!("{:.0} ms at most", worst_half * 1e3),
+        worst_half <= 0.1,
+    );
+    let worst_jump = runs
+        .iter()
+        .map(|(c, _)| c.recovery_jump_rad)
+        .fold(0.0f64, f64::max);
+    targets.add(
+        "E4: recovery without a jump (< 2 mrad)",
+        format!("{:.2} mrad at most", worst_jump * 1e3),
+        worst_jump < 2e-3,
+    );
+    // Plots: the contact force per reaction, the estimate of joint 4 against the truth.
+    let force_series: Vec<Series> = runs[..4]
+        .iter()
+        .map(|(c, r)| Series {
+            label: c.reaction.name(),
+            points: contact::series(r, 3, AT - 0.05, AT + 0.45).1,
+        })
+        .collect();
+    plot::lines(
+        &dir.join("e4-force.svg"),
+        "E4: contact force of a 20 N push on link 4, per reaction",
+        "time [s]",
+        "|F| [N]",
+        &force_series,
+    )
+    .unwrap();
+    let (torque, _) = contact::series(&runs[0].1, 3, AT - 0.05, AT + 0.45);
+    let pick = |k: usize| torque.iter().map(|p| (p[0], p[k])).collect::<Vec<_>>();
+    plot::lines(
+        &dir.join("e4-estimate.svg"),
+        "E4: joint 4, push on link 4 (report): estimate against the truth",
+        "time [s]",
+        "tau_ext [Nm]",
+        &[
+            Series {
+                label: "true tau_ext",
+                points: pick(1),
+            },
+            Series {
+                label: "truth through the observer",
+                points: pick(2),
+            },
+            Series {
+                label: "tau_ext_hat",
+                points: pick(3),
+            },
+        ],
+    )
+    .unwrap();
+    let _ = writeln!(
+        out,
+        "\n![e4-force](e4-force.svg)\n\n![e4-estimate](e4-estimate.svg)\n"
+    );
+    // The wall.
+    let _ = writeln!(
+        out,
+        "A wall of 5000 N/m across the path of a tool point (0.1 m out on the flange's axis) \
+         halfway through E2's first move (the plane through the midpoint of the path, facing \
+         back along it). The point lies on joint 7's axis, so the wall turns joints 1-6 only and \
+         link 6 is named: isolation names the most distal joint a force can turn.\n"
+    );
+    let _ = writeln!(out, "| reaction | detected [s] | link | peak force [N] |");
+    let _ = writeln!(out, "|---|---|---|---|");
+    let mut walls = Vec::new();
+    for reaction in [R::Report, R::Reflex] {
+        let r = record(&contact::wall_scenario(
+            &format!("e4-wall-{}", reaction.name()),
+            reaction,
+            8.0,
+        ));
+        let c = judge(&r, 0.0, 20.0);
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} | {:.1} |",
+            reaction.name(),
+            c.detection_s.map_or("-".into(), |d| format!("{d:.3}")),
+            c.link,
+            c.peak_force_n
+        );
+        walls.push((reaction, contact::series(&r, 6, 0.0, 8.0).1));
+    }
+    plot::lines(
+        &dir.join("e4-wall.svg"),
+        "E4: contact force of the wall in E2's first move",
+        "time [s]",
+        "|F| [N]",
+        &walls
+            .iter()
+            .map(|(r, f)| Series {
+                label: r.name(),
+                points: f.clone(),
+            })
+            .collect::<Vec<_>>(),
+    )
+    .unwrap();
+    let _ = writeln!(out, "\n![e4-wall](e4-wall.svg)\n");
+    // No contact without one.
+    let _ = writeln!(
+        out,
+        "Without contact (the E1 and E2 runs, lockstep, observer): the largest |tau_ext_hat| \
+         per joint against the contact threshold; no cycle flagged. tests/tests/experiments.rs \
+         asserts no contact flag in every E1, E2 and E3 run of CI (lockstep and real time), and \
+         the kill loop asserts it across its restarts.\n"
+    );
+    header(out, "largest |tau_ext_hat| [Nm]");
+    let mut flagged = 0;
+    for (label, s) in [
+        (
+            "E1",
+            Scenario::new(
+                "e4-floor-e1",
+                CompensationMode::Observer,
+                E1_SECONDS,
+                experiment::e1,
+            ),
+        ),
+        (
+            "E2",
+            Scenario::new(
+                "e4-floor-e2",
+                CompensationMode::Observer,
+                E2_SECONDS,
+                experiment::e2,
+            ),
+        ),
+    ] {
+        let r = record(&s);
+        flagged += r.telemetry.iter().filter(|t| t.contact != 0).count();
+        let peak = r.stats.last().map_or([0.0; 7], |s| s.tau_ext_peak);
+        row(out, label, &peak, |x| format!("{x:.3}"));
+        if label == "E2" {
+            row(
+                out,
+                "contact threshold",
+                &r.config.collision.contact_nm.0,
+                |x| format!("{x:.2}"),
+            );
+        }
+    }
+    targets.add(
+        "E4: no false detection without contact (E1, E2 lockstep here; every CI run asserted)",
+        format!("{flagged} cycles flagged"),
+        flagged == 0,
+    );
+    let _ = writeln!(out);
+}
+
 /// The plots of `frictionmon plot` for one run, into `DIR/<name>-plots/`: drawn by
 /// [`frictionmon::plot::render`], the code `frictionmon plot FILE.mcap` runs on a recording,
 /// here on what the runner itself subscribed to (the same payloads `frictionmon record` would
@@ -811,6 +1067,13 @@ pub fn generate(dir: &Path, only: Option<&[String]>) -> String {
             format!("{:.1}x at least", least(&r)),
             least(&r) >= 5.0,
         );
+    }
+    if on("e4") {
+        let _ = writeln!(
+            out,
+            "## E4: the link side, collision detection, isolation and reaction\n"
+        );
+        e4(&mut out, dir, &mut targets);
     }
     if on("benign") {
         let _ = writeln!(out, "## The energy monitor's threshold: the benign floor\n");

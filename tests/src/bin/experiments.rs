@@ -2,7 +2,7 @@
 //! with the real hal-sim and frictiond (see `frictiond_tests::experiment`). Run it through
 //! `scripts/experiments.sh`, which builds the binaries first. Progress goes to stderr.
 //!
-//! Usage: experiments [--out DIR] [--only e1,e1rt,e2,panda,benign,e3]
+//! Usage: experiments [--out DIR] [--only e1,e1rt,e2,panda,e4,benign,e3]
 #![allow(clippy::unwrap_used)] // a report generator: a panic is the error report
 
 fn main() {
@@ -22,7 +22,7 @@ fn main() {
                 )
             }
             _ => {
-                eprintln!("usage: experiments [--out DIR] [--only e1,e1rt,e2,panda,benign,e3]");
+                eprintln!("usage: experiments [--out DIR] [--only e1,e1rt,e2,panda,e4,benign,e3]");
                 std::process::exit(2);
             }
         }
