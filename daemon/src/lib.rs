@@ -11,6 +11,7 @@
 //! | [`friction`] | model-based compensation for comparison | eq. (4), Sec. VI |
 //! | [`reference`] | hold, periodic, point-to-point, setpoint | Figs. 7, 10 |
 //! | [`controller`] | MIMO flexible-joint controller and compensation | eqs. (8), (25), (35) |
+//! | [`collision`] | link side: momentum observer, contact and collision detection, isolation, reaction | Sec. I, ref. [10], eq. (21) |
 //! | [`supervisor`] | INIT / ACTIVE / FAULT state machine | |
 //! | [`stream`] | which sensor samples form one stream, validated within it | |
 //! | [`timing`] | the timing modes behind one trait; the grid of period mode, its phase lock, the spin window of sample mode | |

@@ -16,6 +16,9 @@ use frictiond_model::config::{
 use hal_sim::forces::parse_forces;
 use hal_sim::sim::Simulator;
 
+/// An edit of a configuration.
+type Edit<'a> = dyn Fn(&mut Config) + 'a;
+
 fn config(edit: impl FnOnce(&mut Config)) -> ValidConfig {
     config_of("dlr-medical.toml", edit)
 }
@@ -113,7 +116,7 @@ fn without_external_torque_the_estimate_stays_below_a_tenth_of_the_contact_thres
         c.plant.friction = FrictionModel::Stribeck;
         c.plant.stribeck_ratio = 2.0;
     };
-    let runs: [(&str, &str, &dyn Fn(&mut Config)); 5] = [
+    let runs: [(&str, &str, &Edit<'_>); 5] = [
         ("E1", "dlr-medical.toml", &e1),
         ("E2", "dlr-medical.toml", &e2),
         ("E3", "dlr-medical.toml", &e3),

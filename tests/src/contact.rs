@@ -3,6 +3,9 @@
 //! the momentum observer, detection, isolation and the reaction did (a [`Contact`]). Used by the
 //! CI test (`tests/tests/collision.rs`) and by the report (`scripts/experiments.sh --only e4`).
 
+// Per-joint arrays side by side.
+#![allow(clippy::needless_range_loop)]
+
 use std::collections::HashMap;
 
 use frictiond_contract::{

@@ -81,19 +81,19 @@ pub(crate) struct Motion {
 
 /// Spatial force vector in base coordinates: moment about the base origin and force.
 #[derive(Clone, Copy)]
-pub(crate) struct Force {
-    pub(crate) n: Vector3<f64>,
-    pub(crate) f: Vector3<f64>,
+struct Force {
+    n: Vector3<f64>,
+    f: Vector3<f64>,
 }
 
 impl Motion {
-    pub(crate) const ZERO: Self = Self {
+    const ZERO: Self = Self {
         w: Vector3::new(0.0, 0.0, 0.0),
         v: Vector3::new(0.0, 0.0, 0.0),
     };
 
     /// Spatial cross product for motions, self x m.
-    pub(crate) fn cross(&self, m: &Motion) -> Motion {
+    fn cross(&self, m: &Motion) -> Motion {
         Motion {
             w: self.w.cross(&m.w),
             v: self.w.cross(&m.v) + self.v.cross(&m.w),
@@ -109,14 +109,14 @@ impl Motion {
     }
 
     /// Power pairing of a motion and a force.
-    pub(crate) fn dot(&self, f: &Force) -> f64 {
+    fn dot(&self, f: &Force) -> f64 {
         self.w.dot(&f.n) + self.v.dot(&f.f)
     }
 }
 
 /// Spatial inertia about the base origin: mass, first moment h = m c, rotational inertia.
 #[derive(Clone, Copy)]
-pub(crate) struct SpatialInertia {
+struct SpatialInertia {
     m: f64,
     h: Vector3<f64>,
     i: Matrix3<f64>,
@@ -125,13 +125,13 @@ pub(crate) struct SpatialInertia {
 impl SpatialInertia {
     /// From mass, centre of mass c and inertia about c (both in base coordinates), by the parallel
     /// axis theorem.
-    pub(crate) fn from_body(m: f64, c: &Vector3<f64>, ic: &Matrix3<f64>) -> Self {
+    fn from_body(m: f64, c: &Vector3<f64>, ic: &Matrix3<f64>) -> Self {
         let i = ic + m * (Matrix3::identity() * c.norm_squared() - c * c.transpose());
         Self { m, h: m * c, i }
     }
 
     /// Momentum of the body moving with twist `s`.
-    pub(crate) fn apply(&self, s: &Motion) -> Force {
+    fn apply(&self, s: &Motion) -> Force {
         Force {
             n: self.i * s.w + self.h.cross(&s.v),
             f: self.m * s.v - self.h.cross(&s.w),
