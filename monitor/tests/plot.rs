@@ -188,7 +188,10 @@ fn plot_draws_every_series_of_a_recorded_lockstep_run() {
     let (code, log) = run(&["plot", &file_s]);
     assert_eq!(code, 0, "{log}");
     let out = dir.0.join("run-plots");
-    let mut expected = vec!["tracking_error.svg".to_string()];
+    let mut expected = vec![
+        "tracking_error.svg".to_string(),
+        "external_torque.svg".to_string(),
+    ];
     expected.extend((1..=7).map(|j| format!("friction_j{j}.svg")));
     expected.extend((1..=7).map(|j| format!("energy_rho_j{j}.svg")));
     expected.push("wake_latency.svg".into());

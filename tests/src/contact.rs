@@ -93,6 +93,9 @@ pub struct Contact {
     pub recovery_jump_rad: f64,
     /// Contact flags raised before the force started (false detections).
     pub false_detections: usize,
+    /// Largest change of the motor command from one cycle to the next per motor, from 2 ms
+    /// before the collision flag to 50 ms after it (the reaction's entry) [Nm].
+    pub entry_step_nm: J7,
     /// Largest |tau_ext_hat - truth through the observer's transfer| per joint while the force
     /// acts [Nm] ([`through_observer`]), and the largest true external torque per joint [Nm].
     pub estimate_error: (J7, J7),
@@ -185,6 +188,7 @@ pub fn judge(rec: &Recording, at: f64, force_n: f64) -> Contact {
         reactions: Vec::new(),
         recovery_jump_rad: 0.0,
         false_detections: 0,
+        entry_step_nm: [0.0; 7],
         estimate_error: ([0.0; 7], [0.0; 7]),
     };
     let mut truth: Vec<_> = rec.truth.iter().collect();
@@ -192,12 +196,21 @@ pub fn judge(rec: &Recording, at: f64, force_n: f64) -> Contact {
     let mut through = ThroughObserver::new(&rec.config);
     let mut recovering_since: Option<f64> = None;
     let mut prev_contact = 0;
+    let mut prev_u: Option<J7> = None;
     for s in truth {
         let t = s.stamp_ns as f64 * 1e-9;
         let filtered = through.update(&s.tau_ext);
         let f = s.f_ext.iter().map(|x| x * x).sum::<f64>().sqrt();
         out.peak_force_n = out.peak_force_n.max(f);
         let Some(tel) = tel.get(&s.seq) else { continue };
+        if let (Some(c), Some(u)) = (out.collision_s, prev_u) {
+            if (t - at - c) >= -0.002 && (t - at - c) <= 0.05 {
+                for i in 0..7 {
+                    out.entry_step_nm[i] = out.entry_step_nm[i].max((tel.u_m[i] - u[i]).abs());
+                }
+            }
+        }
+        prev_u = Some(tel.u_m);
         if out.reactions.last() != Some(&tel.reaction) {
             out.reactions.push(tel.reaction);
         }

@@ -60,6 +60,19 @@ fn check(c: &frictiond_tests::contact::Contact, link: u32) {
             c.name,
             r * 1e3
         );
+        // Entered without a torque step: the command moves by less than 2 % of tau_max per
+        // cycle (as a payload's blend, tests/payload.rs).
+        let cfg = frictiond_tests::config("dlr-medical.toml");
+        let tau_max = frictiond_model::config::load(&cfg).unwrap().model.tau_max;
+        for i in 0..7 {
+            assert!(
+                c.entry_step_nm[i] < 0.02 * tau_max[i],
+                "{}: motor {} steps by {:.2} Nm",
+                c.name,
+                i + 1,
+                c.entry_step_nm[i]
+            );
+        }
     }
 }
 
@@ -95,13 +108,15 @@ fn a_push_on_the_flange_names_link_7() {
 }
 
 #[test]
-fn the_reflex_answers_a_push_in_real_time_too() {
-    let s = scenario(
-        "e4-push-4-reflex-rt",
+fn every_reaction_answers_a_push_in_real_time_too() {
+    for reaction in [
+        CollisionReaction::Report,
+        CollisionReaction::Stop,
+        CollisionReaction::Gravity,
         CollisionReaction::Reflex,
-        SECONDS,
-        &push_on_link_4(AT, HOLD),
-    )
-    .real_time();
-    check(&judge(&record(&s).unwrap(), AT, 20.0), 4);
+    ] {
+        let name = format!("e4-push-4-{}-rt", reaction.name());
+        let s = scenario(&name, reaction, SECONDS, &push_on_link_4(AT, HOLD)).real_time();
+        check(&judge(&record(&s).unwrap(), AT, 20.0), 4);
+    }
 }

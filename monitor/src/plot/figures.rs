@@ -3,6 +3,7 @@
 //! | file | shows |
 //! |---|---|
 //! | `tracking_error.svg` | q_d - q of every joint [mdeg] against time [s] |
+//! | `external_torque.svg` | the link side's tau_ext_hat of every joint [Nm] (with SimTruth, the true tau_ext too) |
 //! | `friction_jN.svg` | joint N: tau_f_hat, tau_f_model and (with SimTruth) the true tau_f [Nm, motor side] |
 //! | `energy_rho_jN.svg` | joint N: E_fric with the threshold [mJ] above, rho [-] below |
 //! | `wake_latency.svg` | the wake-latency histogram of the last LoopStats [us], log-log |
@@ -99,6 +100,34 @@ pub fn render(run: &Run, dir: &Path) -> Result<Rendered, PlotError> {
             "time [s]",
             "q_d - q [mdeg]",
             &error,
+        )
+    })?;
+
+    let true_ext: HashMap<u64, [f64; MAX_JOINTS]> =
+        run.truth.iter().map(|t| (t.seq, t.tau_ext)).collect();
+    let ext_names: Vec<String> = (1..=joints).map(|j| format!("true j{j}")).collect();
+    let mut external: Vec<Series> = (0..joints)
+        .map(|i| Series {
+            label: &names[i],
+            points: series(&|k| Some(tel[k].tau_ext_hat[i])),
+        })
+        .collect();
+    for i in 0..joints {
+        let points = series(&|k| true_ext.get(&tel[k].seq).map(|f| f[i]));
+        if points.iter().any(|p| p.1 != 0.0) {
+            external.push(Series {
+                label: &ext_names[i],
+                points,
+            });
+        }
+    }
+    write(&mut out, "external_torque.svg", &|p| {
+        lines(
+            p,
+            &format!("External joint torque tau_ext_hat per joint (link side)\n{summary}"),
+            "time [s]",
+            "tau_ext [Nm]",
+            &external,
         )
     })?;
 
@@ -293,6 +322,7 @@ mod tests {
             names,
             [
                 "tracking_error.svg",
+                "external_torque.svg",
                 "friction_j1.svg",
                 "friction_j2.svg",
                 "energy_rho_j1.svg",
