@@ -265,16 +265,7 @@ pub fn engaged_code(r: CollisionReaction) -> u32 {
 
 /// E1 on the DLR arm with `force` from hal-sim and `reaction` configured, `seconds` long.
 pub fn scenario(name: &str, reaction: CollisionReaction, seconds: f64, force: &str) -> Scenario {
-    Scenario::new(
-        name,
-        frictiond_model::config::CompensationMode::Observer,
-        seconds,
-        move |c| {
-            crate::experiment::e1(c);
-            c.collision.reaction = reaction;
-        },
-    )
-    .with_scenario(force)
+    on_dlr(name, reaction, seconds, crate::experiment::e1, force)
 }
 
 /// E2's point-to-point moves on the DLR arm with a wall of 5000 N/m halfway through the first
@@ -284,14 +275,26 @@ pub fn wall_scenario(name: &str, reaction: CollisionReaction, seconds: f64) -> S
         .expect("shipped configuration");
     crate::experiment::e2(&mut c);
     let wall = wall_in_the_first_move(&c);
+    on_dlr(name, reaction, seconds, crate::experiment::e2, &wall)
+}
+
+/// The observer on the DLR arm with the reference of `experiment`, `reaction` and hal-sim's
+/// `force` scenario.
+fn on_dlr(
+    name: &str,
+    reaction: CollisionReaction,
+    seconds: f64,
+    experiment: fn(&mut frictiond_model::config::Config),
+    force: &str,
+) -> Scenario {
     Scenario::new(
         name,
         frictiond_model::config::CompensationMode::Observer,
         seconds,
         move |c| {
-            crate::experiment::e2(c);
+            experiment(c);
             c.collision.reaction = reaction;
         },
     )
-    .with_scenario(&wall)
+    .with_scenario(force)
 }

@@ -550,7 +550,7 @@ impl ArmModel {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use core::f64::consts::PI;
     use proptest::prelude::*;
@@ -610,7 +610,8 @@ mod tests {
         ArmModel::new(chain.unwrap(), [0.5, 1.0, -9.7])
     }
 
-    fn arms() -> [ArmModel; 4] {
+    /// The arms every test of the dynamics runs on (also the momentum's, momentum.rs).
+    pub(crate) fn arms() -> [ArmModel; 4] {
         [
             ArmModel::lwr_default(),
             generic_arm(),

@@ -108,38 +108,22 @@ impl ArmModel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::chain::{rpy, Chain, ChainJoint};
     use crate::inertial::Inertial;
     use crate::splitmix::SplitMix64 as Rng;
     use core::f64::consts::PI;
 
+    /// The dynamics' test arms (DH, irregular DH, URDF-like with 7 and 3 joints) and the LWR
+    /// with a payload.
     fn arms() -> Vec<ArmModel> {
-        let irregular = |n: usize| {
-            let joints: Vec<ChainJoint> = (0..n)
-                .map(|i| {
-                    let f = i as f64;
-                    ChainJoint::new(
-                        rpy(0.3 * f - 0.5, 0.7 - 0.2 * f, 1.1 * f),
-                        Vector3::new(0.05 * f, -0.08, 0.2 - 0.03 * f),
-                        Vector3::new(0.2 * f - 0.4, 0.6, 0.5 + 0.1 * f),
-                        Inertial::from_elements(
-                            2.5 - 0.3 * f,
-                            [0.03, -0.02 * f, 0.1],
-                            [0.04, 0.05, 0.03, 0.003, -0.002, 0.001],
-                        ),
-                    )
-                })
-                .collect();
-            let chain = Chain::new(&joints, rpy(0.2, -0.1, 0.4), Vector3::new(0.0, 0.01, 0.07));
-            ArmModel::new(chain.unwrap(), [0.5, 1.0, -9.7])
-        };
         let mut loaded = ArmModel::lwr_default();
         loaded.set_payload(&Inertial::from_elements(
             2.0,
             [0.01, 0.0, 0.05],
             [0.01, 0.01, 0.01, 0.0, 0.0, 0.0],
         ));
-        vec![ArmModel::lwr_default(), loaded, irregular(7), irregular(3)]
+        let mut arms = crate::dynamics::tests::arms().to_vec();
+        arms.push(loaded);
+        arms
     }
 
     #[test]
