@@ -141,8 +141,8 @@ fn without_external_torque_the_estimate_stays_below_a_tenth_of_the_contact_thres
 }
 
 /// Friction drift (1.3x), Stribeck and LuGre friction change the motion only through the
-/// tracking; the link side does not see them: its floor stays within the noise of the
-/// Coulomb-viscous run.
+/// tracking; the link side does not see them: its floor stays within 10 % of the
+/// Coulomb-viscous run's (the sensor noise; measured: within 0.5 %).
 #[test]
 fn motor_friction_does_not_enter_the_link_side() {
     let base = peak(
@@ -170,7 +170,7 @@ fn motor_friction_does_not_enter_the_link_side() {
         println!("{name}: {p:.4?} (coulomb-viscous {base:.4?})");
         for i in 0..7 {
             assert!(
-                (p[i] - base[i]).abs() <= base[i].max(0.01),
+                (p[i] - base[i]).abs() <= 0.1 * base[i].max(0.01),
                 "{name}, joint {}: {} Nm against {} Nm",
                 i + 1,
                 p[i],
