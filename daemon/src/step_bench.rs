@@ -15,7 +15,7 @@
 //! ```
 
 use frictiond_contract::{Keyframe, SensorSample};
-use frictiond_model::config::parse;
+use frictiond_model::config::{parse, CollisionReaction};
 use frictiond_model::dynamics::V7;
 
 use crate::controller::{Controller, Step, StepInput};
@@ -35,15 +35,14 @@ impl StepBench {
     /// where the springs carry gravity, tau = g(theta - K^-1 tau): no contact, the link side
     /// measures (joint 1 sways by 2 mrad at 1 Hz, well below its contact threshold).
     pub fn shipped() -> Self {
-        Self::with_offset(&V7::zeros())
+        Self::with_offset(&V7::zeros(), None)
     }
 
-    /// The same with 30 Nm on joint 2 that no motion explains: a collision, and the reflex of
-    /// the shipped configuration holds (its gravity term and blend computed every step).
+    /// The same with 30 Nm on joint 2 that no motion explains: a collision, and the reflex
+    /// holds (`collision.reaction = "reflex"`: its gravity term and blend computed every step).
     pub fn reacting() -> Self {
-        let mut b = Self::with_offset(&V7::from_column_slice(&[
-            0.0, 30.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-        ]));
+        let offset = V7::from_column_slice(&[0.0, 30.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        let mut b = Self::with_offset(&offset, Some(CollisionReaction::Reflex));
         // Past the observer's settling time after the reset (collision/detector.rs).
         for _ in 0..1000 {
             b.step();
@@ -51,9 +50,12 @@ impl StepBench {
         b
     }
 
-    fn with_offset(offset: &V7) -> Self {
+    fn with_offset(offset: &V7, reaction: Option<CollisionReaction>) -> Self {
         let text = include_str!("../../config/dlr-medical.toml");
-        let valid = parse(text).expect("the shipped configuration is valid");
+        let mut valid = parse(text).expect("the shipped configuration is valid");
+        if let Some(r) = reaction {
+            valid.config.collision.reaction = r;
+        }
         let mut controller = Controller::of(&valid);
         let dt = controller.dt();
         let mut sample = SensorSample::zeroed();

@@ -335,7 +335,8 @@ class LoopStats(ctypes.Structure):
         # Largest |tau_ext_hat| per joint since the loop started [Nm]: how close normal motion
         # came to the thresholds.
         ("tau_ext_peak", ctypes.c_double * MAX_JOINTS),
-        # Contacts: times any joint's contact bit rose from none.
+        # Contacts: times any joint's contact bit rose from none (an event of the world, not of
+        # the loop).
         ("contacts", ctypes.c_uint64),
         # Collisions: times any joint's collision bit rose from none.
         ("collisions", ctypes.c_uint64),

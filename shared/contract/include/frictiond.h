@@ -422,7 +422,8 @@ typedef struct frictiond_LoopStats {
   // Largest |tau_ext_hat| per joint since the loop started [Nm]: how close normal motion came
   // to the thresholds.
   double tau_ext_peak[FRICTIOND_MAX_JOINTS];
-  // Contacts: times any joint's contact bit rose from none.
+  // Contacts: times any joint's contact bit rose from none (an event of the world, not of
+  // the loop).
   uint64_t contacts;
   // Collisions: times any joint's collision bit rose from none.
   uint64_t collisions;

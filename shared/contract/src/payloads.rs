@@ -417,11 +417,12 @@ pub struct LoopStats {
     /// Largest |tau_ext_hat| per joint since the loop started [Nm]: how close normal motion came
     /// to the thresholds.
     pub tau_ext_peak: [f64; MAX_JOINTS],
-    /// Contacts: times any joint's contact bit rose from none.
-    #[field(counter)]
+    /// Contacts: times any joint's contact bit rose from none (an event of the world, not of
+    /// the loop).
+    #[field(counter = "normal")]
     pub contacts: u64,
     /// Collisions: times any joint's collision bit rose from none.
-    #[field(counter)]
+    #[field(counter = "normal")]
     pub collisions: u64,
     /// Reactions ended by an acknowledge (`collision.recovery = "acknowledge"`).
     #[field(counter = "normal")]

@@ -424,7 +424,8 @@ impl Default for CollisionConfig {
             collision_nm: Joints::splat(4.0),
             hysteresis: 0.5,
             min_duration_s: 0.0005,
-            reaction: CollisionReaction::Stop,
+            // Flags only until the model is commissioned on the robot (config/dlr-medical.toml).
+            reaction: CollisionReaction::Report,
             k_r: Joints::splat(1.0),
             entry_s: 0.01,
             recovery: Recovery::Auto,
