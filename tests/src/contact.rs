@@ -91,8 +91,9 @@ pub struct Contact {
     /// Largest |q_d - q| in the first 100 ms of the way back (RECOVERING), the jump a recovery
     /// would command [rad].
     pub recovery_jump_rad: f64,
-    /// Contact flags raised before the force started (false detections).
-    pub false_detections: usize,
+    /// Times [s] contact flags rose before the force started (false detections), with the
+    /// joint bits.
+    pub false_detections: Vec<(f64, u32)>,
     /// Largest change of the motor command from one cycle to the next per motor, from 2 ms
     /// before the collision flag to 50 ms after it (the reaction's entry) [Nm].
     pub entry_step_nm: J7,
@@ -187,7 +188,7 @@ pub fn judge(rec: &Recording, at: f64, force_n: f64) -> Contact {
         braked: false,
         reactions: Vec::new(),
         recovery_jump_rad: 0.0,
-        false_detections: 0,
+        false_detections: Vec::new(),
         entry_step_nm: [0.0; 7],
         estimate_error: ([0.0; 7], [0.0; 7]),
     };
@@ -215,7 +216,7 @@ pub fn judge(rec: &Recording, at: f64, force_n: f64) -> Contact {
             out.reactions.push(tel.reaction);
         }
         if tel.contact != 0 && prev_contact == 0 && t < at {
-            out.false_detections += 1;
+            out.false_detections.push((t, tel.contact));
         }
         prev_contact = tel.contact;
         if t >= at {

@@ -18,8 +18,8 @@ fn check(c: &frictiond_tests::contact::Contact, link: u32) {
     let d = c.detection_s.expect("the push is detected");
     assert!(d <= 0.010, "{}: detected after {:.1} ms", c.name, d * 1e3);
     assert_eq!(c.link, link, "{}: the link named", c.name);
-    assert_eq!(
-        c.false_detections, 0,
+    assert!(
+        c.false_detections.is_empty(),
         "{}: no contact before the push",
         c.name
     );

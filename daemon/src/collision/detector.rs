@@ -4,8 +4,9 @@
 //! A flag rises once |tau_ext_hat| has stayed above its threshold for `min_duration_s` (a single
 //! noisy sample does not count), and clears once it falls below `hysteresis` times the threshold
 //! (so a torque near the threshold does not chatter). After a (re)start nothing is flagged for
-//! `settle_s`, the observer's own settling time: it starts from rest while the links may still
-//! swing on their springs (a restart after a kill finds the motors braked and the links ringing).
+//! `settle_s` ([`crate::collision::CollisionParams::settle_s`]): the observer starts from rest
+//! while the links may still swing on their springs (a restart after a kill finds the motors
+//! braked and the links ringing).
 //! Isolation: a force on link k causes torque
 //! on joints 1..k only ([`frictiond_model::contact`]), so the most distal joint with its contact
 //! flag names the link.

@@ -71,10 +71,13 @@ pub struct CollisionParams {
 }
 
 impl CollisionParams {
-    /// The observer's settling time [s]: five time constants of its slowest joint and of the
-    /// link velocity's low-pass. No flag rises for this long after a (re)start.
+    /// The settling time after a (re)start [s], during which no flag rises: 25 time constants of
+    /// the slowest joint's observer and of the link velocity's low-pass (0.22 s at 300 1/s and
+    /// 30 Hz). Five were enough in lockstep and across the kill loop's restarts; in real time
+    /// the first ACTIVE cycles (brakes released, commands acting a period late, the machine
+    /// busiest) read as a contact for some 50 ms more (tests/tests/collision.rs, real time).
     pub fn settle_s(&self) -> f64 {
-        5.0 / self.k_o.min() + 5.0 / (2.0 * core::f64::consts::PI * self.velocity_cutoff_hz)
+        25.0 / self.k_o.min() + 25.0 / (2.0 * core::f64::consts::PI * self.velocity_cutoff_hz)
     }
 
     /// The parameters of a validated `[collision]` table.
