@@ -238,11 +238,13 @@ fn a_clamp_on_link_4_appears_as_its_true_torque_through_the_observer() {
 #[test]
 fn an_acknowledge_ends_a_stop_that_waits_for_one() {
     use frictiond_contract::{REACTION_NONE, REACTION_STOP, TELEMETRY_AWAITING_ACK};
-    let valid = config(|c| {
+    let mut valid = config(|c| {
         c.collision.reaction = CollisionReaction::Stop;
-        c.collision.recovery = frictiond_model::config::Recovery::Acknowledge;
         c.collision.release_s = 0.5;
     });
+    // Refused in a configuration file until the daemon serves the ack service (rules.rs); the
+    // cycle's acknowledge is tested here as replay feeds it.
+    valid.config.collision.recovery = frictiond_model::config::Recovery::Acknowledge;
     let push = "[[force]]\nkind = \"push\"\nlink = 4\npoint = [0.0, -0.3, 0.0]\ndirection = [0.0, 0.0, -1.0]\nforce_n = 20.0\nstiffness = 2000.0\nat = 2.0\nduration = 0.2\nrise_s = 0.001\n";
     let mut log: Vec<(f64, u32, u32)> = Vec::new();
     run_acked(&valid, push, 5.0, Some(4.0), |tel, truth| {

@@ -412,7 +412,7 @@ class Load(ctypes.Structure):
 
 
 class Ack(ctypes.Structure):
-    """frictiond_Ack: An acknowledge of the collision reaction in force, written by an operator's tool or the application (`frictiond ack`); it ends a reaction of `collision.recovery = 'acknowledge'` once the contact is gone. One arriving while no reaction holds does nothing."""
+    """frictiond_Ack: An acknowledge of the collision reaction in force, written by an operator's tool or the application (not served yet: docs/CONTRACT.md); it ends a reaction of `collision.recovery = 'acknowledge'` once the contact is gone. One arriving while no reaction holds does nothing."""
 
     _fields_ = [
         # Contract version, `ABI_VERSION`.

@@ -480,7 +480,7 @@ typedef struct frictiond_Load {
 } frictiond_Load;
 
 // An acknowledge of the collision reaction in force, written by an operator's tool or the
-// application (`frictiond ack`); it ends a reaction of `collision.recovery = "acknowledge"`
+// application (not served yet: docs/CONTRACT.md); it ends a reaction of `collision.recovery = "acknowledge"`
 // once the contact is gone. One arriving while no reaction holds does nothing.
 typedef struct frictiond_Ack {
   // Contract version, `ABI_VERSION`.

@@ -484,7 +484,7 @@ pub struct Load {
 }
 
 /// An acknowledge of the collision reaction in force, written by an operator's tool or the
-/// application (`frictiond ack`); it ends a reaction of `collision.recovery = "acknowledge"`
+/// application (not served yet: docs/CONTRACT.md); it ends a reaction of `collision.recovery = "acknowledge"`
 /// once the contact is gone. One arriving while no reaction holds does nothing.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Table)]
 #[type_name("frictiond::Ack")]

@@ -27,7 +27,7 @@ use core::time::Duration;
 
 use frictiond_contract::topic::{Topic, REALTIME_SUBSCRIBER_BUFFER};
 use frictiond_contract::{
-    Ack, DaemonConfig, Keyframe, Load, LoopStats, SensorSample, Setpoint, Telemetry, TorqueCommand,
+    DaemonConfig, Keyframe, Load, LoopStats, SensorSample, Setpoint, Telemetry, TorqueCommand,
 };
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -52,7 +52,7 @@ fn unscoped(f: &mut dyn FnMut()) {
 /// iceoryx2 failures of the ports, counted (never logged).
 #[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
 pub struct IpcErrors {
-    /// Failed receives (sensor, setpoint, load, ack).
+    /// Failed receives (sensor, setpoint, load).
     pub receive: u64,
     /// Failed loans, sends and notifications (command, telemetry, stats).
     pub send: u64,
@@ -101,7 +101,6 @@ impl ControllerPortsBuilder {
         let sensor = open_publish_subscribe::<SensorSample>(node, robot)?;
         let setpoint = open_publish_subscribe::<Setpoint>(node, robot)?;
         let load = open_publish_subscribe::<Load>(node, robot)?;
-        let ack = open_publish_subscribe::<Ack>(node, robot)?;
         let command = open_publish_subscribe::<TorqueCommand>(node, robot)?;
         let telemetry = open_publish_subscribe::<Telemetry>(node, robot)?;
         let stats = open_publish_subscribe::<LoopStats>(node, robot)?;
@@ -131,12 +130,6 @@ impl ControllerPortsBuilder {
                     .buffer_size(REALTIME_SUBSCRIBER_BUFFER)
                     .create(),
             )?,
-            ack: port(
-                "ack subscriber",
-                ack.subscriber_builder()
-                    .buffer_size(REALTIME_SUBSCRIBER_BUFFER)
-                    .create(),
-            )?,
             command: create_writer(node, &command)?,
             command_event: port(
                 "command notifier",
@@ -162,7 +155,6 @@ pub struct ControllerPorts {
     sensor_event: Listener<ipc::Service>,
     setpoint: Sub<Setpoint>,
     load: Sub<Load>,
-    ack: Sub<Ack>,
     command: Pub<TorqueCommand>,
     command_event: Notifier<ipc::Service>,
     telemetry: Pub<Telemetry>,
@@ -200,7 +192,6 @@ impl ControllerPorts {
                 self.sensor.update_connections().is_err(),
                 self.setpoint.update_connections().is_err(),
                 self.load.update_connections().is_err(),
-                self.ack.update_connections().is_err(),
                 self.command.update_connections().is_err(),
                 self.command_event.update_connections().is_err(),
                 self.telemetry.update_connections().is_err(),
@@ -250,11 +241,6 @@ impl ControllerPorts {
     /// The newest load, if one came.
     pub fn newest_load(&self) -> Option<Load> {
         self.newest(&self.load)
-    }
-
-    /// The newest acknowledge, if one came.
-    pub fn newest_ack(&self) -> Option<Ack> {
-        self.newest(&self.ack)
     }
 
     /// The newest sample of `sub`, if one came; a failed receive is counted.

@@ -60,12 +60,12 @@ impl Daemon {
     pub fn serve(&mut self, sample: Option<&(SensorSample, u128)>, wake: Wake, scale: f64) {
         let setpoint = self.ports.newest_setpoint();
         let load = self.ports.newest_load();
-        let ack = self.ports.newest_ack();
         let input = CycleInput {
             sample: sample.map(|(s, p)| (s, *p)),
             setpoint: setpoint.as_ref(),
             load: load.as_ref(),
-            ack: ack.is_some(),
+            // Not served yet (docs/CONTRACT.md, frictiond::Ack).
+            ack: false,
             wake,
             compensation_scale: scale,
         };

@@ -5,8 +5,7 @@
 //! setup with `timing.require_rt`); 2 bad usage or configuration; 3 the control loop panicked
 //! (HOLD was published first). Of `replay`: 0 bit-exact, 1 diverged, 2 unreadable recording or
 //! configuration. Of `calibrate`: 0 done, 1 robot or daemon failure, 2 bad usage or
-//! configuration, 130 interrupted (at rest, with what it has). Of `ack`: 0 taken, 1 not taken
-//! (no reaction waited for it, or no frictiond runs), 2 bad usage or configuration.
+//! configuration, 130 interrupted (at rest, with what it has).
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -16,7 +15,6 @@ use std::sync::Arc;
 use clap::{Parser, Subcommand};
 use frictiond_model::config::{self, CompensationMode, TimingMode};
 
-mod ack;
 mod calibrate;
 mod daemon;
 mod instance;
@@ -103,15 +101,6 @@ enum Command {
     /// the benign E_fric floor on a running robot whose frictiond takes setpoints: prints a TOML
     /// fragment, writes a report directory; Ctrl-C brings the motion to rest (exit 130).
     Calibrate(calibrate::Args),
-    /// Acknowledge the collision reaction in force (`collision.recovery = "acknowledge"`): it
-    /// ends once the contact is gone; says whether the running frictiond took it.
-    Ack {
-        /// The TOML configuration file (its robot name and joint count).
-        file: PathBuf,
-        /// Robot name (overrides robot.name).
-        #[arg(long)]
-        robot: Option<String>,
-    },
 }
 
 fn main() -> ExitCode {
@@ -120,7 +109,6 @@ fn main() -> ExitCode {
         Command::Model { file, eval, urdf } => model(&file, eval.as_deref(), urdf),
         Command::Replay { file, config } => replay(&file, config.as_deref()),
         Command::Calibrate(args) => calibrate::run(&args),
-        Command::Ack { file, robot } => ack(&file, robot),
         Command::Run {
             config,
             robot,
@@ -138,42 +126,6 @@ fn main() -> ExitCode {
                 panic_after_cycles: test_panic_after,
             },
         ),
-    }
-}
-
-fn ack(file: &Path, robot: Option<String>) -> ExitCode {
-    let valid = config::read(file).and_then(|mut c| {
-        if let Some(r) = robot {
-            c.robot.name = r;
-        }
-        config::validate(c)
-    });
-    let valid = match valid {
-        Ok(v) => v,
-        Err(e) => return config_error(file, &e.messages()),
-    };
-    let robot = valid.config.robot.name.clone();
-    match ack::send(&robot, valid.config.robot.joints) {
-        Ok(ack::Outcome::Taken) => {
-            println!(
-                "frictiond: {robot}: acknowledged; the reaction ends once the contact is gone"
-            );
-            ExitCode::SUCCESS
-        }
-        Ok(ack::Outcome::NothingToAcknowledge) => {
-            eprintln!("frictiond: {robot}: no reaction waited for an acknowledge");
-            ExitCode::from(EXIT_FAILURE)
-        }
-        Ok(ack::Outcome::NoDaemon) => {
-            eprintln!(
-                "frictiond: {robot}: no frictiond runs for this robot (no LoopStats within 2 s)"
-            );
-            ExitCode::from(EXIT_FAILURE)
-        }
-        Err(e) => {
-            eprintln!("frictiond: {robot}: {e}");
-            ExitCode::from(EXIT_FAILURE)
-        }
     }
 }
 

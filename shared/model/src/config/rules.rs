@@ -485,6 +485,14 @@ fn check_collision(r: &mut Rules, c: &Config) {
         " (the reaction blends in over this time, no torque step) [s]",
     );
     r.positive("collision.release_s", k.release_s, " [s]");
+    if k.recovery == super::Recovery::Acknowledge {
+        r.fail(
+            "collision.recovery",
+            "\"acknowledge\" is not served yet (frictiond does not open the ack service: \
+             with it iceoryx2 0.10's port setup hung in 2 of 9 test runs); use \"auto\""
+                .into(),
+        );
+    }
 }
 
 fn check_energy(r: &mut Rules, c: &Config) {

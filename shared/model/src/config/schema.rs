@@ -377,7 +377,8 @@ pub enum Recovery {
     /// By itself, once every joint's estimate has stayed below its contact threshold for
     /// `release_s`.
     Auto,
-    /// The same, and then only after an explicit acknowledge on `frictiond/<robot>/ack`.
+    /// The same, and then only after an explicit acknowledge (`frictiond::Ack`); refused by
+    /// validation until frictiond serves the ack service (docs/CONTRACT.md).
     Acknowledge,
 }
 
