@@ -34,7 +34,9 @@
 //! let dir = std::env::temp_dir().join(format!("frictionmon-doc-{}", std::process::id()));
 //! std::fs::create_dir_all(&dir).unwrap();
 //! let rendered = render(&run, &dir).unwrap();
-//! assert_eq!(rendered.files.len(), 1 + 7 + 7, "wake_latency.svg needs counted wakes");
+//! // Tracking error, external torque, friction and energy per joint; wake_latency.svg needs
+//! // counted wakes.
+//! assert_eq!(rendered.files.len(), 2 + 7 + 7);
 //! let svg = std::fs::read_to_string(dir.join("tracking_error.svg")).unwrap();
 //! assert!(svg.contains("robot sim, 3000 Hz") && svg.contains("q_d - q [mdeg]"));
 //! std::fs::remove_dir_all(&dir).unwrap();
