@@ -9,8 +9,8 @@
 use std::collections::HashMap;
 
 use frictiond_contract::{
-    REACTION_GRAVITY, REACTION_NONE, REACTION_RECOVERING, REACTION_REFLEX, REACTION_STOP,
-    SIM_BRAKED, STATE_ACTIVE,
+    SimTruth, Telemetry, REACTION_GRAVITY, REACTION_NONE, REACTION_RECOVERING, REACTION_REFLEX,
+    REACTION_STOP, SIM_BRAKED, STATE_ACTIVE,
 };
 use frictiond_model::config::CollisionReaction;
 
@@ -136,6 +136,24 @@ impl ThroughObserver {
     }
 }
 
+/// The ACTIVE telemetry by seq, and the truth in seq order.
+fn by_seq(rec: &Recording) -> (HashMap<u64, &Telemetry>, Vec<&SimTruth>) {
+    let tel = rec
+        .telemetry
+        .iter()
+        .filter(|t| t.state == STATE_ACTIVE)
+        .map(|t| (t.seq, t))
+        .collect();
+    let mut truth: Vec<_> = rec.truth.iter().collect();
+    truth.sort_by_key(|s| s.seq);
+    (tel, truth)
+}
+
+/// |F| of the scenario's forces on a sample [N].
+fn force_norm(s: &SimTruth) -> f64 {
+    s.f_ext.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
 /// Time series of one joint around a contact: (t, true tau_ext, truth through the observer,
 /// tau_ext_hat), and (t, |F|), from `from` to `to` [s].
 pub fn series(
@@ -144,14 +162,7 @@ pub fn series(
     from: f64,
     to: f64,
 ) -> (Vec<[f64; 4]>, Vec<(f64, f64)>) {
-    let tel: HashMap<u64, _> = rec
-        .telemetry
-        .iter()
-        .filter(|t| t.state == STATE_ACTIVE)
-        .map(|t| (t.seq, t))
-        .collect();
-    let mut truth: Vec<_> = rec.truth.iter().collect();
-    truth.sort_by_key(|s| s.seq);
+    let (tel, truth) = by_seq(rec);
     let mut f = ThroughObserver::new(&rec.config);
     let (mut torque, mut force) = (Vec::new(), Vec::new());
     for s in truth {
@@ -160,7 +171,7 @@ pub fn series(
         if !(from..=to).contains(&t) {
             continue;
         }
-        force.push((t, s.f_ext.iter().map(|x| x * x).sum::<f64>().sqrt()));
+        force.push((t, force_norm(s)));
         if let Some(tel) = tel.get(&s.seq) {
             torque.push([t, s.tau_ext[joint], filtered[joint], tel.tau_ext_hat[joint]]);
         }
@@ -170,12 +181,7 @@ pub fn series(
 
 /// Judges a recording whose force started at `at` [s] with nominal magnitude `force_n` [N].
 pub fn judge(rec: &Recording, at: f64, force_n: f64) -> Contact {
-    let tel: HashMap<u64, _> = rec
-        .telemetry
-        .iter()
-        .filter(|t| t.state == STATE_ACTIVE)
-        .map(|t| (t.seq, t))
-        .collect();
+    let (tel, truth) = by_seq(rec);
     let c = &rec.config.collision;
     let mut out = Contact {
         name: rec.name.clone(),
@@ -192,8 +198,6 @@ pub fn judge(rec: &Recording, at: f64, force_n: f64) -> Contact {
         entry_step_nm: [0.0; 7],
         estimate_error: ([0.0; 7], [0.0; 7]),
     };
-    let mut truth: Vec<_> = rec.truth.iter().collect();
-    truth.sort_by_key(|s| s.seq);
     let mut through = ThroughObserver::new(&rec.config);
     let mut recovering_since: Option<f64> = None;
     let mut prev_contact = 0;
@@ -201,7 +205,7 @@ pub fn judge(rec: &Recording, at: f64, force_n: f64) -> Contact {
     for s in truth {
         let t = s.stamp_ns as f64 * 1e-9;
         let filtered = through.update(&s.tau_ext);
-        let f = s.f_ext.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let f = force_norm(s);
         out.peak_force_n = out.peak_force_n.max(f);
         let Some(tel) = tel.get(&s.seq) else { continue };
         if let (Some(c), Some(u)) = (out.collision_s, prev_u) {
