@@ -46,6 +46,7 @@ use frictiond_contract::topic::REALTIME_SUBSCRIBER_BUFFER;
 use frictiond_contract::{SensorSample, SimTruth, TorqueCommand};
 use frictiond_ipc::bridge::{BridgePorts, WaitEnd, LOCKSTEP_COMMAND_BUFFER};
 use frictiond_ipc::clock::{now_ns, pin_to_cpu, sleep_until_ns, PinError};
+use frictiond_ipc::file_size::{bound_file_size, SHM_OBJECT_LIMIT};
 use frictiond_ipc::leftovers::{self, StartupGuard, STARTUP_LIMIT};
 use frictiond_ipc::port::{port, PortError};
 use frictiond_ipc::services::{
@@ -97,6 +98,9 @@ impl Ports {
         // iceoryx2 warns on stdout that no config file exists; keep its errors (IOX2_LOG_LEVEL
         // still overrides).
         set_log_level_from_env_or(LogLevel::Error);
+        if let Err(e) = bound_file_size(SHM_OBJECT_LIMIT) {
+            eprintln!("hal-sim: warning: {e}; a connection of garbage size could hang the startup");
+        }
         let leftovers = leftovers::sweep(leftovers::STALE_AGE).len();
         if leftovers > 0 {
             eprintln!("hal-sim: {leftovers} leftover file(s) of killed iceoryx2 processes removed or repaired");

@@ -9,6 +9,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use clap::{Parser, Subcommand};
+use frictiond_ipc::file_size::{bound_file_size, SHM_OBJECT_LIMIT};
 use frictionmon::app;
 
 #[derive(Parser)]
@@ -120,6 +121,18 @@ fn main() -> ExitCode {
     if let Err(e) = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)) {
         eprintln!("frictionmon: cannot install the SIGINT/SIGTERM handler: {e}");
         return ExitCode::from(1);
+    }
+    // Commands that write no large files take the bound on file sizes that keeps a connection of
+    // garbage size from hanging iceoryx2 (frictiond_ipc::file_size); a recording may exceed it.
+    if matches!(
+        cli.command,
+        Command::Live { .. } | Command::Stats { .. } | Command::Serve { .. }
+    ) {
+        if let Err(e) = bound_file_size(SHM_OBJECT_LIMIT) {
+            eprintln!(
+                "frictionmon: warning: {e}; a connection of garbage size could hang the start"
+            );
+        }
     }
     let result = match cli.command {
         Command::Live { robot } => app::live(&robot, &stop),

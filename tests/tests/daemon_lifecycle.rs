@@ -1,6 +1,6 @@
 //! frictiond's state machine and lifecycle over real shared memory: NaN samples from hal-sim are
 //! rejected by reason and lead to FAULT after `safety.reject_limit`; SIGINT ends with HOLD and
-//! exit 0; a second daemon for the same robot (with another TMPDIR) and a `require_rt` daemon that cannot get its
+//! exit 0; both processes run with the file-size bound (`frictiond_ipc::file_size`); a second daemon for the same robot (with another TMPDIR) and a `require_rt` daemon that cannot get its
 //! real-time setup refuse to start.
 #![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
@@ -11,9 +11,21 @@ use frictiond_contract::{
     LoopStats, SensorSample, TorqueCommand, DEGRADED_NO_PIN, FAULT_REJECT_LIMIT, MODE_ACTIVE,
     MODE_FAULT, MODE_HOLD,
 };
+use frictiond_ipc::file_size::SHM_OBJECT_LIMIT;
 use frictiond_tests::{config, poll_until, unique_robot, Proc, Recorder, TempConfig};
 
 const SHIPPED: &str = "dlr-medical.toml";
+
+/// The soft RLIMIT_FSIZE of process `pid` [bytes], from /proc.
+fn file_size_limit(pid: u32) -> Option<u64> {
+    let limits = std::fs::read_to_string(format!("/proc/{pid}/limits")).ok()?;
+    let line = limits.lines().find(|l| l.starts_with("Max file size"))?;
+    line["Max file size".len()..]
+        .split_whitespace()
+        .next()?
+        .parse()
+        .ok()
+}
 
 fn run_args<'a>(cfg: &'a str, robot: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
     let mut a = vec!["run", "--config", cfg, "--robot", robot];
@@ -122,6 +134,14 @@ fn sigint_ends_with_hold_and_exit_0() {
         d.log().contains("rt:").then_some(())
     });
     assert!(active.is_some(), "daemon started: {}", d.log());
+    for p in [&d, &sim] {
+        assert_eq!(
+            file_size_limit(p.pid()),
+            Some(SHM_OBJECT_LIMIT),
+            "{}",
+            p.log()
+        );
+    }
     std::thread::sleep(Duration::from_secs(1));
     let asked = Instant::now();
     d.signal("INT");

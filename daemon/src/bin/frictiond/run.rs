@@ -13,6 +13,7 @@ use frictiond::timing;
 use frictiond_contract::{DaemonConfig, RejectReason};
 use frictiond_ipc::clock::now_ns;
 use frictiond_ipc::controller::ControllerPorts;
+use frictiond_ipc::file_size::{bound_file_size, SHM_OBJECT_LIMIT};
 use frictiond_ipc::leftovers::{self, StartupGuard, STARTUP_LIMIT};
 use frictiond_ipc::port::PortError;
 use frictiond_ipc::services::{create_node, OpenServiceError};
@@ -87,6 +88,9 @@ pub fn run(
     let c = &valid.config;
     // iceoryx2's own messages (IOX2_LOG_LEVEL overrides): errors only.
     set_log_level_from_env_or(LogLevel::Error);
+    if let Err(e) = bound_file_size(SHM_OBJECT_LIMIT) {
+        eprintln!("frictiond: warning: {e}; a connection of garbage size could hang the startup");
+    }
     let leftovers = leftovers::sweep(leftovers::STALE_AGE).len();
     let guard = StartupGuard::arm("frictiond", STARTUP_LIMIT);
     let node = create_node("frictiond")?;
