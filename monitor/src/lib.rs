@@ -12,10 +12,13 @@
 //! - [`plot`]: a recording read back and drawn as SVG plots; the workspace's plotting helper.
 //! - [`layout`]: the Foxglove layout of a robot (docs/foxglove/).
 //! - [`names`]: contract codes to names, duration formatting.
+//! - [`fleet`]: every robot on every host over zenoh: the gateway, the keys, the decimation
+//!   window, the events and the fleet view.
 //! - [`source`] and [`app`]: the shell: iceoryx2 ports, terminal, signals, files, the Foxglove
 //!   WebSocket server.
 
 pub mod app;
+pub mod fleet;
 pub mod layout;
 pub mod model;
 pub mod names;

@@ -11,6 +11,10 @@ use std::time::Duration;
 use clap::{Parser, Subcommand};
 use frictiond_ipc::file_size::{bound_file_size, SHM_OBJECT_LIMIT};
 use frictionmon::app;
+use frictionmon::fleet::gateway::GatewayOptions;
+use frictionmon::fleet::remote::parse_remote;
+use frictionmon::fleet::session::Endpoints;
+use frictionmon::fleet::{host_name, FleetError};
 
 #[derive(Parser)]
 #[command(
@@ -46,6 +50,13 @@ enum Command {
         /// How long to wait for a running daemon [s].
         #[arg(long, value_name = "SECONDS", default_value = "2", value_parser = parse_seconds)]
         wait: Duration,
+        /// A robot of another host, through its gateway (`frictionmon gateway`): HOST/ROBOT
+        /// (then --robot is ignored).
+        #[arg(long, value_name = "HOST/ROBOT")]
+        remote: Option<String>,
+        /// zenoh endpoint of the gateway, with --remote (repeatable).
+        #[arg(long, value_name = "ENDPOINT", default_value = frictionmon::fleet::session::DEFAULT_LISTEN)]
+        connect: Vec<String>,
     },
     /// Record sensor, command, telemetry, stats and sim-truth to an MCAP file (JSON messages
     /// with JSON schemas, opens in Foxglove) until SECONDS or Ctrl-C.
@@ -85,6 +96,41 @@ enum Command {
         #[arg(long, default_value = "8765")]
         port: u16,
     },
+    /// Publish every robot of this host over zenoh (read-only): stats, decimated telemetry
+    /// with the window's extremes, events, under frictiond/HOST/ROBOT/*, until Ctrl-C.
+    Gateway {
+        /// This host's name in the keys [default: the kernel's hostname].
+        #[arg(long)]
+        host: Option<String>,
+        /// Telemetry rate [Hz].
+        #[arg(long, value_name = "HZ", default_value = "100")]
+        rate: f64,
+        /// zenoh endpoint to listen on (repeatable).
+        #[arg(long, value_name = "ENDPOINT", default_value = frictionmon::fleet::session::DEFAULT_LISTEN)]
+        listen: Vec<String>,
+        /// zenoh endpoint of a peer to connect to (repeatable).
+        #[arg(long, value_name = "ENDPOINT")]
+        connect: Vec<String>,
+    },
+    /// One line per robot on every host a gateway publishes, every second (or one JSON line
+    /// with --json).
+    Fleet {
+        /// zenoh endpoint of a gateway to connect to (repeatable).
+        #[arg(long, value_name = "ENDPOINT", default_value = frictionmon::fleet::session::DEFAULT_LISTEN)]
+        connect: Vec<String>,
+        /// zenoh endpoint to listen on for gateways that connect here (repeatable).
+        #[arg(long, value_name = "ENDPOINT")]
+        listen: Vec<String>,
+        /// Print the JSON (schema frictionmon.fleet/1, monitor/README.md).
+        #[arg(long)]
+        json: bool,
+        /// Refresh interval [s].
+        #[arg(long, value_name = "SECONDS", default_value = "1", value_parser = parse_seconds)]
+        interval: Duration,
+        /// Stop after this long [s]; default: until Ctrl-C.
+        #[arg(long, value_name = "SECONDS", value_parser = parse_seconds)]
+        duration: Option<Duration>,
+    },
     /// Print the Foxglove layout for a robot (JSON; Foxglove: Layouts, Import from file).
     Layout {
         /// Robot name (service names frictiond/NAME/*).
@@ -111,6 +157,17 @@ fn parse_seconds(s: &str) -> Result<Duration, String> {
     match s.parse::<f64>() {
         Ok(v) if v.is_finite() && v > 0.0 && v < 1e9 => Ok(Duration::from_secs_f64(v)),
         _ => Err(format!("{s:?} is not a positive number of seconds")),
+    }
+}
+
+/// Exit code of the fleet commands: 2 for bad options, 1 for other failures.
+fn fleet_exit(result: Result<(), FleetError>) -> ExitCode {
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("frictionmon: {e}");
+            ExitCode::from(if e.is_usage() { 2 } else { 1 })
+        }
     }
 }
 
@@ -141,7 +198,26 @@ fn main() -> ExitCode {
             duration,
             json,
             wait,
-        } => app::stats(&robot, duration, wait, json, &stop),
+            remote,
+            connect,
+        } => match remote.as_deref().map(parse_remote).transpose() {
+            Err(e) => return fleet_exit(Err(e)),
+            Ok(None) => app::stats(&robot, None, duration, wait, json, &stop),
+            Ok(Some((host, robot))) => {
+                let endpoints = Endpoints {
+                    listen: Vec::new(),
+                    connect,
+                };
+                app::stats(
+                    &robot,
+                    Some((&host, &endpoints)),
+                    duration,
+                    wait,
+                    json,
+                    &stop,
+                )
+            }
+        },
         Command::Record {
             file,
             robot,
@@ -153,6 +229,29 @@ fn main() -> ExitCode {
         Command::Layout { robot } => {
             println!("{:#}", frictionmon::layout::layout(&robot));
             Ok(())
+        }
+        Command::Gateway {
+            host,
+            rate,
+            listen,
+            connect,
+        } => {
+            let options = GatewayOptions {
+                host: host.unwrap_or_else(host_name),
+                rate_hz: rate,
+                endpoints: Endpoints { listen, connect },
+            };
+            return fleet_exit(app::gateway(&options, &stop));
+        }
+        Command::Fleet {
+            connect,
+            listen,
+            json,
+            interval,
+            duration,
+        } => {
+            let endpoints = Endpoints { listen, connect };
+            return fleet_exit(app::fleet(&endpoints, json, interval, duration, &stop));
         }
     };
     match result {

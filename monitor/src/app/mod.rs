@@ -8,12 +8,14 @@ use crate::model::Model;
 use crate::now_ns;
 use crate::source::{drain, drain_opt, Source, SourceError};
 
+mod fleet;
 mod live;
 mod plot;
 mod record;
 mod serve;
 mod stats;
 
+pub use fleet::*;
 pub use live::*;
 pub use plot::*;
 pub use record::*;
@@ -67,6 +69,9 @@ pub enum AppError {
     /// `serve` could not start its WebSocket server.
     #[error("serve: {0}")]
     Serve(String),
+    /// A remote robot could not be reached through zenoh.
+    #[error("remote: {0}")]
+    Remote(String),
     /// `plot` failed.
     #[error(transparent)]
     Plot(#[from] crate::plot::PlotError),

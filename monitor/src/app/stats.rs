@@ -7,14 +7,45 @@ use std::time::{Duration, Instant};
 use frictiond_contract::LoopStats;
 
 use super::*;
+use crate::fleet::remote::RemoteStats;
+use crate::fleet::session::Endpoints;
 use crate::model::{is_new_run, Liveness};
 use crate::now_ns;
 use crate::source::{drain, Source};
 use crate::stats::{summarize, to_json, to_text};
 
+/// Where `stats` reads `LoopStats` from: this host's iceoryx2 services, or another host's
+/// gateway (`--remote HOST/ROBOT`).
+pub enum StatsFeed {
+    /// This host.
+    Local(Box<Source>),
+    /// A robot of another host, through its gateway.
+    Remote(RemoteStats),
+}
+
+impl StatsFeed {
+    /// Opens the feed of `robot` here, or of `remote` (host, robot) through `endpoints`.
+    pub fn open(robot: &str, remote: Option<(&str, &Endpoints)>) -> Result<Self, AppError> {
+        Ok(match remote {
+            None => StatsFeed::Local(Box::new(Source::open(robot, &[])?)),
+            Some((host, endpoints)) => StatsFeed::Remote(
+                RemoteStats::open(host, robot, endpoints)
+                    .map_err(|e| AppError::Remote(e.to_string()))?,
+            ),
+        })
+    }
+
+    fn drain(&mut self, f: impl FnMut(&LoopStats)) -> usize {
+        match self {
+            StatsFeed::Local(s) => drain(&s.stats, f),
+            StatsFeed::Remote(r) => r.drain(f),
+        }
+    }
+}
+
 /// Waits up to `wait` for a `LoopStats` that proves a running daemon; returns it.
 fn first_live_stats(
-    source: &Source,
+    source: &mut StatsFeed,
     liveness: &mut Liveness,
     robot: &str,
     wait: Duration,
@@ -23,7 +54,7 @@ fn first_live_stats(
     let start = Instant::now();
     loop {
         let mut found: Option<Box<LoopStats>> = None;
-        drain(&source.stats, |s| {
+        source.drain(|s| {
             let evidence = liveness.observe(s, now_ns());
             if evidence || found.is_some() {
                 found = Some(Box::new(*s));
@@ -42,17 +73,19 @@ fn first_live_stats(
     }
 }
 
-/// `frictionmon stats`: one summary after `duration` on stdout (text or JSON).
+/// `frictionmon stats`: one summary after `duration` on stdout (text or JSON), of `robot` here
+/// or, with `remote` (its host and the endpoints to reach it), on another host.
 pub fn stats(
     robot: &str,
+    remote: Option<(&str, &Endpoints)>,
     duration: Duration,
     wait: Duration,
     json: bool,
     stop: &AtomicBool,
 ) -> Result<(), AppError> {
-    let source = Source::open(robot, &[])?;
+    let mut source = StatsFeed::open(robot, remote)?;
     let mut liveness = Liveness::default();
-    let mut first = first_live_stats(&source, &mut liveness, robot, wait, stop)?;
+    let mut first = first_live_stats(&mut source, &mut liveness, robot, wait, stop)?;
     let mut last = first.clone();
     let mut restarts = 0;
     let start = Instant::now();
@@ -66,7 +99,7 @@ pub fn stats(
     };
     while start.elapsed() < duration && !stop.load(Ordering::Relaxed) {
         std::thread::sleep(POLL.min(duration.saturating_sub(start.elapsed())));
-        drain(&source.stats, |s| {
+        source.drain(|s| {
             liveness.observe(s, now_ns());
             fold(s, &mut first, &mut last);
         });
@@ -75,7 +108,7 @@ pub fn stats(
             break;
         }
     }
-    drain(&source.stats, |s| fold(s, &mut first, &mut last));
+    source.drain(|s| fold(s, &mut first, &mut last));
     let interrupted = stop.load(Ordering::Relaxed);
     let summary = summarize(robot, &first, &last, restarts, !stopped && !interrupted);
     let text = if json {
