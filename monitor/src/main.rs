@@ -27,6 +27,38 @@ struct Cli {
     command: Command,
 }
 
+/// A robot of another host, read through its gateway.
+#[derive(clap::Args)]
+struct RemoteArgs {
+    /// A robot of another host, through its gateway (`frictionmon gateway`): HOST/ROBOT (then
+    /// --robot is ignored).
+    #[arg(long, value_name = "HOST/ROBOT")]
+    remote: Option<String>,
+    /// zenoh endpoint of the gateway, with --remote (repeatable).
+    #[arg(long, value_name = "ENDPOINT", default_value = frictionmon::fleet::session::DEFAULT_LISTEN)]
+    connect: Vec<String>,
+}
+
+impl RemoteArgs {
+    /// The robot to read (--robot, or ROBOT of --remote) and, with --remote, its host and the
+    /// endpoints to reach it.
+    fn resolve(self, robot: String) -> Result<(String, Option<(String, Endpoints)>), FleetError> {
+        match self.remote.as_deref().map(parse_remote).transpose()? {
+            None => Ok((robot, None)),
+            Some((host, robot)) => Ok((
+                robot,
+                Some((
+                    host,
+                    Endpoints {
+                        listen: Vec::new(),
+                        connect: self.connect,
+                    },
+                )),
+            )),
+        }
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Terminal UI (q quit, p pause, j/k joint); one status line per second when stdout is not
@@ -35,6 +67,8 @@ enum Command {
         /// Robot name (service names frictiond/NAME/*).
         #[arg(long, default_value = "sim", value_parser = parse_robot)]
         robot: String,
+        #[command(flatten)]
+        remote: RemoteArgs,
     },
     /// One summary of the loop after SECONDS (text, or stable JSON with --json).
     Stats {
@@ -50,13 +84,8 @@ enum Command {
         /// How long to wait for a running daemon [s].
         #[arg(long, value_name = "SECONDS", default_value = "2", value_parser = parse_seconds)]
         wait: Duration,
-        /// A robot of another host, through its gateway (`frictionmon gateway`): HOST/ROBOT
-        /// (then --robot is ignored).
-        #[arg(long, value_name = "HOST/ROBOT")]
-        remote: Option<String>,
-        /// zenoh endpoint of the gateway, with --remote (repeatable).
-        #[arg(long, value_name = "ENDPOINT", default_value = frictionmon::fleet::session::DEFAULT_LISTEN)]
-        connect: Vec<String>,
+        #[command(flatten)]
+        remote: RemoteArgs,
     },
     /// Record sensor, command, telemetry, stats and sim-truth to an MCAP file (JSON messages
     /// with JSON schemas, opens in Foxglove) until SECONDS or Ctrl-C.
@@ -72,6 +101,8 @@ enum Command {
         /// How long to wait for a running daemon before giving up [s].
         #[arg(long, value_name = "SECONDS", default_value = "2", value_parser = parse_seconds)]
         wait: Duration,
+        #[command(flatten)]
+        remote: RemoteArgs,
     },
     /// SVG plots of a recording: tracking error, friction estimate against model and truth,
     /// E_fric and rho per joint, wake-latency histogram (file names in monitor/README.md).
@@ -95,6 +126,8 @@ enum Command {
         /// Port to listen on (0: any free port, printed at start).
         #[arg(long, default_value = "8765")]
         port: u16,
+        #[command(flatten)]
+        remote: RemoteArgs,
     },
     /// Publish every robot of this host over zenoh (read-only): stats, decimated telemetry
     /// with the window's extremes, events, under frictiond/HOST/ROBOT/*, until Ctrl-C.
@@ -160,6 +193,11 @@ fn parse_seconds(s: &str) -> Result<Duration, String> {
     }
 }
 
+/// The borrowed form of a resolved remote.
+fn as_ref(r: &Option<(String, Endpoints)>) -> Option<(&str, &Endpoints)> {
+    r.as_ref().map(|(h, e)| (h.as_str(), e))
+}
+
 /// Exit code of the fleet commands: 2 for bad options, 1 for other failures.
 fn fleet_exit(result: Result<(), FleetError>) -> ExitCode {
     match result {
@@ -192,40 +230,40 @@ fn main() -> ExitCode {
         }
     }
     let result = match cli.command {
-        Command::Live { robot } => app::live(&robot, &stop),
+        Command::Live { robot, remote } => match remote.resolve(robot) {
+            Err(e) => return fleet_exit(Err(e)),
+            Ok((robot, r)) => app::live(&robot, as_ref(&r), &stop),
+        },
         Command::Stats {
             robot,
             duration,
             json,
             wait,
             remote,
-            connect,
-        } => match remote.as_deref().map(parse_remote).transpose() {
+        } => match remote.resolve(robot) {
             Err(e) => return fleet_exit(Err(e)),
-            Ok(None) => app::stats(&robot, None, duration, wait, json, &stop),
-            Ok(Some((host, robot))) => {
-                let endpoints = Endpoints {
-                    listen: Vec::new(),
-                    connect,
-                };
-                app::stats(
-                    &robot,
-                    Some((&host, &endpoints)),
-                    duration,
-                    wait,
-                    json,
-                    &stop,
-                )
-            }
+            Ok((robot, r)) => app::stats(&robot, as_ref(&r), duration, wait, json, &stop),
         },
         Command::Record {
             file,
             robot,
             duration,
             wait,
-        } => app::record(&file, &robot, duration, wait, &stop),
+            remote,
+        } => match remote.resolve(robot) {
+            Err(e) => return fleet_exit(Err(e)),
+            Ok((robot, r)) => app::record(&file, &robot, r, duration, wait, &stop),
+        },
         Command::Plot { file, out } => app::plot(&file, out.as_deref()),
-        Command::Serve { robot, host, port } => app::serve(&robot, &host, port, &stop),
+        Command::Serve {
+            robot,
+            host,
+            port,
+            remote,
+        } => match remote.resolve(robot) {
+            Err(e) => return fleet_exit(Err(e)),
+            Ok((robot, r)) => app::serve(&robot, as_ref(&r), &host, port, &stop),
+        },
         Command::Layout { robot } => {
             println!("{:#}", frictionmon::layout::layout(&robot));
             Ok(())

@@ -17,6 +17,20 @@ use frictiond_record::Payload;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 
+/// Where a command reads a robot's streams: this host's iceoryx2 services ([`Source`]), or
+/// another host's gateway ([`crate::fleet::remote::RemoteFeed`]).
+pub trait Feed {
+    /// Hands every pending message to `f`, with its publisher's iceoryx2 id where known;
+    /// returns how many.
+    fn drain_payloads(&self, f: &mut dyn FnMut(Payload, Option<u128>)) -> usize;
+}
+
+impl Feed for Source {
+    fn drain_payloads(&self, f: &mut dyn FnMut(Payload, Option<u128>)) -> usize {
+        self.drain_all(f)
+    }
+}
+
 /// A subscriber of payload `M`.
 pub type Sub<M> = Subscriber<ipc::Service, M, ()>;
 

@@ -19,6 +19,7 @@ pub mod contact;
 pub mod example_bridge;
 pub mod experiment;
 pub mod perf;
+pub mod perf_fleet;
 pub mod report;
 pub mod venv;
 

@@ -20,6 +20,7 @@ use frictiond_ipc::clock::{available_cpus, now_ns, pin_to_cpu, sleep_until_ns};
 use frictiond_model::config::{Config, TimingMode};
 use iceoryx2::prelude::*;
 
+use crate::perf_fleet::GatewayWindow;
 use crate::{unique_robot, Proc, Recorder, TempConfig};
 
 /// FIFO priority of the bridge side.
@@ -132,7 +133,7 @@ fn window_of(stats: &[LoopStats], from_ns: u64) -> Option<LoopWindow> {
 /// CPU time of a process so far [s]: the nanosecond run time of its threads
 /// (/proc/PID/task/*/schedstat), else utime + stime of /proc/PID/stat. The latter counts in clock
 /// ticks (10 ms), too coarse for a daemon that computes a few ms per second.
-fn cpu_seconds(pid: u32) -> f64 {
+pub(crate) fn cpu_seconds(pid: u32) -> f64 {
     let run_ns = std::fs::read_dir(format!("/proc/{pid}/task"))
         .ok()
         .map(|tasks| {
@@ -174,6 +175,21 @@ fn run_robots(
     edit: impl Fn(&mut Config),
     seconds: f64,
 ) -> Vec<Option<LoopWindow>> {
+    run_robots_observed(n, base, edit, seconds, false).0
+}
+
+/// [`run_robots`], with `frictionmon gateway` attached when `gateway` is set: then also its CPU
+/// and the latency from each telemetry stamp to its arrival through zenoh in this process.
+pub(crate) fn run_robots_observed(
+    n: usize,
+    base: &str,
+    edit: impl Fn(&mut Config),
+    seconds: f64,
+    gateway: bool,
+) -> (
+    Vec<Option<LoopWindow>>,
+    Option<crate::perf_fleet::GatewayWindow>,
+) {
     let (bridge_cpu, _) = cpus();
     let cfg = TempConfig::new(base, edit);
     let cpu = bridge_cpu.to_string();
@@ -192,8 +208,12 @@ fn run_robots(
         );
         runs.push((stats, sim, daemon));
     }
+    let mut observer = gateway.then(crate::perf_fleet::Observer::start);
     std::thread::sleep(Duration::from_secs_f64(WARM_UP_S));
     let from = now_ns();
+    if let Some(o) = &mut observer {
+        o.begin(from);
+    }
     let cpu0: Vec<(f64, f64)> = runs
         .iter()
         .map(|(_, s, d)| (cpu_seconds(d.pid()), cpu_seconds(s.pid())))
@@ -205,7 +225,9 @@ fn run_robots(
         .iter()
         .map(|(_, s, d)| (cpu_seconds(d.pid()), cpu_seconds(s.pid())))
         .collect();
-    runs.into_iter()
+    let gateway = observer.map(|o| o.finish(wall));
+    let windows = runs
+        .into_iter()
         .zip(cpu0.into_iter().zip(cpu1))
         .map(|((stats, mut sim, mut daemon), (c0, c1))| {
             daemon.interrupt(Duration::from_secs(5));
@@ -215,7 +237,8 @@ fn run_robots(
             w.sim_cpu = (c1.1 - c0.1) / wall;
             Some(w)
         })
-        .collect()
+        .collect();
+    (windows, gateway)
 }
 
 fn one_robot(edit: impl Fn(&mut Config), seconds: f64) -> Option<LoopWindow> {
@@ -657,6 +680,10 @@ pub struct Measured {
     pub step_ns: f64,
     /// Scaling at 1 kHz: robot count and one window per robot.
     pub scaling: Vec<(usize, Vec<Option<LoopWindow>>)>,
+    /// One robot at 1 kHz without, then with the gateway attached.
+    pub gateway_effect: [Option<LoopWindow>; 2],
+    /// The fleet at 1 kHz: robot count, one window per robot, and the gateway's.
+    pub fleet: Vec<(usize, Vec<Option<LoopWindow>>, Option<GatewayWindow>)>,
 }
 
 /// Runs every phase; progress on stderr.
@@ -706,6 +733,20 @@ pub fn measure(o: &Options) -> Measured {
         let edit = |c: &mut Config| c.timing.rate_hz = SCALING_RATE_HZ;
         scaling.push((n, run_robots(n, "dlr-medical-1khz.toml", edit, s)));
     }
+    let edit = |c: &mut Config| c.timing.rate_hz = SCALING_RATE_HZ;
+    phase("1 robot at 1 kHz without, then with the gateway");
+    let gateway_effect = [false, true].map(|g| {
+        run_robots_observed(1, "dlr-medical-1khz.toml", edit, s, g)
+            .0
+            .pop()
+            .flatten()
+    });
+    let mut fleet = Vec::new();
+    for &n in &o.robots {
+        phase(&format!("{n} robot(s) at 1 kHz through one gateway"));
+        let (windows, gateway) = run_robots_observed(n, "dlr-medical-1khz.toml", edit, s, true);
+        fleet.push((n, windows, gateway));
+    }
     Measured {
         period_locked,
         period_free,
@@ -719,6 +760,8 @@ pub fn measure(o: &Options) -> Measured {
         plant_speed,
         step_ns,
         scaling,
+        gateway_effect,
+        fleet,
     }
 }
 
@@ -1017,14 +1060,78 @@ pub fn report(o: &Options, m: &Measured, commit: &str) -> String {
             fits(daemons)
         );
     }
+    fleet_report(&mut r, m);
     let _ = writeln!(
         r,
         "\nRerun: `./scripts/perf.sh` (about {:.0} minutes; `--seconds S` per window, \
          `--robots 1,2,4,8`). CI runs it for 1 s per window to prove it works \
          (`tests/tests/perf.rs`).",
-        (o.seconds + WARM_UP_S) * (9.0 + o.robots.len() as f64) / 60.0 + 0.5
+        (o.seconds + WARM_UP_S) * (11.0 + 2.0 * o.robots.len() as f64) / 60.0 + 0.5
     );
     r
+}
+
+/// The fleet section: the gateway's cost per robot, the latency to a fleet view, and its effect
+/// on a robot's wake latency.
+fn fleet_report(r: &mut String, m: &Measured) {
+    let _ = writeln!(r, "\n## The fleet: robots through one gateway at 1 kHz\n");
+    let _ = writeln!(
+        r,
+        "The robots as in the scaling phase, with `frictionmon gateway` (SCHED_OTHER, any CPU) \
+         publishing them over zenoh on loopback and a zenoh subscriber in the benchmark \
+         decoding their telemetry (100 Hz per robot) as a fleet view does. Latency: from a \
+         telemetry sample's stamp (frictiond's cycle) to its arrival in the subscriber (one \
+         host, one clock).\n"
+    );
+    let _ = writeln!(
+        r,
+        "| robots | gateway CPU, total / per robot | latency p50 / p99 / max [ms] | telemetry \
+         messages | wake p99 per robot [us] | loop allocations |"
+    );
+    let _ = writeln!(r, "|---|---|---|---|---|---|");
+    for (n, runs, gateway) in &m.fleet {
+        let ok: Vec<&LoopWindow> = runs.iter().flatten().collect();
+        let (cpu, latency, messages) = gateway.as_ref().map_or(
+            ("n/a".to_string(), "n/a".to_string(), "0".to_string()),
+            |g| {
+                (
+                    format!("{:.3} / {:.4}", g.cpu, g.cpu / *n as f64),
+                    format!(
+                        "{:.2} / {:.2} / {:.2}",
+                        g.latency.p50 * 1e-6,
+                        g.latency.p99 * 1e-6,
+                        g.latency.max * 1e-6
+                    ),
+                    g.messages.to_string(),
+                )
+            },
+        );
+        let _ = writeln!(
+            r,
+            "| {n} | {cpu} | {latency} | {messages} | {} | {} |",
+            ok.iter()
+                .map(|w| us(w.wake.p99))
+                .collect::<Vec<_>>()
+                .join(", "),
+            ok.iter().map(|w| w.allocations).sum::<u64>()
+        );
+    }
+    let [without, with] = &m.gateway_effect;
+    if let (Some(a), Some(b)) = (without, with) {
+        let ratio = b.wake.p99 / a.wake.p99.max(1.0);
+        let _ =
+            writeln!(
+            r,
+            "\nOne robot, one run, without and then with the gateway attached: wake latency p99 \
+             {} us and {} us (ratio {ratio:.3}; target within 5 %: {}), loop allocations {} and \
+             {}.",
+            us(a.wake.p99),
+            us(b.wake.p99),
+            if (ratio - 1.0).abs() <= 0.05 { "met" } else { "not met" },
+            a.allocations,
+            b.allocations
+        );
+    }
 }
 
 /// Measures and writes `performance.md` into `out`; returns the report.

@@ -129,8 +129,80 @@ fn the_fleet_sees_the_robot_with_its_counters_and_its_loss() {
     println!("B sees A's robot after {:.2} s: {row}", took.as_secs_f64());
     assert!(took < Duration::from_secs(5), "{took:?}");
 
+    // The gateway keeps off the daemon's real-time CPU (frictiond pins to the last one).
+    if frictiond_ipc::clock::available_cpus().len() > 1 {
+        assert!(
+            a.gateway
+                .wait_for_log("off frictiond's CPU", Duration::from_secs(5)),
+            "{}",
+            a.gateway.log()
+        );
+        let log = a.gateway.log();
+        let cpu: String = log[log.find("off frictiond's CPU ").unwrap() + 20..]
+            .chars()
+            .take_while(char::is_ascii_digit)
+            .collect();
+        for task in std::fs::read_dir(format!("/proc/{}/task", a.gateway.pid())).unwrap() {
+            let status = std::fs::read_to_string(task.unwrap().path().join("status")).unwrap();
+            let allowed = status
+                .lines()
+                .find_map(|l| l.strip_prefix("Cpus_allowed_list:"))
+                .unwrap()
+                .trim()
+                .to_string();
+            assert!(
+                !allowed.split(',').any(|r| r == cpu || r.contains('-')),
+                "a gateway thread may run on {allowed}, frictiond is on {cpu}"
+            );
+        }
+    }
+    // `live` and `record` through the gateway, as locally.
+    let remote = format!("{}/{}", a.host, a.robot);
+    let mut live = Proc::spawn(
+        "frictionmon",
+        &["live", "--remote", &remote, "--connect", &a.endpoint],
+    );
+    let file = std::env::temp_dir().join(format!("{}.mcap", a.robot));
+    let mut record = Proc::spawn(
+        "frictionmon",
+        &[
+            "record",
+            file.to_str().unwrap(),
+            "--remote",
+            &remote,
+            "--connect",
+            &a.endpoint,
+            "--duration",
+            "1.5",
+        ],
+    );
+    assert!(
+        record.expect_exit(Duration::from_secs(10)).success(),
+        "{}",
+        record.log()
+    );
+    live.signal("INT");
+    live.expect_exit(Duration::from_secs(5));
+    let _ = std::fs::remove_file(&file);
+    let rec = record.log();
+    assert!(
+        live.log()
+            .contains(&format!("frictionmon {}: ACTIVE", a.robot)),
+        "{}",
+        live.log()
+    );
+    let count = |what: &str| -> u64 {
+        let line = rec.lines().rev().find(|l| l.contains(what)).unwrap_or("");
+        line.split(&format!("{what} "))
+            .nth(1)
+            .and_then(|r| r.split(',').next())
+            .and_then(|n| n.trim().parse().ok())
+            .unwrap_or(0)
+    };
+    assert!(count("telemetry") > 50 && count("stats") > 10, "{rec}");
+
     // Counters: what B shows is a LoopStats the daemon published, at most one stats period old.
-    std::thread::sleep(Duration::from_secs(2));
+    std::thread::sleep(Duration::from_secs(1));
     let now = frictiond_ipc::clock::now_ns();
     let row = last_row(&fleet, &a.host, &a.robot).unwrap();
     let shown = (

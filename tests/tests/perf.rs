@@ -1,5 +1,5 @@
 //! The performance benchmark (`scripts/perf.sh`) for one second per window: every phase runs and
-//! yields numbers, the report has every row, and nothing is left behind. Nothing here judges a
+//! yields numbers (the fleet's gateway too), the report has every row, and nothing is left behind. Nothing here judges a
 //! time: that is the report's job, on a quiet machine.
 #![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
@@ -54,6 +54,18 @@ fn one_second_per_window_yields_every_figure_and_leaves_nothing_behind() {
             assert!(w.daemon_cpu > 0.0 && w.sim_cpu > 0.0, "{w:?}");
         }
     }
+    for w in &m.gateway_effect {
+        has_numbers(w.as_ref().unwrap(), "with and without the gateway");
+    }
+    for (n, runs, gateway) in &m.fleet {
+        assert_eq!(runs.len(), *n);
+        for w in runs {
+            has_numbers(w.as_ref().unwrap(), "fleet");
+        }
+        let g = gateway.as_ref().unwrap();
+        assert!(g.cpu > 0.0 && g.messages > 0, "{n} robot(s): {g:?}");
+        assert!(g.latency.p50 > 0.0, "{g:?}");
+    }
     let text = report(&o, &m, "test");
     for row in [
         "| wake latency p50 / p99",
@@ -65,6 +77,8 @@ fn one_second_per_window_yields_every_figure_and_leaves_nothing_behind() {
         "| 1 | ",
         "| 2 | ",
         "Where the machine runs out",
+        "## The fleet: robots through one gateway",
+        "without and then with the gateway attached",
     ] {
         assert!(text.contains(row), "report lacks {row:?}:\n{text}");
     }

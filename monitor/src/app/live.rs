@@ -13,8 +13,9 @@ use ratatui::crossterm::event::{self, Event, KeyCode, KeyEventKind, KeyModifiers
 use ratatui::Terminal;
 
 use super::*;
+use crate::fleet::session::Endpoints;
 use crate::model::Model;
-use crate::source::Source;
+use crate::source::Feed;
 use crate::ui::{self, UiState};
 
 /// A key or terminal event the live screen reacts to.
@@ -132,7 +133,7 @@ pub fn input_of(e: Event) -> Option<Input> {
 /// react to `input`; ends on quit, `stop`, or after `run_for`.
 pub fn live_loop<B: Backend>(
     terminal: &mut Terminal<B>,
-    source: &Source,
+    source: &dyn Feed,
     model: &mut Model,
     stop: &AtomicBool,
     timing: LiveTiming,
@@ -183,7 +184,7 @@ pub fn live_loop<B: Backend>(
 /// Without a terminal: one status line every `every` on `out` until `stop` or `run_for`; a
 /// closed output (the reader of a pipe left) ends it quietly.
 pub fn plain_loop(
-    source: &Source,
+    source: &dyn Feed,
     model: &mut Model,
     stop: &AtomicBool,
     out: &mut dyn Write,
@@ -207,13 +208,19 @@ pub fn plain_loop(
     Ok(())
 }
 
-/// `frictionmon live`: the terminal UI, or plain status lines when stdout is not a terminal.
-pub fn live(robot: &str, stop: &Arc<AtomicBool>) -> Result<(), AppError> {
-    let source = Source::open(robot, &[Topic::Telemetry])?;
+/// `frictionmon live`: the terminal UI, or plain status lines when stdout is not a terminal; of
+/// `robot` here or, with `remote` (its host and its gateway's endpoints), on another host.
+pub fn live(
+    robot: &str,
+    remote: Option<(&str, &Endpoints)>,
+    stop: &Arc<AtomicBool>,
+) -> Result<(), AppError> {
+    let source = open_feed(robot, &[Topic::Telemetry], remote)?;
+    let source = source.as_ref();
     let mut model = Model::new(robot);
     if !io::stdout().is_terminal() {
         return plain_loop(
-            &source,
+            source,
             &mut model,
             stop,
             &mut io::stdout().lock(),
@@ -228,7 +235,7 @@ pub fn live(robot: &str, stop: &Arc<AtomicBool>) -> Result<(), AppError> {
     let mut input = TermInput::open();
     let result = live_loop(
         &mut terminal,
-        &source,
+        source,
         &mut model,
         stop,
         LiveTiming::default(),

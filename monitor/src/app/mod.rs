@@ -6,7 +6,12 @@ use std::time::Duration;
 
 use crate::model::Model;
 use crate::now_ns;
-use crate::source::{drain, drain_opt, Source, SourceError};
+use frictiond_contract::topic::Topic;
+use frictiond_record::Payload;
+
+use crate::fleet::remote::RemoteFeed;
+use crate::fleet::session::Endpoints;
+use crate::source::{Feed, Source, SourceError};
 
 mod fleet;
 mod live;
@@ -83,10 +88,30 @@ pub const POLL: Duration = Duration::from_millis(10);
 
 /// Folds everything pending on `source` (stats and telemetry) into `model`, then advances its
 /// clock; returns the number of messages.
-pub fn fold_pending(source: &Source, model: &mut Model) -> usize {
+pub fn fold_pending(source: &dyn Feed, model: &mut Model) -> usize {
     let now = now_ns();
-    let mut n = drain(&source.stats, |s| model.on_stats(s, now));
-    n += drain_opt(&source.telemetry, |t| model.on_telemetry(t));
+    let n = source.drain_payloads(&mut |p, _| match p {
+        Payload::Stats(s) => model.on_stats(&s, now),
+        Payload::Telemetry(t) => model.on_telemetry(&t),
+        _ => {}
+    });
     model.tick(now_ns());
     n
+}
+
+/// The feed of `robot` on this host with the topics `extra` besides stats, or, with `remote`
+/// (its host and the endpoints of its gateway), of a robot of another host (stats and the
+/// gateway's decimated telemetry).
+pub fn open_feed(
+    robot: &str,
+    extra: &[Topic],
+    remote: Option<(&str, &Endpoints)>,
+) -> Result<Box<dyn Feed>, AppError> {
+    Ok(match remote {
+        None => Box::new(Source::open(robot, extra)?),
+        Some((host, endpoints)) => Box::new(
+            RemoteFeed::open(host, robot, endpoints)
+                .map_err(|e| AppError::Remote(e.to_string()))?,
+        ),
+    })
 }

@@ -12,10 +12,10 @@ use std::time::{Duration, Instant};
 use frictiond_contract::topic::Topic;
 
 use super::*;
+use crate::fleet::session::Endpoints;
 use crate::model::Liveness;
 use crate::now_ns;
 use crate::record::{counts_line, Counts, McapRecorder, Payload, Received};
-use crate::source::Source;
 
 /// Messages the recorder may hold in memory before it drops (about 250 MB).
 pub const MAX_BACKLOG: usize = 500_000;
@@ -32,11 +32,12 @@ struct Shared {
 /// Receive times are taken once per drain (within 1 ms).
 fn receive_all(
     robot: &str,
+    remote: Option<(&str, &Endpoints)>,
     shared: &Shared,
     tx: &mpsc::Sender<Vec<Received>>,
     ready: mpsc::Sender<Result<(), String>>,
 ) {
-    let source = match Source::open(robot, &Topic::ALL) {
+    let source = match open_feed(robot, &Topic::ALL, remote) {
         Ok(s) => s,
         Err(e) => {
             let _ = ready.send(Err(e.to_string()));
@@ -50,7 +51,7 @@ fn receive_all(
         let finishing = shared.finish.load(Ordering::Acquire);
         let before = batch.len();
         let recv_ns = now_ns();
-        source.drain_all(|payload, publisher| {
+        source.drain_payloads(&mut |payload, publisher| {
             batch.push(Received {
                 recv_ns,
                 payload,
@@ -102,10 +103,12 @@ fn file_error(path: &Path, e: impl std::fmt::Display) -> AppError {
 
 /// `frictionmon record`: every stream of `robot` into the MCAP file `path` until `duration`
 /// (none: until Ctrl-C) with a progress line on stderr; without a running daemon within `wait`
-/// the file is removed and the command fails.
+/// the file is removed and the command fails. With `remote` (a host and its gateway's endpoints)
+/// the robot is another host's: the file then holds its stats and its decimated telemetry.
 pub fn record(
     path: &Path,
     robot: &str,
+    remote: Option<(String, Endpoints)>,
     duration: Option<Duration>,
     wait: Duration,
     stop: &AtomicBool,
@@ -130,7 +133,10 @@ pub fn record(
         let (robot, shared) = (robot.to_string(), shared.clone());
         std::thread::Builder::new()
             .name("frictionmon-rx".into())
-            .spawn(move || receive_all(&robot, &shared, &tx, ready_tx))
+            .spawn(move || {
+                let remote = remote.as_ref().map(|(h, e)| (h.as_str(), e));
+                receive_all(&robot, remote, &shared, &tx, ready_tx)
+            })
             .map_err(|e| AppError::Recorder(e.to_string()))?
     };
     let ready = ready_rx

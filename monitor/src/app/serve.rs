@@ -17,10 +17,11 @@ use frictiond_contract::topic::Topic;
 use frictiond_ipc::services::service_name;
 
 use super::*;
+use crate::fleet::session::Endpoints;
 use crate::model::Liveness;
 use crate::record::schema::schema;
 use crate::record::{counts_line, Encoder, Payload, CLOCK_MATCH_NS};
-use crate::source::Source;
+use crate::source::Feed;
 
 /// Sleep between drains.
 const RX_SLEEP: Duration = Duration::from_millis(5);
@@ -62,10 +63,16 @@ fn channels(ctx: &Arc<Context>, robot: &str) -> Result<Vec<Arc<RawChannel>>, App
 
 /// `frictionmon serve`: streams `robot`'s telemetry, stats, sensor, command and sim-truth to
 /// Foxglove clients on `host:port` until Ctrl-C, with a status line on stderr every second.
-pub fn serve(robot: &str, host: &str, port: u16, stop: &AtomicBool) -> Result<(), AppError> {
+pub fn serve(
+    robot: &str,
+    remote: Option<(&str, &Endpoints)>,
+    host: &str,
+    port: u16,
+    stop: &AtomicBool,
+) -> Result<(), AppError> {
     let ctx = Context::new();
     let channels = channels(&ctx, robot)?;
-    let source = Source::open(robot, &Topic::ALL)?;
+    let source = open_feed(robot, &Topic::ALL, remote)?;
     let server = WebSocketServer::new()
         .name(format!("frictionmon {robot}"))
         .bind(host, port)
@@ -78,14 +85,14 @@ pub fn serve(robot: &str, host: &str, port: u16, stop: &AtomicBool) -> Result<()
          `frictionmon layout --robot {robot}`",
         server.port()
     );
-    let result = forward(robot, &source, &channels, &server, stop);
+    let result = forward(robot, source.as_ref(), &channels, &server, stop);
     server.stop().wait_blocking();
     result
 }
 
 fn forward(
     robot: &str,
-    source: &Source,
+    source: &dyn Feed,
     channels: &[Arc<RawChannel>],
     server: &foxglove::WebSocketServerHandle,
     stop: &AtomicBool,
@@ -125,7 +132,7 @@ fn forward(
                 sent[stream] += 1;
             }
         };
-        let n = source.drain_all(&mut send);
+        let n = source.drain_payloads(&mut send);
         if Instant::now() >= next_status {
             next_status += Duration::from_secs(1);
             let line = format!(

@@ -5,47 +5,27 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use frictiond_contract::LoopStats;
+use frictiond_record::Payload;
 
 use super::*;
-use crate::fleet::remote::RemoteStats;
 use crate::fleet::session::Endpoints;
 use crate::model::{is_new_run, Liveness};
 use crate::now_ns;
-use crate::source::{drain, Source};
+use crate::source::Feed;
 use crate::stats::{summarize, to_json, to_text};
 
-/// Where `stats` reads `LoopStats` from: this host's iceoryx2 services, or another host's
-/// gateway (`--remote HOST/ROBOT`).
-pub enum StatsFeed {
-    /// This host.
-    Local(Box<Source>),
-    /// A robot of another host, through its gateway.
-    Remote(RemoteStats),
-}
-
-impl StatsFeed {
-    /// Opens the feed of `robot` here, or of `remote` (host, robot) through `endpoints`.
-    pub fn open(robot: &str, remote: Option<(&str, &Endpoints)>) -> Result<Self, AppError> {
-        Ok(match remote {
-            None => StatsFeed::Local(Box::new(Source::open(robot, &[])?)),
-            Some((host, endpoints)) => StatsFeed::Remote(
-                RemoteStats::open(host, robot, endpoints)
-                    .map_err(|e| AppError::Remote(e.to_string()))?,
-            ),
-        })
-    }
-
-    fn drain(&mut self, f: impl FnMut(&LoopStats)) -> usize {
-        match self {
-            StatsFeed::Local(s) => drain(&s.stats, f),
-            StatsFeed::Remote(r) => r.drain(f),
+/// Calls `f` with every pending `LoopStats` of `feed`.
+fn drain_stats(feed: &dyn Feed, mut f: impl FnMut(&LoopStats)) -> usize {
+    feed.drain_payloads(&mut |p, _| {
+        if let Payload::Stats(s) = p {
+            f(&s);
         }
-    }
+    })
 }
 
 /// Waits up to `wait` for a `LoopStats` that proves a running daemon; returns it.
 fn first_live_stats(
-    source: &mut StatsFeed,
+    source: &dyn Feed,
     liveness: &mut Liveness,
     robot: &str,
     wait: Duration,
@@ -54,7 +34,7 @@ fn first_live_stats(
     let start = Instant::now();
     loop {
         let mut found: Option<Box<LoopStats>> = None;
-        source.drain(|s| {
+        drain_stats(source, |s| {
             let evidence = liveness.observe(s, now_ns());
             if evidence || found.is_some() {
                 found = Some(Box::new(*s));
@@ -83,9 +63,10 @@ pub fn stats(
     json: bool,
     stop: &AtomicBool,
 ) -> Result<(), AppError> {
-    let mut source = StatsFeed::open(robot, remote)?;
+    let source = open_feed(robot, &[], remote)?;
+    let source = source.as_ref();
     let mut liveness = Liveness::default();
-    let mut first = first_live_stats(&mut source, &mut liveness, robot, wait, stop)?;
+    let mut first = first_live_stats(source, &mut liveness, robot, wait, stop)?;
     let mut last = first.clone();
     let mut restarts = 0;
     let start = Instant::now();
@@ -99,7 +80,7 @@ pub fn stats(
     };
     while start.elapsed() < duration && !stop.load(Ordering::Relaxed) {
         std::thread::sleep(POLL.min(duration.saturating_sub(start.elapsed())));
-        source.drain(|s| {
+        drain_stats(source, |s| {
             liveness.observe(s, now_ns());
             fold(s, &mut first, &mut last);
         });
@@ -108,7 +89,7 @@ pub fn stats(
             break;
         }
     }
-    source.drain(|s| fold(s, &mut first, &mut last));
+    drain_stats(source, |s| fold(s, &mut first, &mut last));
     let interrupted = stop.load(Ordering::Relaxed);
     let summary = summarize(robot, &first, &last, restarts, !stopped && !interrupted);
     let text = if json {

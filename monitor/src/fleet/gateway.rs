@@ -23,6 +23,7 @@ use zenoh::pubsub::Publisher;
 use zenoh::qos::CongestionControl;
 use zenoh::{Session, Wait};
 
+use super::affinity::KeepOff;
 use super::event::{changes, Event};
 use super::keys::{chunk, robot_key, topic_key, FleetTopic};
 use super::session::{open, Endpoints};
@@ -138,12 +139,25 @@ impl Robot {
     }
 
     /// One poll: drain, publish, and the appeared / lost transitions.
-    fn poll(&mut self, session: &Session, key: &str, period: Duration, counts: &mut GatewayCounts) {
+    fn poll(
+        &mut self,
+        session: &Session,
+        key: &str,
+        period: Duration,
+        counts: &mut GatewayCounts,
+        cpus: &mut KeepOff,
+    ) {
         let mut text = String::new();
         let mut stats: Vec<LoopStats> = Vec::new();
         drain(&self.source.stats, |s| stats.push(*s));
         let now = now_ns();
         for s in &stats {
+            if let Some(on) = cpus.reserve(s.rt_cpu) {
+                eprintln!(
+                    "frictionmon gateway: off frictiond's CPU {}, on {on:?}",
+                    s.rt_cpu
+                );
+            }
             self.liveness.observe(s, now);
             text.clear();
             encode(&mut text, s);
@@ -213,6 +227,7 @@ pub fn run(options: &GatewayOptions, stop: &AtomicBool) -> Result<GatewayCounts,
     let mut robots: BTreeMap<String, Robot> = BTreeMap::new();
     let mut counts = GatewayCounts::default();
     let mut last_discovery: Option<Instant> = None;
+    let mut cpus = KeepOff::new();
     while !stop.load(Ordering::Relaxed) {
         if last_discovery.is_none_or(|t| t.elapsed() >= DISCOVER_EVERY) {
             last_discovery = Some(Instant::now());
@@ -232,7 +247,7 @@ pub fn run(options: &GatewayOptions, stop: &AtomicBool) -> Result<GatewayCounts,
         }
         for (name, r) in &mut robots {
             let key = robot_key(&options.host, name);
-            r.poll(&session, &key, period, &mut counts);
+            r.poll(&session, &key, period, &mut counts, &mut cpus);
         }
         std::thread::sleep(POLL);
     }

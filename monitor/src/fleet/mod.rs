@@ -14,12 +14,17 @@
 //! command and setpoint included, and the decimation and the window extremes would have to live
 //! elsewhere; the gateway instead publishes only what it derives from the read-only streams.
 //!
+//! No effect on the loop: the gateway runs at normal priority, keeps off the CPUs the host's
+//! frictionds are pinned to ([`affinity`]), reads like any monitor (bounded iceoryx2 buffers)
+//! and never waits on the network (zenoh drops what it cannot send; the drops are counted).
+//!
 //! Bound and guarded ([`session`]): a session listens and connects only on the endpoints given
 //! (the gateway's default is `tcp/127.0.0.1:7447`), with zenoh's multicast and gossip scouting
 //! off. Read-only by construction: the gateway declares no zenoh subscriber, queryable or
 //! querier, so nothing from the network is ever received by it, and it opens no iceoryx2
 //! publisher (docs/CONTRACT.md, "The fleet").
 
+pub mod affinity;
 pub mod event;
 pub mod gateway;
 pub mod keys;
