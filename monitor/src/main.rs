@@ -145,8 +145,8 @@ enum Command {
         #[arg(long, value_name = "ENDPOINT")]
         connect: Vec<String>,
     },
-    /// One line per robot on every host a gateway publishes, every second (or one JSON line
-    /// with --json).
+    /// One row per robot on every host a gateway publishes, refreshed every second: a screen on
+    /// a terminal (q quits), text lines otherwise, or one JSON line per refresh with --json.
     Fleet {
         /// zenoh endpoint of a gateway to connect to (repeatable).
         #[arg(long, value_name = "ENDPOINT", default_value = frictionmon::fleet::session::DEFAULT_LISTEN)]

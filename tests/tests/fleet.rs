@@ -4,7 +4,7 @@
 //! joined by a veth pair with test addresses (as root; elsewhere that test says why it cannot
 //! and the loopback ones still run: two zenoh sessions joined only through the gateway's
 //! endpoint). B sees A's robot within 5 s with A's counters, and a SIGKILL of A's daemon within
-//! 2 s; zenoh puts on command-like keys under `frictiond/**` reach no subscriber and change
+//! 2 s, and back when a new one starts (the gateway is never restarted); zenoh puts on command-like keys under `frictiond/**` reach no subscriber and change
 //! nothing on the robot.
 #![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
@@ -245,11 +245,33 @@ fn the_fleet_sees_the_robot_with_its_counters_and_its_loss() {
     );
     assert!(lost.is_some(), "B never showed the loss: {}", fleet.log());
     assert!(loss < Duration::from_secs(2), "{loss:?}");
+    a.daemon.expect_exit(Duration::from_secs(5));
+    // A new daemon for the robot: the gateway, never restarted, brings it back.
+    let cfg = config(CONFIG);
+    a.daemon = Proc::spawn(
+        "frictiond",
+        &[
+            "run",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--robot",
+            &a.robot,
+        ],
+    );
+    let restarted = Instant::now();
+    let back = poll_until(Duration::from_secs(15), || {
+        std::thread::sleep(Duration::from_millis(20));
+        last_row(&fleet, &a.host, &a.robot).filter(|r| r["alive"] == true)
+    });
+    println!(
+        "the restarted daemon is back on B after {:.2} s",
+        restarted.elapsed().as_secs_f64()
+    );
+    assert!(back.is_some(), "{}", fleet.log());
     let mut fleet = fleet;
     fleet.signal("INT");
     fleet.expect_exit(Duration::from_secs(5));
-    a.daemon.expect_exit(Duration::from_secs(5));
-    for p in [&mut a.gateway, &mut a.sim] {
+    for p in [&mut a.daemon, &mut a.gateway, &mut a.sim] {
         p.signal("INT");
         p.expect_exit(Duration::from_secs(5));
     }

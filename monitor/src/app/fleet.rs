@@ -1,6 +1,6 @@
 //! `frictionmon gateway` and `frictionmon fleet`: the shells of [`crate::fleet`].
 
-use std::io::Write;
+use std::io::{IsTerminal, Write};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -8,8 +8,10 @@ use zenoh::handlers::RingChannel;
 use zenoh::sample::SampleKind;
 use zenoh::Wait;
 
+use super::{Input, TermInput};
 use crate::fleet::gateway::{self, GatewayOptions};
 use crate::fleet::keys::ROOT;
+use crate::fleet::screen;
 use crate::fleet::session::{open, Endpoints};
 use crate::fleet::view::FleetView;
 use crate::fleet::FleetError;
@@ -32,8 +34,8 @@ pub fn gateway(options: &GatewayOptions, stop: &AtomicBool) -> Result<(), FleetE
     Ok(())
 }
 
-/// `frictionmon fleet`: the view every `interval` (one JSON line, or the table), for `duration`
-/// or until `stop`.
+/// `frictionmon fleet`: the view every `interval` (a terminal screen on a terminal, else text
+/// lines, or one JSON line with `json`), for `duration` or until `stop` (or q on the screen).
 pub fn fleet(
     endpoints: &Endpoints,
     json: bool,
@@ -58,7 +60,15 @@ pub fn fleet(
     let mut view = FleetView::default();
     let start = Instant::now();
     let mut last_print: Option<Instant> = None;
-    let mut out = std::io::stdout().lock();
+    let screen = !json && std::io::stdout().is_terminal();
+    let mut terminal = if screen {
+        Some(ratatui::try_init().map_err(|e| FleetError::Usage(format!("terminal: {e}")))?)
+    } else {
+        None
+    };
+    let mut input = TermInput::open();
+    let mut out = std::io::stdout();
+    let mut result = Ok(());
     while !stop.load(Ordering::Relaxed) && duration.is_none_or(|d| start.elapsed() < d) {
         while let Ok(Some(s)) = tokens.try_recv() {
             view.liveliness(s.key_expr().as_str(), s.kind() == SampleKind::Put, now_ns());
@@ -68,20 +78,38 @@ pub fn fleet(
         }
         if last_print.is_none_or(|t| t.elapsed() >= interval) {
             last_print = Some(Instant::now());
-            let text = if json {
-                view.to_json() + "\n"
+            if let Some(t) = terminal.as_mut() {
+                let rows = view.rows();
+                if let Err(e) = t.draw(|f| screen::draw(f, &rows)) {
+                    result = Err(FleetError::Usage(format!("terminal: {e}")));
+                    break;
+                }
             } else {
-                view.to_text() + "\n"
-            };
-            if out
-                .write_all(text.as_bytes())
-                .and_then(|_| out.flush())
-                .is_err()
-            {
-                break;
+                let text = if json {
+                    view.to_json() + "\n"
+                } else {
+                    view.to_text() + "\n"
+                };
+                if out
+                    .write_all(text.as_bytes())
+                    .and_then(|_| out.flush())
+                    .is_err()
+                {
+                    break;
+                }
             }
         }
-        std::thread::sleep(Duration::from_millis(5));
+        if terminal.is_some() {
+            match input.next(Duration::from_millis(5)) {
+                Ok(Some(Input::Quit)) | Err(_) => break,
+                _ => {}
+            }
+        } else {
+            std::thread::sleep(Duration::from_millis(5));
+        }
     }
-    Ok(())
+    if terminal.is_some() {
+        ratatui::restore();
+    }
+    result
 }

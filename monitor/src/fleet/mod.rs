@@ -4,7 +4,8 @@
 //! `frictiond/<host>/<robot>/<topic>` ([`keys`]): every `LoopStats` and, decimated to a rate
 //! (100 Hz by default), the newest `Telemetry` with the window's extremes ([`window`]) so nothing
 //! is lost by decimation; events ([`event`]); and a liveliness token per robot whose stats are
-//! fresh. `frictionmon fleet` folds all of it into one row per robot ([`view`]). Payloads are
+//! fresh. `frictionmon fleet` folds all of it into one row per robot ([`view`]), drawn as a
+//! terminal screen ([`screen`]), as text lines or as JSON. Payloads are
 //! the recording's JSON (crate `frictiond-record`), so a remote consumer decodes exactly what a
 //! local recording holds.
 //!
@@ -29,6 +30,7 @@ pub mod event;
 pub mod gateway;
 pub mod keys;
 pub mod remote;
+pub mod screen;
 pub mod session;
 pub mod view;
 pub mod window;

@@ -76,6 +76,15 @@ pub struct Row {
     pub last_event: String,
     /// Messages that could not be decoded.
     pub bad_messages: u64,
+    /// Cycles whose telemetry the robot's gateway lost before reading it, summed over windows.
+    pub telemetry_lost: u64,
+    /// `LoopStats` this view did not receive (gaps in their `seq`): dropped by the network or
+    /// by a gateway under congestion.
+    pub stats_missed: u64,
+    #[serde(skip)]
+    stats_seq: Option<u64>,
+    #[serde(skip)]
+    stats_start_ns: u64,
 }
 
 /// All robots seen.
@@ -204,6 +213,14 @@ impl FleetView {
 }
 
 fn apply_stats(r: &mut Row, s: &LoopStats) {
+    if let Some(prev) = r
+        .stats_seq
+        .filter(|&p| s.seq > p && s.start_ns == r.stats_start_ns)
+    {
+        r.stats_missed += s.seq - prev - 1;
+    }
+    r.stats_seq = Some(s.seq);
+    r.stats_start_ns = s.start_ns;
     r.state = state_name(s.state).to_string();
     r.compensation = compensation_name(s.compensation).to_string();
     r.cycles = s.cycles;
@@ -217,6 +234,7 @@ fn apply_stats(r: &mut Row, s: &LoopStats) {
 }
 
 fn apply_window(r: &mut Row, w: &WindowSummary, thresholds: Option<&[f64]>) {
+    r.telemetry_lost += w.lost;
     r.rho_min = w.rho_min.iter().copied().reduce(f64::min);
     r.q_err_max_mdeg = w
         .q_err_max_abs

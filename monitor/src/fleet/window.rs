@@ -1,6 +1,7 @@
 //! Decimation without loss: the gateway forwards the newest `Telemetry` of each window and, with
 //! it, the window's extremes (largest |error| and E_fric, smallest rho per joint), so a peak
-//! between two forwarded samples is still seen.
+//! between two forwarded samples is still seen, and how many cycles' telemetry the gateway did
+//! not get to read (a gap in `cycle`: its subscriber buffer overflowed).
 //!
 //! ```
 //! use frictiond_contract::Telemetry;
@@ -8,15 +9,16 @@
 //! let mut w = Window::default();
 //! let mut t = Telemetry::zeroed();
 //! t.n_joints = 2;
-//! t.q_err = [0.0; 7];
+//! t.cycle = 10;
 //! t.q_err[1] = -0.003;
 //! t.rho = [1.0; 7];
 //! w.push(&t);
+//! t.cycle = 13; // cycles 11 and 12 were lost before the gateway read them
 //! t.q_err[1] = 0.001;
 //! t.rho[0] = 0.25;
 //! w.push(&t);
 //! let s = w.take().unwrap();
-//! assert_eq!(s.samples, 2);
+//! assert_eq!((s.samples, s.lost), (2, 2));
 //! assert_eq!(s.q_err_max_abs, vec![0.0, 0.003]);
 //! assert_eq!(s.rho_min, vec![0.25, 1.0]);
 //! assert!(w.take().is_none(), "a window is taken once");
@@ -40,6 +42,8 @@ pub struct WindowSummary {
     pub e_fric_max: Vec<f64>,
     /// Smallest compensation factor rho.
     pub rho_min: Vec<f64>,
+    /// Cycles whose telemetry the gateway lost before reading it (gaps in `cycle`).
+    pub lost: u64,
 }
 
 /// The fold of one window (no allocation until [`Window::take`]).
@@ -52,12 +56,19 @@ pub struct Window {
     q_err_max_abs: [f64; MAX_JOINTS],
     e_fric_max: [f64; MAX_JOINTS],
     rho_min: [f64; MAX_JOINTS],
+    lost: u64,
+    /// The last cycle folded, across windows (a restart of the daemon starts it again).
+    last_cycle: Option<u64>,
 }
 
 impl Window {
     /// Folds one sample.
     pub fn push(&mut self, t: &Telemetry) {
         let n = (t.n_joints as usize).min(MAX_JOINTS);
+        if let Some(last) = self.last_cycle.filter(|&l| t.cycle > l) {
+            self.lost += t.cycle - last - 1;
+        }
+        self.last_cycle = Some(t.cycle);
         if self.samples == 0 {
             self.first_stamp_ns = t.stamp_ns;
             self.q_err_max_abs = [0.0; MAX_JOINTS];
@@ -87,8 +98,12 @@ impl Window {
             q_err_max_abs: self.q_err_max_abs[..n].to_vec(),
             e_fric_max: self.e_fric_max[..n].to_vec(),
             rho_min: self.rho_min[..n].to_vec(),
+            lost: self.lost,
         };
-        *self = Self::default();
+        *self = Self {
+            last_cycle: self.last_cycle,
+            ..Self::default()
+        };
         Some(s)
     }
 }
