@@ -31,6 +31,9 @@ const CONTROLLER_PRIORITY: u8 = 80;
 const RATE_HZ: f64 = 3000.0;
 /// The rate of the scaling phase [Hz].
 const SCALING_RATE_HZ: f64 = 1000.0;
+/// Rounds of one robot without and with the gateway: the machine's drift between windows is
+/// larger than the gateway's effect, so the comparison is of medians over alternating windows.
+const GATEWAY_EFFECT_ROUNDS: usize = 3;
 /// Time a phase runs before its window starts (INIT, phase lock acquisition) [s].
 const WARM_UP_S: f64 = 1.0;
 /// Size of the UDP echo datagram [bytes] (a sample of the contract is 152).
@@ -680,8 +683,9 @@ pub struct Measured {
     pub step_ns: f64,
     /// Scaling at 1 kHz: robot count and one window per robot.
     pub scaling: Vec<(usize, Vec<Option<LoopWindow>>)>,
-    /// One robot at 1 kHz without, then with the gateway attached.
-    pub gateway_effect: [Option<LoopWindow>; 2],
+    /// One robot at 1 kHz without and with the gateway attached, alternating
+    /// ([`GATEWAY_EFFECT_ROUNDS`] rounds of each): (attached, window).
+    pub gateway_effect: Vec<(bool, Option<LoopWindow>)>,
     /// The fleet at 1 kHz: robot count, one window per robot, and the gateway's.
     pub fleet: Vec<(usize, Vec<Option<LoopWindow>>, Option<GatewayWindow>)>,
 }
@@ -734,13 +738,21 @@ pub fn measure(o: &Options) -> Measured {
         scaling.push((n, run_robots(n, "dlr-medical-1khz.toml", edit, s)));
     }
     let edit = |c: &mut Config| c.timing.rate_hz = SCALING_RATE_HZ;
-    phase("1 robot at 1 kHz without, then with the gateway");
-    let gateway_effect = [false, true].map(|g| {
-        run_robots_observed(1, "dlr-medical-1khz.toml", edit, s, g)
-            .0
-            .pop()
-            .flatten()
-    });
+    let mut gateway_effect = Vec::new();
+    for round in 0..GATEWAY_EFFECT_ROUNDS {
+        for g in [false, true] {
+            phase(&format!(
+                "1 robot at 1 kHz {} the gateway, round {}",
+                if g { "with" } else { "without" },
+                round + 1
+            ));
+            let w = run_robots_observed(1, "dlr-medical-1khz.toml", edit, s, g)
+                .0
+                .pop()
+                .flatten();
+            gateway_effect.push((g, w));
+        }
+    }
     let mut fleet = Vec::new();
     for &n in &o.robots {
         phase(&format!("{n} robot(s) at 1 kHz through one gateway"));
@@ -1066,7 +1078,10 @@ pub fn report(o: &Options, m: &Measured, commit: &str) -> String {
         "\nRerun: `./scripts/perf.sh` (about {:.0} minutes; `--seconds S` per window, \
          `--robots 1,2,4,8`). CI runs it for 1 s per window to prove it works \
          (`tests/tests/perf.rs`).",
-        (o.seconds + WARM_UP_S) * (11.0 + 2.0 * o.robots.len() as f64) / 60.0 + 0.5
+        (o.seconds + WARM_UP_S)
+            * (9.0 + 2.0 * GATEWAY_EFFECT_ROUNDS as f64 + 2.0 * o.robots.len() as f64)
+            / 60.0
+            + 0.5
     );
     r
 }
@@ -1116,20 +1131,37 @@ fn fleet_report(r: &mut String, m: &Measured) {
             ok.iter().map(|w| w.allocations).sum::<u64>()
         );
     }
-    let [without, with] = &m.gateway_effect;
-    if let (Some(a), Some(b)) = (without, with) {
-        let ratio = b.wake.p99 / a.wake.p99.max(1.0);
+    let p99s = |attached: bool| -> Vec<f64> {
+        m.gateway_effect
+            .iter()
+            .filter(|(g, _)| *g == attached)
+            .filter_map(|(_, w)| w.as_ref().map(|w| w.wake.p99))
+            .collect()
+    };
+    let median = |mut v: Vec<f64>| -> Option<f64> {
+        v.sort_by(f64::total_cmp);
+        (!v.is_empty()).then(|| v[v.len() / 2])
+    };
+    let allocations: u64 = m
+        .gateway_effect
+        .iter()
+        .filter_map(|(_, w)| w.as_ref().map(|w| w.allocations))
+        .sum();
+    let list = |v: &[f64]| v.iter().map(|x| us(*x)).collect::<Vec<_>>().join(", ");
+    let (without, with) = (p99s(false), p99s(true));
+    if let (Some(a), Some(b)) = (median(without.clone()), median(with.clone())) {
+        let ratio = b / a.max(1.0);
         let _ =
             writeln!(
             r,
-            "\nOne robot, one run, without and then with the gateway attached: wake latency p99 \
-             {} us and {} us (ratio {ratio:.3}; target within 5 %: {}), loop allocations {} and \
-             {}.",
-            us(a.wake.p99),
-            us(b.wake.p99),
+            "\nOne robot, one run, {GATEWAY_EFFECT_ROUNDS} alternating windows without and with \
+             the gateway attached: wake latency p99 without {} us, with {} us; medians {} and \
+             {} us, ratio {ratio:.3} (target within 5 %: {}); loop allocations {allocations}.",
+            list(&without),
+            list(&with),
+            us(a),
+            us(b),
             if (ratio - 1.0).abs() <= 0.05 { "met" } else { "not met" },
-            a.allocations,
-            b.allocations
         );
     }
 }

@@ -54,7 +54,8 @@ fn one_second_per_window_yields_every_figure_and_leaves_nothing_behind() {
             assert!(w.daemon_cpu > 0.0 && w.sim_cpu > 0.0, "{w:?}");
         }
     }
-    for w in &m.gateway_effect {
+    assert!(m.gateway_effect.iter().any(|(g, _)| *g) && m.gateway_effect.iter().any(|(g, _)| !*g));
+    for (_, w) in &m.gateway_effect {
         has_numbers(w.as_ref().unwrap(), "with and without the gateway");
     }
     for (n, runs, gateway) in &m.fleet {
@@ -78,7 +79,7 @@ fn one_second_per_window_yields_every_figure_and_leaves_nothing_behind() {
         "| 2 | ",
         "Where the machine runs out",
         "## The fleet: robots through one gateway",
-        "without and then with the gateway attached",
+        "alternating windows without and with the gateway attached",
     ] {
         assert!(text.contains(row), "report lacks {row:?}:\n{text}");
     }

@@ -5,7 +5,9 @@
 //! every `LoopStats`, the newest `Telemetry` and the window's extremes at the decimation rate,
 //! and the events derived from the stats. Robots are found by listing the host's iceoryx2
 //! services every second; a robot appears when its stats are fresh and is lost when they stop
-//! ([`crate::model::FRESH_NS`]), which also drops its liveliness token.
+//! ([`crate::model::FRESH_NS`]), which also drops its liveliness token; after
+//! [`LET_GO_AFTER`] without fresh stats the gateway closes its subscribers, so the robot's
+//! services can go, and finds it again when they come back.
 //!
 //! Read-only by construction: the gateway declares no zenoh subscriber, queryable or querier,
 //! so nothing from the network reaches it, and it opens no iceoryx2 publisher.
@@ -37,6 +39,9 @@ use crate::source::{drain, drain_opt, Source};
 pub const POLL: Duration = Duration::from_millis(5);
 /// How often it lists the host's services for new robots.
 pub const DISCOVER_EVERY: Duration = Duration::from_secs(1);
+/// A robot lost this long is let go (its subscribers closed, so its services can go); it is
+/// found again when its services come back.
+pub const LET_GO_AFTER: Duration = Duration::from_secs(5);
 /// Default telemetry rate [Hz].
 pub const DEFAULT_RATE_HZ: f64 = 100.0;
 
@@ -54,7 +59,7 @@ pub struct GatewayOptions {
 /// What the gateway counted, for its exit line.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct GatewayCounts {
-    /// Robots found.
+    /// Robots found (a robot let go and found again counts again).
     pub robots: usize,
     /// Messages published.
     pub published: u64,
@@ -69,9 +74,12 @@ struct Robot {
     prev: Option<Box<LoopStats>>,
     window: Window,
     newest: Option<Box<Telemetry>>,
-    last_forward: Instant,
+    /// When the next window ends (on a grid of the rate's period).
+    next_forward: Instant,
     publishers: Vec<Publisher<'static>>,
     token: Option<LivelinessToken>,
+    /// Since when it is not alive (found, or lost).
+    dead_since: Option<Instant>,
 }
 
 /// The names of the robots whose stats service exists on this host.
@@ -122,9 +130,10 @@ impl Robot {
             prev: None,
             window: Window::default(),
             newest: None,
-            last_forward: Instant::now(),
+            next_forward: Instant::now(),
             publishers,
             token: None,
+            dead_since: Some(Instant::now()),
         })
     }
 
@@ -177,8 +186,13 @@ impl Robot {
         });
         self.window = window;
         self.newest = newest;
-        if self.last_forward.elapsed() >= period {
-            self.last_forward = Instant::now();
+        let now_i = Instant::now();
+        if now_i >= self.next_forward {
+            // On the grid: the rate holds whatever the poll's jitter; after a stall, from now.
+            self.next_forward += period;
+            if self.next_forward <= now_i {
+                self.next_forward = now_i + period;
+            }
             if let Some(t) = self.newest.take() {
                 text.clear();
                 encode(&mut text, t.as_ref());
@@ -238,17 +252,24 @@ pub fn run(options: &GatewayOptions, stop: &AtomicBool) -> Result<GatewayCounts,
                 match Robot::open(&session, &options.host, &name) {
                     Ok(r) => {
                         eprintln!("frictionmon gateway: robot {name} found");
+                        counts.robots += 1;
                         robots.insert(name, r);
                     }
                     Err(e) => eprintln!("frictionmon gateway: robot {name}: {e}"),
                 }
             }
-            counts.robots = robots.len();
         }
         for (name, r) in &mut robots {
             let key = robot_key(&options.host, name);
             r.poll(&session, &key, period, &mut counts, &mut cpus);
         }
+        robots.retain(|name, r| {
+            let keep = r.dead_since.is_none_or(|t| t.elapsed() < LET_GO_AFTER);
+            if !keep {
+                eprintln!("frictionmon gateway: robot {name} let go ({LET_GO_AFTER:?} without fresh stats)");
+            }
+            keep
+        });
         std::thread::sleep(POLL);
     }
     Ok(counts)
