@@ -201,6 +201,16 @@ fn the_fleet_sees_the_robot_with_its_counters_and_its_loss() {
     };
     assert!(count("telemetry") > 50 && count("stats") > 10, "{rec}");
 
+    // A robot that stays is never let go (found once, longer than the let-go time).
+    let let_go = frictionmon::fleet::gateway::LET_GO_AFTER + Duration::from_secs(1);
+    std::thread::sleep(let_go.saturating_sub(start.elapsed()));
+    let log = a.gateway.log();
+    assert_eq!(
+        log.matches(&format!("robot {} found", a.robot)).count(),
+        1,
+        "{log}"
+    );
+    assert!(!log.contains(&format!("robot {} let go", a.robot)), "{log}");
     // Counters: what B shows is a LoopStats the daemon published, at most one stats period old.
     std::thread::sleep(Duration::from_secs(1));
     let now = frictiond_ipc::clock::now_ns();

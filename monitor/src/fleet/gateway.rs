@@ -73,7 +73,7 @@ struct Robot {
     alive: bool,
     prev: Option<Box<LoopStats>>,
     window: Window,
-    newest: Option<Box<Telemetry>>,
+    newest: Option<Telemetry>,
     /// When the next window ends (on a grid of the rate's period).
     next_forward: Instant,
     publishers: Vec<Publisher<'static>>,
@@ -182,7 +182,7 @@ impl Robot {
         let mut newest = self.newest.take();
         drain_opt(&self.source.telemetry, |t| {
             window.push(t);
-            newest = Some(Box::new(*t));
+            newest = Some(*t);
         });
         self.window = window;
         self.newest = newest;
@@ -195,7 +195,7 @@ impl Robot {
             }
             if let Some(t) = self.newest.take() {
                 text.clear();
-                encode(&mut text, t.as_ref());
+                encode(&mut text, &t);
                 publish(
                     self.publisher(FleetTopic::Telemetry),
                     text.as_bytes(),
@@ -217,9 +217,11 @@ impl Robot {
                     .declare_token(key.to_string())
                     .wait()
                     .ok();
+                self.dead_since = None;
                 self.event(&Event::Appeared, counts);
             } else {
                 self.token = None;
+                self.dead_since = Some(Instant::now());
                 self.event(&Event::Lost, counts);
             }
         }

@@ -2,11 +2,12 @@
 //!
 //! ```
 //! use frictionmon::fleet::screen::draw;
-//! use frictionmon::fleet::view::Row;
+//! use frictionmon::fleet::view::FleetView;
 //! use ratatui::{backend::TestBackend, Terminal};
+//! let mut view = FleetView::default();
+//! view.liveliness("frictiond/cell-a/arm1", true, 0);
 //! let mut t = Terminal::new(TestBackend::new(110, 6)).unwrap();
-//! let row = Row { host: "cell-a".into(), robot: "arm1".into(), alive: true, ..Row::default() };
-//! t.draw(|f| draw(f, &[row])).unwrap();
+//! t.draw(|f| draw(f, &view.rows())).unwrap();
 //! let text: String = t.backend().buffer().content().iter().map(|c| c.symbol()).collect();
 //! assert!(text.contains("cell-a") && text.contains("arm1"));
 //! ```

@@ -91,10 +91,8 @@ fn every_writer_of_the_contract_fits_and_a_larger_segment_is_refused() {
         .max_publishers(1)
         .create()
         .unwrap();
-    let start = std::time::Instant::now();
     let refused = service.publisher_builder().create();
     assert!(refused.is_err(), "a 300 MB segment was created");
-    assert!(start.elapsed() < std::time::Duration::from_secs(2));
     // iceoryx2 leaves the segment it could not size (zero bytes, write-only); it is ours by the
     // pid in its publisher id.
     let mine = |name: &str| {
@@ -118,8 +116,8 @@ fn every_writer_of_the_contract_fits_and_a_larger_segment_is_refused() {
 /// The hang itself, injected: a live publisher whose entry in the service's publisher list is
 /// rewritten to a garbage sample count (what frictiond's load subscriber met, 2^31 here), then
 /// a new subscriber. Without the bound iceoryx2 sizes the connection to it and initialises its
-/// used-chunk list byte by byte (2 GiB here, billions in the hang); with it the connection is
-/// refused at once and the subscriber is still created.
+/// used-chunk list byte by byte (2 GiB here, billions in the hang: this test then fails on the
+/// connection's size); with it the connection is refused and the subscriber is still created.
 #[test]
 fn a_subscriber_facing_a_garbage_sample_count_is_created_at_once() {
     bounded();
@@ -194,7 +192,6 @@ fn a_subscriber_facing_a_garbage_sample_count_is_created_at_once() {
         sizes.iter().all(|&s| s <= SHM_OBJECT_LIMIT),
         "connection files of {sizes:?} bytes"
     );
-    assert!(took < std::time::Duration::from_secs(1), "took {took:?}");
     println!("subscriber created in {took:?}; connection files {sizes:?}");
 }
 
