@@ -11,6 +11,8 @@ use frictiond_record::decode::decode;
 use frictiond_record::Payload;
 use zenoh::Wait;
 
+use frictionmon::fleet::session::Endpoints;
+
 use crate::perf::{cpu_seconds, Dist};
 use crate::Proc;
 
@@ -47,16 +49,11 @@ impl Observer {
             "frictionmon",
             &["gateway", "--host", &host, "--listen", &endpoint],
         );
-        let mut config = zenoh::Config::default();
-        for (k, v) in [
-            ("mode", r#""peer""#.to_string()),
-            ("listen/endpoints", "[]".to_string()),
-            ("connect/endpoints", format!(r#"["{endpoint}"]"#)),
-            ("scouting/multicast/enabled", "false".to_string()),
-        ] {
-            config.insert_json5(k, &v).expect("zenoh configuration");
-        }
-        let session = zenoh::open(config).wait().expect("zenoh session");
+        let session = frictionmon::fleet::session::open(&Endpoints {
+            listen: Vec::new(),
+            connect: vec![endpoint],
+        })
+        .expect("zenoh session");
         let from = Arc::new(AtomicU64::new(u64::MAX));
         let latencies = Arc::new(Mutex::new(Vec::new()));
         let (f, l) = (from.clone(), latencies.clone());

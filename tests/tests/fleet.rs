@@ -14,6 +14,7 @@ use frictiond_contract::topic::Message;
 use frictiond_contract::{Load, LoopStats, Setpoint, TorqueCommand};
 use frictiond_ipc::services::open_publish_subscribe;
 use frictiond_tests::{config, node, poll_until, unique_robot, Proc, Recorder};
+use frictionmon::fleet::session::Endpoints;
 use iceoryx2::prelude::*;
 use serde_json::Value;
 use zenoh::Wait;
@@ -298,16 +299,11 @@ fn puts_on_command_like_keys_reach_nothing_and_change_nothing() {
         "{}",
         a.gateway.log()
     );
-    let mut config = zenoh::Config::default();
-    config.insert_json5("mode", r#""peer""#).unwrap();
-    config.insert_json5("listen/endpoints", "[]").unwrap();
-    config
-        .insert_json5("connect/endpoints", &format!(r#"["{}"]"#, a.endpoint))
-        .unwrap();
-    config
-        .insert_json5("scouting/multicast/enabled", "false")
-        .unwrap();
-    let session = zenoh::open(config).wait().unwrap();
+    let session = frictionmon::fleet::session::open(&Endpoints {
+        listen: Vec::new(),
+        connect: vec![a.endpoint.clone()],
+    })
+    .unwrap();
     let mut matched = Vec::new();
     for suffix in ["command", "setpoint", "load", "ack", "stats", "sensor"] {
         for key in [
