@@ -16,10 +16,10 @@
 //! use frictiond::actuation::{Acted, CommandHistory};
 //! use frictiond_contract::APPLIED_NONE;
 //! use frictiond_model::dynamics::V7;
-//! let rest = Acted { u_m: V7::repeat(1.0), compensation: V7::zeros() };
+//! let rest = Acted { u_m: V7::repeat(1.0), ..Acted::zero() };
 //! let mut h = CommandHistory::new(rest);
-//! h.record(7, &V7::repeat(20.0), &V7::repeat(0.5));
-//! h.record(8, &V7::repeat(21.0), &V7::repeat(0.5));
+//! h.record(7, &Acted { u_m: V7::repeat(20.0), ..Acted::zero() });
+//! h.record(8, &Acted { u_m: V7::repeat(21.0), ..Acted::zero() });
 //! assert_eq!(h.acting(7).u_m[0], 20.0); // applied one period late
 //! assert_eq!(h.acting(APPLIED_NONE).u_m[0], 1.0); // braked: the rest torque
 //! ```
@@ -41,6 +41,20 @@ pub struct Acted {
     pub u_m: V7,
     /// The friction compensation in it, rho tau_f_hat (or the model friction) [Nm].
     pub compensation: V7,
+    /// The hybrid feedforward of that cycle, unscaled (hybrid.rs): the friction the identified
+    /// model expected over the interval [Nm].
+    pub feedforward: V7,
+}
+
+impl Acted {
+    /// No torque at all.
+    pub fn zero() -> Self {
+        Self {
+            u_m: V7::zeros(),
+            compensation: V7::zeros(),
+            feedforward: V7::zeros(),
+        }
+    }
 }
 
 /// The last [`DEPTH`] commands sent, by seq; fixed size, no allocation.
@@ -74,12 +88,9 @@ impl CommandHistory {
     }
 
     /// Remembers the command answering sample `seq`.
-    pub fn record(&mut self, seq: u64, u_m: &V7, compensation: &V7) {
+    pub fn record(&mut self, seq: u64, acted: &Acted) {
         self.seqs[self.next] = seq;
-        self.acted[self.next] = Acted {
-            u_m: *u_m,
-            compensation: *compensation,
-        };
+        self.acted[self.next] = *acted;
         self.next = (self.next + 1) % DEPTH;
     }
 
@@ -118,10 +129,13 @@ impl CommandHistory {
             let a = self.newest_up_to((seq - j.min(seq)).saturating_sub(lag));
             sum.u_m += a.u_m;
             sum.compensation += a.compensation;
+            sum.feedforward += a.feedforward;
         }
+        let n = n as f64;
         Acted {
-            u_m: sum.u_m / n as f64,
-            compensation: sum.compensation / n as f64,
+            u_m: sum.u_m / n,
+            compensation: sum.compensation / n,
+            feedforward: sum.feedforward / n,
         }
     }
 
@@ -152,7 +166,11 @@ impl CommandHistory {
     }
 }
 
-crate::snapshot!(Acted { u_m, compensation });
+crate::snapshot!(Acted {
+    u_m,
+    compensation,
+    feedforward
+});
 crate::snapshot!(CommandHistory { seqs, acted, next, rest, unmatched }
     check |h| h.next < DEPTH, "a history position below DEPTH");
 
@@ -164,16 +182,25 @@ mod tests {
         V7::repeat(u)
     }
 
+    /// A command of `u` with compensation `c`, of which `c` is feedforward.
+    fn acted(u: f64, c: f64) -> Acted {
+        Acted {
+            u_m: torque(u),
+            compensation: torque(c),
+            feedforward: torque(c),
+        }
+    }
+
     #[test]
     fn each_reported_seq_gets_the_torque_sent_for_it_for_the_last_depth_commands() {
         let rest = Acted {
             u_m: torque(-1.0),
-            compensation: torque(0.0),
+            ..Acted::zero()
         };
         let mut h = CommandHistory::new(rest);
         assert_eq!(h.acting(3), rest, "nothing sent yet");
         for seq in 1..=20u64 {
-            h.record(seq, &torque(seq as f64), &torque(0.1 * seq as f64));
+            h.record(seq, &acted(seq as f64, 0.1 * seq as f64));
         }
         for seq in 13..=20u64 {
             assert_eq!(h.acting(seq).u_m, torque(seq as f64));
@@ -192,17 +219,14 @@ mod tests {
     /// sent by then: 12 - 2) and (12, 13] under command 11, which it reports.
     #[test]
     fn over_unseen_samples_each_interval_gets_the_command_newest_then() {
-        let rest = Acted {
-            u_m: torque(0.0),
-            compensation: torque(0.0),
-        };
-        let mut h = CommandHistory::new(rest);
-        h.record(10, &torque(10.0), &torque(1.0));
-        h.record(11, &torque(20.0), &torque(3.0));
-        h.record(13, &torque(40.0), &torque(5.0));
+        let mut h = CommandHistory::new(Acted::zero());
+        h.record(10, &acted(10.0, 1.0));
+        h.record(11, &acted(20.0, 3.0));
+        h.record(13, &acted(40.0, 5.0));
         let a = h.acting_over(13, 11, 2);
         assert_eq!(a.u_m, torque(15.0));
         assert_eq!(a.compensation, torque(2.0));
+        assert_eq!(a.feedforward, torque(2.0));
         assert_eq!(h.acting_over(14, 13, 1).u_m, torque(40.0), "no gap");
         // Before the first command: the rest torque.
         assert_eq!(h.acting_over(11, 10, 3).u_m, torque(10.0 / 3.0));

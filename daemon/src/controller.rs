@@ -61,8 +61,10 @@ use crate::collision::{
 use crate::energy::{EnergyMonitor, EnergyParams};
 use crate::filters::{FilteredDerivative, LowPass, LowPass2};
 use crate::friction::model_friction;
+use crate::hybrid::Hybrid;
 use crate::load::LoadBlend;
 use crate::observer::FrictionObserver;
+use crate::online_friction::{OnlineFriction, OnlineParams};
 use crate::reference::Reference;
 
 /// How a step ended.
@@ -128,6 +130,8 @@ pub struct LawParams {
     pub feedforward: Feedforward,
     /// Model compensation: no friction below this motor speed [rad/s].
     pub deadband: f64,
+    /// Hybrid: the feedforward's sign ramps over this commanded motor speed [rad/s].
+    pub hybrid_band: f64,
 }
 
 /// Cut-offs of the signal conditioning [Hz].
@@ -156,6 +160,13 @@ pub struct ControllerParams {
     pub energy: EnergyParams,
     /// Whether the energy monitor acts (rho = 1 otherwise).
     pub energy_enabled: bool,
+    /// A motor's reference is at rest for the energy monitor when commanded slower than
+    /// `rest_speed` [rad/s] for `rest_after_s` [s].
+    pub rest_speed: f64,
+    /// See `rest_speed`.
+    pub rest_after_s: f64,
+    /// Online friction identification (hybrid's feedforward values, drift alert).
+    pub online: OnlineParams,
     /// The reference.
     pub trajectory: TrajectoryConfig,
     /// The configured payload on the tip (`robot.payload`) and how long a new one takes to
@@ -182,6 +193,7 @@ impl ControllerParams {
                 beta: valid.beta,
                 feedforward: c.controller.feedforward,
                 deadband: c.compensation.model_deadband,
+                hybrid_band: c.compensation.hybrid_band,
             },
             filters: FilterParams {
                 velocity_cutoff_hz: c.observer.velocity_cutoff_hz,
@@ -198,8 +210,21 @@ impl ControllerParams {
                 hysteresis: c.energy.hysteresis,
                 fall_rate: c.energy.fall_rate,
                 recovery_rate: c.energy.recovery_rate,
+                rest_threshold: v7(&c.energy.rest_threshold_j.0),
+                retrip_factor: c.energy.retrip_factor,
             },
             energy_enabled: c.energy.enabled,
+            rest_speed: c.energy.rest_speed,
+            rest_after_s: c.energy.rest_after_s,
+            online: OnlineParams {
+                l,
+                f_c: valid.model.f_c,
+                f_v: valid.model.f_v,
+                forgetting_s: c.identification.forgetting_s,
+                min_speed: c.identification.min_speed,
+                drift_alert: c.identification.drift_alert,
+                drift_hold_s: c.identification.drift_hold_s,
+            },
             trajectory: c.trajectory.clone(),
             load: (
                 c.robot.payload.map_or(Inertial::ZERO, |p| p.inertial()),
@@ -245,6 +270,12 @@ pub struct Controller {
     observer: FrictionObserver,
     energy: EnergyMonitor,
     energy_enabled: bool,
+    /// How long each motor's reference has not moved [s]; how slow and how long make a rest.
+    still_for: V7,
+    rest_speed: f64,
+    rest_after_s: f64,
+    online: OnlineFriction,
+    hybrid: Hybrid,
     reference: Reference,
     load: LoadBlend,
     /// The link side (collision/): on or off, the observer, the low-pass of its known torque,
@@ -314,6 +345,17 @@ impl Controller {
             observer: FrictionObserver::new(&p.observer_l, &m.j_m, dt),
             energy: EnergyMonitor::new(&p.energy, dt),
             energy_enabled: p.energy_enabled,
+            still_for: V7::zeros(),
+            rest_speed: p.rest_speed,
+            rest_after_s: p.rest_after_s,
+            online: OnlineFriction::new(&p.online, dt),
+            hybrid: Hybrid::new(
+                p.filters.velocity_cutoff_hz,
+                &p.observer_l,
+                &m.j_m,
+                p.law.hybrid_band,
+                dt,
+            ),
             reference: Reference::new(&p.trajectory),
             load: LoadBlend::new(
                 p.load.0,
@@ -342,10 +384,7 @@ impl Controller {
             ),
             k_r: p.collision.k_r,
             paused_at: 0.0,
-            history: CommandHistory::new(Acted {
-                u_m: V7::zeros(),
-                compensation: V7::zeros(),
-            }),
+            history: CommandHistory::new(Acted::zero()),
             tau_am_prev: V7::zeros(),
             tau_d_prev: None,
             poisoned: false,
@@ -401,7 +440,11 @@ impl Controller {
         self.torque_rate.reset(&tau);
         self.observer
             .reset(&V7::zeros(), &V7::zeros(), &V7::zeros());
+        self.hybrid.reset();
+        // What was identified stays: a restart does not change the friction.
+        self.online.restart(&V7::zeros());
         self.energy.reset(&theta_m, &V7::zeros(), &tau_am);
+        self.still_for = V7::zeros();
         // At rest: p = 0, and the known torque is the spring's against gravity. A reaction in
         // force stays (a restart does not mean the contact is gone); its quiet time decides.
         let drive = tau - self.law.arm.gravity(&q0);
@@ -418,7 +461,7 @@ impl Controller {
         // if the drive had balanced the measured joint torque.
         self.history.reset(Acted {
             u_m: tau_am,
-            compensation: V7::zeros(),
+            ..Acted::zero()
         });
         self.tau_d_prev = None;
         self.poisoned = false;
@@ -519,6 +562,20 @@ impl Controller {
             q_d = q_d * (1.0 - w) + q * w;
         }
         let u_cm = c.torque_to_motor(&u_c);
+        // The hybrid's feedforward on the commanded motor velocity, with the values identified
+        // up to the previous cycle (hybrid.rs).
+        let v_d = c.motor_from_theta(&theta_d_dot);
+        let feedforward = self
+            .hybrid
+            .feedforward(self.online.f_c(), self.online.f_v(), &v_d);
+        // The energy monitor's rest, per motor: commanded slower than rest_speed for
+        // rest_after_s (energy.rs).
+        let mut at_rest = 0u32;
+        for i in 0..MAX_JOINTS {
+            let still = w == 0.0 && v_d[i].abs() <= self.rest_speed;
+            self.still_for[i] = if still { self.still_for[i] + dt } else { 0.0 };
+            at_rest |= u32::from(self.still_for[i] >= self.rest_after_s) << i;
+        }
 
         // Observer (step 7) on the torque that acted over the interval this sample closes (the
         // bridge names it, `applied_seq`), filtered like the velocity: the interval-mean net
@@ -534,13 +591,21 @@ impl Controller {
             .net_torque
             .update(&(acted.u_m - (self.tau_am_prev + tau_am) * 0.5), dt);
         let tau_f_hat = self.observer.update(&V7::zeros(), &net, &v, dt);
+        let residual = self.hybrid.residual(&tau_f_hat, &acted.feedforward, dt);
+        self.online.update(&v, &tau_f_hat, dt);
         self.tau_am_prev = tau_am;
         // Energy monitor (step 8) on the same interval: the torque that acted minus the
         // compensation in it is the controller's part u_cm of eq. (19), saturation included, so
         // E_fric is the energy of compensation and friction alone (energy.rs).
         if self.energy_enabled {
-            self.energy
-                .update(&theta_m, &v, &(acted.u_m - acted.compensation), &tau_am, dt);
+            self.energy.update(
+                &theta_m,
+                &v,
+                &(acted.u_m - acted.compensation),
+                &tau_am,
+                at_rest,
+                dt,
+            );
         }
         let rho = if self.energy_enabled {
             *self.energy.rho()
@@ -555,6 +620,7 @@ impl Controller {
             CompensationMode::None => V7::zeros(),
             CompensationMode::Model => tau_f_model * scale,
             CompensationMode::Observer => rho.component_mul(&tau_f_hat) * scale,
+            CompensationMode::Hybrid => rho.component_mul(&(feedforward + residual)) * scale,
         };
         let u_m = (u_cm + compensation).zip_map(&law.tau_max, |u, max| u.clamp(-max, max));
 
@@ -562,12 +628,18 @@ impl Controller {
         tel.q_err.copy_from_slice((q_d - q).as_slice());
         tel.tau_f_hat.copy_from_slice(tau_f_hat.as_slice());
         tel.tau_f_model.copy_from_slice(tau_f_model.as_slice());
+        tel.tau_f_ff.copy_from_slice(feedforward.as_slice());
+        tel.energy_tripped = self.energy.tripped();
+        tel.friction_drift = self.online.drift();
+        tel.at_rest = at_rest;
         tel.e_fric.copy_from_slice(self.energy.e_fric().as_slice());
+        tel.e_rest.copy_from_slice(self.energy.e_rest().as_slice());
         tel.rho.copy_from_slice(rho.as_slice());
         tel.tau_residual.copy_from_slice((tau - tau_d).as_slice());
         self.link_telemetry(&mut cmd, &mut tel, &r, flags, awaiting_ack);
 
         let all_finite = u_m.iter().all(|x| x.is_finite())
+            && feedforward.iter().all(|x| x.is_finite())
             && tel.q_err.iter().all(|x| x.is_finite())
             && tau_f_hat.iter().all(|x| x.is_finite())
             && r.iter().all(|x| x.is_finite())
@@ -576,7 +648,14 @@ impl Controller {
             self.poisoned = true;
             return self.fault(cmd, tel);
         }
-        self.history.record(sample.seq, &u_m, &compensation);
+        self.history.record(
+            sample.seq,
+            &Acted {
+                u_m,
+                compensation,
+                feedforward,
+            },
+        );
         self.tau_d_prev = Some(tau_d);
         cmd.mode = MODE_ACTIVE;
         cmd.u_m.copy_from_slice(u_m.as_slice());
@@ -697,7 +776,9 @@ impl Controller {
             &mut tel.q_err,
             &mut tel.tau_f_hat,
             &mut tel.tau_f_model,
+            &mut tel.tau_f_ff,
             &mut tel.e_fric,
+            &mut tel.e_rest,
             &mut tel.q_d,
             &mut tel.tau_ext_hat,
         ] {
@@ -749,6 +830,17 @@ impl Controller {
         self.reaction.acknowledge()
     }
 
+    /// The online-identified friction per motor: f_c [Nm], f_v [Nm s/rad] and their standard
+    /// errors (online_friction.rs).
+    pub fn friction_identified(&self) -> [V7; 4] {
+        [
+            *self.online.f_c(),
+            *self.online.f_v(),
+            self.online.f_c_sd(),
+            self.online.f_v_sd(),
+        ]
+    }
+
     /// Whether a non-finite value was seen since the last successful `reset`.
     pub fn is_poisoned(&self) -> bool {
         self.poisoned
@@ -774,4 +866,7 @@ crate::snapshot!(Controller {
     detector,
     reaction,
     paused_at,
+    still_for,
+    online,
+    hybrid,
 });

@@ -177,6 +177,10 @@ impl Cycle {
         stats.compensation = p.controller.mode.code();
         stats.timing = p.rules.code;
         stats.e_fric_threshold = p.e_fric_threshold;
+        let online = &p.controller.online;
+        stats.f_c_calibrated.copy_from_slice(online.f_c.as_slice());
+        stats.f_v_calibrated.copy_from_slice(online.f_v.as_slice());
+        stats.friction_drift_fraction = online.drift_alert;
         let collision = &p.controller.collision;
         stats
             .contact_threshold
@@ -270,13 +274,23 @@ impl Cycle {
         }
         // What follows from the state rather than being part of it: the arm's payload.
         loaded.controller.apply_load();
-        loaded.report_load();
+        loaded.report_derived();
         *self = loaded;
         Ok(())
     }
 
-    /// The load in force, into the statistics.
-    fn report_load(&mut self) {
+    /// What follows from the controller's state, into the statistics: the load in force and
+    /// the online-identified friction.
+    fn report_derived(&mut self) {
+        let [f_c, f_v, f_c_sd, f_v_sd] = self.controller.friction_identified();
+        for (to, from) in [
+            (&mut self.stats.f_c_hat, f_c),
+            (&mut self.stats.f_v_hat, f_v),
+            (&mut self.stats.f_c_sd, f_c_sd),
+            (&mut self.stats.f_v_sd, f_v_sd),
+        ] {
+            to.copy_from_slice(from.as_slice());
+        }
         let (load, seq, blend) = self.controller.load_in_force();
         self.stats.load_seq = seq;
         self.stats.load_blend = blend;
@@ -299,10 +313,17 @@ impl Cycle {
         }
     }
 
-    /// The link side's counters from a stepped cycle's telemetry: rising edges against the
-    /// previous stepped cycle, the peak estimate, the reaction and the link.
-    fn count_contacts(&mut self, tel: &Telemetry) {
+    /// The counters of events from a stepped cycle's telemetry, rising edges against the
+    /// previous stepped cycle: energy trips per motor, friction drift alerts; the link side's
+    /// contacts and collisions, the peak estimate, the reaction and the link.
+    fn count_events(&mut self, tel: &Telemetry) {
         let s = &mut self.stats;
+        s.energy_trips +=
+            u64::from((tel.energy_tripped & !self.last_step.energy_tripped).count_ones());
+        if tel.friction_drift != 0 && self.last_step.friction_drift == 0 {
+            s.friction_drift_alerts += 1;
+        }
+        s.friction_drift = tel.friction_drift;
         if tel.contact != 0 && self.last_step.contact == 0 {
             s.contacts += 1;
         }
@@ -380,7 +401,7 @@ impl Cycle {
                         (cmd, tel) = (out.command, out.telemetry);
                         stepped = out.outcome == StepOutcome::Active;
                         if stepped {
-                            self.count_contacts(&tel);
+                            self.count_events(&tel);
                             self.last_step = tel;
                         } else {
                             let tr = self.supervisor.controller_fault();
@@ -450,7 +471,7 @@ impl Cycle {
         if input.ack {
             tel.flags |= TELEMETRY_ACK;
         }
-        self.report_load();
+        self.report_derived();
         Decision {
             command: answered.then_some(cmd),
             telemetry: tel,
@@ -521,7 +542,7 @@ fn counted(f: &Field) -> bool {
     f.counter.is_some()
         || matches!(
             f.name,
-            "state" | "pacing" | "tau_ext_peak" | "reaction" | "contact_link"
+            "state" | "pacing" | "tau_ext_peak" | "reaction" | "contact_link" | "friction_drift"
         )
 }
 

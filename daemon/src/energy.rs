@@ -28,8 +28,25 @@
 //! Reaction: a motor trips when E_fric exceeds its threshold and stays tripped until E_fric
 //! falls below hysteresis x threshold (a Schmitt trigger). While tripped, `switch-off` drives the
 //! compensation scale rho towards 0 and `scale-down` towards threshold / (the largest E_fric
-//! since the trip); released, rho recovers towards 1. rho moves at most `fall_rate` [1/s] down
-//! and `recovery_rate` [1/s] up, so neither reaction is a torque step.
+//! since the trip); released, rho recovers towards its ceiling (1 in motion). rho moves at most
+//! `fall_rate` [1/s] down and `recovery_rate` [1/s] up, so neither reaction is a torque step.
+//!
+//! Rest (what tells the limit cycle of E3 from a stick-slip at a reversal): the caller says
+//! which motors' references are at rest (commanded slower than `energy.rest_speed` for
+//! `energy.rest_after_s`; per motor, because the differential motor of a coupled pair rests
+//! while both its joints move). A resting reference asks nothing of the motor, so energy that friction and compensation generate then
+//! is the stick-slip limit cycle (Fig. 5) and nothing else; in motion, a reversal's stick-slip
+//! generates as much (RESULTS.md, the benign floor) and is normal. So at rest a second, lower
+//! threshold applies to E_rest, the energy generated over any interval that lies both in the
+//! window and in the rest (E_rest <= E_fric: the move before the rest does not count), and each
+//! trip at rest multiplies the ceiling rho returns to at rest by `retrip_factor`: when the
+//! compensation comes back at the stuck end point and the stick-slip starts again, it comes
+//! back weaker each time, until the stick-slip cannot restart (with rho < 1 a sticking motor's
+//! estimate converges to u_c / (1 - rho) instead of ramping like an integrator up to breakaway).
+//! The ceiling is remembered from rest to rest, because a limit cycle that one end point had
+//! starts again at the next; a rest that ends without a trip raises it again by
+//! 1 / `retrip_factor`, up to 1. In motion rho returns to 1. E_fric stays eq. (19): the
+//! measurement is the same, only what it is compared with changes.
 //!
 //! ```
 //! use frictiond::energy::{EnergyMonitor, EnergyParams};
@@ -39,6 +56,7 @@
 //!     j_m: V7::repeat(0.3), f_v: V7::repeat(2.0), l: V7::repeat(700.0),
 //!     window: 100, threshold: V7::repeat(0.01), reaction: Reaction::SwitchOff,
 //!     hysteresis: 0.5, fall_rate: 50.0, recovery_rate: 2.0,
+//!     rest_threshold: V7::repeat(0.001), retrip_factor: 0.5,
 //! };
 //! let dt = 1e-3;
 //! let mut m = EnergyMonitor::new(&p, dt);
@@ -47,7 +65,7 @@
 //! let mut theta = V7::zeros();
 //! for _ in 0..50 {
 //!     theta += V7::repeat(1e-3);
-//!     m.update(&theta, &V7::repeat(1.0), &V7::repeat(-5.0), &V7::zeros(), dt);
+//!     m.update(&theta, &V7::repeat(1.0), &V7::repeat(-5.0), &V7::zeros(), 0, dt);
 //! }
 //! assert!(m.e_fric()[0] > 0.01);
 //! assert!(m.rho()[0] < 1.0 && m.rho()[0] >= 1.0 - 50.0 * 50.0 * dt); // falls at 50 /s at most
@@ -81,6 +99,10 @@ pub struct EnergyParams {
     pub fall_rate: f64,
     /// Recovery rate of rho [1/s].
     pub recovery_rate: f64,
+    /// Threshold of E_rest per motor, at rest [J].
+    pub rest_threshold: V7,
+    /// Factor on the ceiling per trip within one rest, in (0, 1].
+    pub retrip_factor: f64,
 }
 
 /// The per-motor energy monitor.
@@ -110,8 +132,18 @@ pub struct EnergyMonitor {
     /// Per motor: E_fric went above the threshold and has not yet fallen below hysteresis x
     /// threshold.
     tripped: [bool; MAX_JOINTS],
-    /// Largest E_fric since the trip [J].
-    e_peak: V7,
+    /// Largest E_fric / threshold (or E_rest / rest threshold) since the trip [-].
+    excess_peak: V7,
+    /// Per motor: the reference was at rest in the previous cycle.
+    at_rest: [bool; MAX_JOINTS],
+    /// Smallest `total` since the rest began [J].
+    rest_min: V7,
+    /// E_rest [J] (module docs), 0 in motion.
+    e_rest: V7,
+    /// What rho returns to at rest [-] (in motion: 1).
+    ceiling: V7,
+    /// Per motor: a trip during the current rest.
+    tripped_in_rest: [bool; MAX_JOINTS],
 }
 
 impl EnergyMonitor {
@@ -134,7 +166,12 @@ impl EnergyMonitor {
             tau_am_prev: V7::zeros(),
             rho: V7::repeat(1.0),
             tripped: [false; MAX_JOINTS],
-            e_peak: V7::zeros(),
+            excess_peak: V7::zeros(),
+            at_rest: [false; MAX_JOINTS],
+            rest_min: V7::zeros(),
+            e_rest: V7::zeros(),
+            ceiling: V7::repeat(1.0),
+            tripped_in_rest: [false; MAX_JOINTS],
             p: p.clone(),
         }
     }
@@ -156,6 +193,9 @@ impl EnergyMonitor {
         self.tau_am_prev = *tau_am;
         self.rho = V7::repeat(1.0);
         self.tripped = [false; MAX_JOINTS];
+        self.at_rest = [false; MAX_JOINTS];
+        self.e_rest = V7::zeros();
+        self.tripped_in_rest = [false; MAX_JOINTS];
     }
 
     /// S = 1/2 J_m v^2 + 1/2 f_v L^-1 nu^2 [J], eq. (16).
@@ -167,8 +207,9 @@ impl EnergyMonitor {
 
     /// One cycle: motor position `theta_m` [rad] and velocity `v` [rad/s] at the new sample,
     /// `u_cm` [Nm] the controller torque (without compensation) applied since the previous
-    /// sample, `tau_am` [Nm] the new joint torque in motor coordinates, `dt` [s] the cycle time.
-    pub fn update(&mut self, theta_m: &V7, v: &V7, u_cm: &V7, tau_am: &V7, dt: f64) {
+    /// sample, `tau_am` [Nm] the new joint torque in motor coordinates, `at_rest` bit i: motor
+    /// i + 1's reference is at rest (module docs), `dt` [s] the cycle time.
+    pub fn update(&mut self, theta_m: &V7, v: &V7, u_cm: &V7, tau_am: &V7, at_rest: u32, dt: f64) {
         let phi = if dt == self.dt_nominal {
             self.phi_nominal
         } else {
@@ -197,28 +238,57 @@ impl EnergyMonitor {
         self.s_prev = s;
         self.theta_prev = *theta_m;
         self.tau_am_prev = *tau_am;
+        for i in 0..MAX_JOINTS {
+            let rest = at_rest & (1 << i) != 0;
+            if rest != self.at_rest[i] {
+                // A rest begins with nothing generated in it; one without a trip lifts the
+                // ceiling.
+                self.rest_min[i] = self.total[i];
+                if !rest && !self.tripped_in_rest[i] {
+                    self.ceiling[i] = (self.ceiling[i] / self.p.retrip_factor).min(1.0);
+                }
+                self.tripped_in_rest[i] = false;
+                self.at_rest[i] = rest;
+            }
+            if rest {
+                self.rest_min[i] = self.rest_min[i].min(self.total[i]);
+                self.e_rest[i] = (self.total[i] - self.rest_min[i]).min(self.e_fric[i]);
+            } else {
+                self.e_rest[i] = 0.0;
+            }
+        }
         self.react(dt);
     }
 
     fn react(&mut self, dt: f64) {
         for i in 0..self.rho.len() {
-            let (e, thr, rho) = (self.e_fric[i], self.p.threshold[i], self.rho[i]);
+            let (thr, rest_thr, rho) = (self.p.threshold[i], self.p.rest_threshold[i], self.rho[i]);
+            let excess = (self.e_fric[i] / thr).max(self.e_rest[i] / rest_thr);
             // A Schmitt trigger: tripped above the threshold, released below hysteresis x
             // threshold, so that E_fric wavering about the threshold cannot stall rho half-way.
-            if e > thr {
-                self.e_peak[i] = if self.tripped[i] {
-                    self.e_peak[i].max(e)
+            if excess > 1.0 {
+                if !self.tripped[i] && self.at_rest[i] {
+                    self.ceiling[i] *= self.p.retrip_factor;
+                    self.tripped_in_rest[i] = true;
+                }
+                self.excess_peak[i] = if self.tripped[i] {
+                    self.excess_peak[i].max(excess)
                 } else {
-                    e
+                    excess
                 };
                 self.tripped[i] = true;
-            } else if e < self.p.hysteresis * thr {
+            } else if excess < self.p.hysteresis {
                 self.tripped[i] = false;
             }
+            let ceiling = if self.at_rest[i] {
+                self.ceiling[i]
+            } else {
+                1.0
+            };
             let target = match (self.tripped[i], self.p.reaction) {
-                (false, _) => 1.0,
+                (false, _) => ceiling,
                 (true, Reaction::SwitchOff) => 0.0,
-                (true, Reaction::ScaleDown) => thr / self.e_peak[i],
+                (true, Reaction::ScaleDown) => ceiling.min(1.0 / self.excess_peak[i]),
             };
             // Never a step: rho tau_f_hat is a torque of up to f_s on the motor.
             let step = (target - rho).clamp(-self.p.fall_rate * dt, self.p.recovery_rate * dt);
@@ -235,11 +305,24 @@ impl EnergyMonitor {
     pub fn rho(&self) -> &V7 {
         &self.rho
     }
+
+    /// E_rest per motor [J]: generated within the window and the current rest, 0 in motion.
+    pub fn e_rest(&self) -> &V7 {
+        &self.e_rest
+    }
+
+    /// Bit i: motor i + 1 is tripped.
+    pub fn tripped(&self) -> u32 {
+        self.tripped
+            .iter()
+            .enumerate()
+            .fold(0, |m, (i, &t)| m | (u32::from(t) << i))
+    }
 }
 
 crate::snapshot!(EnergyMonitor {
     total, block_min, head, in_block, current_min, blocks_lowest, e_fric, nu, s_prev, theta_prev,
-    tau_am_prev, rho, tripped, e_peak,
+    tau_am_prev, rho, tripped, excess_peak, at_rest, rest_min, e_rest, ceiling, tripped_in_rest,
 } check |m| m.head < BLOCKS && m.in_block < m.block_len, "a window position inside the window");
 
 #[cfg(test)]
@@ -260,6 +343,8 @@ mod tests {
             hysteresis: 0.5,
             fall_rate: 50.0,
             recovery_rate: 2.0,
+            rest_threshold: V7::repeat(0.002),
+            retrip_factor: 0.5,
         };
         let mut m = EnergyMonitor::new(&p, DT);
         m.reset(&V7::zeros(), &V7::zeros(), &V7::zeros());
@@ -269,6 +354,27 @@ mod tests {
     /// `cycles` cycles at constant speed `v` with controller torque `u_cm` and no joint torque:
     /// friction and compensation together deliver -u_cm, so the energy rate is -v u_cm.
     fn drive(m: &mut EnergyMonitor, theta: &mut f64, v: f64, u_cm: f64, cycles: usize) {
+        drive_at(m, theta, v, u_cm, false, cycles);
+    }
+
+    /// Every motor at rest, or none.
+    fn mask(rest: bool) -> u32 {
+        if rest {
+            0x7f
+        } else {
+            0
+        }
+    }
+
+    /// [`drive`] with the reference at rest or not.
+    fn drive_at(
+        m: &mut EnergyMonitor,
+        theta: &mut f64,
+        v: f64,
+        u_cm: f64,
+        rest: bool,
+        cycles: usize,
+    ) {
         for _ in 0..cycles {
             *theta += v * DT;
             m.update(
@@ -276,6 +382,7 @@ mod tests {
                 &V7::repeat(v),
                 &V7::repeat(u_cm),
                 &V7::zeros(),
+                mask(rest),
                 DT,
             );
         }
@@ -354,5 +461,64 @@ mod tests {
         drive(&mut m, &mut theta, 0.1, -1.0, 400); // E_fric 0.04 J: four times the threshold
         drive(&mut m, &mut theta, 0.0, 0.0, 200);
         assert!((m.rho()[0] - 0.25).abs() < 1e-9, "rho {}", m.rho()[0]);
+    }
+
+    /// In motion 2 mJ (below the 10 mJ threshold) is normal; at rest the same slip trips on
+    /// the 2 mJ rest threshold, while the move's 5 mJ before the rest does not count.
+    #[test]
+    fn at_rest_a_lower_threshold_applies_to_what_the_rest_generated() {
+        let mut m = monitor(Reaction::SwitchOff);
+        let mut theta = 0.0;
+        drive(&mut m, &mut theta, 0.1, -1.0, 50); // 5 mJ in motion
+        assert_eq!(m.tripped(), 0);
+        drive_at(&mut m, &mut theta, 0.0, 0.0, true, 10);
+        assert_eq!(
+            m.e_rest()[0],
+            0.0,
+            "the move before the rest does not count"
+        );
+        assert_eq!(m.tripped(), 0);
+        drive_at(&mut m, &mut theta, 0.1, -1.0, true, 25); // a 2.5 mJ slip at rest
+        assert!((m.e_rest()[0] - 0.0025).abs() < 1e-9);
+        assert_eq!(m.tripped(), 0x7f);
+        // The same slip in motion: no trip.
+        let mut moving = monitor(Reaction::SwitchOff);
+        drive(&mut moving, &mut theta, 0.1, -1.0, 25);
+        assert_eq!(moving.tripped(), 0);
+    }
+
+    /// Each trip at rest halves what rho returns to at rest, remembered into the next rest;
+    /// rho never steps; in motion it returns to 1, and a rest without a trip doubles the
+    /// ceiling again.
+    #[test]
+    fn re_trips_at_rest_lower_the_ceiling_from_rest_to_rest() {
+        let mut m = monitor(Reaction::SwitchOff);
+        let mut theta = 0.0;
+        let settle = |m: &mut EnergyMonitor, theta: &mut f64, rest: bool| {
+            let mut last = m.rho()[0];
+            for _ in 0..4000 {
+                drive_at(m, theta, 0.0, 0.0, rest, 1);
+                let rho = m.rho()[0];
+                assert!((rho - last).abs() <= 50.0 * DT + 1e-12, "a step of rho");
+                last = rho;
+            }
+            m.rho()[0]
+        };
+        let mut ceilings = Vec::new();
+        for _ in 0..2 {
+            drive_at(&mut m, &mut theta, 0.1, -1.0, true, 25); // a slip at rest: trip
+            assert_ne!(m.tripped(), 0);
+            ceilings.push(settle(&mut m, &mut theta, true)); // released, back to the ceiling
+        }
+        assert!(
+            (settle(&mut m, &mut theta, false) - 1.0).abs() < 1e-9,
+            "in motion: 1"
+        );
+        ceilings.push(settle(&mut m, &mut theta, true)); // the next rest remembers
+        assert!((settle(&mut m, &mut theta, false) - 1.0).abs() < 1e-9);
+        ceilings.push(settle(&mut m, &mut theta, true)); // after a rest without a trip: x 2
+        for (c, want) in ceilings.iter().zip([0.5, 0.25, 0.25, 0.5]) {
+            assert!((c - want).abs() < 1e-9, "ceilings {ceilings:?}");
+        }
     }
 }

@@ -9,6 +9,8 @@
 //! | [`observer`] | friction observer | eqs. (5)-(7) |
 //! | [`energy`] | friction energy monitor, switch-off / scale-down | eqs. (16), (19) |
 //! | [`friction`] | model-based compensation for comparison | eq. (4), Sec. VI |
+//! | [`online_friction`] | eq. (4) identified online (RLS with forgetting), drift alert | eqs. (4), (7) |
+//! | [`hybrid`] | identified model as feedforward on theta_d', the observer on the residual | eqs. (5)-(8), Sec. V |
 //! | [`reference`] | hold, periodic, point-to-point, setpoint | Figs. 7, 10 |
 //! | [`controller`] | MIMO flexible-joint controller and compensation | eqs. (8), (25), (35) |
 //! | [`collision`] | link side: momentum observer, contact and collision detection, isolation, reaction | Sec. I, ref. [10], eq. (21) |
@@ -31,8 +33,10 @@ pub mod cycle;
 pub mod energy;
 pub mod filters;
 pub mod friction;
+pub mod hybrid;
 pub mod load;
 pub mod observer;
+pub mod online_friction;
 pub mod reference;
 pub mod replay;
 pub mod shutdown;

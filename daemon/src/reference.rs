@@ -482,7 +482,7 @@ mod tests {
         sp.q_d[2] = f64::NAN;
         assert_eq!(r.offer_setpoint(&sp), Err(SetpointReject::NonFinite));
         sp.q_d[2] = 0.0;
-        sp.abi_version = 9;
+        sp.abi_version = frictiond_contract::ABI_VERSION + 1;
         assert_eq!(r.offer_setpoint(&sp), Err(SetpointReject::Mismatch));
     }
 }

@@ -89,6 +89,9 @@ fn run_with(friction: Friction, move_s: f64, total_s: f64, kp: f64, kd: f64, amp
         hysteresis: 0.5,
         fall_rate: FALL_RATE,
         recovery_rate: RECOVERY_RATE,
+        // The paper's monitor: the rest rules (energy.rs) are not asked for here.
+        rest_threshold: V7::repeat(THRESHOLD),
+        retrip_factor: 1.0,
     };
     let mut mon = EnergyMonitor::new(&p, DT);
     let mut obs = FrictionObserver::new(&V7::repeat(L), &V7::repeat(J), DT);
@@ -115,7 +118,7 @@ fn run_with(friction: Friction, move_s: f64, total_s: f64, kp: f64, kd: f64, amp
         let vv = V7::repeat(v);
         let th = V7::repeat(m.theta);
         let est = obs.update(&V7::repeat(u), &V7::zeros(), &vv, DT)[0];
-        mon.update(&th, &vv, &V7::repeat(u_cm), &V7::zeros(), DT);
+        mon.update(&th, &vv, &V7::repeat(u_cm), &V7::zeros(), 0, DT);
         let (e, rho) = (mon.e_fric()[0], mon.rho()[0]);
         out.e_max = out.e_max.max(e);
         out.rho_min = out.rho_min.min(rho);

@@ -150,6 +150,8 @@ pub struct Plant {
     k_inv: M7,
     j_m: V7,
     friction: Friction,
+    /// The friction's f_c and f_v at construction, which [`Plant::scale_friction`] scales.
+    friction_nominal: (V7, V7),
     substeps: u32,
     /// Substep h \[s\].
     h: f64,
@@ -217,10 +219,21 @@ impl Plant {
             motor_block_viscous: motor_block + M7::from_diagonal(&(friction.f_v * (0.5 * h))),
             b,
             bt,
+            friction_nominal: (friction.f_c, friction.f_v),
             friction,
             substeps,
             h,
         })
+    }
+
+    /// Friction `factor` times what it was built with, f_c and f_v alike (a drift over time,
+    /// `plant.drift_ramp`), from the next step on.
+    pub fn scale_friction(&mut self, factor: f64) {
+        let (f_c, f_v) = self.friction_nominal;
+        self.friction.f_c = f_c * factor;
+        self.friction.f_v = f_v * factor;
+        self.motor_block_viscous =
+            self.motor_block + M7::from_diagonal(&(self.friction.f_v * (0.5 * self.h)));
     }
 
     /// At rest at link pose `q0` with the springs carrying gravity: T theta_m = q0 + K^-1 g(q0),

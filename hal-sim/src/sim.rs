@@ -90,6 +90,8 @@ pub struct Simulator {
     outbox: Vec<SensorSample>,
     counters: Counters,
     forces: Forces,
+    /// `plant.drift_ramp`: the friction's factor over simulated time.
+    drift_ramp: Option<frictiond_model::config::DriftRamp>,
 }
 
 fn array(v: &V7) -> [f64; MAX_JOINTS] {
@@ -141,6 +143,7 @@ impl Simulator {
             state,
             prepared: None,
             forces: Forces::none(),
+            drift_ramp: p.drift_ramp,
         })
     }
 
@@ -283,6 +286,10 @@ impl Simulator {
         self.counters.commands_applied += u64::from(out.applied);
         self.brake_status = out.status;
         self.acting_seq = out.acting_seq;
+        if let Some(ramp) = &self.drift_ramp {
+            self.plant
+                .scale_friction(ramp.at(self.cycle as f64 / self.rate_hz));
+        }
         match self.prepared.take() {
             Some(first) => {
                 self.plant

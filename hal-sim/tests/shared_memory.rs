@@ -239,7 +239,7 @@ fn malformed_command_is_counted_and_brakes_without_a_crash() {
                 c.u_m[3] = f64::NAN;
             }
             if s.seq == 150 {
-                c.abi_version = 9;
+                c.abi_version = frictiond_contract::ABI_VERSION + 1;
             }
             Some(c)
         },

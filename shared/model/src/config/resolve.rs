@@ -61,6 +61,11 @@ fn per_joint(c: &mut Config) -> Vec<(String, &mut Joints, Pad)> {
             &mut c.energy.threshold_j,
             Pad::Last,
         ),
+        (
+            "energy.rest_threshold_j".into(),
+            &mut c.energy.rest_threshold_j,
+            Pad::Last,
+        ),
         ("collision.k_o".into(), &mut c.collision.k_o, Pad::Last),
         (
             "collision.contact_nm".into(),

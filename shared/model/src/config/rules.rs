@@ -523,6 +523,40 @@ fn check_energy(r: &mut Rules, c: &Config) {
     );
     r.positive("energy.fall_rate", e.fall_rate, " [1/s]");
     r.positive("energy.recovery_rate", e.recovery_rate, " [1/s]");
+    r.non_negative("energy.rest_speed", e.rest_speed, " [rad/s]");
+    r.non_negative("energy.rest_after_s", e.rest_after_s, " [s]");
+    r.each_positive(
+        "energy.rest_threshold_j",
+        &e.rest_threshold_j,
+        " (a positive threshold for a stick-slip at rest)",
+    );
+    r.range(
+        "energy.retrip_factor",
+        e.retrip_factor,
+        0.0,
+        false,
+        1.0,
+        " (each trip within one rest multiplies the ceiling of rho by it; 1: no lowering)",
+    );
+    let id = &c.identification;
+    r.positive("identification.forgetting_s", id.forgetting_s, " [s]");
+    r.positive("identification.min_speed", id.min_speed, " [rad/s]");
+    r.positive(
+        "identification.drift_alert",
+        id.drift_alert,
+        " (fraction of the calibrated value)",
+    );
+    r.non_negative("identification.drift_hold_s", id.drift_hold_s, " [s]");
+    r.positive(
+        "compensation.hybrid_band",
+        c.compensation.hybrid_band,
+        " [rad/s]",
+    );
+    if let Some(d) = &c.plant.drift_ramp {
+        r.non_negative("plant.drift_ramp.start_s", d.start_s, " [s]");
+        r.positive("plant.drift_ramp.duration_s", d.duration_s, " [s]");
+        r.positive("plant.drift_ramp.factor", d.factor, " [-]");
+    }
     r.non_negative(
         "compensation.model_deadband",
         c.compensation.model_deadband,

@@ -142,6 +142,9 @@ pub struct Config {
     /// Friction compensation mode.
     #[serde(default)]
     pub compensation: CompensationConfig,
+    /// Online friction identification and the drift alert.
+    #[serde(default)]
+    pub identification: IdentificationConfig,
     /// Built-in reference or external setpoint.
     #[serde(default)]
     pub trajectory: TrajectoryConfig,
@@ -327,6 +330,16 @@ pub struct EnergyConfig {
     pub fall_rate: f64,
     /// Rate at which rho recovers towards 1 [1/s].
     pub recovery_rate: f64,
+    /// A motor's reference counts as at rest once commanded slower than this... [rad/s]
+    pub rest_speed: f64,
+    /// ...for this long [s].
+    pub rest_after_s: f64,
+    /// At rest, a motor also trips when the energy generated since the rest began (within the
+    /// window) exceeds this per motor [J]: a stick-slip at rest is a limit cycle.
+    pub rest_threshold_j: Joints,
+    /// Each trip within one rest lowers the ceiling rho recovers to by this factor, in (0, 1]
+    /// (1: no lowering); the ceiling returns to 1 when the reference moves.
+    pub retrip_factor: f64,
 }
 
 impl Default for EnergyConfig {
@@ -340,6 +353,10 @@ impl Default for EnergyConfig {
             hysteresis: 0.5,
             fall_rate: 50.0,
             recovery_rate: 2.0,
+            rest_speed: 1e-3,
+            rest_after_s: 0.2,
+            rest_threshold_j: Joints::splat(1e-4),
+            retrip_factor: 0.5,
         }
     }
 }
@@ -445,6 +462,9 @@ pub enum CompensationMode {
     Model,
     /// The friction observer, eq. (8).
     Observer,
+    /// The online-identified model on the commanded velocity as feedforward, the observer on
+    /// the residual (daemon/src/hybrid.rs).
+    Hybrid,
 }
 
 impl CompensationMode {
@@ -454,6 +474,7 @@ impl CompensationMode {
             "none" => Some(Self::None),
             "model" => Some(Self::Model),
             "observer" => Some(Self::Observer),
+            "hybrid" => Some(Self::Hybrid),
             _ => None,
         }
     }
@@ -464,6 +485,7 @@ impl CompensationMode {
             Self::None => frictiond_contract::COMPENSATION_NONE,
             Self::Model => frictiond_contract::COMPENSATION_MODEL,
             Self::Observer => frictiond_contract::COMPENSATION_OBSERVER,
+            Self::Hybrid => frictiond_contract::COMPENSATION_HYBRID,
         }
     }
 
@@ -473,6 +495,7 @@ impl CompensationMode {
             Self::None => "none",
             Self::Model => "model",
             Self::Observer => "observer",
+            Self::Hybrid => "hybrid",
         }
     }
 }
@@ -485,6 +508,9 @@ pub struct CompensationConfig {
     pub mode: CompensationMode,
     /// Velocity below which the model's sgn(theta_m') is taken as 0 [rad/s].
     pub model_deadband: f64,
+    /// Hybrid: the feedforward's sgn(theta_d') is the ramp clamp(theta_d' / band, -1, 1) of this
+    /// commanded motor velocity [rad/s].
+    pub hybrid_band: f64,
 }
 
 impl Default for CompensationConfig {
@@ -492,6 +518,36 @@ impl Default for CompensationConfig {
         Self {
             mode: CompensationMode::Observer,
             model_deadband: 1e-3,
+            hybrid_band: 5e-4,
+        }
+    }
+}
+
+/// `[identification]`: the friction model of eq. (4) identified online from the observer's
+/// estimate (daemon/src/online_friction.rs), the hybrid feedforward's values and the drift
+/// alert.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct IdentificationConfig {
+    /// Forgetting time constant of the recursive least squares: older observations weigh
+    /// e^{-age / forgetting_s} [s].
+    pub forgetting_s: f64,
+    /// Observations only while |theta_m'| is above this (outside the Stribeck and pre-sliding
+    /// region the model of eq. (4) does not describe) [rad/s].
+    pub min_speed: f64,
+    /// The alert: f_c or f_v beyond this fraction of its calibrated value [-].
+    pub drift_alert: f64,
+    /// ...for this long [s].
+    pub drift_hold_s: f64,
+}
+
+impl Default for IdentificationConfig {
+    fn default() -> Self {
+        Self {
+            forgetting_s: 3.0,
+            min_speed: 0.06,
+            drift_alert: 0.2,
+            drift_hold_s: 1.0,
         }
     }
 }
@@ -746,6 +802,27 @@ impl FrictionModel {
     }
 }
 
+/// `[plant.drift_ramp]`: the friction of every motor rises linearly from `drift_factor` at
+/// `start_s` to `factor x drift_factor` at `start_s + duration_s` of simulated time, and stays.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DriftRamp {
+    /// Start [s].
+    pub start_s: f64,
+    /// Length [s].
+    pub duration_s: f64,
+    /// Final factor on `drift_factor` [-].
+    pub factor: f64,
+}
+
+impl DriftRamp {
+    /// The factor at time `t` [s] on `drift_factor` [-].
+    pub fn at(&self, t: f64) -> f64 {
+        let x = ((t - self.start_s) / self.duration_s).clamp(0.0, 1.0);
+        1.0 + (self.factor - 1.0) * x
+    }
+}
+
 /// `[plant]`: the simulated robot of hal-sim.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -754,6 +831,9 @@ pub struct PlantConfig {
     pub friction: FrictionModel,
     /// True friction = nominal Table I values times this (temperature drift) [-].
     pub drift_factor: Joints,
+    /// A drift over time on top of `drift_factor` (wear, warming up); default: none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub drift_ramp: Option<DriftRamp>,
     /// Stribeck: static over Coulomb friction f_s / f_c [-].
     pub stribeck_ratio: f64,
     /// Stribeck velocity v_s, motor side [rad/s].
@@ -790,6 +870,7 @@ impl Default for PlantConfig {
         Self {
             friction: FrictionModel::Stribeck,
             drift_factor: Joints::splat(1.0),
+            drift_ramp: None,
             stribeck_ratio: 1.5,
             stribeck_velocity: 0.02,
             lugre_sigma0: Joints::splat(1e4),
