@@ -354,6 +354,7 @@ impl Controller {
                 &p.observer_l,
                 &m.j_m,
                 p.law.hybrid_band,
+                p.rest_speed,
                 dt,
             ),
             reference: Reference::new(&p.trajectory),

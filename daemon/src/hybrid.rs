@@ -7,8 +7,12 @@
 //! feedforward switches with the reference, without lag; the observer is left the model's
 //! error (Stribeck, drift faster than the identification, the motor lagging its reference).
 //!
-//! ff = f_c_hat sat(theta_d' / band) + f_v_hat theta_d', r_hat = observer on (u_m - ff - tau_am),
-//! compensation = rho (ff + r_hat), rho from the energy monitor (eq. (19) measures all of it).
+//! ff = f_c_hat sgn(theta_d') sat((|theta_d'| - v_rest) / band) + f_v_hat theta_d',
+//! r_hat = observer on (u_m - ff - tau_am), compensation = rho (ff + r_hat), rho from the energy
+//! monitor (eq. (19) measures all of it). A motor commanded slower than v_rest
+//! (`energy.rest_speed`) gets no Coulomb feedforward: its reference rests (or nearly: the
+//! differential motor of a coupled pair whose joints move alike), friction there is stiction,
+//! and the sign of a reference that small would switch f_c back and forth on nothing.
 //!
 //! The residual observer is not a second observer: eqs. (5)-(6) are linear in the net torque,
 //! and at zero velocity they return the net torque through 1/(s/L + 1), so the observer on
@@ -33,7 +37,7 @@
 //! use frictiond::hybrid::Hybrid;
 //! use frictiond_model::dynamics::V7;
 //! let dt = 1.0 / 3000.0;
-//! let mut h = Hybrid::new(500.0, &V7::repeat(700.0), &V7::repeat(0.3), 0.002, dt);
+//! let mut h = Hybrid::new(500.0, &V7::repeat(700.0), &V7::repeat(0.3), 0.002, 0.001, dt);
 //! let ff = h.feedforward(&V7::repeat(2.0), &V7::repeat(5.0), &V7::repeat(0.1));
 //! assert!((ff[0] - (2.0 + 0.5)).abs() < 1e-12);
 //! // Held, the feedforward passes into LP(ff): the residual of an estimate equal to ff is 0.
@@ -53,6 +57,7 @@ use crate::observer::FrictionObserver;
 #[derive(Debug, Clone)]
 pub struct Hybrid {
     band: f64,
+    v_rest: f64,
     /// The feedforward through the velocity's low-pass, as the observer's net torque.
     net: LowPass,
     /// The observer on the feedforward alone at zero velocity: LP(ff).
@@ -61,10 +66,12 @@ pub struct Hybrid {
 
 impl Hybrid {
     /// With the observer's velocity cutoff [Hz], gains `l` [1/s] and motor inertias `j_m`
-    /// [kg m^2], the sign's ramp `band` [rad/s] and the nominal cycle `dt` [s].
-    pub fn new(velocity_cutoff_hz: f64, l: &V7, j_m: &V7, band: f64, dt: f64) -> Self {
+    /// [kg m^2], the sign's ramp `band` above the rest speed `v_rest` [rad/s] and the nominal
+    /// cycle `dt` [s].
+    pub fn new(velocity_cutoff_hz: f64, l: &V7, j_m: &V7, band: f64, v_rest: f64, dt: f64) -> Self {
         Self {
             band,
+            v_rest,
             net: LowPass::new(velocity_cutoff_hz, dt),
             shadow: FrictionObserver::new(l, j_m, dt),
         }
@@ -76,10 +83,12 @@ impl Hybrid {
         self.shadow.reset(&V7::zeros(), &V7::zeros(), &V7::zeros());
     }
 
-    /// ff = f_c sat(v_d / band) + f_v v_d [Nm] for the commanded motor velocity `v_d` [rad/s].
+    /// ff [Nm] (module docs) for the commanded motor velocity `v_d` [rad/s].
     pub fn feedforward(&self, f_c: &V7, f_v: &V7, v_d: &V7) -> V7 {
         V7::from_fn(|i, _| {
-            f_c[i].max(0.0) * (v_d[i] / self.band).clamp(-1.0, 1.0) + f_v[i].max(0.0) * v_d[i]
+            let v = v_d[i];
+            let coulomb = ((v.abs() - self.v_rest) / self.band).clamp(0.0, 1.0);
+            f_c[i].max(0.0) * coulomb * v.signum() + f_v[i].max(0.0) * v
         })
     }
 
@@ -104,7 +113,7 @@ mod tests {
     fn parts() -> (Hybrid, FrictionObserver, FrictionObserver, LowPass, LowPass) {
         let (l, j) = (V7::repeat(L), V7::repeat(0.3));
         (
-            Hybrid::new(500.0, &l, &j, 0.002, DT),
+            Hybrid::new(500.0, &l, &j, 0.002, 0.001, DT),
             FrictionObserver::new(&l, &j, DT),
             FrictionObserver::new(&l, &j, DT),
             LowPass::new(500.0, DT),

@@ -27,7 +27,8 @@
 //!
 //! The alert: a motor's bit rises when f_c or f_v is beyond `drift_alert` x its calibrated value
 //! by more than two standard errors for `drift_hold_s`, and falls below 3/4 of that (hysteresis:
-//! one drift is one alert).
+//! one drift is one alert). A parameter whose standard error is above a quarter of the alert's
+//! level is not identified by the motion there is, and does not count.
 //!
 //! ```
 //! use frictiond::online_friction::{OnlineFriction, OnlineParams};
@@ -78,6 +79,9 @@ pub struct OnlineParams {
 const RELEASE: f64 = 0.75;
 /// Standard errors the deviation must exceed the alert's level by.
 const SIGNIFICANCE: f64 = 2.0;
+/// A parameter counts for the alert only with a standard error below this fraction of the
+/// alert's level.
+const IDENTIFIED: f64 = 0.25;
 /// Settling of the low-passed sign after a reversal, in observer time constants 1 / L.
 const SETTLE_TIME_CONSTANTS: f64 = 5.0;
 
@@ -244,8 +248,9 @@ impl OnlineFriction {
         for i in 0..MAX_JOINTS {
             // How far beyond the level each parameter is, in units of its calibrated value,
             // less its significance margin.
+            let level = self.p.drift_alert;
             let excess = |x: f64, cal: f64, sd: f64| {
-                if cal > 0.0 {
+                if cal > 0.0 && sd <= IDENTIFIED * level * cal {
                     ((x - cal).abs() - SIGNIFICANCE * sd) / cal
                 } else {
                     0.0

@@ -1,63 +1,62 @@
-//! scratch
-#![allow(clippy::unwrap_used)]
-use frictiond_model::config::Joints;
-use frictiond_tests::experiment::{simulate, Trace};
-use frictiond_tests::report::{e3_pair, E2_AFTER_S, E2_WINDOW_S};
+//! The energy monitor that ends the limit cycle (issue 24), in process (`experiment::simulate`,
+//! lockstep; the process runs are RESULTS.md's E3): on E3's stick-slip condition the shipped
+//! monitor, with its rest threshold and the ceiling that re-trips lower, makes the end-point
+//! limit cycle at least 5x smaller on every joint that has one, for each noise seed, while rho
+//! never steps.
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
+#![allow(clippy::needless_range_loop)] // per-joint arrays side by side
 
-fn p2p(t: &Trace) -> [f64; 7] {
-    let res = t.config.plant.encoder_resolution;
-    t.end_points(E2_WINDOW_S, E2_AFTER_S)
-        .1
-        .map(|x| (x / res).round())
-}
+use frictiond_tests::experiment::simulate;
+use frictiond_tests::report::{e3_pair, E2_AFTER_S, E2_WINDOW_S, E3_SEEDS};
 
-#[test]
-fn tune() {
-    let (alone, with) = e3_pair("", 1);
-    let a = simulate(&alone).unwrap();
-    println!("alone {:?}", p2p(&a.trace()));
-    for (rest, f) in [
-        (1e9, 0.5),
-        (2e-5, 0.5),
-        (1e-4, 0.5),
-        (3e-4, 0.5),
-        (1e-4, 1.0),
-    ] {
-        let mut w = with.clone();
-        let e = w.edit.clone();
-        w.edit = std::sync::Arc::new(move |c| {
-            e(c);
-            c.energy.rest_threshold_j = Joints::splat(rest);
-            c.energy.retrip_factor = f;
-        });
-        let r = simulate(&w).unwrap();
-        let trips = r.stats.last().map(|s| s.energy_trips);
-        let rho_min = r.telemetry.iter().fold([1.0f64; 7], |m, t| {
-            std::array::from_fn(|i| m[i].min(t.rho[i]))
-        });
-        println!(
-            "rest {rest} f {f}: {:?} trips {trips:?} rho_min {:?}",
-            p2p(&r.trace()),
-            rho_min.map(|x| (x * 100.0).round() / 100.0)
-        );
-    }
-}
+/// Joints whose limit cycle alone exceeds this many encoder counts "have one" (RESULTS.md).
+const HAS_LIMIT_CYCLE_COUNTS: f64 = 3000.0;
 
 #[test]
-fn debug_j6() {
-    let (_, with) = e3_pair("", 1);
-    let mut w = with.clone();
-    let e = w.edit.clone();
-    w.edit = std::sync::Arc::new(move |c| {
-        e(c);
-        c.energy.rest_threshold_j = Joints::splat(1e-4);
-    });
-    let r = simulate(&w).unwrap();
-    let tr = r.trace();
-    for (k, t) in r.telemetry.iter().enumerate() {
-        if k % 300 == 0 {
-            let c = tr.cycles.iter().find(|c| c.seq == t.seq);
-            println!("t {:.1} rest {:07b} trip {:07b} rho6 {:.2} rho7 {:.2} er6 {:.5} er7 {:.5} ef6 {:.5} th6 {:.6}", k as f64 / 3000.0, t.at_rest, t.energy_tripped, t.rho[5], t.rho[6], t.e_rest[5] * 1e3, t.e_rest[6] * 1e3, t.e_fric[5] * 1e3, c.map_or(0.0, |c| c.theta_m[5]));
+fn the_rest_monitor_makes_the_limit_cycle_5x_smaller_on_every_joint_that_has_one() {
+    for seed in E3_SEEDS {
+        let (alone, with) = e3_pair(&format!("-{seed}"), seed);
+        let (alone, with) = (simulate(&alone).unwrap(), simulate(&with).unwrap());
+        let res = alone.config.plant.encoder_resolution;
+        let counts = |r: &frictiond_tests::experiment::Recording| {
+            r.trace()
+                .end_points(E2_WINDOW_S, E2_AFTER_S)
+                .1
+                .map(|x| (x / res).round())
+        };
+        let (a, w) = (counts(&alone), counts(&with));
+        println!("seed {seed}: limit cycle alone {a:?}, with the monitor {w:?} [counts]");
+        for i in 0..7 {
+            if a[i] > HAS_LIMIT_CYCLE_COUNTS {
+                assert!(
+                    a[i] >= 5.0 * w[i].max(1.0),
+                    "seed {seed}, joint {}: {} against {} counts",
+                    i + 1,
+                    a[i],
+                    w[i]
+                );
+            }
+        }
+        // rho never steps: at most fall_rate (recovery_rate) x dt per cycle.
+        let e = &with.config.energy;
+        let dt = 1.0 / with.config.timing.rate_hz;
+        let limit = e.fall_rate.max(e.recovery_rate) * dt * (1.0 + 1e-9);
+        for (k, pair) in with.telemetry.windows(2).enumerate() {
+            let stepped = |t: &frictiond_contract::Telemetry| {
+                t.state == frictiond_contract::STATE_ACTIVE
+                    && t.flags & frictiond_contract::TELEMETRY_NO_STEP == 0
+            };
+            if !(stepped(&pair[0]) && stepped(&pair[1])) {
+                continue;
+            }
+            for i in 0..7 {
+                let step = (pair[1].rho[i] - pair[0].rho[i]).abs();
+                assert!(
+                    step <= limit,
+                    "cycle {k}, motor {}: rho steps by {step}",
+                    i + 1
+                );
+            }
         }
     }
 }

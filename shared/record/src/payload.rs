@@ -11,6 +11,9 @@ use frictiond_contract::{
 pub const CLOCK_MATCH_NS: u64 = 10_000_000_000;
 
 /// A payload of any topic.
+// Telemetry is the largest unboxed variant (768 bytes) and the most frequent message, every
+// cycle: boxing it would allocate once per received message; the rare large ones are boxed.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum Payload {
     /// From `sensor`.

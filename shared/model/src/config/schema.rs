@@ -348,12 +348,12 @@ impl Default for EnergyConfig {
             enabled: true,
             window_s: 2.0,
             // The shipped robot's (the rule: config/dlr-medical.toml).
-            threshold_j: Joints::all([5.8e-4, 4.6e-4, 3.3e-3, 8.9e-3, 1.1e-3, 5.6e-4, 1.6e-3]),
+            threshold_j: Joints::all([1.1e-3, 1.5e-3, 8.6e-3, 8.9e-3, 2.2e-3, 7.8e-4, 2.3e-3]),
             reaction: Reaction::SwitchOff,
             hysteresis: 0.5,
             fall_rate: 50.0,
             recovery_rate: 2.0,
-            rest_speed: 1e-3,
+            rest_speed: 3e-4,
             rest_after_s: 0.2,
             rest_threshold_j: Joints::splat(1e-4),
             retrip_factor: 0.5,
@@ -545,7 +545,7 @@ impl Default for IdentificationConfig {
     fn default() -> Self {
         Self {
             forgetting_s: 3.0,
-            min_speed: 0.06,
+            min_speed: 0.04,
             drift_alert: 0.2,
             drift_hold_s: 1.0,
         }
