@@ -145,6 +145,8 @@ pub struct Cycle {
     pub tau_f_model: J7,
     /// Friction energy over the window [J].
     pub e_fric: J7,
+    /// Friction energy generated within the window and the motor's rest [J].
+    pub e_rest: J7,
     /// Compensation scale.
     pub rho: J7,
     /// Motor torque commanded on this sample [Nm].
@@ -306,75 +308,6 @@ pub fn record_without_stall(
     ))
 }
 
-/// Runs `s` in this process, lockstep: frictiond's whole cycle (stream, supervisor,
-/// controller) against hal-sim's simulator, one command per sample, with the scenario's forces.
-/// The same figures as [`record`] in lockstep (the same code on the same samples; only the
-/// shared memory between them is left out), in a fraction of its time: for the tests that
-/// sweep or run long, and for tuning. Real-time scenarios are refused.
-pub fn simulate(s: &Scenario) -> Result<Recording, String> {
-    use frictiond::cycle::{Cycle as DaemonCycle, CycleInput, Published};
-    use frictiond::timing::Wake;
-    if s.clocking == Clocking::RealTime {
-        return Err(format!("{}: only lockstep runs in process", s.name));
-    }
-    let mut config = frictiond_model::config::read(&crate::config(s.base))
-        .map_err(|e| format!("{}: {e}", s.name))?;
-    (s.edit)(&mut config);
-    config.compensation.mode = s.compensation;
-    config.timing.mode = frictiond_model::config::TimingMode::Lockstep;
-    let valid = frictiond_model::config::validate(config.clone())
-        .map_err(|e| format!("{}: {e}", s.name))?;
-    let n = valid.config.robot.joints as usize;
-    let forces = match &s.scenario {
-        Some(text) => {
-            hal_sim::forces::parse_forces(text, n).map_err(|e| format!("{}: {e}", s.name))?
-        }
-        None => Vec::new(),
-    };
-    let mut sim = hal_sim::sim::Simulator::new(&valid, &[])
-        .map_err(|e| format!("{}: {e}", s.name))?
-        .with_forces(forces);
-    let mut cycle = DaemonCycle::of(&valid);
-    let cycles = (s.seconds * valid.config.timing.rate_hz).round() as u64;
-    let (mut telemetry, mut truths, mut stats) = (Vec::new(), Vec::new(), Vec::new());
-    for _ in 0..cycles {
-        let stamp = sim.sim_time_ns();
-        let (samples, truth) = sim.acquire(stamp);
-        let sample = samples.last().copied();
-        sim.prepare().map_err(|e| format!("{}: {e}", s.name))?;
-        let input = CycleInput {
-            sample: sample.as_ref().map(|x| (x, 1)),
-            wake: Wake {
-                at_ns: stamp,
-                ..Wake::default()
-            },
-            ..CycleInput::idle(Wake::default())
-        };
-        let decision = cycle.decide(&input);
-        let cmd = decision.command;
-        let published = Published {
-            at_ns: stamp,
-            ok: true,
-        };
-        telemetry.push(cycle.finish(decision, Some(published), stamp));
-        truths.push(truth);
-        if cycle.stats_due() {
-            stats.push(*cycle.stats());
-        }
-        sim.advance(cmd.as_ref())
-            .map_err(|e| format!("{}: {e}", s.name))?;
-    }
-    Ok(Recording {
-        name: s.name.clone(),
-        robot: String::new(),
-        config,
-        telemetry,
-        truth: truths,
-        stats,
-        real_time: false,
-    })
-}
-
 /// Runs `s` to its end; an error names what went wrong, with both logs.
 pub fn run(s: &Scenario) -> Result<Trace, String> {
     record(s).map(|r| r.trace())
@@ -517,6 +450,7 @@ fn join(truth: &[SimTruth], tel: &[Telemetry]) -> Vec<Cycle> {
                 tau_f_hat: t.tau_f_hat,
                 tau_f_model: t.tau_f_model,
                 e_fric: t.e_fric,
+                e_rest: t.e_rest,
                 rho: t.rho,
                 u_m: t.u_m,
             })

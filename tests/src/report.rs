@@ -9,11 +9,17 @@ use frictiond_model::config::CompensationMode;
 use crate::experiment::{self, Scenario, Trace, J7};
 use frictionmon::plot::{self, Series};
 
-const MODES: [CompensationMode; 3] = [
+const MODES: [CompensationMode; 4] = [
     CompensationMode::None,
     CompensationMode::Model,
     CompensationMode::Observer,
+    CompensationMode::Hybrid,
 ];
+/// Index of each mode in [`MODES`].
+const NONE: usize = 0;
+const MODEL: usize = 1;
+const OBSERVER: usize = 2;
+const HYBRID: usize = 3;
 /// E1: 2 s of startup (INIT, brake release, the 1 s fade-in), then one 10 s trajectory period.
 pub const E1_SKIP_S: f64 = 2.0;
 /// E1 length [s].
@@ -133,10 +139,16 @@ fn e1(out: &mut String, dir: &Path, rt: bool) -> Vec<(J7, J7)> {
             format!("{:.2}", deg(x) * 1e3)
         });
     }
-    let obs = &stats[2];
+    let obs = &stats[OBSERVER];
     let ratio = |k: usize, f: &dyn Fn(&(J7, J7)) -> &J7| -> J7 {
         std::array::from_fn(|i| f(&stats[k])[i] / f(obs)[i])
     };
+    row(
+        out,
+        "observer / hybrid (max)",
+        &ratios(&obs.0, &stats[HYBRID].0),
+        |x| format!("{x:.1}x"),
+    );
     row(out, "none / observer (max)", &ratio(0, &|s| &s.0), |x| {
         format!("{x:.1}x")
     });
@@ -177,7 +189,7 @@ fn e1(out: &mut String, dir: &Path, rt: bool) -> Vec<(J7, J7)> {
     .unwrap();
     let _ = writeln!(out, "\n![{tag}]({file})\n");
     if !rt {
-        fig8(out, dir, &traces[2]);
+        fig8(out, dir, &traces[OBSERVER]);
     }
     out.push_str(&per_run);
     stats
@@ -636,66 +648,108 @@ pub const BENIGN_REAL_TIME_RUNS: usize = 3;
 /// active have shown up to 1.7x the floor of passive ones on a joint.
 pub const THRESHOLD_MARGIN: f64 = 2.0;
 
-/// The largest E_fric per joint [J] in motions that generate no energy in theory, lockstep and
-/// real time, and the threshold derived from it.
-fn benign(out: &mut String) -> J7 {
-    let passive = |name: &str, seconds: f64, edit: fn(&mut frictiond_model::config::Config)| {
-        Scenario::new(name, CompensationMode::Observer, seconds, move |c| {
-            edit(c);
-            experiment::monitor_passive(c);
-        })
-    };
+/// Smallest rest threshold the rule gives [J]: below it the benign floor is the sensors'.
+pub const REST_THRESHOLD_FLOOR_J: f64 = 1e-5;
+
+/// The largest E_fric and E_rest per joint [J] in motions that generate no energy in theory,
+/// observer and hybrid, lockstep and real time, with the shipped monitor acting (so that a trip
+/// in normal motion shows, counted per run), and the thresholds derived from them. Returns the
+/// energy monitor trips of all runs.
+fn benign(out: &mut String) -> u64 {
     let cv = |c: &mut frictiond_model::config::Config| {
         experiment::e2(c);
         c.plant.friction = frictiond_model::config::FrictionModel::CoulombViscous;
     };
     let stribeck = |c: &mut frictiond_model::config::Config| experiment::e3(1.5, 0.02)(c);
-    // Real-time runs differ from run to run (a late command acts a period later still, and the
-    // stick-slip at a reversal varies), so they are repeated.
+    let (obs, hyb) = (CompensationMode::Observer, CompensationMode::Hybrid);
     let mut cases: Vec<(String, Scenario)> = vec![
         (
-            "E1, Stribeck x 1.3, lockstep".into(),
-            passive("benign-e1", E1_SECONDS, experiment::e1),
+            "E2, Coulomb-viscous, observer, lockstep".into(),
+            Scenario::new("benign-cv", obs, E2_SECONDS, cv),
         ),
         (
-            "E2, Coulomb-viscous, lockstep".into(),
-            passive("benign-cv", E2_SECONDS, cv),
-        ),
-        (
-            "E2, LuGre, lockstep".into(),
-            passive("benign-lugre", E2_SECONDS, experiment::e2),
-        ),
-        (
-            "E2, shipped Stribeck (1.5, 0.02 rad/s), lockstep".into(),
-            passive("benign-stribeck", E2_SECONDS, stribeck),
+            "E2, shipped Stribeck (1.5, 0.02 rad/s), observer, lockstep".into(),
+            Scenario::new("benign-stribeck", obs, E2_SECONDS, stribeck),
         ),
     ];
+    for mode in [obs, hyb] {
+        let m = mode.name();
+        cases.push((
+            format!("E1, Stribeck x 1.3, {m}, lockstep"),
+            Scenario::new(&format!("benign-e1-{m}"), mode, E1_SECONDS, experiment::e1),
+        ));
+        cases.push((
+            format!("E2, LuGre, {m}, lockstep"),
+            Scenario::new(
+                &format!("benign-lugre-{m}"),
+                mode,
+                E2_SECONDS,
+                experiment::e2,
+            ),
+        ));
+    }
+    // Real-time runs differ from run to run (a late command acts a period later still, and the
+    // stick-slip at a reversal varies), so they are repeated.
     for k in 1..=BENIGN_REAL_TIME_RUNS {
-        cases.push((
-            format!("E1, Stribeck x 1.3, real time, run {k}"),
-            passive("benign-e1-rt", E1_SECONDS, experiment::e1).real_time(),
-        ));
-        cases.push((
-            format!("E2, LuGre, real time, run {k}"),
-            passive("benign-lugre-rt", E2_SECONDS, experiment::e2).real_time(),
-        ));
+        for mode in [obs, hyb] {
+            let m = mode.name();
+            cases.push((
+                format!("E1, Stribeck x 1.3, {m}, real time, run {k}"),
+                Scenario::new(
+                    &format!("benign-e1-{m}-rt"),
+                    mode,
+                    E1_SECONDS,
+                    experiment::e1,
+                )
+                .real_time(),
+            ));
+            cases.push((
+                format!("E2, LuGre, {m}, real time, run {k}"),
+                Scenario::new(
+                    &format!("benign-lugre-{m}-rt"),
+                    mode,
+                    E2_SECONDS,
+                    experiment::e2,
+                )
+                .real_time(),
+            ));
+        }
     }
     let _ = writeln!(
         out,
-        "Largest E_fric [mJ] after t = {E1_SKIP_S} s, the monitor measuring but not acting, in \
-         motions without a limit cycle (for Coulomb-viscous friction eqs. (15)-(18) say the ideal \
+        "Largest E_fric [mJ] after t = {E1_SKIP_S} s and largest E_rest [mJ] (the energy \
+         generated while a motor's reference rests), with the shipped monitor acting, in motions \
+         without a limit cycle (for Coulomb-viscous friction eqs. (15)-(18) say the ideal \
          observer generates nothing; what remains is the discrete filters, the model's f_v \
-         against the plant's, and, in real time, the loop's extra period of delay at each \
-         stick-slip of a velocity reversal):\n"
+         against the plant's, hybrid's feedforward leading the motor at a reversal, and, in real \
+         time, the loop's extra period of delay at each stick-slip of a velocity reversal). \
+         Trips: times a motor's monitor tripped in the run (LoopStats `energy_trips`).\n"
     );
-    header(out, "benign E_fric [mJ]");
-    let mut worst = [0.0f64; 7];
+    let _ = writeln!(
+        out,
+        "| benign E_fric [mJ] | j1 | j2 | j3 | j4 | j5 | j6 | j7 | trips |"
+    );
+    let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|");
+    let (mut worst, mut worst_rest, mut trips) = ([0.0f64; 7], [0.0f64; 7], 0u64);
+    let mut rest_rows = String::new();
     for (label, s) in cases {
-        let t = run(&s);
+        let r = record(&s);
+        let t = r.trace();
         let (e, _) = t.energy(E1_SKIP_S);
-        row(out, &label, &e, |x| format!("{:.3}", x * 1e3));
+        let rest: J7 =
+            std::array::from_fn(|i| r.telemetry.iter().map(|x| x.e_rest[i]).fold(0.0, f64::max));
+        let n = r.stats.last().map_or(0, |x| x.energy_trips);
+        trips += n;
+        let cells = |v: &J7| {
+            v.iter()
+                .map(|x| format!(" {:.3} |", x * 1e3))
+                .collect::<String>()
+        };
+        let _ = writeln!(out, "| {label} |{} {n} |", cells(&e));
+        let _ = writeln!(rest_rows, "| {label} |{}", cells(&rest));
         for i in 0..7 {
             worst[i] = worst[i].max(e[i]);
+            worst_rest[i] = worst_rest[i].max(rest[i]);
         }
     }
     row(out, "worst", &worst, |x| format!("{:.3}", x * 1e3));
@@ -703,23 +757,38 @@ fn benign(out: &mut String) -> J7 {
     row(out, &format!("{THRESHOLD_MARGIN} x worst"), &derived, |x| {
         format!("{:.3}", x * 1e3)
     });
-    let shipped = shipped_config().energy.threshold_j.0;
-    row(out, "shipped threshold", &shipped, |x| {
+    let shipped = shipped_config().energy;
+    row(out, "shipped threshold", &shipped.threshold_j.0, |x| {
         format!("{:.3}", x * 1e3)
     });
-    let margin: J7 = std::array::from_fn(|i| shipped[i] / worst[i].max(f64::MIN_POSITIVE));
+    let margin: J7 =
+        std::array::from_fn(|i| shipped.threshold_j.0[i] / worst[i].max(f64::MIN_POSITIVE));
     row(out, "shipped / worst", &margin, |x| format!("{x:.2}x"));
+    let _ = writeln!(out, "\n");
+    header(out, "benign E_rest [mJ]");
+    out.push_str(&rest_rows);
+    row(out, "worst", &worst_rest, |x| format!("{:.4}", x * 1e3));
+    let derived_rest: J7 = worst_rest.map(|w| (THRESHOLD_MARGIN * w).max(REST_THRESHOLD_FLOOR_J));
+    row(
+        out,
+        "shipped rest threshold",
+        &shipped.rest_threshold_j.0,
+        |x| format!("{:.3}", x * 1e3),
+    );
     let _ = writeln!(
         out,
         "\nThe rule for `energy.threshold_j`: {THRESHOLD_MARGIN} x the worst benign E_fric of each \
-         joint, rounded up. From this run:\n\n```toml\nthreshold_j = [{}]\n```\n",
-        derived.iter().map(|x| format!("{:.2e}", x)).collect::<Vec<_>>().join(", ")
+         joint, rounded up; for `energy.rest_threshold_j` the same on E_rest, at least \
+         {REST_THRESHOLD_FLOOR_J:e} J. From this run:\n\n```toml\nthreshold_j = [{}]\n\
+         rest_threshold_j = [{}]\n```\n",
+        derived.iter().map(|x| format!("{:.2e}", x)).collect::<Vec<_>>().join(", "),
+        derived_rest.iter().map(|x| format!("{:.2e}", x)).collect::<Vec<_>>().join(", ")
     );
-    worst
+    trips
 }
 
 /// E3: the sweep for a limit cycle of the observer alone, then alone against the monitor.
-fn e3(out: &mut String, dir: &Path) -> (J7, J7) {
+fn e3(out: &mut String, dir: &Path) -> ((J7, J7), (J7, J7)) {
     let _ = writeln!(
         out,
         "Point to point on Stribeck friction (Table I f_c and f_v), observer alone (the monitor \
@@ -783,21 +852,27 @@ fn e3(out: &mut String, dir: &Path) -> (J7, J7) {
          rad/s at the motor shaft): with v_s >= 0.02 rad/s the motor creeps to rest.\n"
     );
     let (alone, with, lc) = compare(out, false);
-    compare(out, true);
+    let (_, _, lc_rt) = compare(out, true);
+    e3_modes(out);
     let _ = writeln!(
         out,
-        "\nWhat E3 shows: with the shipped thresholds ({THRESHOLD_MARGIN} x the benign floor) the \
-         monitor trips where the limit cycle's energy crosses the threshold, switches the \
-         compensation off and holds E_fric at the threshold. It cuts the number of slips on the \
-         joints where the threshold is crossed clearly, but the slips that remain are as large \
-         as without it: once released, the compensation returns at the stuck end point and the \
-         stick-slip starts again. One slip generates a few tenths of a millijoule, within a \
-         factor of 2 - 6 of what normal motion generates at a stick-slip in real time (the \
-         benign floor), so a threshold low enough to catch the cycle on every joint also \
-         switches the compensation off in normal real-time operation: an energy threshold alone \
-         does not tell this limit cycle from a stick-slip at a velocity reversal.\n"
+        "\nWhat E3 shows. The paper's monitor alone (eq. (19) against one threshold, \
+         {THRESHOLD_MARGIN} x the benign floor) could not end this cycle (RESULTS of c21088f: \
+         0.4 - 1.0x): one slip generates a few tenths of a millijoule, within a factor of 2 - 6 \
+         of what normal motion generates at a stick-slip of a reversal, and each time rho \
+         recovered the stick-slip restarted at the stuck end point. What tells the two apart is \
+         the reference: at rest it asks nothing of the motor, so energy generated then is the \
+         limit cycle (benign E_rest is a few microjoules, a slip 0.4 - 1.6 mJ). The shipped \
+         monitor applies `rest_threshold_j` to E_rest, per motor (the differential motor of a \
+         coupled pair rests while both its joints move), and each trip at rest halves the rho \
+         the motor returns to at rest, remembered from end point to end point, so the \
+         compensation comes back weaker each time until the stick-slip cannot restart (with \
+         rho < 1 a sticking motor's estimate converges instead of ramping to breakaway). The \
+         price is the end-point error of the stuck motor, within the friction band \
+         (end-point rows). rho never steps (tests/tests/limit_cycle.rs).\n"
     );
     let thr = with.config.energy.threshold_j.0;
+    let rest_thr = with.config.energy.rest_threshold_j.0;
     let res = with.config.plant.encoder_resolution;
     let joint = 5;
     let counts = |t: &Trace| -> Vec<(f64, f64)> {
@@ -838,6 +913,15 @@ fn e3(out: &mut String, dir: &Path) -> (J7, J7) {
         .map(|c| (c.t, c.rho[joint]))
         .collect();
     let line: Vec<(f64, f64)> = energy.iter().map(|p| (p.0, thr[joint] * 1e3)).collect();
+    let rest_line: Vec<(f64, f64)> = energy
+        .iter()
+        .map(|p| (p.0, rest_thr[joint] * 1e3))
+        .collect();
+    let rest_energy: Vec<(f64, f64)> = with
+        .after(E2_AFTER_S)
+        .iter()
+        .map(|c| (c.t, c.e_rest[joint] * 1e3))
+        .collect();
     let alone_e: Vec<(f64, f64)> = alone
         .after(E2_AFTER_S)
         .iter()
@@ -846,7 +930,7 @@ fn e3(out: &mut String, dir: &Path) -> (J7, J7) {
     plot::lines(
         &dir.join("e3-energy.svg"),
         &format!(
-            "E3: E_fric of motor {} against the threshold, and rho",
+            "E3: E_fric and E_rest of motor {} against their thresholds, and rho",
             joint + 1
         ),
         "time [s]",
@@ -865,6 +949,14 @@ fn e3(out: &mut String, dir: &Path) -> (J7, J7) {
                 points: line,
             },
             Series {
+                label: "E_rest, with monitor",
+                points: rest_energy,
+            },
+            Series {
+                label: "rest threshold",
+                points: rest_line,
+            },
+            Series {
                 label: "rho, with monitor",
                 points: rho,
             },
@@ -875,8 +967,212 @@ fn e3(out: &mut String, dir: &Path) -> (J7, J7) {
         out,
         "\n![e3-motor](e3-motor.svg)\n\n![e3-energy](e3-energy.svg)\n"
     );
-    lc
+    (lc, lc_rt)
 }
+
+/// E3 at the stick-slip condition in every mode, the shipped monitor acting, lockstep.
+fn e3_modes(out: &mut String) {
+    let (ratio, v_s) = E3_CONDITION;
+    let _ = writeln!(
+        out,
+        "\nEvery mode with the shipped monitor, stiction ratio {ratio}, v_s {v_s} rad/s, \
+         {E3_SECONDS} s, lockstep:\n"
+    );
+    header(out, "E3, lockstep, shipped monitor");
+    for m in MODES {
+        let t = run(&Scenario::new(
+            &format!("e3-{}", m.name()),
+            m,
+            E3_SECONDS,
+            experiment::e3(ratio, v_s),
+        ));
+        let res = t.config.plant.encoder_resolution;
+        let (err, lc) = t.end_points(E2_WINDOW_S, E2_AFTER_S);
+        row(
+            out,
+            &format!("{} limit cycle [counts]", m.name()),
+            &lc,
+            |x| format!("{:.0}", x / res),
+        );
+        row(
+            out,
+            &format!("{} end-point error [mdeg]", m.name()),
+            &err,
+            |x| format!("{:.2}", deg(x) * 1e3),
+        );
+    }
+}
+
+/// The drift experiment: E1 with hybrid while the plant's friction rises from Table I to
+/// [`DRIFT_FACTOR`] x over [`DRIFT_RAMP_S`]; the online identification against the truth and
+/// the drift alert.
+fn drift(out: &mut String, dir: &Path, targets: &mut Targets) {
+    let ramp = frictiond_model::config::DriftRamp {
+        start_s: DRIFT_START_S,
+        duration_s: DRIFT_RAMP_S,
+        factor: DRIFT_FACTOR,
+    };
+    let seconds = DRIFT_START_S + DRIFT_RAMP_S + DRIFT_AFTER_S;
+    let r = record(&Scenario::new(
+        "drift",
+        CompensationMode::Hybrid,
+        seconds,
+        move |c| {
+            experiment::e1(c);
+            c.plant.drift_factor = frictiond_model::config::Joints::splat(1.0);
+            c.plant.drift_ramp = Some(ramp);
+        },
+    ));
+    let cfg = &r.config;
+    let (f_c, f_v) = (cfg.robot.f_c.0, cfg.robot.f_v.0);
+    let fraction = cfg.identification.drift_alert;
+    // Simulated time: of a sample by its seq (SimTruth), of a cycle by the sample it ran on, of
+    // a LoopStats by the cycle it was published after.
+    let t0 = r.truth.first().map_or(0.0, |x| x.stamp_ns as f64 * 1e-9);
+    let of_seq: std::collections::HashMap<u64, f64> = r
+        .truth
+        .iter()
+        .map(|x| (x.seq, x.stamp_ns as f64 * 1e-9 - t0))
+        .collect();
+    let of_cycle: std::collections::HashMap<u64, f64> = r
+        .telemetry
+        .iter()
+        .filter_map(|t| of_seq.get(&t.seq).map(|&x| (t.cycle, x)))
+        .collect();
+    let end = DRIFT_START_S + DRIFT_RAMP_S;
+    let judged_from = end + DRIFT_JUDGED_AFTER_S;
+    let first_alert = r
+        .telemetry
+        .iter()
+        .find(|t| t.friction_drift != 0)
+        .and_then(|t| of_seq.get(&t.seq).copied());
+    let mut err_c = [0.0f64; 7];
+    let mut err_v = [0.0f64; 7];
+    let mut last = None;
+    let stats_t =
+        |st: &frictiond_contract::LoopStats| of_cycle.get(&st.cycles.saturating_sub(1)).copied();
+    let mut series_c: Vec<Vec<(f64, f64)>> = vec![Vec::new(); 7];
+    for st in &r.stats {
+        let Some(t) = stats_t(st) else { continue };
+        for i in 0..7 {
+            series_c[i].push((t, st.f_c_hat[i] / f_c[i]));
+        }
+        if t >= judged_from {
+            for i in 0..7 {
+                err_c[i] = err_c[i].max((st.f_c_hat[i] / (f_c[i] * DRIFT_FACTOR) - 1.0).abs());
+                err_v[i] = err_v[i].max((st.f_v_hat[i] / (f_v[i] * DRIFT_FACTOR) - 1.0).abs());
+            }
+        }
+        last = Some(st);
+    }
+    let alerts = last.map_or(0, |s| s.friction_drift_alerts);
+    let _ = writeln!(
+        out,
+        "E1 with hybrid compensation for {seconds:.0} s (lockstep) while the plant's friction \
+         (f_c and f_v of every motor) rises linearly from Table I to {DRIFT_FACTOR}x between \
+         t = {DRIFT_START_S} s and {end} s (`plant.drift_ramp`). frictiond identifies f_c and f_v \
+         online (daemon/src/online_friction.rs: recursive least squares on tau_f_hat, forgetting \
+         {} s, above {} rad/s) and raises the alert when a parameter is beyond {:.0} % of its \
+         calibrated value (`robot.f_c`, `robot.f_v`) for {} s. Error: the largest \
+         |identified / true - 1| from {DRIFT_JUDGED_AFTER_S} s after the ramp's end.\n",
+        cfg.identification.forgetting_s,
+        cfg.identification.min_speed,
+        fraction * 100.0,
+        cfg.identification.drift_hold_s,
+    );
+    header(out, "drift");
+    let last_c = last.map_or([0.0; 7], |s| s.f_c_hat);
+    let last_sd = last.map_or([0.0; 7], |s| s.f_c_sd);
+    row(
+        out,
+        "true f_c at the end [Nm]",
+        &f_c.map(|x| x * DRIFT_FACTOR),
+        |x| format!("{x:.3}"),
+    );
+    row(out, "identified f_c at the end [Nm]", &last_c, |x| {
+        format!("{x:.3}")
+    });
+    row(out, "its standard error [Nm]", &last_sd, |x| {
+        format!("{x:.3}")
+    });
+    row(out, "f_c error [%]", &err_c, |x| {
+        format!("{:.1}", x * 100.0)
+    });
+    row(out, "f_v error [%]", &err_v, |x| {
+        format!("{:.1}", x * 100.0)
+    });
+    let at = first_alert.map(|t| (t, ramp.at(t)));
+    let _ = writeln!(
+        out,
+        "\nAlerts (LoopStats `friction_drift_alerts`): {alerts}; the first at {}.\n",
+        at.map_or("none".into(), |(t, f)| format!(
+            "t = {t:.2} s, with the truth at {f:.3}x (the alert's level {:.2}x)",
+            1.0 + fraction
+        ))
+    );
+    let labels = [
+        "motor 1", "motor 2", "motor 3", "motor 4", "motor 5", "motor 6", "motor 7",
+    ];
+    let mut series: Vec<Series> = labels
+        .iter()
+        .zip(series_c)
+        .map(|(label, points)| Series { label, points })
+        .collect();
+    let truth: Vec<(f64, f64)> = (0..=200)
+        .map(|k| {
+            let t = seconds * k as f64 / 200.0;
+            (t, ramp.at(t))
+        })
+        .collect();
+    series.push(Series {
+        label: "truth",
+        points: truth,
+    });
+    plot::lines(
+        &dir.join("drift-f_c.svg"),
+        "Drift: identified f_c over its calibrated value, per motor",
+        "time [s]",
+        "f_c_hat / f_c [-]",
+        &series,
+    )
+    .unwrap();
+    let _ = writeln!(out, "![drift](drift-f_c.svg)\n");
+    targets.add(
+        &format!(
+            "Drift {DRIFT_FACTOR}x over {DRIFT_RAMP_S} s: f_c tracked within 5 % from \
+             {DRIFT_JUDGED_AFTER_S} s after its end, every motor"
+        ),
+        format!(
+            "{:.1} % at most (f_v: {:.1} % at most)",
+            worst(&err_c) * 100.0,
+            worst(&err_v) * 100.0
+        ),
+        worst(&err_c) <= 0.05,
+    );
+    targets.add(
+        &format!(
+            "Drift alert fires once, not before the truth passes {:.2}x",
+            1.0 + fraction
+        ),
+        format!(
+            "{alerts} alert(s), the first with the truth at {}",
+            at.map_or("-".into(), |(_, f)| format!("{f:.3}x"))
+        ),
+        alerts == 1 && at.is_some_and(|(_, f)| f > 1.0 + fraction),
+    );
+}
+
+/// The drift experiment's ramp: start [s], length [s], final factor, and how long the run goes
+/// on after it [s]; the tracking is judged from this long after its end [s].
+pub const DRIFT_START_S: f64 = 5.0;
+/// See [`DRIFT_START_S`].
+pub const DRIFT_RAMP_S: f64 = 60.0;
+/// See [`DRIFT_START_S`].
+pub const DRIFT_FACTOR: f64 = 1.3;
+/// See [`DRIFT_START_S`].
+pub const DRIFT_AFTER_S: f64 = 15.0;
+/// See [`DRIFT_START_S`].
+pub const DRIFT_JUDGED_AFTER_S: f64 = 10.0;
 
 /// E3 at the stick-slip condition: observer alone against observer with the shipped monitor.
 fn compare(out: &mut String, rt: bool) -> (Trace, Trace, (J7, J7)) {
@@ -926,6 +1222,17 @@ fn compare(out: &mut String, rt: bool) -> (Trace, Trace, (J7, J7)) {
         format!("{:.2}", x * 1e3)
     });
     row(out, "rho min with monitor", &rho_m, |x| format!("{x:.2}"));
+    let rest_max: J7 =
+        std::array::from_fn(|i| with.cycles.iter().map(|c| c.e_rest[i]).fold(0.0, f64::max));
+    row(out, "E_rest max with monitor [mJ]", &rest_max, |x| {
+        format!("{:.3}", x * 1e3)
+    });
+    row(
+        out,
+        "rest threshold [mJ]",
+        &with.config.energy.rest_threshold_j.0,
+        |x| format!("{:.3}", x * 1e3),
+    );
     row(out, "end-point error alone [mdeg]", &err_a, |x| {
         format!("{:.2}", deg(x) * 1e3)
     });
@@ -965,6 +1272,21 @@ fn least(v: &J7) -> f64 {
     v.iter().fold(f64::MAX, |a, b| a.min(*b))
 }
 
+/// The issue's E1 targets for hybrid in one clocking: max <= 10 mdeg and RMS <= 2 mdeg on every
+/// joint.
+fn hybrid_targets(targets: &mut Targets, clocking: &str, hyb: &(J7, J7)) {
+    targets.add(
+        &format!("E1 hybrid max error <= 10 mdeg on every joint, {clocking}"),
+        mdeg_range(&hyb.0, 1),
+        worst(&hyb.0) <= 0.01f64.to_radians(),
+    );
+    targets.add(
+        &format!("E1 hybrid RMS error <= 2 mdeg on every joint, {clocking}"),
+        mdeg_range(&hyb.1, 2),
+        worst(&hyb.1) <= 0.002f64.to_radians(),
+    );
+}
+
 /// "least - worst mdeg" of per-joint angles [rad], `digits` after the point.
 fn mdeg_range(v: &J7, digits: usize) -> String {
     format!(
@@ -987,7 +1309,7 @@ pub fn generate(dir: &Path, only: Option<&[String]>) -> String {
     if on("e1") {
         let _ = writeln!(out, "## E1: periodic trajectory, lockstep\n");
         let s = e1(&mut out, dir, false);
-        let (obs, none, model) = (s[2], s[0], s[1]);
+        let (obs, none, model) = (s[OBSERVER], s[NONE], s[MODEL]);
         targets.add(
             "E1 observer max error <= 10 mdeg on every joint",
             mdeg_range(&obs.0, 1),
@@ -1009,13 +1331,15 @@ pub fn generate(dir: &Path, only: Option<&[String]>) -> String {
             format!("{:.1}x at least", least(&rm)),
             least(&rm) >= 3.0,
         );
+        hybrid_targets(&mut targets, "lockstep", &s[HYBRID]);
         e1_lockstep = Some(obs);
     }
     if on("e1rt") {
         let _ = writeln!(out, "## E1: periodic trajectory, real time\n");
         let s = e1(&mut out, dir, true);
+        hybrid_targets(&mut targets, "real time", &s[HYBRID]);
         if let Some(ls) = e1_lockstep {
-            let r = ratios(&s[2].0, &ls.0);
+            let r = ratios(&s[OBSERVER].0, &ls.0);
             targets.add(
                 "E1 real time within 1.5x of lockstep (observer, max, shipped monitor)",
                 format!("{:.2}x at most", worst(&r)),
@@ -1029,21 +1353,30 @@ pub fn generate(dir: &Path, only: Option<&[String]>) -> String {
             "## E2: point to point, end-point accuracy and limit cycles\n"
         );
         let s = e2(&mut out, dir);
-        let (model, obs) = (s[1], s[2]);
-        targets.add(
-            "E2 observer end-point error <= 1 mdeg on every joint",
-            format!("{:.3} mdeg at most", deg(worst(&obs.0)) * 1e3),
-            worst(&obs.0) <= 0.001f64.to_radians(),
-        );
+        let (model, obs, hyb) = (s[MODEL], s[OBSERVER], s[HYBRID]);
+        for (name, m) in [("observer", &obs), ("hybrid", &hyb)] {
+            targets.add(
+                &format!("E2 {name} end-point error <= 1 mdeg on every joint"),
+                format!("{:.3} mdeg at most", deg(worst(&m.0)) * 1e3),
+                worst(&m.0) <= 0.001f64.to_radians(),
+            );
+        }
+        let floor = ratios(&obs.1, &s[NONE].1);
+        let floor_h = ratios(&hyb.1, &s[NONE].1);
         targets.add(
             "E2 observer: no limit cycle (peak-to-peak < 10 encoder counts)",
             format!(
                 "{:.0} - {:.0} counts; without compensation {:.0} - {:.0} (sensor noise through \
-                 LuGre's pre-sliding)",
+                 LuGre's pre-sliding): observer {:.1} - {:.1}x, hybrid {:.1} - {:.1}x the \
+                 no-compensation floor",
                 least(&obs.1),
                 worst(&obs.1),
-                least(&s[0].1),
-                worst(&s[0].1)
+                least(&s[NONE].1),
+                worst(&s[NONE].1),
+                least(&floor),
+                worst(&floor),
+                least(&floor_h),
+                worst(&floor_h)
             ),
             worst(&obs.1) < 10.0,
         );
@@ -1077,21 +1410,45 @@ pub fn generate(dir: &Path, only: Option<&[String]>) -> String {
     }
     if on("benign") {
         let _ = writeln!(out, "## The energy monitor's threshold: the benign floor\n");
-        benign(&mut out);
+        let trips = benign(&mut out);
+        targets.add(
+            &format!(
+                "No energy monitor trip in any E1 or E2 run, observer and hybrid, lockstep and \
+                 real time ({BENIGN_REAL_TIME_RUNS} real-time runs each)"
+            ),
+            format!("{trips} trips"),
+            trips == 0,
+        );
     }
     if on("e3") {
         let _ = writeln!(
             out,
             "## E3: Stribeck overcompensation and the energy monitor (Sec. II.C, Fig. 5)\n"
         );
-        let (alone, with) = e3(&mut out, dir);
+        let (lockstep, real_time) = e3(&mut out, dir);
         let res = frictiond_model::config::PlantConfig::default().encoder_resolution;
-        let r: Vec<f64> = (0..7)
-            .filter(|&i| alone[i] > 3000.0 * res)
-            .map(|i| alone[i] / with[i].max(res))
-            .collect();
-        let least_r = r.iter().fold(f64::MAX, |a, b| a.min(*b));
-        targets.add("E3 limit-cycle amplitude >= 5x smaller with the monitor (lockstep, joints with a limit cycle)", format!("{least_r:.1}x at least"), least_r >= 5.0);
+        for (clocking, (alone, with)) in [("lockstep", lockstep), ("real time", real_time)] {
+            let r: Vec<f64> = (0..7)
+                .filter(|&i| alone[i] > 3000.0 * res)
+                .map(|i| alone[i] / with[i].max(res))
+                .collect();
+            let least_r = r.iter().fold(f64::MAX, |a, b| a.min(*b));
+            targets.add(
+                &format!(
+                    "E3 limit-cycle amplitude >= 5x smaller with the monitor ({clocking}, every \
+                     joint with a limit cycle)"
+                ),
+                format!("{least_r:.1}x at least, on {} joints", r.len()),
+                least_r >= 5.0,
+            );
+        }
+    }
+    if on("drift") {
+        let _ = writeln!(
+            out,
+            "## Friction tracked over time: a drift of 1.3x over 60 s\n"
+        );
+        drift(&mut out, dir, &mut targets);
     }
     let mut report = String::from("# frictiond: the paper's experiments, reproduced\n\n");
     let _ = writeln!(

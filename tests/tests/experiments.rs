@@ -12,9 +12,12 @@
 //! - E2 (Figs. 10-12): model-based compensation limit-cycles at the end points, the observer not.
 //! - E1 on the Franka Panda (URDF; motor side assumed, config/panda.toml): the observer beats
 //!   none by 5x in max error on every joint.
-//! - E3 (Fig. 5): the monitor bounds the energy of the observer's stick-slip limit cycle at its
-//!   threshold and cuts the number of slips where the threshold is crossed clearly, in each of
-//!   three realisations of the (chaotic) stick-slip.
+//! - Beyond the paper (issue 24): hybrid compensation holds E1 within 10 mdeg max and 2 mdeg
+//!   RMS on every joint and E2's end points within 1 mdeg, without a trip; E3: the shipped
+//!   monitor (its rest threshold, the ceiling that re-trips lower) makes the stick-slip limit
+//!   cycle at least 5x smaller on every joint that has one, in each of three realisations of
+//!   the (chaotic) stick-slip, and rho never steps; a drift of 1.3x over 60 s is tracked within
+//!   5 % and alerted once, after the truth passed 1.2x.
 #![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
 use std::sync::{OnceLock, RwLock, RwLockReadGuard, RwLockWriteGuard};
@@ -25,8 +28,7 @@ use frictiond_ipc::services::{create_writer, open_publish_subscribe};
 use frictiond_model::config::{CompensationMode, TrajectoryKind};
 use frictiond_tests::experiment::{self, Scenario, Trace, J7};
 use frictiond_tests::report::{
-    self, E1_SECONDS, E1_SKIP_S, E2_AFTER_S, E2_SECONDS, E2_WINDOW_S, E3_SEEDS, E3_SETTLE_S,
-    E3_SLIP_SPEED,
+    self, E1_SECONDS, E1_SKIP_S, E2_AFTER_S, E2_SECONDS, E2_WINDOW_S, E3_SEEDS,
 };
 use frictiond_tests::{
     drain, node, poll_until, subscribe, unique_robot, Proc, Recorder, TempConfig,
@@ -72,7 +74,7 @@ fn assert_no_contact(rec: &experiment::Recording) {
 }
 
 fn e1(mode: CompensationMode) -> &'static Trace {
-    static RUNS: [OnceLock<Trace>; 3] = [OnceLock::new(), OnceLock::new(), OnceLock::new()];
+    static RUNS: [OnceLock<Trace>; 4] = [const { OnceLock::new() }; 4];
     RUNS[mode.code() as usize].get_or_init(|| {
         run(&Scenario::new(
             mode.name(),
@@ -409,7 +411,12 @@ fn a_torque_step_in_real_time_gives_no_false_friction() {
 #[test]
 fn e2_model_based_compensation_limit_cycles_at_the_end_points_the_observer_not() {
     let res = frictiond_model::config::PlantConfig::default().encoder_resolution;
-    let [model, observer] = [CompensationMode::Model, CompensationMode::Observer].map(|m| {
+    let [model, observer, hybrid] = [
+        CompensationMode::Model,
+        CompensationMode::Observer,
+        CompensationMode::Hybrid,
+    ]
+    .map(|m| {
         run(&Scenario::new(m.name(), m, E2_SECONDS, experiment::e2))
             .end_points(E2_WINDOW_S, E2_AFTER_S)
     });
@@ -419,9 +426,10 @@ fn e2_model_based_compensation_limit_cycles_at_the_end_points_the_observer_not()
         observer.1.map(|x| x / res)
     );
     println!(
-        "end-point error [mdeg]: model {} observer {}",
+        "end-point error [mdeg]: model {} observer {} hybrid {}",
         mdeg(&model.0),
-        mdeg(&observer.0)
+        mdeg(&observer.0),
+        mdeg(&hybrid.0)
     );
     for i in 0..MAX_JOINTS {
         let j = i + 1;
@@ -435,7 +443,12 @@ fn e2_model_based_compensation_limit_cycles_at_the_end_points_the_observer_not()
             model.1[i] >= 20.0 * observer.1[i],
             "joint {j}: model vs observer"
         );
-        // Measured: <= 0.09 mdeg.
+        // Measured: <= 0.09 mdeg, both.
+        assert!(
+            hybrid.0[i].to_degrees() <= 0.0005,
+            "joint {j}: hybrid's end-point error {}",
+            mdeg(&hybrid.0)
+        );
         assert!(
             observer.0[i].to_degrees() <= 0.0005,
             "joint {j}: end-point error {}",
@@ -444,68 +457,140 @@ fn e2_model_based_compensation_limit_cycles_at_the_end_points_the_observer_not()
     }
 }
 
+/// E3's stick-slip condition, three realisations: the observer alone (the monitor measuring)
+/// limit-cycles; with the shipped monitor the cycle is at least 5x smaller on every joint that
+/// has one (more than 3 000 counts alone), and rho never steps.
 #[test]
-fn e3_the_monitor_bounds_the_energy_of_the_stick_slip_limit_cycle_and_cuts_its_slips() {
-    let mut acted = 0;
-    let mut slips = [(0, 0); MAX_JOINTS];
-    let mut crossed = [false; MAX_JOINTS];
+fn e3_the_shipped_monitor_makes_the_limit_cycle_5x_smaller_on_every_joint_that_has_one() {
     for seed in E3_SEEDS {
         let (alone, with) = report::e3_pair(&format!("-{seed}"), seed);
         let (alone, with) = (run(&alone), run(&with));
         let res = with.config.plant.encoder_resolution;
-        let thr = with.config.energy.threshold_j.0;
-        let (_, lc_alone) = alone.end_points(E2_WINDOW_S, E2_AFTER_S);
-        let (e_alone, _) = alone.energy(E1_SKIP_S);
-        let (e_with, rho) = with.energy(E1_SKIP_S);
-        let slips_alone = alone.slips(E2_AFTER_S, E3_SETTLE_S, E3_SLIP_SPEED);
-        let slips_with = with.slips(E2_AFTER_S, E3_SETTLE_S, E3_SLIP_SPEED);
+        let (_, a) = alone.end_points(E2_WINDOW_S, E2_AFTER_S);
+        let (err, w) = with.end_points(E2_WINDOW_S, E2_AFTER_S);
         println!(
-            "seed {seed}: limit cycle alone [counts] {:.0?}",
-            lc_alone.map(|x| x / res)
+            "seed {seed}: limit cycle alone {:.0?} with the monitor {:.0?} [counts]; end-point \
+             error with it {}",
+            a.map(|x| x / res),
+            w.map(|x| x / res),
+            mdeg(&err)
         );
-        println!("seed {seed}: slips alone {slips_alone:?} with monitor {slips_with:?}");
-        println!(
-            "seed {seed}: E_fric / threshold alone {:.2?} with monitor {:.2?}; rho min {rho:.2?}",
-            std::array::from_fn::<f64, 7, _>(|i| e_alone[i] / thr[i]),
-            std::array::from_fn::<f64, 7, _>(|i| e_with[i] / thr[i])
-        );
-        // The observer alone limit-cycles (measured 2 500 - 12 000 counts on joints 2-7, more
-        // than 3 000 on five of them in every realisation).
-        assert!(
-            lc_alone.iter().filter(|&&p| p > 3000.0 * res).count() >= 5,
-            "seed {seed}: a limit cycle to act on"
-        );
-        // Where its energy clearly crosses the threshold (measured: joint 6 at 2.5x in every
-        // realisation, joint 2 at 1.4x - 2.8x), the monitor switches the compensation off and
-        // holds E_fric at the threshold (measured <= 1.18x).
-        for i in (0..MAX_JOINTS).filter(|&i| e_alone[i] >= 1.5 * thr[i]) {
-            acted += 1;
-            crossed[i] = true;
-            slips[i].0 += slips_alone[i];
-            slips[i].1 += slips_with[i];
-            let j = i + 1;
-            assert!(rho[i] <= 0.05, "seed {seed}, joint {j}: rho min {}", rho[i]);
+        // Measured (lockstep): alone 2 600 - 15 600 counts on joints 2-7, with the monitor
+        // 0 - 134 on every joint.
+        let with_one: Vec<usize> = (0..MAX_JOINTS).filter(|&i| a[i] > 3000.0 * res).collect();
+        assert!(with_one.len() >= 4, "seed {seed}: a limit cycle to act on");
+        for i in with_one {
             assert!(
-                e_with[i] <= 1.3 * thr[i],
-                "seed {seed}, joint {j}: E_fric {} against {}",
-                e_with[i],
-                thr[i]
+                a[i] >= 5.0 * w[i].max(res),
+                "seed {seed}, joint {}: {} against {} counts",
+                i + 1,
+                a[i] / res,
+                w[i] / res
             );
         }
+        let e = &with.config.energy;
+        let limit = e.fall_rate.max(e.recovery_rate) / with.config.timing.rate_hz * (1.0 + 1e-9);
+        for pair in with.cycles.windows(2) {
+            for i in 0..MAX_JOINTS {
+                let step = (pair[1].rho[i] - pair[0].rho[i]).abs();
+                assert!(
+                    step <= limit,
+                    "seed {seed}, motor {}: rho steps by {step}",
+                    i + 1
+                );
+            }
+        }
     }
-    assert!(
-        acted > E3_SEEDS.len(),
-        "the limit cycle crosses 1.5 x the threshold on {acted} joints of {} runs",
-        E3_SEEDS.len()
+}
+
+/// E1 with hybrid compensation: max <= 10 mdeg and RMS <= 2 mdeg on every joint (measured
+/// 2.96 - 9.00 and 0.37 - 1.03 mdeg), better than the observer in max on every joint, and the
+/// shipped monitor never acts.
+#[test]
+fn e1_hybrid_holds_10_mdeg_max_and_2_mdeg_rms_on_every_joint() {
+    let (hybrid, observer) = (
+        e1(CompensationMode::Hybrid).tracking(E1_SKIP_S),
+        e1(CompensationMode::Observer).tracking(E1_SKIP_S),
     );
-    // And it cuts the slips on those joints (measured over the three: joint 2 19 -> 10, joint 6
-    // 127 -> 40). The amplitude of the slips that remain is unchanged (RESULTS.md, E3).
-    for i in (0..MAX_JOINTS).filter(|&i| crossed[i]) {
-        let (alone, with) = slips[i];
+    println!(
+        "hybrid max {} RMS {} [mdeg]",
+        mdeg(&hybrid.0),
+        mdeg(&hybrid.1)
+    );
+    for i in 0..MAX_JOINTS {
+        let j = i + 1;
         assert!(
-            with * 4 <= alone * 3,
-            "joint {}: slips {with} vs {alone}",
-            i + 1
+            hybrid.0[i].to_degrees() <= 0.010,
+            "joint {j}: max {}",
+            mdeg(&hybrid.0)
+        );
+        assert!(
+            hybrid.1[i].to_degrees() <= 0.002,
+            "joint {j}: RMS {}",
+            mdeg(&hybrid.1)
+        );
+        assert!(
+            hybrid.0[i] < observer.0[i],
+            "joint {j}: not better than the observer"
+        );
+    }
+    let (_, rho) = e1(CompensationMode::Hybrid).energy(E1_SKIP_S);
+    assert_eq!(rho, [1.0; MAX_JOINTS], "the shipped monitor acted in E1");
+}
+
+/// The drift experiment (RESULTS.md): E1 with hybrid while the plant's friction rises from
+/// Table I to 1.3x over 60 s. 12 s after the ramp's end the identified f_c is within 5 % of the
+/// truth on every motor (RESULTS.md: <= 1.8 % from 10 s after it on), and the alert (20 %, held
+/// 1 s) rises once, after the truth passed 1.2x (measured: at 1.25x).
+#[test]
+fn a_drift_of_1_3x_over_60_s_is_tracked_within_5_percent_and_alerted_once() {
+    use report::{DRIFT_FACTOR, DRIFT_JUDGED_AFTER_S, DRIFT_RAMP_S, DRIFT_START_S};
+    let ramp = frictiond_model::config::DriftRamp {
+        start_s: DRIFT_START_S,
+        duration_s: DRIFT_RAMP_S,
+        factor: DRIFT_FACTOR,
+    };
+    let s = Scenario::new(
+        "drift",
+        CompensationMode::Hybrid,
+        DRIFT_START_S + DRIFT_RAMP_S + DRIFT_JUDGED_AFTER_S + 2.0,
+        move |c| {
+            experiment::e1(c);
+            c.plant.drift_factor = frictiond_model::config::Joints::splat(1.0);
+            c.plant.drift_ramp = Some(ramp);
+        },
+    );
+    let _machine = shared();
+    let r = experiment::record(&s).unwrap_or_else(|e| panic!("{e}"));
+    // Simulated time of the first alert: of the sample its cycle ran on.
+    let t0 = r.truth[0].stamp_ns;
+    let first = r
+        .telemetry
+        .iter()
+        .find(|tel| tel.friction_drift != 0)
+        .and_then(|tel| r.truth.iter().find(|x| x.seq == tel.seq))
+        .map(|x| (x.stamp_ns - t0) as f64 * 1e-9);
+    let f_c = r.config.robot.f_c.0;
+    let last = r.stats.last().unwrap();
+    let err: J7 = std::array::from_fn(|i| (last.f_c_hat[i] / (f_c[i] * DRIFT_FACTOR) - 1.0).abs());
+    println!(
+        "alerts {}, the first at {first:?} s; f_c error at the end [%] {:.1?}",
+        last.friction_drift_alerts,
+        err.map(|x| x * 100.0)
+    );
+    assert_eq!(last.friction_drift_alerts, 1);
+    let first = first.unwrap();
+    assert!(
+        ramp.at(first) > 1.2,
+        "alert at {first} s, the truth at {}x",
+        ramp.at(first)
+    );
+    for i in 0..MAX_JOINTS {
+        assert!(
+            err[i] <= 0.05,
+            "motor {}: f_c {:.1} % off",
+            i + 1,
+            err[i] * 100.0
         );
     }
 }
