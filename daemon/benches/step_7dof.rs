@@ -1,5 +1,6 @@
 //! One full 7-DOF control step (observer + energy monitor + link side + controller + gravity) on
-//! the shipped DLR configuration (and with the collision reflex in force), and the keyframe of the cycle's whole state the daemon writes every
+//! the shipped DLR configuration (and with the collision reflex in force, and with hybrid
+//! compensation identifying every motor), and the keyframe of the cycle's whole state the daemon writes every
 //! `timing.keyframe_hz`: `cargo bench -p frictiond --bench step_7dof`.
 
 use std::hint::black_box;
@@ -14,6 +15,8 @@ fn step_7dof(c: &mut Criterion) {
     c.bench_function("step_7dof_reflex", |b| {
         b.iter(|| black_box(reacting.step()))
     });
+    let mut hybrid = StepBench::hybrid();
+    c.bench_function("step_7dof_hybrid", |b| b.iter(|| black_box(hybrid.step())));
     let mut keyframe = KeyframeBench::shipped();
     c.bench_function("keyframe_save", |b| b.iter(|| black_box(keyframe.save())));
 }

@@ -2,8 +2,10 @@
 //! `perf` report of `scripts/perf.sh`): one full 7-DOF control step (observer, energy monitor, the
 //! link side's momentum observer and detection, controller, dynamics feedforward) on the shipped
 //! DLR configuration, on a moving sample so no branch is trivially predictable; the same with the
-//! collision reaction in force ([`StepBench::reacting`]); and the keyframe a cycle writes every
-//! `timing.keyframe_hz` ([`KeyframeBench`]).
+//! collision reaction in force ([`StepBench::reacting`]); with hybrid compensation while every
+//! motor moves fast enough for the online identification to update ([`StepBench::hybrid`], the
+//! worst case of online_friction.rs); and the keyframe a cycle writes every `timing.keyframe_hz`
+//! ([`KeyframeBench`]).
 //!
 //! ```
 //! let mut bench = frictiond::step_bench::StepBench::shipped();
@@ -12,10 +14,12 @@
 //! assert_eq!(bench.reaction(), frictiond_contract::REACTION_NONE);
 //! let mut reacting = frictiond::step_bench::StepBench::reacting();
 //! assert_eq!(reacting.reaction(), frictiond_contract::REACTION_REFLEX);
+//! let mut hybrid = frictiond::step_bench::StepBench::hybrid();
+//! assert_eq!(hybrid.step().telemetry.compensation, frictiond_contract::COMPENSATION_HYBRID);
 //! ```
 
 use frictiond_contract::{Keyframe, SensorSample};
-use frictiond_model::config::{parse, CollisionReaction};
+use frictiond_model::config::{parse, CollisionReaction, CompensationMode, ValidConfig};
 use frictiond_model::dynamics::V7;
 
 use crate::controller::{Controller, Step, StepInput};
@@ -26,8 +30,17 @@ use crate::timing::Wake;
 pub struct StepBench {
     controller: Controller,
     sample: SensorSample,
+    /// Where the motors sway about [rad], and by how much, at 1 Hz [rad].
+    base: [f64; 7],
+    sway: [f64; 7],
     k: u64,
     dt: f64,
+}
+
+/// The shipped configuration.
+fn shipped_config() -> ValidConfig {
+    parse(include_str!("../../config/dlr-medical.toml"))
+        .expect("the shipped configuration is valid")
 }
 
 impl StepBench {
@@ -35,14 +48,29 @@ impl StepBench {
     /// where the springs carry gravity, tau = g(theta - K^-1 tau): no contact, the link side
     /// measures (joint 1 sways by 2 mrad at 1 Hz, well below its contact threshold).
     pub fn shipped() -> Self {
-        Self::with_offset(&V7::zeros(), None)
+        Self::with(
+            shipped_config(),
+            &V7::zeros(),
+            [2e-3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        )
+    }
+
+    /// Hybrid compensation, every motor swaying by 20 mrad at 1 Hz (up to 0.13 rad/s, above
+    /// `identification.min_speed`): the feedforward and the identification of every motor
+    /// computed every step.
+    pub fn hybrid() -> Self {
+        let mut valid = shipped_config();
+        valid.config.compensation.mode = CompensationMode::Hybrid;
+        Self::with(valid, &V7::zeros(), [0.02; 7])
     }
 
     /// The same with 30 Nm on joint 2 that no motion explains: a collision, and the reflex
     /// holds (`collision.reaction = "reflex"`: its gravity term and blend computed every step).
     pub fn reacting() -> Self {
         let offset = V7::from_column_slice(&[0.0, 30.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
-        let mut b = Self::with_offset(&offset, Some(CollisionReaction::Reflex));
+        let mut valid = shipped_config();
+        valid.config.collision.reaction = CollisionReaction::Reflex;
+        let mut b = Self::with(valid, &offset, [2e-3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
         // Past the observer's settling time after the reset (collision/detector.rs).
         for _ in 0..1000 {
             b.step();
@@ -50,12 +78,7 @@ impl StepBench {
         b
     }
 
-    fn with_offset(offset: &V7, reaction: Option<CollisionReaction>) -> Self {
-        let text = include_str!("../../config/dlr-medical.toml");
-        let mut valid = parse(text).expect("the shipped configuration is valid");
-        if let Some(r) = reaction {
-            valid.config.collision.reaction = r;
-        }
+    fn with(valid: ValidConfig, offset: &V7, sway: [f64; 7]) -> Self {
         let mut controller = Controller::of(&valid);
         let dt = controller.dt();
         let mut sample = SensorSample::zeroed();
@@ -74,7 +97,9 @@ impl StepBench {
         sample.tau.copy_from_slice((tau + offset).as_slice());
         Self {
             controller,
+            base: sample.theta_m,
             sample,
+            sway,
             k: 0,
             dt,
         }
@@ -90,7 +115,9 @@ impl StepBench {
         self.k += 1;
         self.sample.seq = self.k;
         let phase = 2.0 * core::f64::consts::PI * self.k as f64 * self.dt;
-        self.sample.theta_m[0] = 0.1 + 2e-3 * phase.sin();
+        for i in 0..7 {
+            self.sample.theta_m[i] = self.base[i] + self.sway[i] * (phase + i as f64).sin();
+        }
         let t = self.k as f64 * self.dt;
         self.controller.step(
             std::hint::black_box(&self.sample),

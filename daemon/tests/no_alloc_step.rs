@@ -8,7 +8,7 @@ use common::{coulomb_viscous, decoupled_config, FlexPlant};
 use frictiond::controller::{Controller, Step, StepInput};
 use frictiond_alloc_counter::{thread_allocations, CountingAllocator};
 use frictiond_contract::Setpoint;
-use frictiond_model::config::TrajectoryKind;
+use frictiond_model::config::{CompensationMode, TrajectoryKind};
 use frictiond_model::dynamics::V7;
 
 #[global_allocator]
@@ -16,12 +16,17 @@ static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn step_does_not_allocate() {
-    for kind in [
-        TrajectoryKind::Periodic,
-        TrajectoryKind::PointToPoint,
-        TrajectoryKind::Setpoint,
+    for (kind, mode) in [
+        (TrajectoryKind::Periodic, CompensationMode::Observer),
+        (TrajectoryKind::PointToPoint, CompensationMode::Observer),
+        (TrajectoryKind::Setpoint, CompensationMode::Observer),
+        (TrajectoryKind::Periodic, CompensationMode::Hybrid),
+        (TrajectoryKind::PointToPoint, CompensationMode::Hybrid),
     ] {
-        let valid = decoupled_config(|c| c.trajectory.kind = kind);
+        let valid = decoupled_config(|c| {
+            c.trajectory.kind = kind;
+            c.compensation.mode = mode;
+        });
         let mut ctl = Controller::of(&valid);
         let mut plant = FlexPlant::new(&valid, coulomb_viscous(&valid));
         let dt = ctl.dt();
@@ -55,7 +60,7 @@ fn step_does_not_allocate() {
         let allocations = thread_allocations() - before;
         assert_eq!(
             allocations, 0,
-            "{kind:?}: {allocations} allocations in the loop"
+            "{kind:?}, {mode:?}: {allocations} allocations in the loop"
         );
     }
     // The counter does count.

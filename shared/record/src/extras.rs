@@ -200,7 +200,7 @@ pub(crate) fn schema(path: &str, table: &Table, root: &Table) -> Vec<(String, Js
     out.push(("state_name".into(), name("Derived: INIT, ACTIVE or FAULT.")));
     out.push((
         "compensation_name".into(),
-        name("Derived: none, model or observer."),
+        name("Derived: none, model, observer or hybrid."),
     ));
     out.push((
         "timing_name".into(),

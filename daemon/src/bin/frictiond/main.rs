@@ -58,7 +58,7 @@ enum Command {
         #[arg(long)]
         robot: Option<String>,
         /// Compensation mode (overrides compensation.mode).
-        #[arg(long, value_parser = ["none", "model", "observer"])]
+        #[arg(long, value_parser = ["none", "model", "observer", "hybrid"])]
         compensation: Option<String>,
         /// Timing mode (overrides timing.mode).
         #[arg(long, value_parser = ["period", "sample", "lockstep"])]
