@@ -6,6 +6,8 @@
 //!   percentiles from two cumulative snapshots, sparkline bins, per-joint values, liveness).
 //! - [`ui`]: pure rendering of the view model into a ratatui `Frame` (no clock, no I/O), and the
 //!   plain one-line status used when stdout is not a terminal.
+//! - [`friction`]: the online friction identification against the calibration (ratios, the
+//!   drift mask's motors, the live trend).
 //! - [`stats`]: the headless summary and its stable JSON (schema in `monitor/README.md`).
 //! - [`record`]: the recording format (crate `frictiond-record`): JSON of every payload, its
 //!   schemas, the MCAP writer and reader.
@@ -19,6 +21,7 @@
 
 pub mod app;
 pub mod fleet;
+pub mod friction;
 pub mod layout;
 pub mod model;
 pub mod names;

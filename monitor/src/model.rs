@@ -12,7 +12,9 @@
 //!   controller (a cycle flagged `TELEMETRY_NO_STEP` only repeats them), and the largest wake
 //!   latency, compute time and sample age; they feed the sparklines, the joint table's window
 //!   extremes and the exact windowed maxima.
-//! - A daemon restart (new `start_ns`, or `seq` going back) resets the window.
+//! - The identified friction ([`crate::friction::Trend`]): `f_c_hat / f_c_calibrated` per motor
+//!   of the `LoopStats` of the last 30 s, for the joint table's trend.
+//! - A daemon restart (new `start_ns`, or `seq` going back) resets the window and the trend.
 //!
 //! ```
 //! use frictiond_contract::{LoopStats, Telemetry};
@@ -40,6 +42,8 @@ use frictiond_contract::fields::{values, Counter as CounterKind, Field, Value};
 use frictiond_contract::histogram::difference;
 pub use frictiond_contract::histogram::{dist, Dist};
 use frictiond_contract::{Histogram, LoopStats, Telemetry, MAX_JOINTS, TELEMETRY_NO_STEP};
+
+use crate::friction::{f_c_ratios, Trend};
 
 /// A `LoopStats` proves a running daemon for this long [ns], and its stamp must be at most this
 /// far from the receive time to count as fresh.
@@ -291,6 +295,11 @@ pub struct JointRow {
     pub contact: bool,
     /// Its collision flag (above the collision threshold) in the newest telemetry.
     pub collision: bool,
+    /// The motor's identified Coulomb friction over its calibrated value in the newest
+    /// `LoopStats` [-], `None` before one or when not calibrated.
+    pub f_c_ratio: Option<f64>,
+    /// The motor's friction drift bit (f_c or f_v beyond the alert) in the newest `LoopStats`.
+    pub friction_drift: bool,
 }
 
 /// Link to the daemon as the screen shows it.
@@ -319,6 +328,7 @@ pub struct Model {
     telemetry_received: u64,
     stats_received: u64,
     bins: VecDeque<Bin>,
+    friction: Trend,
 }
 
 impl Model {
@@ -341,6 +351,7 @@ impl Model {
             telemetry_received: 0,
             stats_received: 0,
             bins: VecDeque::new(),
+            friction: Trend::default(),
         }
     }
 
@@ -374,8 +385,10 @@ impl Model {
                 self.restarts += 1;
                 self.snapshots.clear();
                 self.telemetry = None;
+                self.friction.clear();
             }
         }
+        self.friction.push(s);
         let spacing = self.window_ns / 100;
         let push = self
             .snapshots
@@ -580,6 +593,11 @@ impl Model {
                 tau_ext_nm: t.tau_ext_hat[i],
                 contact: t.contact & (1 << i) != 0,
                 collision: t.collision & (1 << i) != 0,
+                f_c_ratio: self.stats.as_ref().and_then(|s| f_c_ratios(s)[i]),
+                friction_drift: self
+                    .stats
+                    .as_ref()
+                    .is_some_and(|s| s.friction_drift & (1 << i) != 0),
             })
             .collect()
     }
@@ -621,6 +639,12 @@ impl Model {
         self.series(n, |b| {
             b.err_abs_max_rad.get(j).copied().unwrap_or(0.0) * MDEG_PER_RAD
         })
+    }
+
+    /// `f_c_hat / f_c_calibrated` of motor `j` over the last 30 s of `LoopStats` in `n` bins,
+    /// oldest first ([`Trend::bins`]).
+    pub fn friction_trend(&self, j: usize, n: usize) -> Vec<Option<f64>> {
+        self.friction.bins(j, n)
     }
 
     fn series(&self, n: usize, f: impl Fn(&Bin) -> f64) -> Vec<f64> {
@@ -827,6 +851,30 @@ mod tests {
         idle.rho[3] = 0.75;
         m.on_telemetry(&idle);
         assert_eq!(m.joints()[3].rho, 0.75);
+    }
+
+    #[test]
+    fn joints_carry_the_identified_friction_and_a_restart_forgets_its_trend() {
+        let mut m = Model::new("r");
+        let mut s = stats(1, 101 * S, 0, &[]);
+        s.f_c_calibrated = [2.0; 7];
+        s.f_c_calibrated[6] = 0.0;
+        s.f_c_hat = [2.0; 7];
+        s.f_c_hat[1] = 2.5;
+        s.friction_drift = 1 << 1;
+        m.on_stats(&s, 101 * S);
+        m.on_telemetry(&tel(101 * S, 0.0, 0.0, 0));
+        let j = m.joints();
+        assert_eq!(j[1].f_c_ratio, Some(1.25));
+        assert_eq!(j[6].f_c_ratio, None, "not calibrated");
+        assert!(j[1].friction_drift && !j[0].friction_drift);
+        assert_eq!(m.friction_trend(1, 3), [None, None, Some(1.25)]);
+        // A restart 10 s later, as calibrated: the old run's 1.25x is not averaged in.
+        let mut r = s;
+        (r.seq, r.stamp_ns, r.start_ns) = (1, 111 * S, 110 * S);
+        r.f_c_hat = [2.0; 7];
+        m.on_stats(&r, 111 * S);
+        assert_eq!(m.friction_trend(1, 3), [None, None, Some(1.0)]);
     }
 
     #[test]

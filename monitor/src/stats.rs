@@ -28,6 +28,7 @@ use frictiond_contract::histogram::mean_ns;
 use frictiond_contract::{Histogram, LoopStats, MAX_JOINTS};
 use serde::Serialize;
 
+use crate::friction::{drift_motors, fmt_ratio, ratio};
 use crate::model::{self, window_between, Dist};
 use crate::names::{
     compensation_name, degraded_reasons, fmt_opt_ns, fmt_uptime, pacing_name, policy_name,
@@ -64,10 +65,49 @@ pub struct Summary {
     pub sample_age: Metric,
     /// Energy threshold per active motor [J].
     pub e_fric_threshold_j: Vec<f64>,
+    /// The energy monitor's events.
+    pub energy: EnergyInfo,
     /// The payload on the tip in force, as of the last snapshot.
     pub load: LoadInfo,
     /// The link side, as of the last snapshot (its counters are in `totals`).
     pub collision: CollisionInfo,
+    /// The online friction identification, as of the last snapshot.
+    pub friction: FrictionInfo,
+}
+
+/// The energy monitor's events (`LoopStats.energy_trips`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EnergyInfo {
+    /// Times a motor's energy monitor tripped, since the loop started.
+    pub trips: u64,
+}
+
+/// The online friction identification per active motor against the calibration
+/// (`LoopStats.f_c_hat`, ..., `friction_drift`; [`crate::friction`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FrictionInfo {
+    /// Identified Coulomb friction f_c [Nm].
+    pub f_c_hat_nm: Vec<f64>,
+    /// Its standard error [Nm].
+    pub f_c_sd_nm: Vec<f64>,
+    /// Calibrated Coulomb friction (`robot.f_c`) [Nm].
+    pub f_c_calibrated_nm: Vec<f64>,
+    /// `f_c_hat / f_c_calibrated` [-], null when not calibrated (0).
+    pub f_c_ratio: Vec<Option<f64>>,
+    /// Identified viscous friction f_v [Nm s/rad].
+    pub f_v_hat_nm_s_per_rad: Vec<f64>,
+    /// Its standard error [Nm s/rad].
+    pub f_v_sd_nm_s_per_rad: Vec<f64>,
+    /// Calibrated viscous friction (`robot.f_v`) [Nm s/rad].
+    pub f_v_calibrated_nm_s_per_rad: Vec<f64>,
+    /// `f_v_hat / f_v_calibrated` [-], null when not calibrated (0).
+    pub f_v_ratio: Vec<Option<f64>>,
+    /// The motors (1-based) whose identified friction is beyond the alert.
+    pub drift_motors: Vec<u32>,
+    /// The alert's fraction of the calibrated value (`identification.drift_alert`) [-].
+    pub drift_alert_fraction: f64,
+    /// Drift alerts since the loop started.
+    pub drift_alerts: u64,
 }
 
 /// The link side (`LoopStats`: thresholds, the largest estimate, the reaction).
@@ -122,7 +162,7 @@ pub struct WindowInfo {
 pub struct DaemonInfo {
     /// `INIT`, `ACTIVE`, `FAULT` (or `?N`).
     pub state: String,
-    /// `none`, `model`, `observer`.
+    /// `none`, `model`, `observer`, `hybrid` (or `?N`).
     pub compensation: String,
     /// `period`, `sample`, `lockstep`.
     pub timing: String,
@@ -301,6 +341,9 @@ pub fn summarize(
         compute: metric(&w.compute, &last.compute),
         sample_age: metric(&w.sample_age, &last.sample_age),
         e_fric_threshold_j: last.e_fric_threshold[..n].to_vec(),
+        energy: EnergyInfo {
+            trips: last.energy_trips,
+        },
         load: LoadInfo {
             seq: last.load_seq,
             blend: last.load_blend,
@@ -315,6 +358,26 @@ pub fn summarize(
             collision_threshold_nm: last.collision_threshold[..n].to_vec(),
             tau_ext_peak_nm: last.tau_ext_peak[..n].to_vec(),
         },
+        friction: friction_info(last, n),
+    }
+}
+
+fn friction_info(s: &LoopStats, n: usize) -> FrictionInfo {
+    let ratios = |hat: &[f64; MAX_JOINTS], calibrated: &[f64; MAX_JOINTS]| {
+        (0..n).map(|i| ratio(hat[i], calibrated[i])).collect()
+    };
+    FrictionInfo {
+        f_c_hat_nm: s.f_c_hat[..n].to_vec(),
+        f_c_sd_nm: s.f_c_sd[..n].to_vec(),
+        f_c_calibrated_nm: s.f_c_calibrated[..n].to_vec(),
+        f_c_ratio: ratios(&s.f_c_hat, &s.f_c_calibrated),
+        f_v_hat_nm_s_per_rad: s.f_v_hat[..n].to_vec(),
+        f_v_sd_nm_s_per_rad: s.f_v_sd[..n].to_vec(),
+        f_v_calibrated_nm_s_per_rad: s.f_v_calibrated[..n].to_vec(),
+        f_v_ratio: ratios(&s.f_v_hat, &s.f_v_calibrated),
+        drift_motors: drift_motors(s.friction_drift),
+        drift_alert_fraction: s.friction_drift_fraction,
+        drift_alerts: s.friction_drift_alerts,
     }
 }
 
@@ -401,6 +464,23 @@ pub fn to_text(s: &Summary) -> String {
             fmt_opt_ns(m.mean_ns.map(|v| v.max(0.0).round() as u64)),
         );
     }
+    let f = &s.friction;
+    for (name, ratios) in [("f_c", &f.f_c_ratio), ("f_v", &f.f_v_ratio)] {
+        let r: Vec<String> = ratios.iter().map(|r| fmt_ratio(*r)).collect();
+        let _ = writeln!(o, "friction {name} identified/calibrated  {}", r.join(" "));
+    }
+    let drifted: Vec<String> = f.drift_motors.iter().map(u32::to_string).collect();
+    let _ = writeln!(
+        o,
+        "friction drift beyond {:.0} %: {} ({} alerts since start)",
+        f.drift_alert_fraction * 100.0,
+        match drifted.len() {
+            0 => "none".to_string(),
+            1 => format!("motor {}", drifted[0]),
+            _ => format!("motors {}", drifted.join(", ")),
+        },
+        f.drift_alerts,
+    );
     let _ = writeln!(o, "{:<20}{:>12}{:>12}", "counter", "window", "total");
     let (w, t) = (&s.window_counts.0 .0, &s.totals.0 .0);
     for (cw, ct) in w.iter().zip(t) {

@@ -6,15 +6,16 @@
 //! latency, compute time and sample age p50 / p99 / p99.9 / max; overruns, missed, rejected,
 //! allocations) beside the wake-latency histogram, the joint table (tau_f_hat, model friction;
 //! over the window of cycles that ran the controller the largest E_fric against its threshold,
-//! the smallest rho, the largest position error in mdeg), sparklines of friction energy and
-//! tracking error of the selected joint, and the key line. Below 34 rows the same content is
-//! packed tighter (the histogram becomes one line of bars); below 60 x 16 a notice asks for a
-//! larger terminal. Without a running daemon the waiting screen replaces all of it.
+//! the smallest rho, the largest position error in mdeg; the identified Coulomb friction over its
+//! calibrated value with its 30 s trend, yellow beyond the drift alert), sparklines of friction
+//! energy and tracking error of the selected joint, and the key line. Below 34 rows the same
+//! content is packed tighter (the histogram becomes one line of bars); below 60 x 16 a notice
+//! asks for a larger terminal. Without a running daemon the waiting screen replaces all of it.
 
 use frictiond_contract::histogram::{bucket_lower_ns, difference};
 use frictiond_contract::topic::Topic;
 use frictiond_contract::{
-    Histogram, LoopStats, HIST_BUCKETS, STATE_ACTIVE, STATE_FAULT, STATE_INIT,
+    Histogram, LoopStats, HIST_BUCKETS, MAX_JOINTS, STATE_ACTIVE, STATE_FAULT, STATE_INIT,
 };
 use frictiond_ipc::services::service_name;
 use ratatui::layout::{Alignment, Constraint, Layout, Rect};
@@ -25,6 +26,7 @@ use ratatui::widgets::{
 };
 use ratatui::Frame;
 
+use crate::friction::{drift_motors, fmt_ratio, ratio};
 use crate::model::{Counter, Counters, Dist, Link, Model, Window, BIN_NS};
 use crate::names::{
     compensation_name, degraded_reasons, fault_names, fmt_ns, fmt_ns_ascii, fmt_opt_ns, fmt_uptime,
@@ -63,6 +65,8 @@ pub const MIN_SIZE: (u16, u16) = (60, 16);
 const ROOMY_ROWS: u16 = 34;
 /// From this width on, the histogram sits beside the timing table.
 const WIDE_COLS: u16 = 113;
+/// The timing table's width beside the histogram.
+const TIMING_TABLE_COLS: u16 = 64;
 
 const DIM: Style = Style::new().fg(Color::DarkGray);
 const LABEL: Style = Style::new().fg(Color::Gray);
@@ -143,9 +147,22 @@ fn draw_live(frame: &mut Frame, area: Rect, m: &Model, ui: &UiState) {
     let roomy = area.height >= ROOMY_ROWS;
     let n = m.n_joints().max(1) as u16;
     let window = m.window();
+    // Roomy: the timing box has a line for each line of counters (at least 3), and one for the
+    // telemetry rate, below its borders and the table's 4 lines.
+    let timing_rows = if roomy {
+        let table = if area.width >= WIDE_COLS {
+            TIMING_TABLE_COLS
+        } else {
+            area.width
+        };
+        let counters = counter_lines(m, window.as_ref(), table.saturating_sub(2)).len();
+        7 + (counters as u16).max(3)
+    } else {
+        9
+    };
     let [header, timing, joints, sparks, footer] = Layout::vertical([
         Constraint::Length(if roomy { 4 } else { 2 }),
-        Constraint::Length(if roomy { 10 } else { 9 }),
+        Constraint::Length(timing_rows),
         Constraint::Length(if roomy { n + 3 } else { n + 2 }),
         Constraint::Min(3),
         Constraint::Length(1),
@@ -324,10 +341,47 @@ fn window_title(w: Option<&Window>) -> String {
     }
 }
 
+/// The contract's LoopStats counters, total and (+window), flowed into lines of `width`
+/// columns: those that counted something, anomalies in warning colours; the ones still at 0
+/// summed up in one word (the contract's table grows, the screen does not).
+fn counter_lines(m: &Model, w: Option<&Window>, width: u16) -> Vec<Line<'static>> {
+    let totals = m.stats().map(|s| Counters::between(s, None));
+    let mut groups = Vec::new();
+    let mut quiet = 0;
+    for (i, c) in totals.iter().flat_map(|t| t.0.iter().enumerate()) {
+        if c.total() == 0 {
+            quiet += 1;
+            continue;
+        }
+        let win = w.and_then(|w| w.counts.0.get(i)).map_or(0, Counter::total);
+        let mut g = count_span(&c.label(), c.total(), win, c.is_anomaly());
+        for (k, n) in c
+            .values
+            .iter()
+            .enumerate()
+            .filter(|(_, n)| **n > 0 && c.field.len > 0)
+        {
+            g.push(Span::styled(
+                format!("{} {n}  ", c.field.entry_name(k)),
+                WARN,
+            ));
+        }
+        groups.push(g);
+    }
+    if quiet > 0 {
+        groups.push(vec![Span::styled(
+            format!("{quiet} more counters 0  "),
+            DIM,
+        )]);
+    }
+    flow(groups, width)
+}
+
 fn draw_timing(frame: &mut Frame, area: Rect, m: &Model, w: Option<&Window>, roomy: bool) {
-    let wide = area.width >= WIDE_COLS;
-    let (table_area, hist_area) = if wide {
-        let [a, b] = Layout::horizontal([Constraint::Length(64), Constraint::Fill(1)]).areas(area);
+    let (table_area, hist_area) = if area.width >= WIDE_COLS {
+        let [a, b] =
+            Layout::horizontal([Constraint::Length(TIMING_TABLE_COLS), Constraint::Fill(1)])
+                .areas(area);
         (a, Some(b))
     } else {
         (area, None)
@@ -368,38 +422,7 @@ fn draw_timing(frame: &mut Frame, area: Rect, m: &Model, w: Option<&Window>, roo
         Layout::vertical([Constraint::Length(4), Constraint::Fill(1)]).areas(inner);
     frame.render_widget(Table::new(rows, widths).header(header), table);
 
-    // The contract's LoopStats counters, total and (+window), flowed into lines: normal ones
-    // always, anomalies when they happened (the rest summed up in one word).
-    let totals = m.stats().map(|s| Counters::between(s, None));
-    let mut groups = Vec::new();
-    let mut quiet = 0;
-    for (i, c) in totals.iter().flat_map(|t| t.0.iter().enumerate()) {
-        if c.is_anomaly() && c.total() == 0 {
-            quiet += 1;
-            continue;
-        }
-        let win = w.and_then(|w| w.counts.0.get(i)).map_or(0, Counter::total);
-        let mut g = count_span(&c.label(), c.total(), win, c.is_anomaly());
-        for (k, n) in c
-            .values
-            .iter()
-            .enumerate()
-            .filter(|(_, n)| **n > 0 && c.field.len > 0)
-        {
-            g.push(Span::styled(
-                format!("{} {n}  ", c.field.entry_name(k)),
-                WARN,
-            ));
-        }
-        groups.push(g);
-    }
-    if quiet > 0 {
-        groups.push(vec![Span::styled(
-            format!("{quiet} more counters 0  "),
-            DIM,
-        )]);
-    }
-    let mut lines = flow(groups, counts.width);
+    let mut lines = counter_lines(m, w, counts.width);
     if roomy {
         lines.push(Line::from(vec![
             Span::styled("telemetry ", LABEL),
@@ -411,16 +434,21 @@ fn draw_timing(frame: &mut Frame, area: Rect, m: &Model, w: Option<&Window>, roo
         ]));
     }
     if hist_area.is_none() {
-        // Narrow: the histogram as one line of bars at the end of the last line.
+        // Narrow: the histogram as one line of bars at the end of the last line, or on a line
+        // of its own when it does not fit there.
         let hist = w.map(|_| wake_window_hist(m)).unwrap_or_default();
-        let spans = [
+        let spans = vec![
             Span::styled("wake ", LABEL),
             Span::styled("0 ", DIM),
             Span::styled(hist_line(&hist), GOOD),
             Span::styled(" 1m+", DIM),
         ];
-        if let Some(last) = lines.last_mut() {
-            last.spans.extend(spans);
+        let width: usize = spans.iter().map(Span::width).sum();
+        match lines.last_mut() {
+            Some(last) if last.width() + width <= usize::from(counts.width) => {
+                last.spans.extend(spans);
+            }
+            _ => lines.push(Line::from(spans)),
         }
     }
     frame.render_widget(Paragraph::new(lines), counts);
@@ -461,21 +489,24 @@ fn wake_window_hist(m: &Model) -> [u64; HIST_GROUPS] {
     }
 }
 
-/// One line of bars, log scale, blank for empty groups.
-fn hist_line(counts: &[u64; HIST_GROUPS]) -> String {
+/// One character per value: a bar of eight levels for a height from 0 to 1 (clamped), blank
+/// for `None`.
+fn bar_chars(heights: impl Iterator<Item = Option<f64>>) -> String {
     const LEVELS: [char; 8] = ['▁', '▂', '▃', '▄', '▅', '▆', '▇', '█'];
-    let top = counts.iter().copied().max().unwrap_or(0);
-    counts
-        .iter()
-        .map(|&c| {
-            if c == 0 || top == 0 {
-                ' '
-            } else {
-                let f = (c as f64 + 1.0).log10() / (top as f64 + 1.0).log10();
-                LEVELS[((f * 7.0).round() as usize).min(7)]
-            }
+    heights
+        .map(|h| match h.filter(|h| !h.is_nan()) {
+            Some(h) => LEVELS[(h.clamp(0.0, 1.0) * 7.0).round() as usize],
+            None => ' ',
         })
         .collect()
+}
+
+/// One line of bars, log scale, blank for empty groups.
+fn hist_line(counts: &[u64; HIST_GROUPS]) -> String {
+    let top = counts.iter().copied().max().unwrap_or(0);
+    bar_chars(counts.iter().map(|&c| {
+        (c > 0 && top > 0).then(|| (c as f64 + 1.0).log10() / (top as f64 + 1.0).log10())
+    }))
 }
 
 fn compact_count(c: u64) -> String {
@@ -540,6 +571,49 @@ fn fmt_f(v: f64, prec: usize, signed: bool) -> String {
     }
 }
 
+/// The joint table's columns in display order: header, width, and the rank in which they are
+/// kept as the screen narrows (0 first; the lowest ranks go first). The friction trend's width
+/// is its least: it takes what the others leave, up to [`FRICTION_MAX_WIDTH`].
+const JOINT_COLUMNS: [(&str, u16, u8); 11] = [
+    ("joint", 6, 0),
+    ("tau_f_hat Nm", 12, 1),
+    ("model Nm", 10, 2),
+    ("E max J", 10, 3),
+    ("threshold J", 11, 8),
+    ("E/thr", 6, 4),
+    ("rho min", 7, 5),
+    ("err mdeg", 10, 6),
+    ("resid Nm", 9, 9),
+    ("ext Nm", 9, 10),
+    (FRICTION_HEADER, 10, 7),
+];
+/// The friction trend's column (the last of [`JOINT_COLUMNS`]): `1.23x` and its bars.
+const FRICTION_COLUMN: usize = JOINT_COLUMNS.len() - 1;
+/// Its header.
+const FRICTION_HEADER: &str = "f_c/cal";
+/// The friction trend's widest column (30 bars: 1 s each).
+const FRICTION_MAX_WIDTH: u16 = 36;
+
+/// The indices of [`JOINT_COLUMNS`] that fit into `width` (one column of space between two),
+/// in display order, and the friction trend's width.
+fn joint_columns(width: u16) -> (Vec<usize>, u16) {
+    let mut by_rank: Vec<usize> = (0..JOINT_COLUMNS.len()).collect();
+    by_rank.sort_by_key(|&c| JOINT_COLUMNS[c].2);
+    let mut used = 0u16;
+    let mut kept = Vec::new();
+    for c in by_rank {
+        let need = JOINT_COLUMNS[c].1 + u16::from(!kept.is_empty());
+        if used + need > width {
+            break;
+        }
+        used += need;
+        kept.push(c);
+    }
+    kept.sort_unstable();
+    let least = JOINT_COLUMNS[FRICTION_COLUMN].1;
+    (kept, (least + width - used).min(FRICTION_MAX_WIDTH))
+}
+
 fn draw_joints(frame: &mut Frame, area: Rect, m: &Model, ui: &UiState, roomy: bool) {
     let borders = if roomy { Borders::ALL } else { Borders::TOP };
     // The link side's reaction and the link in contact, while there is one.
@@ -554,45 +628,33 @@ fn draw_joints(frame: &mut Frame, area: Rect, m: &Model, ui: &UiState, roomy: bo
             )
         });
     let block = Block::default().borders(borders).title(format!(
-        " joints · E, rho, error, model residual: extremes over the window · j/k select {contact}"
+        " joints · E, rho, error, model residual: extremes over the window · j/k select \
+         {contact}· f_c identified/calibrated, 30 s "
     ));
-    // The model residual's and the external torque's columns where the screen is wide enough.
-    let columns = if area.width >= 102 {
-        10
-    } else if area.width >= 90 {
-        9
-    } else {
-        8
-    };
-    let header = Row::new(
-        [
-            "joint",
-            "tau_f_hat Nm",
-            "model Nm",
-            "E max J",
-            "threshold J",
-            "E/thr",
-            "rho min",
-            "err mdeg",
-            "resid Nm",
-            "ext Nm",
-        ][..columns]
-            .iter()
-            .map(|&h| {
-                Cell::from(
-                    Line::from(Span::styled(h, LABEL.add_modifier(Modifier::BOLD))).alignment(
-                        if h == "joint" {
-                            Alignment::Left
-                        } else {
-                            Alignment::Right
-                        },
-                    ),
-                )
-            }),
-    );
+    let inner = block.inner(area);
+    let (columns, friction_width) = joint_columns(inner.width);
+    let header = Row::new(columns.iter().map(|&c| {
+        let h = JOINT_COLUMNS[c].0;
+        Cell::from(
+            Line::from(Span::styled(h, LABEL.add_modifier(Modifier::BOLD))).alignment(
+                if h == "joint" || h == FRICTION_HEADER {
+                    Alignment::Left
+                } else {
+                    Alignment::Right
+                },
+            ),
+        )
+    }));
     let right = |s: String, st: Style| {
         Cell::from(Line::from(Span::styled(s, st)).alignment(Alignment::Right))
     };
+    // The trend's bars span the alert: empty at 1 - fraction, full at 1 + fraction (no bars
+    // without one; frictiond's configuration requires it).
+    let alert = m
+        .stats()
+        .map(|s| s.friction_drift_fraction)
+        .filter(|f| f.is_finite() && *f > 0.0);
+    let bars = usize::from(friction_width.saturating_sub(6));
     let rows: Vec<Row> = m
         .joints()
         .iter()
@@ -606,6 +668,15 @@ fn draw_joints(frame: &mut Frame, area: Rect, m: &Model, ui: &UiState, roomy: bo
             };
             let rho_style = if j.rho < 1.0 { WARN } else { Style::new() };
             let marker = if i == ui.selected { "▶" } else { " " };
+            let trend = m.friction_trend(i, bars).into_iter().map(|r| {
+                let a = alert?;
+                r.map(|r| (r - (1.0 - a)) / (2.0 * a))
+            });
+            let (drift_text, drift_bars) = if j.friction_drift {
+                (WARN, WARN)
+            } else {
+                (Style::new(), GOOD)
+            };
             let mut cells = vec![
                 Cell::from(format!("{marker} {}", i + 1)),
                 right(fmt_f(j.tau_f_hat_nm, 3, true), Style::new()),
@@ -632,9 +703,12 @@ fn draw_joints(frame: &mut Frame, area: Rect, m: &Model, ui: &UiState, roomy: bo
                         Style::new()
                     },
                 ),
+                Cell::from(Line::from(vec![
+                    Span::styled(format!("{:<6}", fmt_ratio(j.f_c_ratio)), drift_text),
+                    Span::styled(bar_chars(trend), drift_bars),
+                ])),
             ];
-            cells.truncate(columns);
-            let row = Row::new(cells);
+            let row = Row::new(columns.iter().map(|&c| std::mem::take(&mut cells[c])));
             if i == ui.selected {
                 row.style(Style::new().add_modifier(Modifier::REVERSED))
             } else {
@@ -642,24 +716,17 @@ fn draw_joints(frame: &mut Frame, area: Rect, m: &Model, ui: &UiState, roomy: bo
             }
         })
         .collect();
-    let widths = [
-        Constraint::Length(6),
-        Constraint::Length(12),
-        Constraint::Length(10),
-        Constraint::Length(10),
-        Constraint::Length(11),
-        Constraint::Length(6),
-        Constraint::Length(7),
-        Constraint::Length(10),
-        Constraint::Length(9),
-        Constraint::Length(9),
-    ];
-    frame.render_widget(
-        Table::new(rows, &widths[..columns])
-            .header(header)
-            .block(block),
-        area,
-    );
+    let widths: Vec<Constraint> = columns
+        .iter()
+        .map(|&c| {
+            Constraint::Length(if c == FRICTION_COLUMN {
+                friction_width
+            } else {
+                JOINT_COLUMNS[c].1
+            })
+        })
+        .collect();
+    frame.render_widget(Table::new(rows, widths).header(header).block(block), area);
 }
 
 /// `values` with absent bars in front, so the newest value is at the right edge.
@@ -860,6 +927,27 @@ pub fn status_line(m: &Model) -> String {
             " | error max {:.3} mdeg (joint {})",
             j.err_mdeg.abs(),
             i + 1
+        ));
+    }
+    if s.friction_drift != 0 {
+        let motors: Vec<String> = drift_motors(s.friction_drift)
+            .into_iter()
+            .map(|motor| {
+                let i = motor as usize - 1;
+                let r = |hat: &[f64; MAX_JOINTS], cal: &[f64; MAX_JOINTS]| {
+                    fmt_ratio(hat.get(i).zip(cal.get(i)).and_then(|(h, c)| ratio(*h, *c)))
+                };
+                format!(
+                    "motor {motor} f_c {} f_v {}",
+                    r(&s.f_c_hat, &s.f_c_calibrated),
+                    r(&s.f_v_hat, &s.f_v_calibrated)
+                )
+            })
+            .collect();
+        line.push_str(&format!(
+            " | friction drift beyond {:.0} %: {}",
+            s.friction_drift_fraction * 100.0,
+            motors.join(", ")
         ));
     }
     if s.rt_degraded != 0 {

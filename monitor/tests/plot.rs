@@ -1,7 +1,8 @@
 //! `frictionmon plot` on a real recording and on broken input.
 //!
 //! - A lockstep run of hal-sim and frictiond (1.5 s simulated) recorded by `frictionmon
-//!   record`, plotted into the default directory beside the file: every expected SVG is there,
+//!   record`, plotted into the default directory beside the file: every expected SVG is there
+//!   (the LoopStats' too: `friction_tracking.svg`),
 //!   its title names the robot, rate and file, its axes carry their units, and every expected
 //!   series has a legend entry whose line has many points.
 //! - Exit 1 with one line naming the file for a file that is not MCAP, a missing file, a
@@ -193,6 +194,7 @@ fn plot_draws_every_series_of_a_recorded_lockstep_run() {
         "external_torque.svg".to_string(),
     ];
     expected.extend((1..=7).map(|j| format!("friction_j{j}.svg")));
+    expected.push("friction_tracking.svg".into());
     expected.extend((1..=7).map(|j| format!("energy_rho_j{j}.svg")));
     expected.push("wake_latency.svg".into());
     let listed: Vec<String> = log.lines().map(String::from).collect();
@@ -249,6 +251,21 @@ fn plot_draws_every_series_of_a_recorded_lockstep_run() {
             assert!(n >= least, "{name} {label}: {n} points");
         }
     }
+    // The identified friction of every LoopStats (20 Hz: 30 in 1.5 s) per motor, against the
+    // shipped alert's bounds.
+    let svg = Svg::read(&out.join("friction_tracking.svg"));
+    check_title(
+        &svg,
+        "friction_tracking",
+        "Coulomb friction identified online over its calibrated value",
+    );
+    assert!(svg.has_text("time [s]") && svg.has_text("f_c_hat / f_c calibrated [-]"));
+    for j in 1..=7 {
+        let n = svg.series_points(&format!("motor {j}"));
+        assert!(n >= 20, "friction_tracking motor {j}: {n} points");
+    }
+    let n = svg.series_points("alert 1 ± 0.20");
+    assert!(n >= 20, "friction_tracking alert bounds: {n} points");
     let svg = Svg::read(&out.join("wake_latency.svg"));
     check_title(&svg, "wake_latency", "Wake latency");
     assert!(svg.has_text("wake latency [us]") && svg.has_text("wakes per bucket [count]"));
@@ -329,13 +346,16 @@ fn plot_fails_with_one_line_naming_the_file() {
         "{log}"
     );
 
-    // The same recording plots; no LoopStats: no wake-latency histogram, said on stderr.
+    // The same recording plots; no LoopStats: no wake-latency histogram and no friction
+    // tracking, said on stderr.
     let (code, log) = run(&["plot", &path("short.mcap"), "--out", &path("out")]);
     assert_eq!(code, 0, "{log}");
     assert!(dir.0.join("out/tracking_error.svg").exists(), "{log}");
-    assert!(
-        log.contains("frictionmon: wake_latency.svg: no LoopStats recorded"),
-        "{log}"
-    );
-    assert!(!dir.0.join("out/wake_latency.svg").exists());
+    for skipped in ["wake_latency.svg", "friction_tracking.svg"] {
+        assert!(
+            log.contains(&format!("frictionmon: {skipped}: no LoopStats recorded")),
+            "{log}"
+        );
+        assert!(!dir.0.join("out").join(skipped).exists());
+    }
 }

@@ -1,8 +1,8 @@
 //! `frictionmon serve` with a real Foxglove WebSocket client (tungstenite, the protocol of
 //! foxglove.sdk.v1): against frictiond and hal-sim at 3 kHz in real time, the client connects,
 //! finds every topic's channel with the recording's schemas, subscribes to telemetry and decodes at
-//! least 1000 messages, each equal field by field to the Telemetry the daemon published (taken
-//! by a recorder of the test on the same shared memory).
+//! least 1000 messages, each equal field by field (every field of the contract's table) to the
+//! Telemetry the daemon published (taken by a recorder of the test on the same shared memory).
 //!
 //! Build the other binaries first: `cargo build --release -p frictiond -p hal-sim`.
 #![allow(clippy::unwrap_used)] // test code: a panic is the failure report
@@ -11,6 +11,7 @@ use std::collections::HashMap;
 use std::net::TcpStream;
 use std::time::{Duration, Instant};
 
+use frictiond_contract::fields::{self, Field};
 use frictiond_contract::topic::Topic;
 use frictiond_contract::Telemetry;
 use frictiond_tests::{config, unique_robot, Proc, Recorder};
@@ -56,10 +57,26 @@ fn connect(port: u16) -> WebSocket<MaybeTlsStream<TcpStream>> {
     ws
 }
 
-fn same_f64s(json: &Value, field: &str, rust: &[f64]) -> bool {
-    json[field].as_array().is_some_and(|a| {
-        a.len() == rust.len() && a.iter().zip(rust).all(|(j, r)| j.as_f64() == Some(*r))
-    })
+/// The JSON the recording format gives `value`, a field of the contract's table: a scalar
+/// field as a number, an array field as an array, a non-finite number as null.
+fn json_of(field: &Field, value: &fields::Value) -> Value {
+    let numbers: Vec<Value> = match value {
+        fields::Value::U8(v) => v.iter().map(|x| json!(x)).collect(),
+        fields::Value::U32(v) => v.iter().map(|x| json!(x)).collect(),
+        fields::Value::I32(v) => v.iter().map(|x| json!(x)).collect(),
+        fields::Value::U64(v) => v.iter().map(|x| json!(x)).collect(),
+        fields::Value::I64(v) => v.iter().map(|x| json!(x)).collect(),
+        fields::Value::F64(v) => v
+            .iter()
+            .map(|x| if x.is_finite() { json!(x) } else { Value::Null })
+            .collect(),
+        fields::Value::Table(_) => unreachable!("Telemetry has no nested struct"),
+    };
+    if field.len == 0 {
+        numbers.into_iter().next().unwrap_or(Value::Null)
+    } else {
+        Value::Array(numbers)
+    }
 }
 
 #[test]
@@ -158,21 +175,14 @@ fn a_foxglove_client_gets_the_telemetry_the_daemon_published() {
         let t = published
             .get(&stamp)
             .unwrap_or_else(|| panic!("served telemetry stamped {stamp} was never published"));
-        assert_eq!(m["cycle"].as_u64(), Some(t.cycle));
-        assert_eq!(m["seq"].as_u64(), Some(t.seq));
-        assert_eq!(m["state"].as_u64(), Some(u64::from(t.state)));
-        assert_eq!(m["wake_latency_ns"].as_i64(), Some(t.wake_latency_ns));
-        for (field, values) in [
-            ("q_err", &t.q_err),
-            ("tau_f_hat", &t.tau_f_hat),
-            ("tau_f_model", &t.tau_f_model),
-            ("e_fric", &t.e_fric),
-            ("rho", &t.rho),
-            ("u_m", &t.u_m),
-        ] {
-            assert!(
-                same_f64s(m, field, values),
-                "{field} of cycle {}: {m} vs {values:?}",
+        // Every field of the contract's table, the ABI 9 ones (tau_f_ff, e_rest, the
+        // energy_tripped, friction_drift and at_rest masks) included.
+        for (field, value) in fields::values(t) {
+            assert_eq!(
+                m[field.name],
+                json_of(field, &value),
+                "{} of cycle {}",
+                field.name,
                 t.cycle
             );
         }

@@ -85,6 +85,9 @@ fn flatten(v: &Value, path: &str, out: &mut BTreeMap<String, Vec<&'static str>>)
                 Value::Array(a) if a.iter().all(Value::is_string) && !a.is_empty() => {
                     "array of string"
                 }
+                Value::Array(a) if a.iter().all(|v| v.is_u64() || v.is_i64()) && !a.is_empty() => {
+                    "array of integer"
+                }
                 Value::Array(a) if a.iter().all(Value::is_number) && !a.is_empty() => {
                     "array of number"
                 }
@@ -121,6 +124,21 @@ fn snapshot(seq: u64, stamp_s: u64, cycles: u64, latencies: &[i64]) -> LoopStats
     s.e_fric_threshold = [0.01, 0.02, 0.01, 0.01, 0.01, 0.01, 0.01];
     (s.load_seq, s.load_blend, s.load_mass) = (3, 0.25, 2.0);
     s.load_com = [0.0, 0.0, 0.05];
+    s.energy_trips = seq / 100;
+    // Identified friction: motor 2's f_c 30 % up, motor 5's f_v 25 % down (both beyond a 20 %
+    // alert); motor 7 not calibrated.
+    s.f_c_calibrated = [2.0, 2.0, 1.0, 1.0, 0.5, 0.5, 0.0];
+    s.f_v_calibrated = [4.0, 4.0, 2.0, 2.0, 1.0, 1.0, 0.0];
+    s.f_c_hat = s.f_c_calibrated;
+    s.f_v_hat = s.f_v_calibrated;
+    s.f_c_hat[1] = 2.6;
+    s.f_v_hat[4] = 0.75;
+    s.f_c_hat[6] = 0.25;
+    s.f_c_sd = [0.01; 7];
+    s.f_v_sd = [0.125; 7];
+    s.friction_drift = 1 << 1 | 1 << 4;
+    s.friction_drift_fraction = 0.2;
+    s.friction_drift_alerts = seq / 50;
     for &l in latencies {
         record(&mut s.wake_latency, l);
         record(&mut s.compute, l / 4);
@@ -150,6 +168,8 @@ fn json_keys_and_types_are_exactly_the_documented_ones() {
     // The nullable ones: an empty window (no sample age recorded) and an unpinned CPU.
     b.rt_cpu = -1;
     b.rt_degraded = DEGRADED_NO_PIN;
+    // No motor beyond the drift alert: an empty list.
+    b.friction_drift = 0;
     let nulls: Value = serde_json::from_str(&to_json(&summarize("arm", &a, &b, 0, true))).unwrap();
     flatten(&nulls, "", &mut seen);
     let keys: Vec<&String> = seen.keys().collect();
@@ -219,7 +239,37 @@ fn values_are_the_difference_of_the_two_snapshots() {
         ),
         (&3.into(), &0.25.into(), &2.0.into(), &0.05.into())
     );
+    assert_eq!(v["energy"]["trips"], 1, "since the loop started");
+    assert_eq!(v["window_counts"]["energy_trips"], 1);
+    let f = &v["friction"];
+    assert_eq!(f["f_c_hat_nm"][1], 2.6);
+    assert_eq!(f["f_c_sd_nm"][1], 0.01);
+    assert_eq!(f["f_c_calibrated_nm"][1], 2.0);
+    assert_eq!(f["f_c_ratio"][1], 1.3);
+    assert_eq!(f["f_c_ratio"][0], 1.0);
+    assert!(f["f_c_ratio"][6].is_null(), "not calibrated: {f}");
+    assert_eq!(f["f_v_hat_nm_s_per_rad"][4], 0.75);
+    assert_eq!(f["f_v_sd_nm_s_per_rad"][4], 0.125);
+    assert_eq!(f["f_v_calibrated_nm_s_per_rad"][4], 1.0);
+    assert_eq!(f["f_v_ratio"][4], 0.75);
+    assert!(f["f_v_ratio"][6].is_null(), "not calibrated: {f}");
+    assert_eq!(
+        f["f_c_ratio"].as_array().unwrap().len(),
+        7,
+        "per active motor"
+    );
+    assert_eq!(f["drift_motors"], serde_json::json!([2, 5]));
+    assert_eq!(f["drift_alert_fraction"], 0.2);
+    assert_eq!(f["drift_alerts"], 2, "the counter since the loop started");
+    assert_eq!(v["window_counts"]["friction_drift_alerts"], 2);
     let text = to_text(&s);
+    for line in [
+        "friction f_c identified/calibrated  1.00x 1.30x 1.00x 1.00x 1.00x 1.00x -\n",
+        "friction f_v identified/calibrated  1.00x 1.00x 1.00x 1.00x 0.75x 1.00x -\n",
+        "friction drift beyond 20 %: motors 2, 5 (2 alerts since start)\n",
+    ] {
+        assert!(text.contains(line), "{line:?} missing:\n{text}");
+    }
     assert!(
         text.contains("FAULT compensation observer timing period"),
         "{text}"

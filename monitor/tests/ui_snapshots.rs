@@ -12,8 +12,8 @@ use std::path::PathBuf;
 
 use frictiond_contract::histogram::bucket_index;
 use frictiond_contract::{
-    Histogram, LoopStats, Telemetry, COMPENSATION_OBSERVER, DEGRADED_NO_FIFO, DEGRADED_NO_MLOCK,
-    POLICY_FIFO, STATE_ACTIVE, TIMING_PERIOD,
+    Histogram, LoopStats, Telemetry, COMPENSATION_HYBRID, COMPENSATION_OBSERVER, DEGRADED_NO_FIFO,
+    DEGRADED_NO_MLOCK, POLICY_FIFO, STATE_ACTIVE, TIMING_PERIOD,
 };
 use frictionmon::model::Model;
 use frictionmon::ui::{self, UiState};
@@ -29,8 +29,10 @@ const NOW_NS: u64 = 110 * S;
 const PERIOD_NS: u64 = 333_333;
 
 /// A LoopStats at `t_ns` of a 3 kHz loop whose wake latency is 20 us except every 50th cycle
-/// (40 us) and every 500th (400 us), compute 5 us, sample age 30 us.
-fn loop_stats(seq: u64, t_ns: u64, degraded: u32) -> LoopStats {
+/// (40 us) and every 500th (400 us), compute 5 us, sample age 30 us. Identified friction:
+/// motor 2's f_c drifts from 1.00x its calibrated value at 100 s to 1.30x at 110 s (its drift
+/// bit set from 1.2x, the alert at 20 %), motor 4's is at 0.90x, motor 7 is not calibrated.
+fn loop_stats(seq: u64, t_ns: u64, degraded: u32, compensation: u32) -> LoopStats {
     let mut s = LoopStats::zeroed();
     s.n_joints = 7;
     s.seq = seq;
@@ -51,9 +53,23 @@ fn loop_stats(seq: u64, t_ns: u64, degraded: u32) -> LoopStats {
     s.rt_memory_locked = u32::from(degraded == 0);
     s.rt_degraded = degraded;
     s.state = STATE_ACTIVE;
-    s.compensation = COMPENSATION_OBSERVER;
+    s.compensation = compensation;
     s.timing = TIMING_PERIOD;
     s.e_fric_threshold = [0.01; 7];
+    s.friction_drift_fraction = 0.2;
+    for i in 0..6 {
+        s.f_c_calibrated[i] = 0.5 + 0.25 * i as f64;
+        s.f_v_calibrated[i] = 1.0;
+    }
+    s.f_c_hat = s.f_c_calibrated;
+    s.f_v_hat = s.f_v_calibrated;
+    let drift = 1.0 + 0.03 * (t_ns.saturating_sub(100 * S) as f64 / 1e9);
+    s.f_c_hat[1] *= drift;
+    s.f_c_hat[3] *= 0.9;
+    if drift > 1.2 {
+        s.friction_drift = 1 << 1;
+        s.friction_drift_alerts = 1;
+    }
     let n = s.cycles;
     let (slow, mid) = (n / 500, n / 50 - n / 500);
     fill(
@@ -116,14 +132,14 @@ fn telemetry(c: u64, t_ns: u64) -> Telemetry {
 }
 
 /// A model after 10 s of telemetry at 300 Hz and LoopStats at 20 Hz from 100 s to 110 s.
-fn known_model(degraded: u32) -> Model {
+fn known_model(degraded: u32, compensation: u32) -> Model {
     let mut m = Model::new("sim");
     let mut seq = 1;
     for c in 0..=3000u64 {
         let t = 100 * S + c * S / 300;
         while 100 * S + (seq - 1) * S / 20 <= t {
             let st = 100 * S + (seq - 1) * S / 20;
-            m.on_stats(&loop_stats(seq, st, degraded), st);
+            m.on_stats(&loop_stats(seq, st, degraded, compensation), st);
             seq += 1;
         }
         m.on_telemetry(&telemetry(c, t));
@@ -190,7 +206,7 @@ fn find(b: &Buffer, needle: &str) -> Option<(u16, u16)> {
 
 #[test]
 fn live_screen_120x40() {
-    let m = known_model(0);
+    let m = known_model(0, COMPENSATION_OBSERVER);
     let b = render(&m, &UiState::default(), 120, 40);
     let t = text(&b);
     snapshot("live_120x40", &t);
@@ -236,11 +252,43 @@ fn live_screen_120x40() {
     // The over-threshold energy is red.
     let (x, y) = find(&b, "101%").unwrap();
     assert_eq!(b[(x, y)].fg, Color::Red);
+    // The identified friction over its calibrated value, newest, with its trend: motor 2's
+    // beyond the alert in yellow, the others as calibrated, motor 7 not calibrated.
+    assert!(row(&t, "joint").contains("f_c/cal"), "{t}");
+    friction_column(&b, &t, 1);
+}
+
+/// The friction column of the known model's screen, last in the joint table: each motor's
+/// newest f_c ratio and its trend's bars, the newest at the right (1.00x half full, empty at
+/// the alert's 0.8x, full from 1.2x on), the drifted motor in yellow.
+fn friction_column(b: &Buffer, t: &str, selected: u32) {
+    for (motor, ratio, newest) in [
+        (1, "1.00x", "▄"),
+        (2, "1.30x", "█"),
+        (4, "0.90x", "▃"),
+        (7, "-", "-"),
+    ] {
+        let marker = if motor == selected { "▶" } else { " " };
+        let r = row(t, &format!("{marker} {motor} "));
+        let r = r.trim_end_matches([' ', '│']);
+        assert!(
+            r.contains(&format!(" {ratio} ")) || r.ends_with(ratio),
+            "motor {motor}: no {ratio}: {r:?}"
+        );
+        assert!(
+            r.ends_with(newest),
+            "motor {motor}: no {newest} at the end: {r:?}"
+        );
+    }
+    let (x, y) = find(b, "1.30x").expect("motor 2's ratio");
+    assert_eq!(b[(x, y)].fg, Color::Yellow, "beyond the drift alert");
+    let (x, y) = find(b, "0.90x").expect("motor 4's ratio");
+    assert_eq!(b[(x, y)].fg, Color::Reset, "within the alert");
 }
 
 #[test]
 fn live_screen_80x24() {
-    let m = known_model(DEGRADED_NO_MLOCK | DEGRADED_NO_FIFO);
+    let m = known_model(DEGRADED_NO_MLOCK | DEGRADED_NO_FIFO, COMPENSATION_OBSERVER);
     let ui_state = UiState {
         selected: 2,
         paused: true,
@@ -259,6 +307,20 @@ fn live_screen_80x24() {
     assert_eq!(b[(x, y)].fg, Color::White);
     // The selected row is marked.
     assert!(t.lines().any(|l| l.contains("▶ 3")), "{t}");
+    // The friction trend fits beside the other columns.
+    assert!(row(&t, "joint").contains("err mdeg f_c/cal"), "{t}");
+    friction_column(&b, &t, 3);
+}
+
+#[test]
+fn the_hybrid_compensation_is_named_where_the_mode_is_shown() {
+    let m = known_model(0, COMPENSATION_HYBRID);
+    let t = text(&render(&m, &UiState::default(), 120, 40));
+    assert!(t.contains("compensation hybrid"), "{t}");
+    let t = text(&render(&m, &UiState::default(), 80, 24));
+    assert!(t.contains("│ hybrid │"), "{t}");
+    let line = ui::status_line(&m);
+    assert!(line.contains("ACTIVE hybrid 3000.0 Hz"), "{line}");
 }
 
 #[test]
@@ -275,7 +337,7 @@ fn waiting_screen_at_both_sizes() {
         );
     }
     // A daemon that went away: the last LoopStats and how long ago.
-    let mut gone = known_model(0);
+    let mut gone = known_model(0, COMPENSATION_OBSERVER);
     gone.tick(NOW_NS + 3 * S);
     let t = text(&render(&gone, &UiState::default(), 80, 24));
     assert!(t.contains("waiting for frictiond"), "{t}");
@@ -284,7 +346,7 @@ fn waiting_screen_at_both_sizes() {
 
 #[test]
 fn a_tiny_terminal_gets_a_notice_not_a_panic() {
-    let m = known_model(0);
+    let m = known_model(0, COMPENSATION_OBSERVER);
     for (w, h) in [(10, 3), (59, 30), (200, 15), (1, 1)] {
         let t = text(&render(&m, &UiState::default(), w, h));
         assert!(t.contains("too") || w < 20, "{w}x{h}:\n{t}");
@@ -299,7 +361,7 @@ fn a_tiny_terminal_gets_a_notice_not_a_panic() {
 
 #[test]
 fn plain_status_line_carries_the_same_numbers() {
-    let m = known_model(DEGRADED_NO_MLOCK);
+    let m = known_model(DEGRADED_NO_MLOCK, COMPENSATION_OBSERVER);
     let line = ui::status_line(&m);
     for needle in [
         "frictionmon sim: ACTIVE observer 3000.0 Hz up 1m10s",
@@ -307,6 +369,7 @@ fn plain_status_line_carries_the_same_numbers() {
         "alloc 0 port 38",
         "E_fric max 0.01010 J (joint 3, threshold 0.01000)",
         "rho min 0.50",
+        "friction drift beyond 20 %: motor 2 f_c 1.30x f_v 1.00x",
         "DEGRADED: no_mlock",
     ] {
         assert!(line.contains(needle), "{needle:?} missing: {line}");

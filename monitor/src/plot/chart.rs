@@ -1,6 +1,7 @@
-//! SVG charts (plotters): lines in one or more panels stacked over a shared x axis, and a
-//! histogram of bars on log-log axes. The one plotting helper of the workspace: `frictionmon
-//! plot` and the experiment report (`tests/src/report.rs`) both draw through it.
+//! SVG charts (plotters): lines in one or more panels stacked over a shared x axis, with shaded
+//! bands around lines and markers, and a histogram of bars on log-log axes. The one plotting
+//! helper of the workspace: `frictionmon plot` and the experiment report (`tests/src/report.rs`)
+//! both draw through it.
 //!
 //! Each line is decimated to the pixel columns of its plot ([`super::decimate`]: the smallest
 //! and largest point per column, so spikes survive); a non-finite point breaks it. The
@@ -36,15 +37,30 @@ pub struct Series<'a> {
     pub points: Vec<(f64, f64)>,
 }
 
-/// One plot of a [`panels`] chart: its lines and the y axis.
+/// One plot of a [`panels`] chart: its lines, bands and markers, and the y axis.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Panel<'a> {
     /// Y axis description, with the unit (`"tau_f [Nm]"`).
     pub y_label: &'a str,
     /// The lines.
     pub series: &'a [Series<'a>],
-    /// A fixed y range (`(0.0, 1.05)` for rho); `None`: the data's, padded by 5 %.
+    /// A fixed y range (`(0.0, 1.05)` for rho); `None`: that of the lines and markers, padded
+    /// by 5 % (the bands are cut to it).
     pub y_range: Option<(f64, f64)>,
+    /// Shaded ranges around some of the lines, drawn under them.
+    pub bands: &'a [Band],
+    /// Points drawn as black crosses over the lines, one legend entry per [`Series`].
+    pub markers: &'a [Series<'a>],
+}
+
+/// A shaded range around one line of a [`Panel`] (an uncertainty): in the line's colour, light,
+/// without a legend entry of its own.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Band {
+    /// The line: its index in [`Panel::series`].
+    pub series: usize,
+    /// (x, lower, upper), sorted by x; a non-finite point breaks the band.
+    pub points: Vec<(f64, f64, f64)>,
 }
 
 /// One bar of a [`histogram`]: `count` values in `[lo, hi)`.
@@ -94,6 +110,8 @@ pub fn lines(
             y_label,
             series,
             y_range: None,
+            bands: &[],
+            markers: &[],
         }],
     )
 }
@@ -168,6 +186,7 @@ fn draw_panel<DB: DrawingBackend>(
                 panel
                     .series
                     .iter()
+                    .chain(panel.markers)
                     .flat_map(|s| s.points.iter().map(|p| p.1)),
             )
             .unwrap_or((0.0, 1.0)),
@@ -185,10 +204,36 @@ fn draw_panel<DB: DrawingBackend>(
         .y_desc(panel.y_label)
         .draw()?;
     let columns = chart.plotting_area().dim_in_pixel().0 as usize;
-    for s in panel.series {
-        let c = COLOURS[*colour % COLOURS.len()];
+    let finite = |p: &(f64, f64)| p.0.is_finite() && p.1.is_finite();
+    // Every line that has a point takes the next colour.
+    let colours: Vec<Option<RGBColor>> = panel
+        .series
+        .iter()
+        .map(|s| {
+            s.points.iter().any(finite).then(|| {
+                *colour += 1;
+                COLOURS[(*colour - 1) % COLOURS.len()]
+            })
+        })
+        .collect();
+    for band in panel.bands {
+        let Some(Some(c)) = colours.get(band.series) else {
+            continue;
+        };
+        for segment in band
+            .points
+            .split(|p| !(p.0.is_finite() && p.1.is_finite() && p.2.is_finite()))
+        {
+            let outline = band_outline(segment, (x0, x1), (y0, y1), columns);
+            if outline.len() > 2 {
+                chart.draw_series(std::iter::once(Polygon::new(outline, c.mix(0.2).filled())))?;
+            }
+        }
+    }
+    for (s, c) in panel.series.iter().zip(&colours) {
+        let Some(c) = *c else { continue };
         let mut labelled = false;
-        for segment in s.points.split(|p| !(p.0.is_finite() && p.1.is_finite())) {
+        for segment in s.points.split(|p| !finite(p)) {
             let points = decimate(segment, x0, x1, columns);
             if points.is_empty() {
                 continue;
@@ -201,7 +246,17 @@ fn draw_panel<DB: DrawingBackend>(
                 labelled = true;
             }
         }
-        *colour += usize::from(labelled);
+    }
+    let cross = BLACK.stroke_width(2);
+    for s in panel.markers {
+        let points: Vec<(f64, f64)> = s.points.iter().copied().filter(finite).collect();
+        if points.is_empty() {
+            continue;
+        }
+        chart
+            .draw_series(points.into_iter().map(|p| Cross::new(p, 5, cross)))?
+            .label(s.label)
+            .legend(move |(x, y)| Cross::new((x + 10, y), 5, cross));
     }
     chart
         .configure_series_labels()
@@ -210,6 +265,23 @@ fn draw_panel<DB: DrawingBackend>(
         .border_style(BLACK)
         .draw()?;
     Ok(())
+}
+
+/// The outline of a band of (x, lower, upper) points to fill: the upper edge forward, the lower
+/// back, each decimated to `columns` over `[x0, x1]` and cut to `[y0, y1]`.
+fn band_outline(
+    points: &[(f64, f64, f64)],
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+    columns: usize,
+) -> Vec<(f64, f64)> {
+    let edge = |y: fn(&(f64, f64, f64)) -> f64| {
+        let edge: Vec<(f64, f64)> = points.iter().map(|p| (p.0, y(p).clamp(y0, y1))).collect();
+        decimate(&edge, x0, x1, columns)
+    };
+    let mut outline = edge(|p| p.1.max(p.2));
+    outline.extend(edge(|p| p.1.min(p.2)).into_iter().rev());
+    outline
 }
 
 /// Writes `bars` (one legend entry, `label`) to `path` (800 x 400 px) on logarithmic axes:

@@ -5,6 +5,7 @@
 //! | `tracking_error.svg` | q_d - q of every joint [mdeg] against time [s] |
 //! | `external_torque.svg` | the link side's tau_ext_hat of every joint [Nm] (with SimTruth, the true tau_ext too) |
 //! | `friction_jN.svg` | joint N: tau_f_hat, tau_f_model and (with SimTruth) the true tau_f [Nm, motor side] |
+//! | `friction_tracking.svg` | per motor, f_c_hat / f_c calibrated of every LoopStats, ±2 sd shaded, the drift alert's bounds and its alerts (`plot/friction_tracking.rs`) |
 //! | `energy_rho_jN.svg` | joint N: E_fric with the threshold [mJ] above, rho [-] below |
 //! | `wake_latency.svg` | the wake-latency histogram of the last LoopStats [us], log-log |
 //!
@@ -19,9 +20,10 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use frictiond_contract::histogram::{bucket_lower_ns, bucket_upper_ns, percentile_ns};
-use frictiond_contract::{HIST_BUCKETS, MAX_JOINTS, TELEMETRY_NO_STEP, TIMING_LOCKSTEP};
+use frictiond_contract::{LoopStats, HIST_BUCKETS, MAX_JOINTS, TELEMETRY_NO_STEP, TIMING_LOCKSTEP};
 
 use super::chart::{histogram, lines, panels, Bar, Panel, Series};
+use super::friction_tracking::tracking;
 use super::{PlotError, Run};
 use crate::names::fmt_ns_ascii;
 
@@ -45,9 +47,20 @@ pub struct Rendered {
     pub skipped: Vec<String>,
 }
 
-/// Writes the plots of `run` into the directory `dir` (which must exist), replacing files of
-/// the same names; fails on a run without telemetry or a file that cannot be written.
+/// [`render_with_stats`] without the series of `LoopStats` (`run.stats`, the last, is all
+/// there is): every plot but `friction_tracking.svg`.
 pub fn render(run: &Run, dir: &Path) -> Result<Rendered, PlotError> {
+    render_with_stats(run, &[], dir)
+}
+
+/// Writes the plots of `run` and of its `LoopStats` in the order recorded, `stats`, into the
+/// directory `dir` (which must exist), replacing files of the same names; fails on a run
+/// without telemetry or a file that cannot be written.
+pub fn render_with_stats(
+    run: &Run,
+    stats: &[LoopStats],
+    dir: &Path,
+) -> Result<Rendered, PlotError> {
     let times = run.times();
     let stepped: Vec<usize> = (0..run.telemetry.len())
         .filter(|&k| run.telemetry[k].flags & TELEMETRY_NO_STEP == 0)
@@ -162,6 +175,11 @@ pub fn render(run: &Run, dir: &Path) -> Result<Rendered, PlotError> {
         })?;
     }
 
+    match tracking(run, stats) {
+        Ok(t) => write(&mut out, "friction_tracking.svg", &|p| t.draw(p, &summary))?,
+        Err(why) => out.skipped.push(why.into()),
+    }
+
     let t_end = stepped.last().map_or(0.0, |&k| times[k]);
     let t_start = times[stepped[0]];
     for i in 0..joints {
@@ -192,11 +210,15 @@ pub fn render(run: &Run, dir: &Path) -> Result<Rendered, PlotError> {
                         y_label: "E_fric [mJ]",
                         series: &energy,
                         y_range: None,
+                        bands: &[],
+                        markers: &[],
                     },
                     Panel {
                         y_label: "rho [-]",
                         series: &rho,
                         y_range: Some((0.0, 1.05)),
+                        bands: &[],
+                        markers: &[],
                     },
                 ],
             )
@@ -330,7 +352,14 @@ mod tests {
             ],
             "n_joints files; no histogram without counted wakes"
         );
-        assert_eq!(r.skipped.len(), 1, "{:?}", r.skipped);
+        assert_eq!(
+            r.skipped,
+            [
+                "friction_tracking.svg: only the last LoopStats given (render_with_stats takes \
+                 them all)",
+                "wake_latency.svg: the last LoopStats counts no wake"
+            ]
+        );
         let svg = std::fs::read_to_string(d.join("tracking_error.svg")).unwrap();
         let j1 = svg
             .lines()

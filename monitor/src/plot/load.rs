@@ -1,18 +1,29 @@
-//! Reading a `frictionmon record` file back into a [`Run`]: the `telemetry`, `sim-truth` and
-//! `stats` messages (decoded by the recording format's one decoder,
-//! [`frictiond_record::read`]), the robot, and the daemon's configuration (`config`, for its
-//! rate). A file cut short (a recorder killed before it finished) is read up to where it ends.
+//! Reading a `frictionmon record` file back into a [`Run`] and its series of `LoopStats`
+//! ([`Recorded`]): the `telemetry`, `sim-truth` and `stats` messages (decoded by the recording
+//! format's one decoder, [`frictiond_record::read`]), the robot, and the daemon's
+//! configuration (`config`, for its rate). A file cut short (a recorder killed before it
+//! finished) is read up to where it ends.
 
 use std::path::Path;
 
 use frictiond_contract::topic::Topic;
+use frictiond_contract::LoopStats;
 use frictiond_record::read::Recording;
 use frictiond_record::Payload;
 
 use super::{PlotError, Run};
 
+/// A recording read back.
+#[derive(Debug, Clone, Default)]
+pub struct Recorded {
+    /// The run (with the last `LoopStats`).
+    pub run: Run,
+    /// Every `LoopStats`, in the order recorded.
+    pub stats: Vec<LoopStats>,
+}
+
 /// Reads the MCAP file `path` (see the module docs).
-pub fn load(path: &Path) -> Result<Run, PlotError> {
+pub fn load(path: &Path) -> Result<Recorded, PlotError> {
     let fail = |reason: String| PlotError::Read {
         path: path.display().to_string(),
         reason,
@@ -22,19 +33,19 @@ pub fn load(path: &Path) -> Result<Run, PlotError> {
         || path.display().to_string(),
         |n| n.to_string_lossy().into(),
     );
-    let run = from_mcap(&bytes, &source).map_err(fail)?;
-    if run.telemetry.is_empty() {
+    let recorded = from_mcap(&bytes, &source).map_err(fail)?;
+    if recorded.run.telemetry.is_empty() {
         return Err(PlotError::NoTelemetry {
             path: path.display().to_string(),
         });
     }
-    Ok(run)
+    Ok(recorded)
 }
 
 /// Reads an MCAP recording held in `bytes`; `source` names it in the titles. Errors: not MCAP,
 /// a damaged record before the first message, or a message of a plotted topic that is not the
 /// recorder's JSON.
-pub fn from_mcap(bytes: &[u8], source: &str) -> Result<Run, String> {
+pub fn from_mcap(bytes: &[u8], source: &str) -> Result<Recorded, String> {
     let topics = [
         Topic::Telemetry,
         Topic::SimTruth,
@@ -47,12 +58,15 @@ pub fn from_mcap(bytes: &[u8], source: &str) -> Result<Run, String> {
         robot: rec.robot.clone(),
         ..Run::default()
     };
+    let mut stats = Vec::new();
     for m in rec.messages {
         match m.payload {
             Payload::Telemetry(t) => run.telemetry.push(t),
             Payload::SimTruth(t) => run.truth.push(t),
-            // Only the last one is plotted.
-            Payload::Stats(s) => run.stats = Some(s),
+            Payload::Stats(s) => {
+                stats.push(*s);
+                run.stats = Some(s);
+            }
             Payload::Config(c) => {
                 run.config_rate_hz = frictiond_record::config_text(&c)
                     .and_then(|t| frictiond_model::config::from_toml(t).ok())
@@ -62,7 +76,7 @@ pub fn from_mcap(bytes: &[u8], source: &str) -> Result<Run, String> {
             _ => {}
         }
     }
-    Ok(run)
+    Ok(Recorded { run, stats })
 }
 
 #[cfg(test)]
@@ -119,7 +133,9 @@ mod tests {
             Payload::SimTruth(truth),
             Payload::Stats(Box::new(last)),
         ]);
-        let run = from_mcap(&bytes, "x.mcap").unwrap();
+        let Recorded { run, stats: all } = from_mcap(&bytes, "x.mcap").unwrap();
+        assert_eq!(all.len(), 2, "every LoopStats");
+        assert_eq!((all[0].seq, all[1].seq), (s.seq, 2));
         assert_eq!(run.robot, "loadtest");
         assert_eq!(run.source, "x.mcap");
         assert_eq!(run.telemetry.len(), 1);
@@ -152,7 +168,7 @@ mod tests {
             payloads.push(Payload::Telemetry(t));
         }
         let bytes = recording(payloads);
-        let run = from_mcap(&bytes[..bytes.len() * 2 / 3], "cut").unwrap();
+        let run = from_mcap(&bytes[..bytes.len() * 2 / 3], "cut").unwrap().run;
         assert!(
             !run.telemetry.is_empty() && run.telemetry.len() < 20_000,
             "{}",

@@ -2,6 +2,8 @@
 //! from an MCAP file ([`super::load`]) or from a test's own subscribers (the experiment
 //! report), and what the titles say about it.
 
+use std::collections::HashMap;
+
 use frictiond_contract::{LoopStats, SimTruth, Telemetry, MAX_JOINTS};
 
 use crate::names::{compensation_name, timing_name};
@@ -72,6 +74,36 @@ impl Run {
                 }
                 prev = t.cycle;
                 offset + (t.cycle - base) as f64 * period
+            })
+            .collect()
+    }
+
+    /// The time of each of `stats` on the axis of [`Run::times`] [s]: a `LoopStats` at the
+    /// last cycle it counts (`cycles - 1`) of its daemon run (`run_id`), placed by that run's
+    /// telemetry; `None` for one of a run without telemetry. Without a known period, by the
+    /// stamps, as the telemetry.
+    pub fn stats_times(&self, stats: &[LoopStats]) -> Vec<Option<f64>> {
+        let Some(first) = self.telemetry.first() else {
+            return vec![None; stats.len()];
+        };
+        let Some(period) = self.period_s() else {
+            return stats
+                .iter()
+                .map(|s| Some((s.stamp_ns as f64 - first.stamp_ns as f64) * 1e-9))
+                .collect();
+        };
+        // Each run's cycle 0 on the axis, from its first telemetry.
+        let mut origins: HashMap<u64, f64> = HashMap::new();
+        for (t, time) in self.telemetry.iter().zip(self.times()) {
+            origins
+                .entry(t.run_id)
+                .or_insert(time - t.cycle as f64 * period);
+        }
+        stats
+            .iter()
+            .map(|s| {
+                let origin = origins.get(&s.run_id)?;
+                Some(origin + s.cycles.saturating_sub(1) as f64 * period)
             })
             .collect()
     }
