@@ -452,20 +452,21 @@ fn e4(out: &mut String, dir: &Path, targets: &mut Targets) {
 }
 
 /// The plots of `frictionmon plot` for one run, into `DIR/<name>-plots/`: drawn by
-/// [`frictionmon::plot::render`], the code `frictionmon plot FILE.mcap` runs on a recording,
+/// [`frictionmon::plot::render_with_stats`], the code `frictionmon plot FILE.mcap` runs on a recording,
 /// here on what the runner itself subscribed to (the same payloads `frictionmon record` would
 /// have written). Returns the report's section about them.
 fn run_plots(dir: &Path, r: &experiment::Recording) -> String {
     let sub = format!("{}-plots", r.name);
     let out = dir.join(&sub);
     std::fs::create_dir_all(&out).unwrap_or_else(|e| panic!("{}: {e}", out.display()));
-    let rendered = frictionmon::plot::render(&r.plot_run(), &out).unwrap_or_else(|e| panic!("{e}"));
+    let rendered = frictionmon::plot::render_with_stats(&r.plot_run(), &r.stats, &out)
+        .unwrap_or_else(|e| panic!("{e}"));
     let mut md = format!(
         "### One run as `frictionmon plot` draws it: {}\n\nTracking error, friction estimate \
          against model and truth, E_fric and rho per joint, and the wake-latency histogram of \
-         the observer run above, drawn by `frictionmon::plot::render` (what `frictionmon plot \
+         the observer run above, drawn by `frictionmon::plot::render_with_stats` (what `frictionmon plot \
          FILE.mcap` runs) from the Telemetry, SimTruth and LoopStats this runner received. \
-         The tracking error, joint 1 and the histogram here; all {} files in [`{sub}/`]({sub}/).\n\n",
+         The tracking error, joint 1, the identified friction and the histogram here; all {} files in [`{sub}/`]({sub}/).\n\n",
         r.name,
         rendered.files.len()
     );
@@ -473,6 +474,7 @@ fn run_plots(dir: &Path, r: &experiment::Recording) -> String {
         "tracking_error.svg",
         "friction_j1.svg",
         "energy_rho_j1.svg",
+        "friction_tracking.svg",
         "wake_latency.svg",
     ] {
         if out.join(f).exists() {
