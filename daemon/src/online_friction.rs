@@ -92,6 +92,8 @@ pub struct OnlineFriction {
     dt_nominal: f64,
     phi_nominal: V7,
     lambda_nominal: f64,
+    /// 1 / (L T): observations per observer time constant, at least 1.
+    per_time_constant: V7,
     /// P of each motor: P11, P12, P22 (phi = (LP(sgn v), LP(v))).
     p11: V7,
     p12: V7,
@@ -131,6 +133,7 @@ impl OnlineFriction {
         let mut s = Self {
             p: p.clone(),
             dt_nominal: dt,
+            per_time_constant: p.l.map(|l| 1.0 / (l * dt).min(1.0)),
             phi_nominal: p.l.map(|l| (-l * dt).exp()),
             lambda_nominal: (-dt / p.forgetting_s).exp(),
             p11: V7::zeros(),
@@ -244,36 +247,47 @@ impl OnlineFriction {
     }
 
     fn alert(&mut self, dt: f64) {
-        let (sd_c, sd_v) = (self.f_c_sd(), self.f_v_sd());
+        // On variances, without a square root or a division: this runs every cycle.
+        let level = self.p.drift_alert;
         for i in 0..MAX_JOINTS {
-            // How far beyond the level each parameter is, in units of its calibrated value,
-            // less its significance margin.
-            let level = self.p.drift_alert;
-            let excess = |x: f64, cal: f64, sd: f64| {
-                if cal > 0.0 && sd <= IDENTIFIED * level * cal {
-                    ((x - cal).abs() - SIGNIFICANCE * sd) / cal
-                } else {
-                    0.0
-                }
+            // Whether the parameter x (calibrated cal, variance var of its estimate) is beyond
+            // `at` x cal by more than SIGNIFICANCE standard errors; a parameter not identified
+            // (module docs) is never beyond.
+            let beyond = |x: f64, cal: f64, var: f64, at: f64| {
+                let identified = cal > 0.0 && var <= (IDENTIFIED * level * cal).powi(2);
+                let d = (x - cal).abs() - at * cal;
+                identified && d > 0.0 && d * d > SIGNIFICANCE * SIGNIFICANCE * var
             };
-            let dev = excess(self.f_c[i], self.p.f_c[i], sd_c[i]).max(excess(
-                self.f_v[i],
-                self.p.f_v[i],
-                sd_v[i],
-            ));
+            let (var_c, var_v) = (self.variance_c(i), self.variance_v(i));
+            let (f_c, f_v) = (self.p.f_c[i], self.p.f_v[i]);
             let bit = 1u32 << i;
-            if dev > self.p.drift_alert {
+            if beyond(self.f_c[i], f_c, var_c, level) || beyond(self.f_v[i], f_v, var_v, level) {
                 self.beyond[i] += dt;
                 if self.beyond[i] >= self.p.drift_hold_s {
                     self.drift |= bit;
                 }
             } else {
                 self.beyond[i] = 0.0;
-                if dev < RELEASE * self.p.drift_alert {
+                let at = RELEASE * level;
+                if !beyond(self.f_c[i], f_c, var_c, at) && !beyond(self.f_v[i], f_v, var_v, at) {
                     self.drift &= !bit;
                 }
             }
         }
+    }
+
+    /// The variance of the estimate (module docs): the larger of the RLS one, its observations
+    /// counted once per observer time constant, and the estimate's spread.
+    fn variance(&self, i: usize, p: f64, spread: f64) -> f64 {
+        (self.var[i] * p * self.per_time_constant[i]).max(spread)
+    }
+
+    fn variance_c(&self, i: usize) -> f64 {
+        self.variance(i, self.p11[i], self.spread_c[i])
+    }
+
+    fn variance_v(&self, i: usize) -> f64 {
+        self.variance(i, self.p22[i], self.spread_v[i])
     }
 
     /// Identified Coulomb friction per motor [Nm].
@@ -286,22 +300,14 @@ impl OnlineFriction {
         &self.f_v
     }
 
-    fn sd(&self, p: &V7, spread: &V7) -> V7 {
-        V7::from_fn(|i, _| {
-            (self.var[i] * p[i] / (self.p.l[i] * self.dt_nominal).min(1.0))
-                .max(spread[i])
-                .sqrt()
-        })
-    }
-
     /// Standard error of [`Self::f_c`] [Nm].
     pub fn f_c_sd(&self) -> V7 {
-        self.sd(&self.p11, &self.spread_c)
+        V7::from_fn(|i, _| self.variance_c(i).sqrt())
     }
 
     /// Standard error of [`Self::f_v`] [Nm s/rad].
     pub fn f_v_sd(&self) -> V7 {
-        self.sd(&self.p22, &self.spread_v)
+        V7::from_fn(|i, _| self.variance_v(i).sqrt())
     }
 
     /// Bit i: motor i + 1 has drifted (module docs).

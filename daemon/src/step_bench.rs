@@ -115,8 +115,11 @@ impl StepBench {
         self.k += 1;
         self.sample.seq = self.k;
         let phase = 2.0 * core::f64::consts::PI * self.k as f64 * self.dt;
+        // Even motors on the sine, odd ones on the cosine: two transcendental calls per step.
+        let (sin, cos) = phase.sin_cos();
         for i in 0..7 {
-            self.sample.theta_m[i] = self.base[i] + self.sway[i] * (phase + i as f64).sin();
+            let wave = if i % 2 == 0 { sin } else { cos };
+            self.sample.theta_m[i] = self.base[i] + self.sway[i] * wave;
         }
         let t = self.k as f64 * self.dt;
         self.controller.step(
