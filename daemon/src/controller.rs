@@ -592,7 +592,12 @@ impl Controller {
             .net_torque
             .update(&(acted.u_m - (self.tau_am_prev + tau_am) * 0.5), dt);
         let tau_f_hat = self.observer.update(&V7::zeros(), &net, &v, dt);
-        let residual = self.hybrid.residual(&tau_f_hat, &acted.feedforward, dt);
+        // Only hybrid applies the residual; the other modes need not filter the feedforward.
+        let residual = if self.mode == CompensationMode::Hybrid {
+            self.hybrid.residual(&tau_f_hat, &acted.feedforward, dt)
+        } else {
+            tau_f_hat
+        };
         self.online.update(&v, &tau_f_hat, dt);
         self.tau_am_prev = tau_am;
         // Energy monitor (step 8) on the same interval: the torque that acted minus the

@@ -11,9 +11,12 @@
 //! stiction, the Stribeck curve or pre-sliding, which eq. (4) does not describe and which the
 //! hybrid's observer handles as the residual. Everything is the same as the offline
 //! identification (calibration.rs) except that it weighs old observations by
-//! e^{-age / forgetting_s} and runs every cycle.
+//! e^{-age / forgetting_s} and runs online.
 //!
-//! RLS per motor with phi = (LP(sgn v), LP(v)), lambda = e^{-T / forgetting_s}:
+//! RLS per motor with phi = (LP(sgn v), LP(v)), one observation every [`DECIMATION`] cycles
+//! (motors take turns, so a cycle updates about a third of them; at 3 kHz that is still three
+//! observations per observer time constant, over which consecutive ones are correlated anyway),
+//! lambda = e^{-DECIMATION T / forgetting_s}:
 //! k = P phi / (lambda + phi^T P phi), x += k (y - phi^T x), P = (P - k phi^T P) / lambda.
 //! P starts at diag(1, 1 / min_speed^2) (the prior is worth one observation at the lowest
 //! speed) around the calibrated values, and is bounded by that (no wind-up when one sign or
@@ -75,6 +78,8 @@ pub struct OnlineParams {
     pub drift_hold_s: f64,
 }
 
+/// A motor is observed every this many cycles (module docs).
+pub const DECIMATION: u64 = 3;
 /// Fraction of the alert's level below which a raised bit falls.
 const RELEASE: f64 = 0.75;
 /// Standard errors the deviation must exceed the alert's level by.
@@ -115,6 +120,8 @@ pub struct OnlineFriction {
     /// Time beyond the alert's level [s].
     beyond: V7,
     drift: u32,
+    /// Cycles since the start, for the motors' turns.
+    cycle: u64,
 }
 
 fn sgn(v: f64) -> f64 {
@@ -135,7 +142,7 @@ impl OnlineFriction {
             dt_nominal: dt,
             per_time_constant: p.l.map(|l| 1.0 / (l * dt).min(1.0)),
             phi_nominal: p.l.map(|l| (-l * dt).exp()),
-            lambda_nominal: (-dt / p.forgetting_s).exp(),
+            lambda_nominal: (-(DECIMATION as f64) * dt / p.forgetting_s).exp(),
             p11: V7::zeros(),
             p12: V7::zeros(),
             p22: V7::zeros(),
@@ -151,6 +158,7 @@ impl OnlineFriction {
             since: V7::zeros(),
             beyond: V7::zeros(),
             drift: 0,
+            cycle: 0,
         };
         s.forget();
         s
@@ -197,9 +205,10 @@ impl OnlineFriction {
         } else {
             (
                 self.p.l.map(|l| (-l * dt).exp()),
-                (-dt / self.p.forgetting_s).exp(),
+                (-(DECIMATION as f64) * dt / self.p.forgetting_s).exp(),
             )
         };
+        self.cycle = self.cycle.wrapping_add(1);
         let (p11_max, p22_max) = (self.prior_11(), self.prior_22());
         for i in 0..MAX_JOINTS {
             let s = sgn(v[i]);
@@ -214,7 +223,9 @@ impl OnlineFriction {
             } else {
                 0.0
             };
-            if self.since[i].abs() < SETTLE_TIME_CONSTANTS / self.p.l[i] {
+            if self.since[i].abs() < SETTLE_TIME_CONSTANTS / self.p.l[i]
+                || (self.cycle + i as u64) % DECIMATION != 0
+            {
                 continue;
             }
             let (x1, x2) = (self.sgn_lp[i], self.v_lp[i]);
@@ -332,6 +343,7 @@ crate::snapshot!(OnlineFriction {
     since,
     beyond,
     drift,
+    cycle,
 });
 
 #[cfg(test)]
