@@ -224,7 +224,7 @@ impl OnlineFriction {
                 0.0
             };
             if self.since[i].abs() < SETTLE_TIME_CONSTANTS / self.p.l[i]
-                || (self.cycle + i as u64) % DECIMATION != 0
+                || !(self.cycle + i as u64).is_multiple_of(DECIMATION)
             {
                 continue;
             }
