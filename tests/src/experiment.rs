@@ -147,6 +147,8 @@ pub struct Cycle {
     pub e_fric: J7,
     /// Friction energy generated within the window and the motor's rest [J].
     pub e_rest: J7,
+    /// Bit i: motor i + 1's energy monitor is tripped.
+    pub energy_tripped: u32,
     /// Compensation scale.
     pub rho: J7,
     /// Motor torque commanded on this sample [Nm].
@@ -451,6 +453,7 @@ fn join(truth: &[SimTruth], tel: &[Telemetry]) -> Vec<Cycle> {
                 tau_f_model: t.tau_f_model,
                 e_fric: t.e_fric,
                 e_rest: t.e_rest,
+                energy_tripped: t.energy_tripped,
                 rho: t.rho,
                 u_m: t.u_m,
             })
@@ -508,6 +511,19 @@ impl Trace {
             }
         }
         (e, rho)
+    }
+
+    /// Energy monitor trips: rising edges of a motor's trip between consecutive cycles (what a
+    /// machine stall spoiled left out, as from every figure of a real-time run).
+    pub fn trips(&self) -> u32 {
+        self.cycles
+            .windows(2)
+            .map(|w| (w[1].energy_tripped & !w[0].energy_tripped).count_ones())
+            .sum::<u32>()
+            + self
+                .cycles
+                .first()
+                .map_or(0, |c| c.energy_tripped.count_ones())
     }
 
     /// The dwells of a point-to-point run: index ranges where q_d stays constant for at least

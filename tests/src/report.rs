@@ -725,7 +725,9 @@ fn benign(out: &mut String) -> u64 {
          observer generates nothing; what remains is the discrete filters, the model's f_v \
          against the plant's, hybrid's feedforward leading the motor at a reversal, and, in real \
          time, the loop's extra period of delay at each stick-slip of a velocity reversal). \
-         Trips: times a motor's monitor tripped in the run (LoopStats `energy_trips`).\n"
+         Trips: times a motor's monitor tripped in the run (rising edges of Telemetry \
+         `energy_tripped`; in real time what a machine stall spoiled left out, as from every \
+         figure).\n"
     );
     let _ = writeln!(
         out,
@@ -740,7 +742,7 @@ fn benign(out: &mut String) -> u64 {
         let (e, _) = t.energy(E1_SKIP_S);
         let rest: J7 =
             std::array::from_fn(|i| r.telemetry.iter().map(|x| x.e_rest[i]).fold(0.0, f64::max));
-        let n = r.stats.last().map_or(0, |x| x.energy_trips);
+        let n = u64::from(t.trips());
         trips += n;
         let cells = |v: &J7| {
             v.iter()

@@ -585,13 +585,8 @@ fn a_drift_of_1_3x_over_60_s_is_tracked_within_5_percent_and_alerted_once() {
         "alert at {first} s, the truth at {}x",
         ramp.at(first)
     );
-    for i in 0..MAX_JOINTS {
-        assert!(
-            err[i] <= 0.05,
-            "motor {}: f_c {:.1} % off",
-            i + 1,
-            err[i] * 100.0
-        );
+    for (i, e) in err.iter().enumerate() {
+        assert!(*e <= 0.05, "motor {}: f_c {:.1} % off", i + 1, e * 100.0);
     }
 }
 

@@ -348,7 +348,7 @@ impl Default for EnergyConfig {
             enabled: true,
             window_s: 2.0,
             // The shipped robot's (the rule: config/dlr-medical.toml).
-            threshold_j: Joints::all([1.1e-3, 1.5e-3, 8.6e-3, 8.9e-3, 2.2e-3, 7.8e-4, 2.3e-3]),
+            threshold_j: Joints::all([1.9e-3, 1.5e-3, 9.6e-3, 1.0e-2, 2.2e-3, 7.8e-4, 2.7e-3]),
             reaction: Reaction::SwitchOff,
             hysteresis: 0.5,
             fall_rate: 50.0,
