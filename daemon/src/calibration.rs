@@ -40,6 +40,8 @@ use std::f64::consts::PI;
 use nalgebra::{Matrix3, Vector3};
 use serde::Serialize;
 
+use crate::friction::sgn;
+
 /// Peak link acceleration of a sweep's cosine velocity ramp [rad/s^2].
 pub const SWEEP_ACCEL: f64 = 5.0;
 /// Shortest ramp of a sweep or of a stop [s].
@@ -661,17 +663,6 @@ impl CoulombViscous {
     /// The fitted friction at motor velocity `v`, eq. (4) [Nm].
     pub fn eval(&self, v: f64) -> f64 {
         self.f_c.value * sgn(v) + self.f_v.value * v
-    }
-}
-
-/// sgn with sgn(0) = 0 (`f64::signum` gives 1 for +0).
-fn sgn(v: f64) -> f64 {
-    if v > 0.0 {
-        1.0
-    } else if v < 0.0 {
-        -1.0
-    } else {
-        0.0
     }
 }
 

@@ -15,6 +15,17 @@
 
 use frictiond_model::dynamics::V7;
 
+/// sgn with sgn(0) = 0 (`f64::signum` gives 1 for +0), the sgn of eq. (4).
+pub fn sgn(v: f64) -> f64 {
+    if v > 0.0 {
+        1.0
+    } else if v < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
 /// Model friction per motor [Nm], eq. (4); sgn(v) is taken as 0 for |v| below `deadband`
 /// [rad/s] so that encoder noise at standstill does not chatter f_c back and forth.
 pub fn model_friction(f_c: &V7, f_v: &V7, v: &V7, deadband: f64) -> V7 {

@@ -59,6 +59,8 @@
 use frictiond_contract::MAX_JOINTS;
 use frictiond_model::dynamics::V7;
 
+use crate::friction::sgn;
+
 /// Parameters of [`OnlineFriction`].
 #[derive(Debug, Clone)]
 pub struct OnlineParams {
@@ -122,16 +124,6 @@ pub struct OnlineFriction {
     drift: u32,
     /// Cycles since the start, for the motors' turns.
     cycle: u64,
-}
-
-fn sgn(v: f64) -> f64 {
-    if v > 0.0 {
-        1.0
-    } else if v < 0.0 {
-        -1.0
-    } else {
-        0.0
-    }
 }
 
 impl OnlineFriction {
