@@ -92,6 +92,14 @@ const IDENTIFIED: f64 = 0.25;
 /// Settling of the low-passed sign after a reversal, in observer time constants 1 / L.
 const SETTLE_TIME_CONSTANTS: f64 = 5.0;
 
+/// P11 of the prior (and its bound): one observation's worth of LP(sgn v) = 1.
+const PRIOR_11: f64 = 1.0;
+
+/// P22 of the prior (and its bound): one observation at the lowest speed.
+fn prior_22(p: &OnlineParams) -> f64 {
+    1.0 / (p.min_speed * p.min_speed)
+}
+
 /// The online identification of every motor; fixed size, no allocation.
 #[derive(Debug, Clone)]
 pub struct OnlineFriction {
@@ -127,17 +135,16 @@ pub struct OnlineFriction {
 }
 
 impl OnlineFriction {
-    /// Starts at the calibrated values.
+    /// Starts at the calibrated values with the prior's uncertainty (module docs).
     pub fn new(p: &OnlineParams, dt: f64) -> Self {
-        let mut s = Self {
-            p: p.clone(),
+        Self {
             dt_nominal: dt,
             per_time_constant: p.l.map(|l| 1.0 / (l * dt).min(1.0)),
             phi_nominal: p.l.map(|l| (-l * dt).exp()),
             lambda_nominal: (-(DECIMATION as f64) * dt / p.forgetting_s).exp(),
-            p11: V7::zeros(),
+            p11: V7::repeat(PRIOR_11),
             p12: V7::zeros(),
-            p22: V7::zeros(),
+            p22: V7::repeat(prior_22(p)),
             f_c: p.f_c,
             f_v: p.f_v,
             var: V7::zeros(),
@@ -151,27 +158,8 @@ impl OnlineFriction {
             beyond: V7::zeros(),
             drift: 0,
             cycle: 0,
-        };
-        s.forget();
-        s
-    }
-
-    /// Back to the calibrated values and the prior's uncertainty (a new robot, not a restart:
-    /// a restart keeps what was learnt, the friction did not change with it).
-    pub fn forget(&mut self) {
-        self.p11 = V7::repeat(self.prior_11());
-        self.p12 = V7::zeros();
-        self.p22 = V7::repeat(self.prior_22());
-        self.f_c = self.p.f_c;
-        self.f_v = self.p.f_v;
-        self.var = V7::zeros();
-        self.mean_c = self.p.f_c;
-        self.mean_v = self.p.f_v;
-        self.spread_c = V7::zeros();
-        self.spread_v = V7::zeros();
-        self.restart(&V7::zeros());
-        self.beyond = V7::zeros();
-        self.drift = 0;
+            p: p.clone(),
+        }
     }
 
     /// The regressors restart at motor velocity `v` [rad/s] (the observer restarted).
@@ -179,14 +167,6 @@ impl OnlineFriction {
         self.sgn_lp = v.map(sgn);
         self.v_lp = *v;
         self.since = V7::zeros();
-    }
-
-    fn prior_11(&self) -> f64 {
-        1.0
-    }
-
-    fn prior_22(&self) -> f64 {
-        1.0 / (self.p.min_speed * self.p.min_speed)
     }
 
     /// One cycle: motor velocity `v` [rad/s] and the observer's estimate `tau_f_hat` [Nm] at
@@ -201,7 +181,7 @@ impl OnlineFriction {
             )
         };
         self.cycle = self.cycle.wrapping_add(1);
-        let (p11_max, p22_max) = (self.prior_11(), self.prior_22());
+        let (p11_max, p22_max) = (PRIOR_11, prior_22(&self.p));
         for i in 0..MAX_JOINTS {
             let s = sgn(v[i]);
             self.sgn_lp[i] = phi[i] * self.sgn_lp[i] + (1.0 - phi[i]) * s;
