@@ -94,8 +94,9 @@ pub struct Contact {
     /// Times [s] contact flags rose before the force started (false detections), with the
     /// joint bits.
     pub false_detections: Vec<(f64, u32)>,
-    /// Largest change of the motor command from one cycle to the next per motor, from 2 ms
-    /// before the collision flag to 50 ms after it (the reaction's entry) [Nm].
+    /// Largest change of the motor command per sample period per motor (between two commanded
+    /// samples, divided by the periods between them), from 2 ms before the collision flag to
+    /// 50 ms after it (the reaction's entry) [Nm].
     pub entry_step_nm: J7,
     /// Largest |tau_ext_hat - truth through the observer's transfer| per joint while the force
     /// acts [Nm] ([`through_observer`]), and the largest true external torque per joint [Nm].
@@ -179,7 +180,8 @@ pub fn series(
     (torque, force)
 }
 
-/// Judges a recording whose force started at `at` [s] with nominal magnitude `force_n` [N].
+/// Judges a recording whose force started at `at` [s] with nominal magnitude `force_n` [N],
+/// without the cycles machine stalls spoiled ([`Recording::stall_windows`]).
 pub fn judge(rec: &Recording, at: f64, force_n: f64) -> Contact {
     let (tel, truth) = by_seq(rec);
     let c = &rec.config.collision;
@@ -201,21 +203,32 @@ pub fn judge(rec: &Recording, at: f64, force_n: f64) -> Contact {
     let mut through = ThroughObserver::new(&rec.config);
     let mut recovering_since: Option<f64> = None;
     let mut prev_contact = 0;
-    let mut prev_u: Option<J7> = None;
+    let mut prev_u: Option<(u64, J7)> = None;
+    let spoiled = rec.stall_windows();
     for s in truth {
         let t = s.stamp_ns as f64 * 1e-9;
         let filtered = through.update(&s.tau_ext);
         let f = force_norm(s);
         out.peak_force_n = out.peak_force_n.max(f);
         let Some(tel) = tel.get(&s.seq) else { continue };
-        if let (Some(c), Some(u)) = (out.collision_s, prev_u) {
+        // A machine stall holds the motors (hal-sim's watchdog) or FAULTs frictiond: the torque
+        // applied is not the one commanded, a real external torque to the observer.
+        if spoiled.iter().any(|&(a, b)| t >= a && t <= b) {
+            prev_u = None;
+            continue;
+        }
+        if let (Some(c), Some((seq, u))) = (out.collision_s, prev_u) {
             if (t - at - c) >= -0.002 && (t - at - c) <= 0.05 {
+                // Per sample period: in real time frictiond skips a sample now and then, and
+                // its blend moves with the time that passed (`dt`).
+                let periods = s.seq.saturating_sub(seq).max(1) as f64;
                 for i in 0..7 {
-                    out.entry_step_nm[i] = out.entry_step_nm[i].max((tel.u_m[i] - u[i]).abs());
+                    let step = (tel.u_m[i] - u[i]).abs() / periods;
+                    out.entry_step_nm[i] = out.entry_step_nm[i].max(step);
                 }
             }
         }
-        prev_u = Some(tel.u_m);
+        prev_u = Some((s.seq, tel.u_m));
         if out.reactions.last() != Some(&tel.reaction) {
             out.reactions.push(tel.reaction);
         }

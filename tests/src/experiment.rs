@@ -193,12 +193,11 @@ pub struct Recording {
     pub real_time: bool,
 }
 
-/// What a machine stall spoils of a real-time run [s]: from just before it until the loop has
-/// recovered from the FAULT it causes (INIT, and the blend back onto the trajectory, >= 0.5 s).
-const STALL_SPOILS_S: (f64, f64) = (0.05, 2.0);
-/// What a machine hiccup ([`crate::MACHINE_HICCUP_NS`]) spoils [s]: until the tracking error it
-/// caused has settled.
-const HICCUP_SPOILS_S: (f64, f64) = (0.05, 0.5);
+/// What a machine stall spoils of a real-time run, before and after it [s]: from just before it
+/// until the loop has recovered from the FAULT it causes (INIT, and the blend back onto the
+/// trajectory, >= 0.5 s) and the robot is back on the track the stale stream threw it off (with
+/// hal-sim's watchdog holding: < 1.5 s in lockstep, tests/experiments.rs).
+pub const STALL_SPOILS_S: (f64, f64) = (0.05, 2.0);
 
 impl Recording {
     /// Every cycle in ACTIVE joined with the truth ([`Trace::from_recordings`]).
@@ -207,40 +206,32 @@ impl Recording {
     }
 
     /// The cycles in ACTIVE joined with the truth ([`Trace::from_recordings`]); in real time
-    /// without those a machine stall spoiled ([`crate::machine_stalls`], [`STALL_SPOILS_S`]):
-    /// they say nothing about the controller.
+    /// without those a machine stall spoiled ([`Recording::stall_windows`]): they say nothing
+    /// about the controller.
     pub fn trace(&self) -> Trace {
-        self.trace_without(crate::MACHINE_STALL_NS)
-    }
-
-    /// [`Recording::trace`], also without what the machine's shorter hiccups spoiled
-    /// ([`crate::MACHINE_HICCUP_NS`], [`HICCUP_SPOILS_S`]): for the largest tracking error, which
-    /// one such hiccup moves (the RMS barely).
-    pub fn trace_calm(&self) -> Trace {
-        self.trace_without(crate::MACHINE_HICCUP_NS)
-    }
-
-    fn trace_without(&self, above_ns: i64) -> Trace {
         let mut trace = self.trace_all();
-        if self.real_time {
-            let rate = self.config.timing.rate_hz;
-            let spoiled: Vec<(f64, f64)> = crate::machine_stalls(&self.telemetry, above_ns)
-                .iter()
-                .map(|&(seq, ns)| {
-                    let t = seq.saturating_sub(1) as f64 / rate;
-                    let (before, after) = if ns > crate::MACHINE_STALL_NS {
-                        STALL_SPOILS_S
-                    } else {
-                        HICCUP_SPOILS_S
-                    };
-                    (t - before, t + after)
-                })
-                .collect();
-            trace
-                .cycles
-                .retain(|c| !spoiled.iter().any(|&(a, b)| c.t >= a && c.t <= b));
-        }
+        let spoiled = self.stall_windows();
         trace
+            .cycles
+            .retain(|c| !spoiled.iter().any(|&(a, b)| c.t >= a && c.t <= b));
+        trace
+    }
+
+    /// What machine stalls spoiled of a real-time run ([`crate::machine_stalls`],
+    /// [`STALL_SPOILS_S`]), as intervals of sample time [s]; none in lockstep.
+    pub fn stall_windows(&self) -> Vec<(f64, f64)> {
+        if !self.real_time {
+            return Vec::new();
+        }
+        let rate = self.config.timing.rate_hz;
+        let (before, after) = STALL_SPOILS_S;
+        crate::machine_stalls(&self.telemetry)
+            .iter()
+            .map(|&(seq, _)| {
+                let t = seq.saturating_sub(1) as f64 / rate;
+                (t - before, t + after)
+            })
+            .collect()
     }
 
     /// The run as `frictionmon plot` reads it from an MCAP file, titled with the scenario's
@@ -277,17 +268,30 @@ pub fn record_without_stall(
     s: &Scenario,
     attempts: usize,
 ) -> Result<(Recording, Vec<String>), String> {
+    record_until(s, attempts, |r| {
+        2 * r.trace().cycles.len() >= r.trace_all().cycles.len()
+    })
+}
+
+/// Runs the real-time scenario `s` up to `attempts` times, until one without a machine stall, or
+/// whose stalls leave it `usable`; returns it with a line per stalled attempt. An error when no
+/// attempt was usable, or a run failed.
+pub fn record_until(
+    s: &Scenario,
+    attempts: usize,
+    usable: impl Fn(&Recording) -> bool,
+) -> Result<(Recording, Vec<String>), String> {
     let mut notes = Vec::new();
     for attempt in 1..=attempts {
         let r = record(s)?;
-        let stalls = crate::machine_stalls(&r.telemetry, crate::MACHINE_STALL_NS);
+        let stalls = crate::machine_stalls(&r.telemetry);
         if stalls.is_empty() {
             return Ok((r, notes));
         }
         let all = r.trace_all().cycles.len();
         let kept = r.trace().cycles.len();
         let longest = stalls.iter().map(|s| s.1).max().unwrap_or(0);
-        let usable = 2 * kept >= all;
+        let ok = usable(&r);
         notes.push(format!(
             "{} attempt {attempt}: {} machine stall(s), the longest {:.1} ms ({}): {} of {} \
              cycles left out{}",
@@ -297,9 +301,9 @@ pub fn record_without_stall(
             r.counters(),
             all - kept,
             all,
-            if usable { "" } else { ", run discarded" }
+            if ok { "" } else { ", run discarded" }
         ));
-        if usable {
+        if ok {
             return Ok((r, notes));
         }
     }

@@ -488,16 +488,9 @@ pub fn machine_stall_ns(telemetry: &[Telemetry]) -> (i64, i64) {
     (wake, gap)
 }
 
-/// A wake of frictiond's this late, or a gap this long between the bridge's samples [ns], is
-/// still the machine's but short of a stall: 3 periods at 3 kHz (cyclictest on an idle 2-vCPU
-/// VM of the CI's kind reaches 1.7 ms). No FAULT follows, but the robot is tracked worse for a
-/// while (a 1.4-2.7 ms one doubled E1's real-time max error on joint 1).
-pub const MACHINE_HICCUP_NS: i64 = 1_000_000;
-
 /// The samples (seq) of a real-time run at which the machine stalled, with how long [ns]: a wake
-/// or a gap between the acquisitions of two stepped samples above `above_ns`
-/// ([`MACHINE_STALL_NS`], [`MACHINE_HICCUP_NS`]).
-pub fn machine_stalls(telemetry: &[Telemetry], above_ns: i64) -> Vec<(u64, i64)> {
+/// or a gap between the acquisitions of two stepped samples above [`MACHINE_STALL_NS`].
+pub fn machine_stalls(telemetry: &[Telemetry]) -> Vec<(u64, i64)> {
     let mut stalls = Vec::new();
     let mut previous: Option<i64> = None;
     for t in telemetry {
@@ -509,7 +502,7 @@ pub fn machine_stalls(telemetry: &[Telemetry], above_ns: i64) -> Vec<(u64, i64)>
             }
             previous = Some(acquired);
         }
-        if worst > above_ns {
+        if worst > MACHINE_STALL_NS {
             stalls.push((t.seq, worst));
         }
     }

@@ -7,32 +7,23 @@
 use frictiond_contract::{REACTION_NONE, REACTION_RECOVERING};
 use frictiond_model::config::CollisionReaction;
 use frictiond_tests::contact::{engaged_code, judge, push_on_link_4, push_on_link_7, scenario};
-use frictiond_tests::experiment::record;
+use frictiond_tests::experiment::{record, record_until};
 
 const AT: f64 = 3.0;
 const HOLD: f64 = 0.3;
 const SECONDS: f64 = 6.5;
 
-fn check(c: &frictiond_tests::contact::Contact, link: u32, real_time: bool) {
+fn check(c: &frictiond_tests::contact::Contact, link: u32) {
     println!("{c:?}");
     let d = c.detection_s.expect("the push is detected");
     assert!(d <= 0.010, "{}: detected after {:.1} ms", c.name, d * 1e3);
     assert_eq!(c.link, link, "{}: the link named", c.name);
-    // In lockstep none; in real time on a loaded machine (CI: 2 cores, the lockstep runs of
-    // this file beside it) a few have been seen, reported here and in the closing note of
-    // issue 22, not yet explained.
-    if real_time {
-        println!(
-            "{}: contacts flagged before the push: {:?}",
-            c.name, c.false_detections
-        );
-    } else {
-        assert!(
-            c.false_detections.is_empty(),
-            "{}: no contact before the push",
-            c.name
-        );
-    }
+    // None, in real time too outside what machine stalls spoil (`judge`).
+    assert!(
+        c.false_detections.is_empty(),
+        "{}: no contact before the push",
+        c.name
+    );
     match c.reaction {
         CollisionReaction::Report => assert_eq!(c.reactions, [REACTION_NONE], "{}", c.name),
         r => {
@@ -102,7 +93,7 @@ fn a_push_on_link_4_is_detected_named_and_answered_by_every_reaction() {
             &push_on_link_4(AT, HOLD),
         ))
         .unwrap();
-        check(&judge(&rec, AT, 20.0), 4, false);
+        check(&judge(&rec, AT, 20.0), 4);
     }
 }
 
@@ -114,7 +105,7 @@ fn a_push_on_the_flange_names_link_7() {
         SECONDS,
         &push_on_link_7(AT, HOLD),
     );
-    check(&judge(&record(&s).unwrap(), AT, 20.0), 7, false);
+    check(&judge(&record(&s).unwrap(), AT, 20.0), 7);
 }
 
 #[test]
@@ -127,6 +118,18 @@ fn every_reaction_answers_a_push_in_real_time_too() {
     ] {
         let name = format!("e4-push-4-{}-rt", reaction.name());
         let s = scenario(&name, reaction, SECONDS, &push_on_link_4(AT, HOLD)).real_time();
-        check(&judge(&record(&s).unwrap(), AT, 20.0), 4, true);
+        // A machine stall holds the motors (hal-sim's watchdog) or FAULTs frictiond: the torque
+        // applied is not the one commanded, which the link side rightly sees as an external
+        // torque (false contacts, issue 22). `judge` leaves such cycles out; a stall from the
+        // push to the end of the recovery leaves nothing to judge, and the run is repeated.
+        let (rec, stalls) = record_until(&s, 8, |r| {
+            let end = AT + HOLD + r.config.collision.release_s + 0.5;
+            !r.stall_windows()
+                .iter()
+                .any(|&(a, b)| b >= AT - 0.05 && a <= end)
+        })
+        .unwrap_or_else(|e| panic!("{e}"));
+        stalls.iter().for_each(|l| println!("{l}"));
+        check(&judge(&rec, AT, 20.0), 4);
     }
 }

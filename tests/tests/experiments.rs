@@ -7,7 +7,9 @@
 //!   the shipped energy monitor stays passive.
 //! - Fig. 8: tau_f_hat is the true friction through 1/(s/L + 1) and the velocity filter.
 //! - E1 in real time (a command acts one period late, `applied_seq`) is within 1.5x of lockstep,
-//!   leaving out what machine stalls spoil (up to 3 tries, `experiment::record_without_stall`).
+//!   leaving out what machine stalls spoil (up to 5 tries, `experiment::record_without_stall`);
+//!   shorter hiccups, as often as a noisy VM has them, move lockstep's E1 by a few percent, and
+//!   what is left out covers what a stall spoils (both shown in lockstep with hal-sim's freeze).
 //! - A 20 Nm torque step in real time produces no false friction estimate.
 //! - E2 (Figs. 10-12): model-based compensation limit-cycles at the end points, the observer not.
 //! - E1 on the Franka Panda (URDF; motor side assumed, config/panda.toml): the observer beats
@@ -55,22 +57,32 @@ fn run(s: &Scenario) -> Trace {
     rec.trace()
 }
 
-/// In lockstep asserted; in real time reported (a few false contacts have been seen on a loaded
-/// 2-core machine, not yet explained: issue 22's closing note).
+/// In real time outside what machine stalls spoil: a stall holds the motors (hal-sim's
+/// watchdog) or FAULTs frictiond, and the link side rightly sees the torque that was not applied
+/// as an external one.
 fn assert_no_contact(rec: &experiment::Recording) {
-    let flagged = rec.telemetry.iter().filter(|t| t.contact != 0).count();
+    let spoiled = rec.stall_windows();
+    let rate = rec.config.timing.rate_hz;
+    let (mut flagged, mut in_stalls) = (0, 0);
+    for t in rec.telemetry.iter().filter(|t| t.contact != 0) {
+        let at = t.seq.saturating_sub(1) as f64 / rate;
+        if spoiled.iter().any(|&(a, b)| at >= a && at <= b) {
+            in_stalls += 1;
+        } else {
+            flagged += 1;
+        }
+    }
     let peak = rec.stats.last().map(|s| s.tau_ext_peak);
     println!(
-        "{}: largest |tau_ext_hat| {peak:.3?} Nm, {flagged} cycles flagged a contact",
+        "{}: largest |tau_ext_hat| {peak:.3?} Nm, {flagged} cycles flagged a contact ({in_stalls} \
+         more in machine stalls)",
         rec.name
     );
-    if !rec.real_time {
-        assert_eq!(
-            flagged, 0,
-            "{}: {flagged} cycles flagged a contact",
-            rec.name
-        );
-    }
+    assert_eq!(
+        flagged, 0,
+        "{}: {flagged} cycles flagged a contact",
+        rec.name
+    );
 }
 
 fn e1(mode: CompensationMode) -> &'static Trace {
@@ -197,29 +209,20 @@ fn e1_in_real_time_is_within_1_5x_of_lockstep() {
     })
     .real_time();
     // A vCPU taken by the hypervisor for 20 ms says nothing about the control law: the cycles
-    // such a stall spoils are left out (`Recording::trace`); for the max also those a hiccup of
-    // 1-5 ms spoils (`Recording::trace_calm`).
+    // such a stall spoils are left out (`Recording::trace`). Shorter hiccups stay in: they move
+    // the tracking by less than the margin (`a_machine_hiccup_barely_moves_e1`).
     let (recording, stalls) =
-        experiment::record_without_stall(&scenario, 3).unwrap_or_else(|e| panic!("{e}"));
+        experiment::record_without_stall(&scenario, 5).unwrap_or_else(|e| panic!("{e}"));
     assert_no_contact(&recording);
     for s in &stalls {
         println!("{s}");
     }
     let rt = recording.trace();
-    let calm = recording.trace_calm();
-    let (_, rt_rms) = rt.tracking(E1_SKIP_S);
-    let (rt_max, _) = calm.tracking(E1_SKIP_S);
-    assert!(
-        calm.cycles.len() * 4 >= recording.trace_all().cycles.len(),
-        "the machine hiccuped through most of the run: {} of {} cycles calm",
-        calm.cycles.len(),
-        recording.trace_all().cycles.len()
-    );
+    let (rt_max, rt_rms) = rt.tracking(E1_SKIP_S);
     let (wake, gap) = frictiond_tests::machine_stall_ns(&recording.telemetry);
     println!(
         "real time: max {} RMS {}; worst wake {:.2} ms, samples up to {:.2} ms apart, {}; of {} \
-         cycles, {} left out of the RMS after machine stalls, {} of the max after stalls and \
-         hiccups",
+         cycles, {} left out after machine stalls",
         mdeg(&rt_max),
         mdeg(&rt_rms),
         wake as f64 * 1e-6,
@@ -227,7 +230,6 @@ fn e1_in_real_time_is_within_1_5x_of_lockstep() {
         recording.counters(),
         recording.trace_all().cycles.len(),
         recording.trace_all().cycles.len() - rt.cycles.len(),
-        recording.trace_all().cycles.len() - calm.cycles.len(),
     );
     // Period timing reads the newest sample on its own grid, which slips against hal-sim's
     // (issue 12): some samples are skipped. Measured: 94 %.
@@ -237,7 +239,8 @@ fn e1_in_real_time_is_within_1_5x_of_lockstep() {
         "{active} cycles"
     );
     for i in 0..MAX_JOINTS {
-        // Measured: 1.05 - 1.15x.
+        // Measured over 9 runs: max 0.94 - 1.47x (joint 1, whose 6.5 mdeg moves most with the
+        // real-time phase; a 5 ms freeze just before it in lockstep: 1.05x), RMS 0.99 - 1.35x.
         assert!(
             rt_max[i] <= 1.5 * ls_max[i],
             "joint {}: max {} vs {}",
@@ -252,6 +255,111 @@ fn e1_in_real_time_is_within_1_5x_of_lockstep() {
             rt_rms[i],
             ls_rms[i]
         );
+    }
+}
+
+#[test]
+fn a_machine_hiccup_barely_moves_e1() {
+    // What the real-time run keeps in (machine hiccups short of `MACHINE_STALL_NS`: a late wake
+    // of frictiond's, or samples hal-sim took late) acts on the plant as samples frictiond never
+    // saw, the command held meanwhile: a `freeze` in lockstep, here of the longest such hiccup,
+    // every half second (as often as a noisy 2-vCPU VM has them).
+    let (ls_max, ls_rms) = e1(CompensationMode::Observer).tracking(E1_SKIP_S);
+    let hiccup_s = frictiond_tests::MACHINE_STALL_NS as f64 * 1e-9;
+    let toml: String = (0..)
+        .map(|k| 0.5 + 0.5137 * f64::from(k))
+        .take_while(|t| *t < E1_SECONDS)
+        .map(|t| format!("[[fault]]\nkind = \"freeze\"\nat = {t}\nduration = {hiccup_s}\n"))
+        .collect();
+    let scenario = Scenario::new("e1-hiccups", CompensationMode::Observer, E1_SECONDS, |c| {
+        experiment::e1(c);
+        experiment::monitor_passive(c);
+    })
+    .with_scenario(&toml);
+    let (max, rms) = run(&scenario).tracking(E1_SKIP_S);
+    println!(
+        "hiccups of {:.0} ms every 0.51 s: max {} (undisturbed {}) RMS {} (undisturbed {})",
+        hiccup_s * 1e3,
+        mdeg(&max),
+        mdeg(&ls_max),
+        mdeg(&rms),
+        mdeg(&ls_rms)
+    );
+    for i in 0..MAX_JOINTS {
+        // Measured: max within 6 %, RMS within 3 %; the real-time test allows 50 %.
+        assert!(
+            (max[i] - ls_max[i]).abs() <= 0.15 * ls_max[i],
+            "joint {}: max {} vs {}",
+            i + 1,
+            mdeg(&max),
+            mdeg(&ls_max)
+        );
+        assert!(
+            (rms[i] - ls_rms[i]).abs() <= 0.1 * ls_rms[i],
+            "joint {}: RMS {} vs {}",
+            i + 1,
+            mdeg(&rms),
+            mdeg(&ls_rms)
+        );
+    }
+}
+
+#[test]
+fn a_machine_stall_spoils_e1_for_less_than_what_is_left_out() {
+    // A stall (a freeze of the longest kind the real-time runs see, 13 ms: hal-sim's watchdog
+    // trips and holds) disturbs the tracking for a while; `Recording::trace` leaves out
+    // `experiment::STALL_SPOILS_S` around each. Here: the run without the stall, cycle by cycle.
+    let undisturbed: std::collections::HashMap<u64, J7> = e1(CompensationMode::Observer)
+        .cycles
+        .iter()
+        .map(|c| (c.seq, std::array::from_fn(|i| c.q_d[i] - c.q[i])))
+        .collect();
+    let times = [1.3, 4.7, 8.1];
+    let toml: String = times
+        .iter()
+        .map(|t| format!("[[fault]]\nkind = \"freeze\"\nat = {t}\nduration = 0.013\n"))
+        .collect();
+    let scenario = Scenario::new("e1-stalls", CompensationMode::Observer, E1_SECONDS, |c| {
+        experiment::e1(c);
+        experiment::monitor_passive(c);
+    })
+    .with_scenario(&toml);
+    // The link side may see the fall as a contact (a real one would be flagged too).
+    let trace = {
+        let _machine = shared();
+        experiment::record(&scenario).unwrap_or_else(|e| panic!("{e}"))
+    }
+    .trace();
+    let (before, after) = experiment::STALL_SPOILS_S;
+    for t0 in times {
+        // The largest deviation [mdeg] over all joints in [t0 + a, t0 + b).
+        let deviation = |a: f64, b: f64| {
+            trace
+                .cycles
+                .iter()
+                .filter(|c| c.t >= t0 + a && c.t < t0 + b)
+                .filter_map(|c| {
+                    let u = undisturbed.get(&c.seq)?;
+                    (0..MAX_JOINTS)
+                        .map(|i| ((c.q_d[i] - c.q[i]) - u[i]).abs().to_degrees() * 1e3)
+                        .reduce(f64::max)
+                })
+                .fold(0.0, f64::max)
+        };
+        let (at, outside) = (deviation(0.0, 0.1), deviation(after, after + 1.0));
+        println!(
+            "stall at {t0} s: {at:.1} mdeg within 0.1 s, {outside:.4} mdeg from {after} s on, \
+             {:.4} mdeg before",
+            deviation(-before - 0.1, -before)
+        );
+        // Measured: 111 - 119 mdeg within 0.1 s, below 0.004 mdeg from 1.5 s on.
+        assert!(at > 10.0, "stall at {t0} s: only {at} mdeg");
+        assert!(
+            outside < 0.05,
+            "stall at {t0} s: {outside} mdeg after {after} s"
+        );
+        // (What the stall before left is below the resolution here too.)
+        assert!(deviation(-before - 0.1, -before) < 0.01);
     }
 }
 
