@@ -258,6 +258,20 @@ fn e1_in_real_time_is_within_1_5x_of_lockstep() {
     }
 }
 
+/// E1 with the observer, its monitor passive, and hal-sim's stream frozen for `seconds` at each
+/// of `times` [s]: nothing published, the command held (a machine stall as the plant sees it).
+fn e1_frozen(name: &str, times: impl IntoIterator<Item = f64>, seconds: f64) -> Scenario {
+    let toml: String = times
+        .into_iter()
+        .map(|t| format!("[[fault]]\nkind = \"freeze\"\nat = {t}\nduration = {seconds}\n"))
+        .collect();
+    Scenario::new(name, CompensationMode::Observer, E1_SECONDS, |c| {
+        experiment::e1(c);
+        experiment::monitor_passive(c);
+    })
+    .with_scenario(&toml)
+}
+
 #[test]
 fn a_machine_hiccup_barely_moves_e1() {
     // What the real-time run keeps in (machine hiccups short of `MACHINE_STALL_NS`: a late wake
@@ -266,17 +280,10 @@ fn a_machine_hiccup_barely_moves_e1() {
     // every half second (as often as a noisy 2-vCPU VM has them).
     let (ls_max, ls_rms) = e1(CompensationMode::Observer).tracking(E1_SKIP_S);
     let hiccup_s = frictiond_tests::MACHINE_STALL_NS as f64 * 1e-9;
-    let toml: String = (0..)
+    let times = (0..)
         .map(|k| 0.5 + 0.5137 * f64::from(k))
-        .take_while(|t| *t < E1_SECONDS)
-        .map(|t| format!("[[fault]]\nkind = \"freeze\"\nat = {t}\nduration = {hiccup_s}\n"))
-        .collect();
-    let scenario = Scenario::new("e1-hiccups", CompensationMode::Observer, E1_SECONDS, |c| {
-        experiment::e1(c);
-        experiment::monitor_passive(c);
-    })
-    .with_scenario(&toml);
-    let (max, rms) = run(&scenario).tracking(E1_SKIP_S);
+        .take_while(|t| *t < E1_SECONDS);
+    let (max, rms) = run(&e1_frozen("e1-hiccups", times, hiccup_s)).tracking(E1_SKIP_S);
     println!(
         "hiccups of {:.0} ms every 0.51 s: max {} (undisturbed {}) RMS {} (undisturbed {})",
         hiccup_s * 1e3,
@@ -315,15 +322,7 @@ fn a_machine_stall_spoils_e1_for_less_than_what_is_left_out() {
         .map(|c| (c.seq, std::array::from_fn(|i| c.q_d[i] - c.q[i])))
         .collect();
     let times = [1.3, 4.7, 8.1];
-    let toml: String = times
-        .iter()
-        .map(|t| format!("[[fault]]\nkind = \"freeze\"\nat = {t}\nduration = 0.013\n"))
-        .collect();
-    let scenario = Scenario::new("e1-stalls", CompensationMode::Observer, E1_SECONDS, |c| {
-        experiment::e1(c);
-        experiment::monitor_passive(c);
-    })
-    .with_scenario(&toml);
+    let scenario = e1_frozen("e1-stalls", times, 0.013);
     // The link side may see the fall as a contact (a real one would be flagged too).
     let trace = {
         let _machine = shared();
