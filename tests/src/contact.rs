@@ -213,7 +213,7 @@ pub fn judge(rec: &Recording, at: f64, force_n: f64) -> Contact {
         let Some(tel) = tel.get(&s.seq) else { continue };
         // A machine stall holds the motors (hal-sim's watchdog) or FAULTs frictiond: the torque
         // applied is not the one commanded, a real external torque to the observer.
-        if spoiled.iter().any(|&(a, b)| t >= a && t <= b) {
+        if spoiled.contain(t) {
             prev_u = None;
             continue;
         }

@@ -211,27 +211,30 @@ impl Recording {
     pub fn trace(&self) -> Trace {
         let mut trace = self.trace_all();
         let spoiled = self.stall_windows();
-        trace
-            .cycles
-            .retain(|c| !spoiled.iter().any(|&(a, b)| c.t >= a && c.t <= b));
+        trace.cycles.retain(|c| !spoiled.contain(c.t));
         trace
     }
 
     /// What machine stalls spoiled of a real-time run ([`crate::machine_stalls`],
-    /// [`STALL_SPOILS_S`]), as intervals of sample time [s]; none in lockstep.
-    pub fn stall_windows(&self) -> Vec<(f64, f64)> {
-        if !self.real_time {
-            return Vec::new();
-        }
+    /// [`STALL_SPOILS_S`]); nothing in lockstep.
+    pub fn stall_windows(&self) -> StallWindows {
         let rate = self.config.timing.rate_hz;
         let (before, after) = STALL_SPOILS_S;
-        crate::machine_stalls(&self.telemetry)
-            .iter()
-            .map(|&(seq, _)| {
-                let t = seq.saturating_sub(1) as f64 / rate;
-                (t - before, t + after)
-            })
-            .collect()
+        let stalls = if self.real_time {
+            crate::machine_stalls(&self.telemetry)
+        } else {
+            Vec::new()
+        };
+        StallWindows {
+            spans: stalls
+                .iter()
+                .map(|&(seq, _)| {
+                    let t = sample_time(seq, rate);
+                    (t - before, t + after)
+                })
+                .collect(),
+            rate,
+        }
     }
 
     /// The run as `frictionmon plot` reads it from an MCAP file, titled with the scenario's
@@ -246,6 +249,35 @@ impl Recording {
             config_rate_hz: Some(self.config.timing.rate_hz),
         }
     }
+}
+
+/// The intervals of sample time [s] machine stalls spoiled ([`Recording::stall_windows`]).
+#[derive(Debug, Clone)]
+pub struct StallWindows {
+    spans: Vec<(f64, f64)>,
+    rate: f64,
+}
+
+impl StallWindows {
+    /// Whether sample time `t` [s] is in one.
+    pub fn contain(&self, t: f64) -> bool {
+        self.overlap(t, t)
+    }
+
+    /// Whether the sample with `seq` is in one.
+    pub fn contain_seq(&self, seq: u64) -> bool {
+        self.contain(sample_time(seq, self.rate))
+    }
+
+    /// Whether one overlaps [from, to] [s].
+    pub fn overlap(&self, from: f64, to: f64) -> bool {
+        self.spans.iter().any(|&(a, b)| b >= from && a <= to)
+    }
+}
+
+/// The sample time of the sample with `seq` at `rate` [Hz]: seq 1 is taken at 0 [s].
+fn sample_time(seq: u64, rate: f64) -> f64 {
+    seq.saturating_sub(1) as f64 / rate
 }
 
 impl Recording {

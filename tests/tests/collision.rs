@@ -124,9 +124,7 @@ fn every_reaction_answers_a_push_in_real_time_too() {
         // push to the end of the recovery leaves nothing to judge, and the run is repeated.
         let (rec, stalls) = record_until(&s, 8, |r| {
             let end = AT + HOLD + r.config.collision.release_s + 0.5;
-            !r.stall_windows()
-                .iter()
-                .any(|&(a, b)| b >= AT - 0.05 && a <= end)
+            !r.stall_windows().overlap(AT - 0.05, end)
         })
         .unwrap_or_else(|e| panic!("{e}"));
         stalls.iter().for_each(|l| println!("{l}"));

@@ -62,16 +62,17 @@ fn run(s: &Scenario) -> Trace {
 /// as an external one.
 fn assert_no_contact(rec: &experiment::Recording) {
     let spoiled = rec.stall_windows();
-    let rate = rec.config.timing.rate_hz;
-    let (mut flagged, mut in_stalls) = (0, 0);
-    for t in rec.telemetry.iter().filter(|t| t.contact != 0) {
-        let at = t.seq.saturating_sub(1) as f64 / rate;
-        if spoiled.iter().any(|&(a, b)| at >= a && at <= b) {
-            in_stalls += 1;
-        } else {
-            flagged += 1;
-        }
-    }
+    let (in_stalls, flagged) =
+        rec.telemetry
+            .iter()
+            .filter(|t| t.contact != 0)
+            .fold((0, 0), |(inside, outside), t| {
+                if spoiled.contain_seq(t.seq) {
+                    (inside + 1, outside)
+                } else {
+                    (inside, outside + 1)
+                }
+            });
     let peak = rec.stats.last().map(|s| s.tau_ext_peak);
     println!(
         "{}: largest |tau_ext_hat| {peak:.3?} Nm, {flagged} cycles flagged a contact ({in_stalls} \
@@ -292,22 +293,18 @@ fn a_machine_hiccup_barely_moves_e1() {
         mdeg(&rms),
         mdeg(&ls_rms)
     );
-    for i in 0..MAX_JOINTS {
-        // Measured: max within 6 %, RMS within 3 %; the real-time test allows 50 %.
-        assert!(
-            (max[i] - ls_max[i]).abs() <= 0.15 * ls_max[i],
-            "joint {}: max {} vs {}",
-            i + 1,
-            mdeg(&max),
-            mdeg(&ls_max)
-        );
-        assert!(
-            (rms[i] - ls_rms[i]).abs() <= 0.1 * ls_rms[i],
-            "joint {}: RMS {} vs {}",
-            i + 1,
-            mdeg(&rms),
-            mdeg(&ls_rms)
-        );
+    // Measured: max within 6 %, RMS within 3 %; the real-time test allows 50 %.
+    for (what, got, undisturbed, within) in [("max", max, ls_max, 0.15), ("RMS", rms, ls_rms, 0.1)]
+    {
+        for i in 0..MAX_JOINTS {
+            assert!(
+                (got[i] - undisturbed[i]).abs() <= within * undisturbed[i],
+                "joint {}: {what} {} vs {}",
+                i + 1,
+                mdeg(&got),
+                mdeg(&undisturbed)
+            );
+        }
     }
 }
 
