@@ -18,6 +18,7 @@ use iceoryx2::prelude::*;
 pub mod contact;
 pub mod example_bridge;
 pub mod experiment;
+pub mod machine;
 pub mod perf;
 pub mod perf_fleet;
 pub mod report;

@@ -22,31 +22,20 @@
 //!   5 % and alerted once, after the truth passed 1.2x.
 #![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 
-use std::sync::{OnceLock, RwLock, RwLockReadGuard, RwLockWriteGuard};
+use std::sync::OnceLock;
 use std::time::Duration;
 
 use frictiond_contract::{Setpoint, SimTruth, Telemetry, MAX_JOINTS, STATE_ACTIVE};
 use frictiond_ipc::services::{create_writer, open_publish_subscribe};
 use frictiond_model::config::{CompensationMode, TrajectoryKind};
 use frictiond_tests::experiment::{self, Scenario, Trace, J7};
+use frictiond_tests::machine::{exclusive, shared};
 use frictiond_tests::report::{
     self, E1_SECONDS, E1_SKIP_S, E2_AFTER_S, E2_SECONDS, E2_WINDOW_S, E3_SEEDS,
 };
 use frictiond_tests::{
     drain, node, poll_until, subscribe, unique_robot, Proc, Recorder, TempConfig,
 };
-
-/// Lockstep runs share the machine (read), a real-time run has it to itself (write): two
-/// lockstep pairs load both CPUs, and a late real-time cycle is a FAULT.
-static MACHINE: RwLock<()> = RwLock::new(());
-
-fn shared() -> RwLockReadGuard<'static, ()> {
-    MACHINE.read().unwrap_or_else(|e| e.into_inner())
-}
-
-fn exclusive() -> RwLockWriteGuard<'static, ()> {
-    MACHINE.write().unwrap_or_else(|e| e.into_inner())
-}
 
 /// Runs `s` and checks that the link side saw no contact in it (issue 22: no false detection
 /// in any E1, E2 or E3 run).
